@@ -1,0 +1,65 @@
+"""ilc — iterative learning control analysis.
+
+Lifted systems, the model-based learning operator of Atkeson, Aboaf, McIntyre &
+Reinkensmeyer (1988) beside Arimoto-style P-, D- and PD-type and modern
+operators, update laws, trial simulation and convergence certificates.
+
+>>> import control as ct, ilc
+>>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
+>>> ilc.convergence(G, ilc.UpdateLaw(ilc.ModelInverse(G))).verdict
+'monotone'
+"""
+
+from .bounds import ConvergenceReport, GainInterval, convergence, gain_interval
+from .laws import Law, NormOptimal, UpdateLaw
+from .lifted import LiftedMatrix, LiftedSystem, markov_parameters
+from .operators import (
+    DType,
+    Gradient,
+    LTIFilter,
+    ModelInverse,
+    Operator,
+    PDType,
+    PType,
+    ZeroPhaseLowPass,
+)
+from .signals import (
+    DimensionError,
+    DivergenceWarning,
+    IllConditionedWarning,
+    NotDiscreteError,
+    lift,
+    unlift,
+)
+from .simulate import ILCResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConvergenceReport",
+    "DType",
+    "DimensionError",
+    "DivergenceWarning",
+    "GainInterval",
+    "Gradient",
+    "ILCResult",
+    "IllConditionedWarning",
+    "LTIFilter",
+    "Law",
+    "LiftedMatrix",
+    "LiftedSystem",
+    "ModelInverse",
+    "NormOptimal",
+    "NotDiscreteError",
+    "Operator",
+    "PDType",
+    "PType",
+    "UpdateLaw",
+    "ZeroPhaseLowPass",
+    "convergence",
+    "gain_interval",
+    "lift",
+    "markov_parameters",
+    "simulate",
+    "unlift",
+]

@@ -1,0 +1,921 @@
+"""Planar rigid-body arm in CasADi: kinematics, dynamics and the trial map.
+
+:class:`PlanarArm` is an ``n``-link arm in a vertical plane.  Joint 1's angle is
+measured from the +x axis, joint ``i``'s angle from link ``i-1`` (relative
+angles), gravity points along −y.  Link ``i`` has length ``lengths[i]``, mass
+``masses[i]``, its centre of mass at ``com[i]`` along the link from its joint and
+inertia ``inertias[i]`` about that centre of mass.
+
+The dynamics are derived once, symbolically (CasADi ``SX``), by Lagrange's
+method: the kinetic energy ``T`` is summed from the centre-of-mass velocities
+(``casadi.jtimes`` of the COM positions) and the link angular velocities, the
+mass matrix is ``M = hessian(T, qd)``, the velocity terms are
+``C(q, qd) qd = d(M qd)/dq · qd - dT/dq`` and the gravity terms
+``g(q) = dV/dq``.  That gives eq. 18 of Atkeson et al. (1988),
+``tau = M(q) qdd + C(q, qd) qd + g(q)``, plus joint friction
+``viscous * qd + coulomb * tanh(qd / COULOMB_SMOOTHING)`` when it is given.
+
+:class:`ArmTrial` closes independent digital PD loops around the arm and maps a
+feedforward torque sequence to the measured joint states of one trial: the
+plant that a learning law refines its command on.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import casadi as ca
+import numpy as np
+
+from .signals import DimensionError, _shape_text, as_array, as_signal
+
+__all__ = [
+    "COULOMB_SMOOTHING",
+    "DEFAULT_KD",
+    "DEFAULT_KP",
+    "DIRECT_DRIVE_PARAMETERS",
+    "ArmRun",
+    "ArmTrial",
+    "PlanarArm",
+    "direct_drive_arm",
+]
+
+#: Velocity scale (rad/s) of the smooth Coulomb friction ``coulomb * tanh(qd / eps)``.
+COULOMB_SMOOTHING = 1e-2
+
+#: Representative (not measured) parameters of a two-link direct-drive arm of the
+#: size of the MIT Serial Link Direct Drive Arm: SI units (m, kg, kg m²).
+DIRECT_DRIVE_PARAMETERS = MappingProxyType(
+    {
+        "lengths": (0.46, 0.44),
+        "masses": (9.0, 4.0),
+        "com": (0.20, 0.19),
+        "inertias": (0.30, 0.08),
+        "gravity": 9.81,
+    }
+)
+
+#: Default per-joint PD gains (N m/rad, N m s/rad) for :func:`direct_drive_arm`.  Joint by
+#: joint, with the stretched arm's diagonal inertias M_ii, they give natural frequencies
+#: sqrt(kp/M_ii)/2π ≈ 2.0 and 2.6 Hz and damping ratios kd/(2 sqrt(kp M_ii)) ≈ 0.64 and 0.68.
+DEFAULT_KP = (400.0, 60.0)
+DEFAULT_KD = (40.0, 5.0)
+
+
+def _scalar(value, name: str) -> float:
+    return float(as_array(value, name, shape=()))
+
+
+def _per_joint(value, name: str, n: int, *, default: float | None = None) -> np.ndarray:
+    """A non-negative scalar or ``(n,)`` per-joint coefficient, as an ``(n,)`` array."""
+    if value is None and default is not None:
+        return np.full(n, default)
+    arr = as_array(value, name, ndim=(0, 1))
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    elif arr.shape != (n,):
+        raise DimensionError(f"{name} must be a scalar or have shape {_shape_text((n,))}, "
+                             f"got {_shape_text(arr.shape)}")
+    if np.any(arr < 0):
+        raise ValueError(f"{name} must be non-negative, got {arr}")
+    return arr
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    """A read-only copy (never freezes the caller's array)."""
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _to_numpy(out, n_samples: int | None, kind: str) -> np.ndarray:
+    """Convert a (mapped) Function output of ``kind`` "vector", "matrix" or "scalar".
+
+    Single evaluations give ``(r,)``, ``(r, c)`` or a float; mapped ones (outputs
+    concatenated horizontally) give ``(r, N)``, ``(r, c, N)`` or ``(N,)``.
+    """
+    arr = np.array(out, dtype=float)
+    if n_samples is not None:
+        r, c = arr.shape[0], arr.shape[1] // n_samples
+        arr = arr.reshape(r, n_samples, c).transpose(0, 2, 1)
+    if kind == "scalar":
+        return float(arr[0, 0]) if n_samples is None else arr[0, 0]
+    return arr[:, 0] if kind == "vector" else arr
+
+
+_MATRIX_OUTPUTS = frozenset({"jacobian", "mass_matrix", "joint_positions"})
+
+
+class PlanarArm:
+    """An ``n``-link planar arm in a vertical plane, with CasADi dynamics.
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n,)
+        Link lengths, positive; ``n = len(lengths) >= 1`` is the number of links.
+    masses : array_like, shape (n,)
+        Link masses, positive.
+    com : array_like, shape (n,)
+        Distance of each link's centre of mass from its joint, along the link.
+    inertias : array_like, shape (n,)
+        Link inertias about their centres of mass, non-negative.
+    gravity : float, default 9.81
+        Gravitational acceleration, acting along −y.
+    viscous, coulomb : float or array_like of shape (n,), optional
+        Per-joint friction coefficients: ``viscous * qd + coulomb * tanh(qd / eps)``
+        with ``eps = COULOMB_SMOOTHING`` rad/s (smooth, hence differentiable).
+
+    Attributes
+    ----------
+    n : int
+        Number of links (and joints).
+    functions : mapping of str to casadi.Function
+        Named Functions, built once at construction: ``forward_kinematics``
+        (q -> x), ``joint_positions`` (q -> P, shape (2, n+1)), ``jacobian`` (q -> J),
+        ``mass_matrix`` (q -> M), ``gravity`` (q -> g), ``coriolis``
+        (q, qd -> c = C(q, qd) qd), ``friction`` (qd -> tau_f), ``inverse_dynamics``
+        (q, qd, qdd -> tau), ``forward_dynamics`` (q, qd, tau -> qdd) and
+        ``energy`` (q, qd -> E = kinetic + potential).
+
+    Raises
+    ------
+    DimensionError
+        If a parameter has the wrong shape.
+    ValueError
+        If a parameter is NaN/infinite, a length or mass is not positive, or an
+        inertia or friction coefficient is negative.
+
+    Notes
+    -----
+    The numeric methods accept one configuration ``(n,)`` or ``N`` of them as the
+    columns of an ``(n, N)`` array (evaluated with ``Function.map(N)``); a 1-D
+    argument always means a single configuration.
+
+    Examples
+    --------
+    >>> arm = PlanarArm([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], [0.1, 0.1])
+    >>> arm.forward_kinematics([0.0, np.pi / 2]).round(12)
+    array([1., 1.])
+    >>> arm.inverse_dynamics([0.0, 0.0], [0.0, 0.0], [0.0, 0.0]).round(4)
+    array([19.62 ,  4.905])
+    """
+
+    def __init__(self, lengths, masses, com, inertias, gravity=9.81, viscous=None,
+                 coulomb=None):
+        lengths = as_array(lengths, "lengths", ndim=1)
+        n = lengths.size
+        if n < 1:
+            raise DimensionError("lengths must hold at least one link length, got an empty array")
+        if np.any(lengths <= 0):
+            raise ValueError(f"lengths must be positive, got {lengths}")
+        masses = as_array(masses, "masses", shape=(n,))
+        if np.any(masses <= 0):
+            raise ValueError(f"masses must be positive, got {masses}")
+        com = as_array(com, "com", shape=(n,))
+        inertias = as_array(inertias, "inertias", shape=(n,))
+        if np.any(inertias < 0):
+            raise ValueError(f"inertias must be non-negative, got {inertias}")
+        self.n = n
+        self.gravity = _scalar(gravity, "gravity")
+        viscous = _per_joint(viscous, "viscous", n, default=0.0)
+        coulomb = _per_joint(coulomb, "coulomb", n, default=0.0)
+        self.lengths, self.masses, self.com, self.inertias, self.viscous, self.coulomb = (
+            _frozen(a) for a in (lengths, masses, com, inertias, viscous, coulomb))
+        self.functions = MappingProxyType(self._build())
+        self._mapped: dict[tuple[str, int], ca.Function] = {}
+
+    def __repr__(self) -> str:
+        return (f"PlanarArm(lengths={self.lengths.tolist()}, masses={self.masses.tolist()}, "
+                f"com={self.com.tolist()}, inertias={self.inertias.tolist()}, "
+                f"gravity={self.gravity}, viscous={self.viscous.tolist()}, "
+                f"coulomb={self.coulomb.tolist()})")
+
+    def _build(self) -> dict[str, ca.Function]:
+        n = self.n
+        q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+        qdd, tau = ca.SX.sym("qdd", n), ca.SX.sym("tau", n)
+        joint, phi, omega = ca.SX.zeros(2, 1), 0, 0
+        points, kinetic, potential = [joint], 0, 0
+        for i in range(n):
+            phi, omega = phi + q[i], omega + qd[i]
+            axis = ca.vertcat(ca.cos(phi), ca.sin(phi))
+            centre = joint + self.com[i] * axis
+            v = ca.jtimes(centre, q, qd)
+            kinetic += 0.5 * self.masses[i] * ca.dot(v, v) + 0.5 * self.inertias[i] * omega**2
+            potential += self.masses[i] * self.gravity * centre[1]
+            joint = joint + self.lengths[i] * axis
+            points.append(joint)
+        mass = ca.simplify(ca.hessian(kinetic, qd)[0])
+        coriolis = ca.jtimes(ca.mtimes(mass, qd), q, qd) - ca.gradient(kinetic, q)
+        gravity = ca.gradient(potential, q)
+        friction = (ca.DM(self.viscous) * qd
+                    + ca.DM(self.coulomb) * ca.tanh(qd / COULOMB_SMOOTHING))
+        bias = coriolis + gravity + friction
+        F = ca.Function
+        return {
+            "forward_kinematics": F("forward_kinematics", [q], [joint], ["q"], ["x"]),
+            "joint_positions": F("joint_positions", [q], [ca.horzcat(*points)], ["q"], ["P"]),
+            "jacobian": F("jacobian", [q], [ca.jacobian(joint, q)], ["q"], ["J"]),
+            "mass_matrix": F("mass_matrix", [q], [mass], ["q"], ["M"]),
+            "gravity": F("gravity", [q], [gravity], ["q"], ["g"]),
+            "coriolis": F("coriolis", [q, qd], [coriolis], ["q", "qd"], ["c"]),
+            "friction": F("friction", [qd], [friction], ["qd"], ["tau_f"]),
+            "inverse_dynamics": F("inverse_dynamics", [q, qd, qdd],
+                                  [ca.mtimes(mass, qdd) + bias],
+                                  ["q", "qd", "qdd"], ["tau"]),
+            "forward_dynamics": F("forward_dynamics", [q, qd, tau],
+                                  [ca.solve(mass, tau - bias)],
+                                  ["q", "qd", "tau"], ["qdd"]),
+            "energy": F("energy", [q, qd], [kinetic + potential], ["q", "qd"], ["E"]),
+        }
+
+    def _states(self, value, name: str, rows: int | None = None) -> np.ndarray:
+        rows = self.n if rows is None else rows
+        arr = as_array(value, name, finite=False)
+        if arr.ndim not in (1, 2) or arr.shape[0] != rows or (arr.ndim == 2
+                                                              and arr.shape[1] < 1):
+            raise DimensionError(f"{name} must have shape {_shape_text((rows,))} or "
+                                 f"{_shape_text((rows, 'N'))} with N >= 1, "
+                                 f"got {_shape_text(arr.shape)}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} contains NaN or infinite values")
+        return arr
+
+    def _evaluate(self, fname: str, **arguments):
+        names = list(arguments)
+        arrays = [self._states(arguments[k], k) for k in names]
+        for name, arr in zip(names[1:], arrays[1:], strict=True):
+            if arr.shape != arrays[0].shape:
+                raise DimensionError(f"{name} must have the shape of {names[0]}, "
+                                     f"{_shape_text(arrays[0].shape)}, "
+                                     f"got {_shape_text(arr.shape)}")
+        kind = ("matrix" if fname in _MATRIX_OUTPUTS
+                else "scalar" if fname == "energy" else "vector")
+        if arrays[0].ndim == 1:
+            return _to_numpy(self.functions[fname].call(arrays)[0], None, kind)
+        N = arrays[0].shape[1]
+        key = (fname, N)
+        if key not in self._mapped:
+            self._mapped[key] = self.functions[fname].map(N)
+        return _to_numpy(self._mapped[key].call(arrays)[0], N, kind)
+
+    def forward_kinematics(self, q):
+        """Tip position.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (n, N)
+            Joint angles (rad).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,) or (2, N)
+
+        Raises
+        ------
+        DimensionError
+            If ``q`` is not shaped ``(n,)`` or ``(n, N)``.
+        ValueError
+            If ``q`` holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0, 0.5], [1.0, 1.0], [0.5, 0.25], [0.0, 0.0])
+        >>> arm.forward_kinematics([[0.0, np.pi / 2], [0.0, 0.0]]).round(12) + 0.0
+        array([[1.5, 0. ],
+               [0. , 1.5]])
+        """
+        return self._evaluate("forward_kinematics", q=q)
+
+    def jacobian(self, q):
+        """Tip Jacobian ``dx/dq`` (``casadi.jacobian`` of the tip position).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (n, N)
+            Joint angles (rad).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, n) or (2, n, N)
+
+        Raises
+        ------
+        DimensionError
+            If ``q`` is not shaped ``(n,)`` or ``(n, N)``.
+        ValueError
+            If ``q`` holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], [0.0, 0.0])
+        >>> arm.jacobian([0.0, 0.0]).round(12) + 0.0
+        array([[0., 0.],
+               [2., 1.]])
+        """
+        return self._evaluate("jacobian", q=q)
+
+    def mass_matrix(self, q):
+        """Joint-space mass matrix ``M(q)`` (symmetric positive definite).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (n, N)
+            Joint angles (rad).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n) or (n, n, N)
+
+        Raises
+        ------
+        DimensionError
+            If ``q`` is not shaped ``(n,)`` or ``(n, N)``.
+        ValueError
+            If ``q`` holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> PlanarArm([1.0], [2.0], [0.5], [0.1]).mass_matrix([0.3]).round(12)
+        array([[0.6]])
+        """
+        return self._evaluate("mass_matrix", q=q)
+
+    def inverse_dynamics(self, q, qd, qdd):
+        """Joint torques of eq. 18, ``M(q) qdd + C(q, qd) qd + g(q)``, plus friction.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,) or (n, N)
+            Joint angles, velocities and accelerations, all of one shape.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,) or (n, N)
+
+        Raises
+        ------
+        DimensionError
+            If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
+        ValueError
+            If an argument holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [2.0], [0.5], [0.1], gravity=10.0)
+        >>> arm.inverse_dynamics([0.0], [0.0], [1.0]).round(12)
+        array([10.6])
+        """
+        return self._evaluate("inverse_dynamics", q=q, qd=qd, qdd=qdd)
+
+    def forward_dynamics(self, q, qd, tau):
+        """Joint accelerations: ``M(q) qdd = tau - C(q, qd) qd - g(q) - friction``.
+
+        Parameters
+        ----------
+        q, qd, tau : array_like, shape (n,) or (n, N)
+            Joint angles, velocities and torques, all of one shape.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,) or (n, N)
+
+        Raises
+        ------
+        DimensionError
+            If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
+        ValueError
+            If an argument holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [2.0], [0.5], [0.1], gravity=10.0)
+        >>> arm.forward_dynamics([0.0], [0.0], [10.6]).round(12)
+        array([1.])
+        """
+        return self._evaluate("forward_dynamics", q=q, qd=qd, tau=tau)
+
+    def energy(self, q, qd):
+        """Mechanical energy, kinetic plus potential (potential zero at y = 0).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (n,) or (n, N)
+            Joint angles and velocities, of one shape.
+
+        Returns
+        -------
+        float or numpy.ndarray of shape (N,)
+
+        Raises
+        ------
+        DimensionError
+            If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
+        ValueError
+            If an argument holds NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [2.0], [0.5], [0.1], gravity=10.0)
+        >>> round(arm.energy([np.pi / 2], [1.0]), 12)
+        10.3
+        """
+        return self._evaluate("energy", q=q, qd=qd)
+
+    def inverse_kinematics(self, x, elbow="up"):
+        """Joint angles that put the tip at ``x`` (analytic, two links only).
+
+        Parameters
+        ----------
+        x : array_like, shape (2,) or (2, N)
+            Tip target(s).
+        elbow : {"up", "down"}, default "up"
+            ``"up"`` gives ``q2`` in ``[-pi, 0]``: the elbow lies on the
+            counter-clockwise side of the shoulder-to-target line (above it for
+            a target on the +x axis); ``"down"`` gives ``q2`` in ``[0, pi]``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,) or (2, N)
+            Joint angles, ``q1`` wrapped into ``[-pi, pi)``.
+
+        Raises
+        ------
+        NotImplementedError
+            If the arm does not have exactly two links.
+        ValueError
+            If ``elbow`` is not "up" or "down", or a target is outside the
+            reachable annulus ``[|l1 - l2|, l1 + l2]``.
+        DimensionError
+            If ``x`` is not shaped ``(2,)`` or ``(2, N)``.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], [0.0, 0.0])
+        >>> (arm.inverse_kinematics([1.0, 1.0]) / np.pi).round(12)
+        array([ 0.5, -0.5])
+        """
+        if self.n != 2:
+            raise NotImplementedError(
+                f"inverse_kinematics is analytic for two-link arms only; this arm has "
+                f"{self.n} links (solve forward_kinematics(q) = x numerically instead)")
+        if elbow not in ("up", "down"):
+            raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
+        target = self._states(x, "x", rows=2)
+        px, py = target[0], target[1]
+        l1, l2 = self.lengths
+        r = np.hypot(px, py)
+        lo, hi = abs(l1 - l2), l1 + l2
+        tol = 1e-12 * hi
+        bad = np.flatnonzero(np.atleast_1d((r < lo - tol) | (r > hi + tol)))
+        if bad.size:
+            k = bad[0]
+            where = "" if target.ndim == 1 else f" (sample {k})"
+            dist = np.atleast_1d(r)[k]
+            raise ValueError(
+                f"target x{where} is unreachable: its distance from the shoulder is {dist:.6g}, "
+                f"outside the reachable annulus [|l1-l2|, l1+l2] = [{lo:.6g}, {hi:.6g}]")
+        c2 = np.clip((r**2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
+        s2 = np.sqrt(1.0 - c2**2) * (-1.0 if elbow == "up" else 1.0)
+        q2 = np.arctan2(s2, c2)
+        q1 = np.arctan2(py, px) - np.arctan2(l2 * s2, l1 + l2 * c2)
+        q1 = (q1 + np.pi) % (2 * np.pi) - np.pi
+        return np.stack([q1, q2])
+
+
+def direct_drive_arm(**overrides) -> PlanarArm:
+    """A plausible two-link direct-drive arm (representative values, not measured).
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`PlanarArm` argument (``lengths``, ``masses``, ``com``,
+        ``inertias``, ``gravity``, ``viscous``, ``coulomb``) replacing the default of
+        :data:`DIRECT_DRIVE_PARAMETERS`.
+
+    Returns
+    -------
+    PlanarArm
+
+    Raises
+    ------
+    TypeError
+        If an override is not a :class:`PlanarArm` argument.
+
+    Examples
+    --------
+    >>> direct_drive_arm(viscous=0.5).viscous
+    array([0.5, 0.5])
+    """
+    allowed = {*DIRECT_DRIVE_PARAMETERS, "viscous", "coulomb"}
+    unknown = sorted(set(overrides) - allowed)
+    if unknown:
+        raise TypeError(f"direct_drive_arm got unknown argument(s) {unknown}; "
+                        f"allowed: {sorted(allowed)}")
+    return PlanarArm(**{**DIRECT_DRIVE_PARAMETERS, **overrides})
+
+
+@dataclass(frozen=True, eq=False)
+class ArmRun:
+    """The record of one arm trial (see :meth:`ArmTrial.run`).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N+1,)
+        Sample times ``0, dt, ..., N dt``.
+    q, qd : numpy.ndarray, shape (n, N+1)
+        True joint angles and velocities at samples ``0..N``.
+    q_meas, qd_meas : numpy.ndarray, shape (n, N+1)
+        Measured (noisy) angles and velocities at samples ``0..N``; the feedback
+        uses samples ``0..N-1``.
+    tau_ff, tau_fb, tau : numpy.ndarray, shape (n, N)
+        Feedforward, feedback and applied (``tau_ff + tau_fb``) torques, held over
+        ``[t dt, (t+1) dt)``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_meas: np.ndarray
+    qd_meas: np.ndarray
+    tau_ff: np.ndarray
+    tau_fb: np.ndarray
+    tau: np.ndarray
+
+
+class ArmTrial:
+    """One trial of the arm under digital PD feedback: feedforward torques -> joint states.
+
+    At sample ``t = 0..N-1`` the controller reads the measured ``q(t)``, ``qd(t)``
+    (true state plus optional Gaussian sensor noise) and applies
+    ``tau(t) = u(t) + kp (q_ref(t) - q_meas(t)) + kd (qd_ref(t) - qd_meas(t))``,
+    held over ``[t dt, (t+1) dt]`` and integrated by ``substeps`` RK4 steps.  The
+    whole trial is one call of a CasADi ``mapaccum`` over a one-sample step.
+
+    Parameters
+    ----------
+    arm : PlanarArm
+        The arm (its dynamics include its friction).
+    q_ref, qd_ref : array_like, shape (n, N)
+        Reference angles and velocities at samples ``0..N-1``; ``N`` is the trial length.
+    kp, kd : float or array_like of shape (n,)
+        Non-negative PD gains (per joint).
+    dt : float, default 1e-3
+        Sample time (s).
+    q0, qd0 : array_like of shape (n,), optional
+        Initial state; defaults ``q_ref[:, 0]``, ``qd_ref[:, 0]``.
+    noise : float or array_like of shape (2n,), optional
+        Standard deviation of the measurement noise of each channel (rows
+        q_1..q_n, qd_1..qd_n); none when omitted.
+    seed : int or numpy.random.SeedSequence, optional
+        Seed of the trial's ``numpy.random.default_rng``; successive trials draw
+        new noise, the same seed gives the same sequence.
+    substeps : int, default 1
+        RK4 steps per sample.
+
+    Attributes
+    ----------
+    arm, N, dt, n_inputs (= n), n_outputs (= 2n), delay (= 1)
+    functions : mapping of str to casadi.Function
+        ``step`` (x, u, q_ref, qd_ref, noise -> x_next, tau_fb), ``step_jacobian``
+        (same inputs -> A = dx_next/dx, B = dx_next/du), ``step_jacobian_map`` (its
+        ``map(N)``) and ``trial`` (the step's ``mapaccum(N)``: x = x(0) and the (., N)
+        columns u, q_ref, qd_ref, noise -> x_next = states at samples 1..N, tau_fb).
+
+    Raises
+    ------
+    TypeError
+        If ``arm`` is not a PlanarArm or ``substeps`` not an integer.
+    DimensionError
+        If ``q_ref``, ``qd_ref``, ``q0``, ``qd0``, ``kp``, ``kd`` or ``noise`` has the
+        wrong shape.
+    ValueError
+        On NaN/infinite values, ``dt <= 0``, negative gains or noise, ``substeps < 1``.
+
+    Examples
+    --------
+    >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+    >>> trial = ArmTrial(arm, np.zeros((1, 5)), np.zeros((1, 5)), kp=0.0, kd=0.0, dt=0.1)
+    >>> trial(np.full((1, 5), 0.25)).round(12)  # free inertia 0.25: qdd = 1
+    array([[0.005, 0.02 , 0.045, 0.08 , 0.125],
+           [0.1  , 0.2  , 0.3  , 0.4  , 0.5  ]])
+    """
+
+    delay = 1
+
+    def __init__(self, arm, q_ref, qd_ref, *, kp, kd, dt=1e-3, q0=None, qd0=None, noise=None,
+                 seed=None, substeps=1):
+        if not isinstance(arm, PlanarArm):
+            raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        n = arm.n
+        self.arm, self.n_inputs, self.n_outputs = arm, n, 2 * n
+        self._q_ref = _frozen(as_signal(q_ref, "q_ref", n)[0])
+        self.N = N = self._q_ref.shape[1]
+        self._qd_ref = _frozen(as_signal(qd_ref, "qd_ref", n, N)[0])
+        self.dt = _scalar(dt, "dt")
+        if self.dt <= 0:
+            raise ValueError(f"dt must be positive, got {self.dt}")
+        self.kp, self.kd = _frozen(_per_joint(kp, "kp", n)), _frozen(_per_joint(kd, "kd", n))
+        if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral):
+            raise TypeError(f"substeps must be an integer, got {type(substeps).__name__}")
+        if substeps < 1:
+            raise ValueError(f"substeps must be at least 1, got {substeps}")
+        self.substeps = int(substeps)
+        q0 = self._q_ref[:, 0] if q0 is None else as_array(q0, "q0", shape=(n,))
+        qd0 = self._qd_ref[:, 0] if qd0 is None else as_array(qd0, "qd0", shape=(n,))
+        self.x0 = _frozen(np.concatenate([q0, qd0]))
+        self.noise = None if noise is None else _frozen(_per_joint(noise, "noise", 2 * n))
+        self._rng = np.random.default_rng(seed)
+        self._no_noise = np.zeros((2 * n, N))
+        self.functions = MappingProxyType(self._build())
+        self._forward = self._reverse = None
+
+    @property
+    def q_ref(self) -> np.ndarray:
+        """Reference angles ``(n, N)`` (read-only)."""
+        return self._q_ref
+
+    @property
+    def qd_ref(self) -> np.ndarray:
+        """Reference velocities ``(n, N)`` (read-only)."""
+        return self._qd_ref
+
+    def __repr__(self) -> str:
+        return (f"ArmTrial(n={self.n_inputs}, N={self.N}, dt={self.dt}, kp={self.kp.tolist()}, "
+                f"kd={self.kd.tolist()}, substeps={self.substeps}, "
+                f"noise={None if self.noise is None else self.noise.tolist()})")
+
+    def _build(self) -> dict[str, ca.Function]:
+        n, fd = self.n_inputs, self.arm.functions["forward_dynamics"]
+        x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n)
+        qr, qdr, w = ca.SX.sym("q_ref", n), ca.SX.sym("qd_ref", n), ca.SX.sym("noise", 2 * n)
+        meas = x + w
+        tau_fb = ca.DM(self.kp) * (qr - meas[:n]) + ca.DM(self.kd) * (qdr - meas[n:])
+        tau = u + tau_fb
+
+        def rate(state):
+            return ca.vertcat(state[n:], fd(state[:n], state[n:], tau))
+
+        h, xn = self.dt / self.substeps, x
+        for _ in range(self.substeps):
+            k1 = rate(xn)
+            k2 = rate(xn + h / 2 * k1)
+            k3 = rate(xn + h / 2 * k2)
+            k4 = rate(xn + h * k3)
+            xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        names = ["x", "u", "q_ref", "qd_ref", "noise"]
+        step = ca.Function("arm_step", [x, u, qr, qdr, w], [xn, tau_fb], names,
+                           ["x_next", "tau_fb"])
+        step_jac = ca.Function("arm_step_jacobian", [x, u, qr, qdr, w],
+                               [ca.jacobian(xn, x), ca.jacobian(xn, u)], names, ["A", "B"])
+        trial = step.mapaccum("arm_trial", self.N)
+        return {"step": step, "step_jacobian": step_jac, "trial": trial,
+                "step_jacobian_map": step_jac.map(self.N)}
+
+    def _inputs(self, u):
+        u, _ = as_signal(u, "u", self.n_inputs, self.N)
+        return u
+
+    def _draw(self, noise: bool) -> np.ndarray:
+        if not noise or self.noise is None:
+            return np.zeros((2 * self.n_inputs, self.N + 1))
+        return self.noise[:, None] * self._rng.standard_normal((2 * self.n_inputs, self.N + 1))
+
+    def _simulate(self, u, w):
+        X, tau_fb = self.functions["trial"](self.x0, u, self._q_ref, self._qd_ref, w)
+        return np.array(X), np.array(tau_fb)
+
+    def __call__(self, u, noise=True):
+        """Run a trial and return the measured outputs at samples ``1..N``.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques at samples ``0..N-1``.
+        noise : bool, default True
+            Add the configured measurement noise (a fresh draw); ``False`` runs noise-free.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2n, N)
+            Rows ``q_1..q_n, qd_1..qd_n`` measured at samples ``1..N``.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 3)), np.zeros((1, 3)), kp=0.0, kd=0.0)
+        >>> trial(np.full((1, 3), 0.25)).shape
+        (2, 3)
+        """
+        u = self._inputs(u)
+        w = self._draw(noise)
+        X, _ = self._simulate(u, w[:, :-1])
+        return X + w[:, 1:]
+
+    def run(self, u, noise=True) -> ArmRun:
+        """Run a trial and return its full record (states, measurements, torques).
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques at samples ``0..N-1``.
+        noise : bool, default True
+            Add the configured measurement noise; ``False`` runs noise-free.
+
+        Returns
+        -------
+        ArmRun
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.ones((1, 3)), np.zeros((1, 3)), kp=2.0, kd=0.0, q0=[0.0])
+        >>> trial.run(np.zeros((1, 3))).tau_fb[:, 0]  # kp * (q_ref - q)
+        array([2.])
+        """
+        u = self._inputs(u)
+        n, w = self.n_inputs, self._draw(noise)
+        X, tau_fb = self._simulate(u, w[:, :-1])
+        states = np.hstack([self.x0[:, None], X])
+        meas = states + w
+        return ArmRun(t=self.dt * np.arange(self.N + 1), q=states[:n], qd=states[n:],
+                      q_meas=meas[:n], qd_meas=meas[n:], tau_ff=u.copy(), tau_fb=tau_fb,
+                      tau=u + tau_fb)
+
+    def step_jacobians(self, u):
+        """Closed-loop step Jacobians along the noise-free trajectory of ``u``.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques.
+
+        Returns
+        -------
+        A : numpy.ndarray, shape (N, 2n, 2n)
+            ``dx(t+1)/dx(t)`` at ``t = 0..N-1``, feedback included.
+        B : numpy.ndarray, shape (N, 2n, n)
+            ``dx(t+1)/du(t)``.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 3)), np.zeros((1, 3)), kp=0.0, kd=0.0, dt=0.1)
+        >>> A, B = trial.step_jacobians(np.zeros((1, 3)))
+        >>> A[0].round(12) + 0.0  # a double integrator with inertia 0.25
+        array([[1. , 0.1],
+               [0. , 1. ]])
+        >>> B[0].round(12)
+        array([[0.02],
+               [0.4 ]])
+        """
+        u = self._inputs(u)
+        n, m, N = self.n_inputs, self.n_outputs, self.N
+        X, _ = self._simulate(u, self._no_noise)
+        states = np.hstack([self.x0[:, None], X[:, :-1]])
+        A, B = self.functions["step_jacobian_map"](states, u, self._q_ref, self._qd_ref,
+                                                   self._no_noise)
+        A = np.array(A).reshape(m, N, m).transpose(1, 0, 2)
+        B = np.array(B).reshape(m, N, n).transpose(1, 0, 2)
+        return A, B
+
+    def jacobian(self, u) -> np.ndarray:
+        """Lifted Jacobian of the noise-free output window with respect to ``u``.
+
+        Row block ``i`` is output sample ``i+1``, column block ``j`` input sample
+        ``j`` (time-major); block ``(i, j)`` is ``A_i ... A_{j+1} B_j`` (see
+        :meth:`step_jacobians`) for ``j <= i`` and zero above the diagonal.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques (the linearisation point).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N*2n, N*n)
+            Block lower-triangular matrix.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
+        >>> trial.jacobian(np.zeros((1, 2))).round(12)
+        array([[0.02, 0.  ],
+               [0.4 , 0.  ],
+               [0.06, 0.02],
+               [0.4 , 0.4 ]])
+        """
+        A, B = self.step_jacobians(u)
+        n, m, N = self.n_inputs, self.n_outputs, self.N
+        G = np.zeros((N, m, N, n))
+        G[0, :, 0, :] = B[0]
+        for i in range(1, N):
+            G[i, :, :i, :] = np.einsum("ab,bjc->ajc", A[i], G[i - 1, :, :i, :])
+            G[i, :, i, :] = B[i]
+        return G.reshape(N * m, N * n)
+
+    def jvp(self, u, v) -> np.ndarray:
+        """Jacobian-vector product ``J(u) v`` by CasADi forward mode, no dense matrix.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Linearisation point.
+        v : array_like, shape (n, N)
+            Input direction.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2n, N)
+            Directional derivative of the noise-free output window.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` or ``v`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` or ``v`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
+        >>> trial.jvp(np.zeros((1, 2)), [[1.0, 0.0]]).round(12)
+        array([[0.02, 0.06],
+               [0.4 , 0.4 ]])
+        """
+        u = self._inputs(u)
+        v, _ = as_signal(v, "v", self.n_inputs, self.N)
+        if self._forward is None:
+            self._forward = self.functions["trial"].forward(1)
+        args = [self.x0, u, self._q_ref, self._qd_ref, self._no_noise]
+        outputs = self._simulate(u, self._no_noise)
+        seeds = [np.zeros(2 * self.n_inputs), v, 0 * u, 0 * u, self._no_noise]
+        return np.array(self._forward(*args, *outputs, *seeds)[0])
+
+    def vjp(self, u, w) -> np.ndarray:
+        """Vector-Jacobian product ``J(u)^T w`` by CasADi reverse mode, no dense matrix.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Linearisation point.
+        w : array_like, shape (2n, N)
+            Cotangent of the output window.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, N)
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)`` or ``w`` not ``(2n, N)``.
+        ValueError
+            If ``u`` or ``w`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
+        >>> trial.vjp(np.zeros((1, 2)), [[0.0, 1.0], [0.0, 0.0]]).round(12)
+        array([[0.06, 0.02]])
+        """
+        u = self._inputs(u)
+        w, _ = as_signal(w, "w", self.n_outputs, self.N)
+        if self._reverse is None:
+            self._reverse = self.functions["trial"].reverse(1)
+        args = [self.x0, u, self._q_ref, self._qd_ref, self._no_noise]
+        outputs = self._simulate(u, self._no_noise)
+        return np.array(self._reverse(*args, *outputs, w, 0 * u)[1])

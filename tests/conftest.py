@@ -1,0 +1,39 @@
+"""Shared test configuration: headless plotting, hypothesis profile, plant factories."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import control as ct  # noqa: E402
+import matplotlib  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+matplotlib.use("Agg")
+
+settings.register_profile(
+    "ilc", max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ilc"))
+
+
+def random_plant(rng, n_states=3, n_outputs=1, n_inputs=1, delay=1, dt=0.01, radius=0.9):
+    """A random stable discrete plant with the given delay (0, 1 or 2)."""
+    poles = rng.uniform(-radius, radius, n_states)
+    V = rng.normal(size=(n_states, n_states)) + 3 * np.eye(n_states)
+    A = V @ np.diag(poles) @ np.linalg.inv(V)
+    B = rng.normal(size=(n_states, n_inputs))
+    C = rng.normal(size=(n_outputs, n_states))
+    D = np.zeros((n_outputs, n_inputs))
+    if delay == 0:
+        D = rng.normal(size=(n_outputs, n_inputs))
+    elif delay == 2:
+        Q, _ = np.linalg.qr(B)
+        C = C - (C @ Q) @ Q.T  # C B = 0, so h_1 = 0 and h_2 = C A B is the first
+    return ct.ss(A, B, C, D, dt)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)

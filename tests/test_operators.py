@@ -1,0 +1,188 @@
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+from conftest import random_plant
+
+import ilc
+from ilc import (
+    DType,
+    Gradient,
+    IllConditionedWarning,
+    LiftedMatrix,
+    LiftedSystem,
+    LTIFilter,
+    ModelInverse,
+    PDType,
+    PType,
+    ZeroPhaseLowPass,
+)
+from ilc.signals import DimensionError
+
+
+NAMES = ["P", "D", "PD", "inverse", "inverse-reg", "gradient", "lti", "lti-zero-phase", "lowpass"]
+
+
+def _operators(model):
+    return {
+        "P": PType(0.7),
+        "D": DType(0.02),
+        "PD": PDType(0.5, 0.01),
+        "inverse": ModelInverse(model, gain=0.8),
+        "inverse-reg": ModelInverse(model, regularization=1e-3),
+        "gradient": Gradient(model, 0.3),
+        "lti": LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01)),
+        "lti-zero-phase": LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01), zero_phase=True),
+        "lowpass": ZeroPhaseLowPass(8.0),
+    }
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_matrix_and_matrix_free_application_agree_siso(rng, name):
+    plant = random_plant(rng, n_states=3, delay=1)
+    G = LiftedSystem(plant, 60)
+    op = _operators(plant)[name]
+    x = rng.normal(size=60)
+    direct = op.apply(G, x)
+    dense = op.matrix(G) @ x
+    np.testing.assert_allclose(direct, dense, rtol=1e-9, atol=1e-9 * np.abs(dense).max())
+
+
+@pytest.mark.parametrize("name", ["P", "D", "PD", "inverse", "inverse-reg", "gradient", "lowpass"])
+def test_matrix_and_matrix_free_application_agree_mimo(rng, name):
+    plant = random_plant(rng, n_states=4, n_outputs=2, n_inputs=2, delay=1)
+    G = LiftedSystem(plant, 30)
+    op = _operators(plant)[name]
+    x = rng.normal(size=(2, 30))
+    direct = op.apply(G, x)
+    dense = ilc.unlift(op.matrix(G) @ ilc.lift(x), 2)
+    np.testing.assert_allclose(direct, dense, rtol=1e-9, atol=1e-9 * np.abs(dense).max())
+
+
+@pytest.mark.parametrize("name", ["P", "D", "PD", "inverse", "gradient", "lti", "lti-zero-phase",
+                                  "lowpass", "inverse-reg"])
+def test_frequency_response_matches_the_lifted_operator_on_a_sinusoid(rng, name):
+    """In the middle of a long trial an LTI operator acts on a sinusoid by its frequency response."""
+    plant = random_plant(rng, n_states=2, delay=1, radius=0.6)
+    N = 1200
+    G = LiftedSystem(plant, N)
+    op = _operators(plant)[name]
+    w = 2 * np.pi * 5.0  # 5 Hz at dt = 0.01
+    t = np.arange(N) * G.dt
+    x = np.cos(w * t)
+    y = op.apply(G, x)
+    H = op.frequency_response(G, [w])[0, 0, 0]
+    mid = slice(N // 3, 2 * N // 3)
+    expected = np.real(H * np.exp(1j * w * t))
+    np.testing.assert_allclose(y[mid], expected[mid], atol=2e-3 * np.abs(expected).max())
+
+
+def test_model_inverse_with_exact_model_inverts_the_plant(rng):
+    plant = random_plant(rng, n_states=3, n_outputs=2, n_inputs=2, delay=1)
+    G = LiftedSystem(plant, 40)
+    e = rng.normal(size=(2, 40))
+    L = ModelInverse(plant)
+    np.testing.assert_allclose(G.apply(L.apply(G, e)), e, rtol=1e-8, atol=1e-8)
+    # the inverse system gives the same as a dense solve
+    np.testing.assert_allclose(L.apply(G, e), ilc.unlift(np.linalg.solve(G.matrix, ilc.lift(e)), 2),
+                               rtol=1e-8, atol=1e-10)
+
+
+def test_model_inverse_accepts_a_lifted_model_and_caches_its_binding(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 20)
+    L = ModelInverse(G)
+    assert L.bind(G) is L.bind(G)
+    e = rng.normal(size=20)
+    np.testing.assert_allclose(G.apply(L.apply(G, e)), e, rtol=1e-9, atol=1e-12)
+    Lm = ModelInverse(LiftedMatrix(G.matrix, 1, 1, G.dt))
+    np.testing.assert_allclose(Lm.apply(G, e), L.apply(G, e), rtol=1e-9, atol=1e-12)
+    rect = LiftedMatrix(np.vstack([G.matrix, G.matrix]).reshape(2, 20, 20).transpose(1, 0, 2)
+                        .reshape(40, 20), n_inputs=1, n_outputs=2, dt=G.dt)
+    P = ModelInverse(rect).matrix(rect)
+    np.testing.assert_allclose(P @ rect.matrix, np.eye(20), atol=1e-8)  # pseudo-inverse
+
+
+def test_regularised_inverse_is_the_tikhonov_formula(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 25)
+    lam = 0.05
+    Gm = G.matrix
+    expected = 2.0 * np.linalg.solve(Gm.T @ Gm + lam * np.eye(25), Gm.T)
+    np.testing.assert_allclose(ModelInverse(plant, 2.0, lam).matrix(G), expected, rtol=1e-10)
+
+
+def test_non_minimum_phase_model_warns_and_still_inverts():
+    # zero at z = 3: non-minimum phase, the lifted inverse grows like 3^N
+    plant = ct.tf([1.0, -3.0], [1.0, -0.5, 0.06], 0.1)
+    G = LiftedSystem(plant, 25)
+    L = ModelInverse(plant)
+    with pytest.warns(IllConditionedWarning, match="regularization"):
+        M = L.matrix(G)
+    assert L.frequency_response(G, [0.1]) is None
+    np.testing.assert_allclose(G.matrix @ M, np.eye(25), atol=1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Lr = ModelInverse(plant, regularization=1e-2)
+        Lr.matrix(G)  # regularised: no warning
+        assert Lr.frequency_response(G, [0.1]) is not None
+
+
+def test_zero_phase_lowpass_has_zero_phase_and_butterworth_gain():
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 1e-3), 4000)
+    Q = ZeroPhaseLowPass(8.0, order=2)
+    H = Q.frequency_response(G, 2 * np.pi * np.array([0.0, 8.0, 100.0]))[0, 0]
+    np.testing.assert_allclose(H.imag, 0)
+    np.testing.assert_allclose(H.real[:2], [1.0, 0.5], rtol=1e-9)  # |H(fc)|² = 1/2
+    np.testing.assert_allclose(H.real[2], 1 / (1 + (100 / 8.0) ** 4), rtol=0.05)
+    t = np.arange(4000) * 1e-3
+    y = Q.apply(G, np.sin(2 * np.pi * 2.0 * t))
+    lag = np.argmax(np.correlate(y, np.sin(2 * np.pi * 2.0 * t), "full")) - 3999
+    assert lag == 0
+
+
+def test_ltifilter_as_q_in_a_law_is_wrapped():
+    law = ilc.UpdateLaw(PType(1.0), Q=ct.tf([0.5, 0.5], [1, 0], 0.01))
+    assert isinstance(law.Q, LTIFilter)
+
+
+def test_operator_errors():
+    G = LiftedSystem(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), 10)  # 2 in, 1 out
+    with pytest.raises(DimensionError, match=r"scalar gain needs as many .* \(2, 1\) matrix"):
+        PType(1.0).bind(G)
+    with pytest.raises(DimensionError, match=r"gain must have shape \(2, 1\)"):
+        PType(np.ones((1, 2))).bind(G)
+    with pytest.raises(DimensionError, match=r"kd must have shape \(2, 1\)"):
+        PDType(np.ones((2, 1)), np.ones((2, 2))).bind(G)
+    with pytest.raises(ValueError, match="gain must be a finite real number"):
+        PType(np.inf)
+    with pytest.raises(ValueError, match="gain contains NaN"):
+        DType([[np.nan]])
+    with pytest.raises(ValueError, match="regularization must be >= 0"):
+        ModelInverse(ct.ss(0.5, 1, 1, 0, 0.01), regularization=-1.0)
+    with pytest.raises(ValueError, match="step must be a finite real number"):
+        Gradient(ct.ss(0.5, 1, 1, 0, 0.01), step="big")
+    with pytest.raises(TypeError, match="model must be a python-control LTI system"):
+        ModelInverse("model")
+    with pytest.raises(TypeError, match="system must be a python-control LTI system"):
+        LTIFilter(np.eye(2))
+    G1 = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.01), 10)
+    with pytest.raises(ValueError, match=r"cutoff_hz = 60 Hz must be below the Nyquist .* 50 Hz"):
+        ZeroPhaseLowPass(60.0).bind(G1)
+    with pytest.raises(ValueError, match="cutoff_hz must be positive"):
+        ZeroPhaseLowPass(-1.0)
+    with pytest.raises(ValueError, match="order must be a positive integer"):
+        ZeroPhaseLowPass(5.0, order=0)
+    with pytest.raises(ValueError, match="system must be a discrete-time LTI filter"):
+        LTIFilter(ct.tf([1], [1, 1]))
+    with pytest.raises(DimensionError, match="zero-phase LTIFilter needs a square system"):
+        LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase=True)
+    with pytest.raises(ValueError, match="system sample time 0.1 differs from the trial's 0.01"):
+        LTIFilter(ct.ss(0.5, 1, 1, 0, 0.1)).bind(G1)
+    with pytest.raises(TypeError, match="G must be an ilc.LiftedSystem"):
+        PType(1.0).bind("G")
+    with pytest.raises(DimensionError, match=r"x must have shape \(1, 10\)"):
+        PType(1.0).apply(G1, np.zeros(9))
+    with pytest.raises(DimensionError, match=r"model has lifted shape \(20, 20\)"):
+        ModelInverse(LiftedMatrix(np.eye(20), 1, 1, 0.01)).bind(G1)
