@@ -10,6 +10,7 @@ operators, update laws, trial simulation and convergence certificates.
 'monotone'
 """
 
+from .arm import ArmRun, ArmTrial, PlanarArm, direct_drive_arm
 from .bounds import ConvergenceReport, GainInterval, convergence, gain_interval
 from .laws import Law, NormOptimal, UpdateLaw
 from .lifted import LiftedMatrix, LiftedSystem, markov_parameters
@@ -32,10 +33,14 @@ from .signals import (
     unlift,
 )
 from .simulate import ILCResult, simulate
+from .trajectories import TABLE1, PointToPoint, quintic
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "TABLE1",
+    "ArmRun",
+    "ArmTrial",
     "ConvergenceReport",
     "DType",
     "DimensionError",
@@ -54,12 +59,16 @@ __all__ = [
     "Operator",
     "PDType",
     "PType",
+    "PlanarArm",
+    "PointToPoint",
     "UpdateLaw",
     "ZeroPhaseLowPass",
     "convergence",
+    "direct_drive_arm",
     "gain_interval",
     "lift",
     "markov_parameters",
+    "quintic",
     "simulate",
     "unlift",
 ]

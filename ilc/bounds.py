@@ -36,9 +36,9 @@ from .operators import DType, PType, _check_lifted, _gain_matrix
 from .signals import DimensionError, as_array, as_signal, restore_shape
 
 __all__ = [
-    "MONOTONE",
     "ASYMPTOTIC",
     "DIVERGENT",
+    "MONOTONE",
     "ConvergenceReport",
     "GainInterval",
     "convergence",

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .lifted import LiftedSystem
-from .operators import LTIFilter, Operator, _Bindable, _lift_model, _check_model
+from .operators import LTIFilter, Operator, _Bindable, _check_model, _lift_model
 from .signals import DimensionError, as_array, as_signal, restore_shape
 
 __all__ = ["Law", "NormOptimal", "UpdateLaw"]

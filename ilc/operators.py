@@ -310,7 +310,7 @@ def _check_model(model, name="model"):
 
 def _toeplitz_inverse_markov(h: np.ndarray) -> np.ndarray:
     """Blocks ``g_k`` of the inverse of the block lower-triangular Toeplitz of ``h``."""
-    N, n, _ = h.shape
+    N = h.shape[0]
     h0inv = np.linalg.inv(h[0])
     g = np.empty_like(h)
     g[0] = h0inv

@@ -4,11 +4,11 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import control as ct  # noqa: E402
-import matplotlib  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from hypothesis import HealthCheck, settings  # noqa: E402
+import control as ct
+import matplotlib
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
 
 matplotlib.use("Agg")
 

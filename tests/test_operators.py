@@ -20,7 +20,6 @@ from ilc import (
 )
 from ilc.signals import DimensionError
 
-
 NAMES = ["P", "D", "PD", "inverse", "inverse-reg", "gradient", "lti", "lti-zero-phase", "lowpass"]
 
 
@@ -63,7 +62,7 @@ def test_matrix_and_matrix_free_application_agree_mimo(rng, name):
 @pytest.mark.parametrize("name", ["P", "D", "PD", "inverse", "gradient", "lti", "lti-zero-phase",
                                   "lowpass", "inverse-reg"])
 def test_frequency_response_matches_the_lifted_operator_on_a_sinusoid(rng, name):
-    """In the middle of a long trial an LTI operator acts on a sinusoid by its frequency response."""
+    """Mid-trial, an LTI operator acts on a sinusoid by its frequency response."""
     plant = random_plant(rng, n_states=2, delay=1, radius=0.6)
     N = 1200
     G = LiftedSystem(plant, N)
@@ -135,7 +134,9 @@ def test_zero_phase_lowpass_has_zero_phase_and_butterworth_gain():
     H = Q.frequency_response(G, 2 * np.pi * np.array([0.0, 8.0, 100.0]))[0, 0]
     np.testing.assert_allclose(H.imag, 0)
     np.testing.assert_allclose(H.real[:2], [1.0, 0.5], rtol=1e-9)  # |H(fc)|² = 1/2
-    np.testing.assert_allclose(H.real[2], 1 / (1 + (100 / 8.0) ** 4), rtol=0.05)
+    # digital Butterworth (bilinear): |H|² = 1 / (1 + (tan(π f/fs) / tan(π fc/fs))^(2n))
+    ratio = np.tan(np.pi * 100 / 1000) / np.tan(np.pi * 8 / 1000)
+    np.testing.assert_allclose(H.real[2], 1 / (1 + ratio**4), rtol=1e-9)
     t = np.arange(4000) * 1e-3
     y = Q.apply(G, np.sin(2 * np.pi * 2.0 * t))
     lag = np.argmax(np.correlate(y, np.sin(2 * np.pi * 2.0 * t), "full")) - 3999
