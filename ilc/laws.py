@@ -46,9 +46,10 @@ class Law(_Bindable):
 
         Parameters
         ----------
-        G : LiftedSystem or LiftedMatrix
-            The lifted system the law is applied to (trial length, sample time,
-            window, signal sizes).
+        G : LiftedSystem, LiftedMatrix or trial map
+            What the law is applied to (trial length, sample time, window, signal
+            sizes); laws whose operators need no plant matrix also accept a trial
+            map such as :class:`~ilc.ArmTrial`.
         u : array_like
             The last input, ``(nu, N)``.
         e : array_like
@@ -219,11 +220,11 @@ class NormOptimal(Law):
                 as_array(v, name, ndim=2)
 
     def _bind(self, G):
-        Gh = _lift_model(self.model, G)
         nu, ny, N = G.n_inputs, G.n_outputs, G.N
         We = _weight(self.error_weight, "error_weight", ny)
         Wu = _weight(self.input_weight, "input_weight", nu)
         Wd = _weight(self.change_weight, "change_weight", nu)
+        Gh = _lift_model(self.model, G)
         Gm = Gh.matrix
         IN = np.eye(N)
         WeL = np.kron(IN, We)

@@ -69,7 +69,11 @@ def _lti_frequency_response(plant, omega, dt) -> np.ndarray:
     return np.asarray(resp.complex).reshape(plant.noutputs, plant.ninputs, len(omega))
 
 
+_TRIAL_ATTRIBUTES = ("N", "dt", "delay", "n_inputs", "n_outputs")
+
+
 def _check_lifted(G, name: str = "G"):
+    """``G`` must be a lifted map: a LiftedSystem or a LiftedMatrix."""
     if not isinstance(G, LiftedSystem | LiftedMatrix):
         raise TypeError(
             f"{name} must be an ilc.LiftedSystem or ilc.LiftedMatrix, got {type(G).__name__}"
@@ -77,12 +81,39 @@ def _check_lifted(G, name: str = "G"):
     return G
 
 
+def _check_trial(G, name: str = "G"):
+    """``G`` must describe a trial: ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``.
+
+    Lifted maps do, and so does any trial map that carries those attributes (such
+    as :class:`~ilc.arm_trial.ArmTrial`); operators that need no plant matrix bind
+    to any of them.
+    """
+    if isinstance(G, LiftedSystem | LiftedMatrix):
+        return G
+    missing = [a for a in _TRIAL_ATTRIBUTES if not hasattr(G, a)]
+    if missing:
+        raise TypeError(
+            f"{name} must be an ilc.LiftedSystem, an ilc.LiftedMatrix or a trial map with the "
+            f"attributes {', '.join(_TRIAL_ATTRIBUTES)}; {type(G).__name__} lacks "
+            f"{', '.join(missing)}"
+        )
+    return G
+
+
+def _trial_shape(G) -> tuple[int, int]:
+    return (G.N * G.n_outputs, G.N * G.n_inputs)
+
+
 class _Bindable:
     """Caches per-``G`` precomputations of a frozen dataclass (not public)."""
 
     def bind(self, G):
-        """Precompute this object for the lifted system ``G`` (cached per ``G``)."""
-        _check_lifted(G)
+        """Precompute this object for the trial ``G`` (cached per ``G``).
+
+        ``G`` is a :class:`~ilc.LiftedSystem`, a :class:`~ilc.LiftedMatrix` or a
+        trial map with ``N``, ``dt``, ``delay``, ``n_inputs`` and ``n_outputs``.
+        """
+        _check_trial(G)
         cache = self.__dict__.get("_bindings")
         if cache is None:
             cache = weakref.WeakKeyDictionary()
@@ -286,16 +317,18 @@ class PDType(Operator):
 def _lift_model(model, G, name="model"):
     """The model lifted on the window of ``G`` (same N and delay)."""
     if isinstance(model, LiftedMatrix):
-        if model.shape != G.shape:
+        if model.shape != _trial_shape(G):
             raise DimensionError(
-                f"{name} has lifted shape {model.shape}, the trial needs {G.shape}"
+                f"{name} has lifted shape {model.shape}, the trial needs {_trial_shape(G)}"
             )
         return model
     if isinstance(G, LiftedSystem):
         return G.lifted_like(model)
     lifted = model if isinstance(model, LiftedSystem) else LiftedSystem(model, G.N, delay=G.delay)
-    if lifted.shape != G.shape:
-        raise DimensionError(f"{name} has lifted shape {lifted.shape}, the trial needs {G.shape}")
+    if lifted.shape != _trial_shape(G):
+        raise DimensionError(
+            f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
+        )
     return lifted
 
 
@@ -427,7 +460,7 @@ class ModelInverse(Operator):
             minimum_phase = poles.size == 0 or np.max(np.abs(poles)) < 1.0
 
             def matrix():
-                return g * _block_toeplitz(_toeplitz_inverse_markov(Gh.markov), G.shape)
+                return g * _block_toeplitz(_toeplitz_inverse_markov(Gh.markov), Gh.shape)
 
             if minimum_phase:
                 rec = _BlockedRecursion(*inv)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .laws import Law
 from .lifted import LiftedMatrix, LiftedSystem
-from .operators import _check_lifted
+from .operators import _TRIAL_ATTRIBUTES, _check_lifted, _check_trial
 from .signals import DivergenceWarning, as_array, as_signal
 
 __all__ = ["DIVERGENCE_THRESHOLD", "ILCResult", "simulate"]
@@ -110,7 +110,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     ----------
     plant : LiftedSystem, LiftedMatrix or callable
         The true system.  A callable maps an input ``(nu, N)`` to the output
-        window ``(ny, N)``; then ``lifted`` must say the trial's shape.
+        window ``(ny, N)`` (see ``lifted``).
     law : Law
         The update law (it may hold a model different from the plant).
     reference : array_like
@@ -127,9 +127,11 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         Seed of the noise; the same seed gives the same run.
     initial_input : array_like, optional
         ``u_0`` ``(nu, N)``; zero by default.
-    lifted : LiftedSystem or LiftedMatrix, optional
-        The lifted system handed to ``law.update`` (trial length, sample time,
-        window); defaults to ``plant`` when that is lifted, required otherwise.
+    lifted : LiftedSystem, LiftedMatrix or trial map, optional
+        What ``law.update`` is given as ``G`` (trial length, sample time, window,
+        signal sizes); defaults to ``plant`` when that is lifted or a trial map
+        with ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs`` (such as
+        :class:`~ilc.ArmTrial`), required for any other callable.
     divergence_threshold : float, default :data:`DIVERGENCE_THRESHOLD`
         The run stops with a :class:`~ilc.signals.DivergenceWarning` and
         ``diverged=True`` when an error norm exceeds this factor times the larger of
@@ -155,11 +157,14 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         run = plant._apply2d
     elif callable(plant):
         if lifted is None:
-            raise TypeError(
-                "lifted must be given when plant is a callable: the LiftedSystem or "
-                "LiftedMatrix that tells the law the trial's length, sample time and window"
-            )
-        G = _check_lifted(lifted, "lifted")
+            if not all(hasattr(plant, a) for a in _TRIAL_ATTRIBUTES):
+                raise TypeError(
+                    "lifted must be given when plant is a callable without the attributes "
+                    f"{', '.join(_TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
+                    "tells the law the trial's length, sample time and window"
+                )
+            lifted = plant
+        G = _check_trial(lifted, "lifted")
         run = plant
     else:
         raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "

@@ -1,0 +1,136 @@
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+from conftest import random_plant
+
+import ilc
+from ilc import DivergenceWarning, LiftedSystem, ModelInverse, PType, UpdateLaw
+from ilc.simulate import DIVERGENCE_THRESHOLD
+
+
+def test_simulation_matches_a_hand_written_trial_loop(rng):
+    plant, model = random_plant(rng, n_outputs=2, n_inputs=2), random_plant(rng, 3, 2, 2)
+    N = 40
+    G = LiftedSystem(plant, N)
+    law = UpdateLaw(ilc.Gradient(model, 0.05), Q=ilc.ZeroPhaseLowPass(20.0))
+    ref = rng.normal(size=(2, N))
+    d = rng.normal(size=(2, N)) * 0.1
+    res = ilc.simulate(G, law, ref, 6, disturbance=d)
+    u = np.zeros((2, N))
+    Gm, (Au, Be) = G.matrix, law.affine(G)
+    for k in range(7):
+        y = ilc.unlift(Gm @ ilc.lift(u), 2) + d
+        np.testing.assert_allclose(res.inputs[k], u, atol=1e-12)
+        np.testing.assert_allclose(res.outputs[k], y, atol=1e-12)
+        np.testing.assert_allclose(res.errors[k], ref - y, atol=1e-12)
+        u = ilc.unlift(Au @ ilc.lift(u) + Be @ ilc.lift(ref - y), 2)
+    assert res.inputs.shape == (7, 2, N) and res.error_norms.shape == (7,)
+    assert res.trials == 6 and not res.diverged and res.dt == G.dt and res.delay == G.delay
+
+
+def test_exact_model_inverse_converges_in_one_trial(rng):
+    plant = random_plant(rng, n_outputs=2, n_inputs=2)
+    G = LiftedSystem(plant, 50)
+    res = ilc.simulate(G, UpdateLaw(ModelInverse(plant)), rng.normal(size=(2, 50)), 3)
+    assert res.error_norms[1] <= 1e-9 * res.error_norms[0]
+
+
+@pytest.mark.parametrize(("gain", "delta"), [(1.0, 0.3), (0.5, -0.4), (0.8, 1.2), (1.0, -1.5)])
+def test_scaled_plant_gives_error_ratio_one_minus_gain_times_one_plus_delta(rng, gain, delta):
+    model = random_plant(rng)
+    true = ct.ss(model.A, model.B, (1 + delta) * model.C, model.D, model.dt)
+    G = LiftedSystem(true, 30)
+    res = ilc.simulate(G, UpdateLaw(ModelInverse(model, gain=gain)), rng.normal(size=30), 4)
+    ratios = res.error_norms[1:] / res.error_norms[:-1]
+    np.testing.assert_allclose(ratios, abs(1 - gain * (1 + delta)), rtol=1e-7)
+
+
+def test_initial_state_as_disturbance_is_learned_away(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 30)
+    d = G.free_response(rng.normal(size=3))
+    res = ilc.simulate(G, UpdateLaw(ModelInverse(plant, gain=0.7)), np.ones(30), 25,
+                       disturbance=d)
+    assert res.error_norms[-1] < 1e-10 * res.error_norms[0]
+
+
+def test_noise_is_seeded_and_has_the_given_spread(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 400)
+    law = UpdateLaw(ModelInverse(plant, gain=0.5))
+    a = ilc.simulate(G, law, np.ones(400), 3, noise=0.1, seed=7)
+    b = ilc.simulate(G, law, np.ones(400), 3, noise=0.1, seed=7)
+    c = ilc.simulate(G, law, np.ones(400), 3, noise=0.1, seed=8)
+    np.testing.assert_array_equal(a.errors, b.errors)
+    assert not np.array_equal(a.errors, c.errors)
+    measured = (a.true_errors - a.errors).ravel()
+    assert abs(measured.std() - 0.1) < 0.01
+    assert np.all(a.true_error_norms >= 0)
+    per_output = ilc.simulate(LiftedSystem(random_plant(rng, n_outputs=2, n_inputs=2), 300),
+                              UpdateLaw(PType(0.0)), np.zeros((2, 300)), 0,
+                              noise=[0.0, 1.0], seed=1)
+    spread = (per_output.true_errors - per_output.errors)[0].std(axis=1)
+    assert spread[0] == 0 and abs(spread[1] - 1.0) < 0.15
+
+
+def test_callable_plant_with_lifted_shape(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 25)
+    law = UpdateLaw(PType(0.5 / G.markov[0, 0, 0]))
+    ref = np.sin(np.arange(25) / 5)
+    direct = ilc.simulate(G, law, ref, 5)
+    via_callable = ilc.simulate(lambda u: G.apply(u), law, ref, 5, lifted=G)
+    np.testing.assert_allclose(via_callable.error_norms, direct.error_norms, rtol=1e-12)
+
+
+def test_divergence_stops_early_with_a_flag_and_no_nan(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 20)
+    law = UpdateLaw(PType(3.0 / G.markov[0, 0, 0]))  # |1 - g h_r| = 2
+    with pytest.warns(DivergenceWarning, match="the learning error diverged"):
+        res = ilc.simulate(G, law, np.ones(20), 200)
+    assert res.diverged and res.trials < 200
+    for arr in (res.inputs, res.outputs, res.errors, res.error_norms):
+        assert np.all(np.isfinite(arr)) and len(arr) == res.trials + 1
+    assert res.error_norms[-1] <= DIVERGENCE_THRESHOLD * np.sqrt(20)
+
+
+def test_result_helpers_and_plot():
+    G = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 10)
+    res = ilc.simulate(G, UpdateLaw(ModelInverse(G, gain=0.5)), np.ones(10), 6)
+    assert res.trials_to(0.1) == 4  # 0.5^4 = 0.0625 ≤ 0.1 < 0.5^3
+    assert res.trials_to(1e-9) is None
+    ax = res.plot(label="inverse")
+    assert ax.get_yscale() == "log" and len(ax.lines) == 1
+
+
+def test_simulate_errors(rng):
+    G = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 10)
+    law = UpdateLaw(PType(0.5))
+    with pytest.raises(ValueError, match="trials must be a non-negative integer"):
+        ilc.simulate(G, law, np.ones(10), -1)
+    with pytest.raises(TypeError, match="plant must be a LiftedSystem, a LiftedMatrix or a"):
+        ilc.simulate("plant", law, np.ones(10), 1)
+    with pytest.raises(TypeError, match="lifted must be given when plant is a callable"):
+        ilc.simulate(lambda u: u, law, np.ones(10), 1)
+    with pytest.raises(TypeError, match="law must be an ilc update law"):
+        ilc.simulate(G, PType(0.5), np.ones(10), 1)
+    with pytest.raises(ilc.DimensionError, match=r"reference must have shape \(1, 10\)"):
+        ilc.simulate(G, law, np.ones(9), 1)
+    with pytest.raises(ilc.DimensionError, match=r"disturbance must have shape \(1, 10\)"):
+        ilc.simulate(G, law, np.ones(10), 1, disturbance=np.ones(3))
+    with pytest.raises(ValueError, match=r"noise must be a scalar or have shape \(1,\)"):
+        ilc.simulate(G, law, np.ones(10), 1, noise=[0.1, 0.2])
+    with pytest.raises(ValueError, match="noise .* must be non-negative"):
+        ilc.simulate(G, law, np.ones(10), 1, noise=-0.1)
+    with pytest.raises(ValueError, match=r"plant returned an output of shape \(3,\)"):
+        ilc.simulate(lambda u: np.ones(3), law, np.ones(10), 1, lifted=G)
+    with pytest.raises(ValueError, match="divergence_threshold must be positive"):
+        ilc.simulate(G, law, np.ones(10), 1, divergence_threshold=0)
+    with pytest.raises(ValueError, match=r"lifted has shape \(20, 20\), the plant \(10, 10\)"):
+        ilc.simulate(G, law, np.ones(10), 1, lifted=LiftedSystem(G.plant, 20))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ilc.simulate(G, law, np.ones(10), 0)  # zero trials: one trial, no update, no warning
