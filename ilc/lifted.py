@@ -34,7 +34,7 @@ __all__ = ["MAX_DENSE_ELEMENTS", "LiftedMatrix", "LiftedSystem", "markov_paramet
 MAX_DENSE_ELEMENTS = 200_000_000
 
 #: Relative size below which a Markov parameter counts as zero when the delay
-#: is detected (relative to the largest Markov parameter on the horizon).
+#: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
 DELAY_RTOL = 1e-10
 
 _BLOCK = 64  # samples per block of the blocked state recursion
@@ -159,7 +159,7 @@ class LiftedSystem(_LiftedBase):
     delay : int, optional
         The delay ``r`` that places the output window.  By default it is
         detected as the index of the first Markov parameter whose norm exceeds
-        ``DELAY_RTOL`` times the largest one on the horizon.  Give it to lift a
+        ``DELAY_RTOL`` times the largest of ``h_0 .. h_n``.  Give it to lift a
         *model* on the window of the true plant.
 
     Attributes
@@ -170,6 +170,12 @@ class LiftedSystem(_LiftedBase):
         Trial length, sample time, delay ``r``, and dimensions.
     markov : numpy.ndarray
         ``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}``.
+
+    Notes
+    -----
+    A Markov parameter counts as zero for the delay detection when its norm is
+    below ``DELAY_RTOL`` times the largest of ``h_0 .. h_n`` (``n`` states; by
+    Cayley–Hamilton these decide whether any input reaches the output).
 
     Raises
     ------
@@ -212,25 +218,25 @@ class LiftedSystem(_LiftedBase):
 
         if delay is None:
             # Cayley-Hamilton: if h_0 .. h_n vanish, every Markov parameter does.
-            h = markov_parameters(sys, self.n_states + self.N)
+            h = markov_parameters(sys, self.n_states + 1)
             norms = np.linalg.norm(h.reshape(len(h), -1), axis=1)
             scale = norms.max()
-            nonzero = np.flatnonzero(norms > DELAY_RTOL * scale) if scale > 0 else []
-            if len(nonzero) == 0 or nonzero[0] >= self.N + self.n_states:
+            if scale == 0:
                 raise ValueError(
                     "no input reaches the output: every Markov parameter of the plant vanishes "
                     f"(D = 0 and C A^j B = 0 for all j), so the lifted {self.N}-sample system "
                     "is zero and nothing can be learned"
                 )
-            self.delay = int(nonzero[0])
-            self.markov = h[self.delay : self.delay + self.N].copy()
-            if len(self.markov) < self.N:
-                self.markov = markov_parameters(sys, self.delay + self.N)[self.delay :]
+            self.delay = int(np.flatnonzero(norms > DELAY_RTOL * scale)[0])
         else:
             if not isinstance(delay, numbers.Integral) or delay < 0:
                 raise ValueError(f"delay must be a non-negative integer, got {delay!r}")
             self.delay = int(delay)
-            self.markov = markov_parameters(sys, self.delay + self.N)[self.delay :]
+
+    @functools.cached_property
+    def markov(self) -> np.ndarray:
+        """``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}`` (computed on first use)."""
+        return markov_parameters(self.plant, self.delay + self.N)[self.delay :]
 
     def __repr__(self) -> str:
         return (
