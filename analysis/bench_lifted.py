@@ -42,7 +42,8 @@ def main(N: int = 4000) -> dict:
     t_fast, y_fast = best_of(matrix_free)
     t_dense, y_dense = best_of(dense, repeats=3)
     err = float(np.abs(y_fast - y_dense).max() / np.abs(y_dense).max())
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    machine = platform.processor() or platform.machine()
+    print(f"machine: {machine}, python {platform.python_version()}")
     print(f"N = {N}: G.apply {t_fast * 1e3:.2f} ms, dense build + matvec {t_dense * 1e3:.1f} ms, "
           f"ratio {t_dense / t_fast:.0f}x, max relative difference {err:.1e}")
     return {"N": N, "apply": t_fast, "dense": t_dense, "ratio": t_dense / t_fast, "error": err}
