@@ -396,8 +396,15 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     >>> import control as ct, ilc
     >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
     >>> rep = ilc.convergence(G, ilc.UpdateLaw(ilc.PType(0.5)))
-    >>> round(rep.spectral_radius, 12), rep.verdict
-    (0.5, 'asymptotic with transient growth')
+    >>> round(rep.spectral_radius, 12), round(rep.monotone_bound, 3), rep.verdict
+    (0.5, 0.667, 'monotone')
+
+    With gain 1.5 the spectral radius ``|1 − 1.5 h_1|`` is again 0.5, but the
+    error first grows by a factor of about 4e13 (at trial 73):
+
+    >>> rep = ilc.convergence(G, ilc.UpdateLaw(ilc.PType(1.5)))
+    >>> round(rep.spectral_radius, 12), rep.verdict, f"{rep.transient_growth:.1e}"
+    (0.5, 'asymptotic with transient growth', '4.3e+13')
     """
     _check_lifted(G)
     if not isinstance(law, Law):

@@ -86,7 +86,7 @@ def markov_parameters(plant, count: int) -> np.ndarray:
     --------
     >>> import control as ct
     >>> markov_parameters(ct.ss(0.5, 1, 1, 0, 1), 4)[:, 0, 0]
-    array([0.   , 1.   , 0.5  , 0.25 ])
+    array([0.  , 1.  , 0.5 , 0.25])
     """
     sys = _discrete_statespace(plant)
     if not isinstance(count, numbers.Integral) or count < 1:
