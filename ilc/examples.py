@@ -15,7 +15,14 @@ from dataclasses import dataclass, replace
 import control as ct
 import numpy as np
 
-__all__ = ["ServoParameters", "flexible_servo", "servo_example", "smooth_step"]
+__all__ = [
+    "MODEL_PARAMETERS",
+    "ServoParameters",
+    "flexible_servo",
+    "model_parameters",
+    "servo_example",
+    "smooth_step",
+]
 
 
 @dataclass(frozen=True)
@@ -43,9 +50,27 @@ class ServoParameters:
     kd: float = 0.2
 
 
-#: Parameters of the model used by the model-based operators in the example:
-#: the load inertia 30 % low, the coupling 20 % stiff and no friction.
-MODEL_PARAMETERS = replace(ServoParameters(), J_load=0.014, stiffness=60.0, friction=0.0)
+def model_parameters(error: float, params: ServoParameters | None = None) -> ServoParameters:
+    """Servo parameters as a model with relative ``error`` believes them.
+
+    The load inertia, coupling damping and friction are ``error`` low and the
+    coupling stiffness ``error`` high (the feedback gains are known exactly).
+
+    Examples
+    --------
+    >>> model_parameters(0.5).J_load
+    0.01
+    """
+    if not (0.0 <= error < 1.0):
+        raise ValueError(f"error must be in [0, 1), got {error!r}")
+    p = ServoParameters() if params is None else params
+    return replace(p, J_load=p.J_load * (1 - error), stiffness=p.stiffness * (1 + error),
+                   damping=p.damping * (1 - error), friction=p.friction * (1 - error))
+
+
+#: Parameters of the model used by the model-based operators in the default
+#: example: 30 % error (:func:`model_parameters`).
+MODEL_PARAMETERS = model_parameters(0.3)
 
 
 def flexible_servo(dt: float = 1e-3, params: ServoParameters | None = None, *,
@@ -93,12 +118,13 @@ def smooth_step(N: int, dt: float, amplitude: float = 1.0, fraction: float = 0.6
     return amplitude * (10 * s**3 - 15 * s**4 + 6 * s**5)
 
 
-def servo_example(dt: float = 1e-3, N: int = 400, *, output: str = "motor"):
+def servo_example(dt: float = 1e-3, N: int = 400, *, output: str = "motor",
+                  error: float = 0.3):
     """The default linear study: ``(G, model, reference)``.
 
     ``G`` is the true flexible servo lifted over ``N`` samples, ``model`` the
-    python-control model with :data:`MODEL_PARAMETERS`, ``reference`` a smooth
-    1 rad move on the output window.
+    python-control model with parameter ``error`` (:func:`model_parameters`),
+    ``reference`` a smooth 1 rad move on the output window.
 
     Examples
     --------
@@ -109,5 +135,5 @@ def servo_example(dt: float = 1e-3, N: int = 400, *, output: str = "motor"):
     from .lifted import LiftedSystem
 
     G = LiftedSystem(flexible_servo(dt, output=output), N)
-    model = flexible_servo(dt, MODEL_PARAMETERS, output=output)
+    model = flexible_servo(dt, model_parameters(error), output=output)
     return G, model, smooth_step(N, dt)

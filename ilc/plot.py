@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_error_norms", "plot_frequency_bound"]
+__all__ = ["plot_error_norms", "plot_frequency_bound", "plot_frequency_curves"]
 
 
 def _axes(ax):
@@ -67,4 +67,19 @@ def plot_frequency_bound(omega, values, ax=None, *, label=None, **kwargs):
     ax.grid(True, which="both", alpha=0.3)
     if label is not None:
         ax.legend()
+    return ax
+
+
+def plot_frequency_curves(omega, curves: dict, ax=None):
+    """Several ``σ_max(T(e^{jω}))`` curves (dict label -> values or ``None``), log-log."""
+    ax = _axes(ax)
+    f = np.asarray(omega) / (2 * np.pi)
+    for name, values in curves.items():
+        if values is not None:
+            ax.loglog(f, np.maximum(values, 1e-16), label=name, lw=1)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel(r"$\sigma_{max}(T(e^{j\omega}))$")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
     return ax

@@ -1,36 +1,53 @@
+import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from ilc.cli import default_laws, main
-from ilc.examples import servo_example
+from ilc.cli import main
+from ilc.report import MARKER, ReportError, prepare_directory
 
 
-def test_report_prints_the_certificate_table(capsys):
-    assert main(["report", "--samples", "80", "--trials", "3"]) == 0
-    out = capsys.readouterr().out
-    for row in ("P-type", "D-type", "PD-type", "model inverse (gain 1)"):
-        assert row in out
-    assert "| law | verdict |" in out
-    assert "nan" not in out.lower()
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "rep"
+    assert main(["report", "--quick", "--out", str(out), "--seed", "3"]) == 0
+    return out
 
 
-def test_default_gains_follow_the_gain_intervals():
-    import ilc
+def test_quick_report_writes_tables_and_figures(quick_report):
+    text = (quick_report / "report.md").read_text()
+    for row in ("P-type", "D-type", "PD-type", "model inverse (exact)", "gradient",
+                "norm-optimal"):
+        assert row in text
+    for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+        png = quick_report / link
+        assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "nan" not in text.lower()
+    numbers = [float(x) for x in re.findall(r"(?<![\w.])-?\d+\.?\d*(?:e[+-]?\d+)?(?![\w.])",
+                                            text)]
+    assert numbers and np.all(np.isfinite(numbers))
 
-    G, model, _ = servo_example(N=60)
-    laws = default_laws(G, model)
-    p_law = next(v for k, v in laws.items() if k.startswith("P-type"))
-    gi = ilc.gain_interval(G, "p")
-    expected = gi.best_gain if gi.monotone else sum(gi.asymptotic) / 2
-    assert p_law.L.gain == pytest.approx(expected)
-    assert ilc.convergence(G, p_law).spectral_radius < 1
+
+def test_rewriting_own_directory_is_allowed_and_foreign_directory_refused(tmp_path, capsys):
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    assert main(["report", "--quick", "--out", str(foreign)]) == 2
+    assert "not empty and was not written by ilc report" in capsys.readouterr().err
+    with pytest.raises(ReportError, match="is not a directory"):
+        prepare_directory(foreign / "notes.txt")
+    own = prepare_directory(tmp_path / "own")
+    (own / "old.png").write_text("x")
+    assert prepare_directory(own) == own and (own / MARKER).exists()
+    assert prepare_directory(foreign, force=True) == foreign
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["report", "--samples", "0"], "expected a positive integer"),
-    (["report", "--trials", "x"], "expected a positive integer"),
+    (["report", "--seed", "-1"], "expected a non-negative integer"),
+    (["report", "--seed", "x"], "expected a non-negative integer"),
+    (["report", "--bogus"], "unrecognized arguments"),
     (["bogus"], "invalid choice"),
     ([], "required"),
 ])

@@ -1,0 +1,105 @@
+import math
+import warnings
+
+import control as ct
+import numpy as np
+import pandas as pd
+import pytest
+
+import ilc
+from ilc.compare import (
+    CERTIFICATE_COLUMNS,
+    arimoto_gain,
+    compare,
+    default_laws,
+    frequency_curves,
+    q_cutoff,
+    to_markdown,
+)
+from ilc.examples import flexible_servo, model_parameters, smooth_step
+
+
+@pytest.fixture(scope="module")
+def table():
+    return compare(N=80, trials=8)
+
+
+def test_rows_and_columns(table):
+    assert isinstance(table, pd.DataFrame)
+    names = list(table.index)
+    for prefix in ("P-type", "D-type", "PD-type", "model inverse (exact)",
+                   "model inverse (10 % error)", "model inverse (50 % error)", "gradient",
+                   "norm-optimal"):
+        assert any(n.startswith(prefix) for n in names), prefix
+    assert any(n.endswith("+ Q") for n in names)
+    assert set(CERTIFICATE_COLUMNS) <= set(table.columns)
+    assert {"trials_to_tolerance", "final_error", "worst_error", "noise_gain"} <= set(table.columns)
+
+
+def test_certificate_columns_agree_with_convergence(table):
+    G, laws = table.attrs["lifted"], table.attrs["laws"]
+    for name, law in laws.items():
+        rep = ilc.convergence(G, law, np.tile(smooth_step(G.N, G.dt), (1, 1)))
+        for col in CERTIFICATE_COLUMNS:
+            a, b = table.loc[name, col], getattr(rep, col)
+            if isinstance(b, str) or b is None:
+                assert a == b or (b is None and (a is None or math.isnan(a)))
+            else:
+                assert a == pytest.approx(b, rel=1e-12), (name, col)
+
+
+def test_simulation_columns_agree_with_simulate(table):
+    G, laws = table.attrs["lifted"], table.attrs["laws"]
+    ref = smooth_step(G.N, G.dt)
+    for name, law in laws.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ilc.DivergenceWarning)
+            res = ilc.simulate(G, law, ref, 8)
+        np.testing.assert_allclose(table.attrs["error_norms"][name], res.error_norms)
+        assert table.loc[name, "diverged"] == res.diverged
+        if not res.diverged:
+            assert table.loc[name, "final_error"] == pytest.approx(
+                res.error_norms[-1] / res.error_norms[0])
+            assert table.loc[name, "worst_error"] == pytest.approx(
+                res.error_norms.max() / res.error_norms[0])
+            hit = table.loc[name, "trials_to_tolerance"]
+            assert (hit is None or math.isnan(hit)) == (res.trials_to(1e-3) is None)
+
+
+def test_better_models_learn_faster(table):
+    t = table["trials_to_tolerance"]
+    assert t["model inverse (exact)"] == 1
+    assert t["model inverse (exact)"] <= t["model inverse (10 % error)"] \
+        <= t["model inverse (50 % error)"]
+
+
+def test_user_plant_model_and_laws():
+    plant = ct.c2d(ct.tf([40.0], [1.0, 4.0, 40.0]), 0.01)
+    model = ct.c2d(ct.tf([50.0], [1.0, 5.0, 45.0]), 0.01)
+    df = compare(plant, model, N=50, trials=4)
+    assert "model inverse (model)" in df.index and "model inverse (exact)" in df.index
+    laws = {"mine": ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.5))}
+    df2 = compare(ilc.LiftedSystem(plant, 40), laws=laws, trials=3)
+    assert list(df2.index) == ["mine"]
+    md = to_markdown(df2)
+    assert md.splitlines()[0].startswith("| law | verdict |") and "| mine |" in md
+    with pytest.raises(TypeError, match="model must be a python-control LTI system or a dict"):
+        compare(plant, {"bad": "model"}, N=20)
+    with pytest.raises(ilc.DimensionError, match=r"reference must have shape \(1, 40\)"):
+        compare(ilc.LiftedSystem(plant, 40), laws=laws, reference=np.ones(3))
+
+
+def test_gain_and_cutoff_rules():
+    G = ilc.LiftedSystem(flexible_servo(), 60)
+    gi = ilc.gain_interval(G, "d")
+    assert arimoto_gain(G, "d") == (gi.best_gain if gi.monotone else sum(gi.asymptotic) / 2)
+    worst = flexible_servo(params=model_parameters(0.5))
+    fc = q_cutoff(G, worst)
+    w = 2 * np.pi * np.array([0.99 * fc, fc])
+    Hm = G.lifted_like(worst).frequency_response(w)[0, 0]
+    s = np.abs(1 - G.frequency_response(w)[0, 0] / Hm)
+    assert s[0] < 1 <= s[1] * (1 + 1e-3)
+    assert q_cutoff(G, G.plant) is None  # the exact model never stops reducing the error
+    laws = default_laws(G, {"exact": G.plant, "50 %": worst}, cutoff_hz=5.0)
+    curves = frequency_curves(G, laws, np.array([1.0, 10.0]))
+    assert curves["model inverse (exact)"] == pytest.approx([0, 0], abs=1e-12)
