@@ -10,8 +10,10 @@ operators, update laws, trial simulation and convergence certificates.
 'monotone'
 """
 
+from . import examples, plot
 from .arm import ArmRun, ArmTrial, PlanarArm, direct_drive_arm
 from .bounds import ConvergenceReport, GainInterval, convergence, gain_interval
+from .compare import compare
 from .laws import Law, NormOptimal, UpdateLaw
 from .lifted import LiftedMatrix, LiftedSystem, markov_parameters
 from .operators import (
@@ -63,11 +65,14 @@ __all__ = [
     "PointToPoint",
     "UpdateLaw",
     "ZeroPhaseLowPass",
+    "compare",
     "convergence",
     "direct_drive_arm",
+    "examples",
     "gain_interval",
     "lift",
     "markov_parameters",
+    "plot",
     "quintic",
     "simulate",
     "unlift",
