@@ -38,7 +38,8 @@ class ILCResult:
         outputs[k]`` that the law learned from.  Index 0 is the first trial,
         before any learning.  ``K = trials`` unless the run diverged.
     true_errors : numpy.ndarray
-        ``(K+1, ny, N)``: the errors without measurement noise.
+        ``(K+1, ny, N)``: the errors of the true output (without measurement
+        noise, with the trial-varying disturbance).
     error_norms : numpy.ndarray
         ``(K+1,)``: 2-norms of ``errors[k]``.
     reference : numpy.ndarray
@@ -87,24 +88,25 @@ class ILCResult:
         return plot_error_norms(self, ax=ax, **kwargs)
 
 
-def _noise_std(noise, ny):
+def _noise_std(noise, ny, name):
     if noise is None:
         return None
-    std = as_array(noise, "noise", ndim=(0, 1))
+    std = as_array(noise, name, ndim=(0, 1))
     if std.ndim == 1 and std.shape != (ny,):
-        raise ValueError(f"noise must be a scalar or have shape ({ny},), got {std.shape}")
+        raise ValueError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
     if np.any(std < 0):
-        raise ValueError("noise (a standard deviation) must be non-negative")
+        raise ValueError(f"{name} (a standard deviation) must be non-negative")
     return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
 
 
 def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise=None,
-             seed=None, initial_input=None, lifted=None,
+             seed=None, initial_input=None, lifted=None, trial_disturbance=None,
              divergence_threshold: float = DIVERGENCE_THRESHOLD) -> ILCResult:
     """Run ``trials`` learning updates of ``law`` on ``plant``.
 
-    Trial ``k`` applies ``u_k``, measures ``y_k = plant(u_k) + d + noise``, and the
-    law makes ``u_{k+1} = law.update(G, u_k, y_d − y_k)``.
+    Trial ``k`` applies ``u_k``; the plant's output is ``plant(u_k) + d + w_k``
+    (``w_k`` a trial-varying disturbance), the measurement adds noise ``n_k``, and
+    the law makes ``u_{k+1} = law.update(G, u_k, y_d − y_k)`` from the measured error.
 
     Parameters
     ----------
@@ -124,9 +126,14 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         Standard deviation of white Gaussian measurement noise (scalar or per
         output ``(ny,)``), drawn anew every trial.
     seed : int or numpy.random.Generator, optional
-        Seed of the noise; the same seed gives the same run.
+        Seed of the noise and of the trial-varying disturbance; the same seed
+        gives the same run.
     initial_input : array_like, optional
         ``u_0`` ``(nu, N)``; zero by default.
+    trial_disturbance : float or array_like, optional
+        Standard deviation of a white Gaussian output disturbance ``w_k`` (scalar
+        or per output ``(ny,)``), drawn anew every trial: it acts on the true
+        output (unlike ``noise``, which only corrupts the measurement).
     lifted : LiftedSystem, LiftedMatrix or trial map, optional
         What ``law.update`` is given as ``G`` (trial length, sample time, window,
         signal sizes); defaults to ``plant`` when that is lifted or a trial map
@@ -179,7 +186,8 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
                                                                  ny, N)[0]
     u = np.zeros((nu, N)) if initial_input is None else as_signal(initial_input,
                                                                    "initial_input", nu, N)[0]
-    std = _noise_std(noise, ny)
+    std = _noise_std(noise, ny, "noise")
+    wstd = _noise_std(trial_disturbance, ny, "trial_disturbance")
     rng = np.random.default_rng(seed)
     if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
         raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
@@ -197,6 +205,8 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
                     raise ValueError(f"plant returned an output of shape {y_true.shape}, "
                                      f"expected ({ny}, {N})")
             y_true = y_true + d
+            if wstd is not None:
+                y_true = y_true + wstd * rng.standard_normal((ny, N))
             y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
             e = r - y
             norm = float(np.linalg.norm(e))

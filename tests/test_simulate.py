@@ -75,6 +75,16 @@ def test_noise_is_seeded_and_has_the_given_spread(rng):
     assert spread[0] == 0 and abs(spread[1] - 1.0) < 0.15
 
 
+def test_trial_disturbance_acts_on_the_true_output(rng):
+    plant = random_plant(rng)
+    G = LiftedSystem(plant, 300)
+    law = UpdateLaw(PType(0.0))  # no learning: the error is the disturbance itself
+    res = ilc.simulate(G, law, np.zeros(300), 3, trial_disturbance=0.2, seed=3)
+    np.testing.assert_array_equal(res.errors, res.true_errors)  # no measurement noise
+    assert abs(res.true_errors.std() - 0.2) < 0.02
+    assert not np.array_equal(res.true_errors[0], res.true_errors[1])  # drawn every trial
+
+
 def test_callable_plant_with_lifted_shape(rng):
     plant = random_plant(rng)
     G = LiftedSystem(plant, 25)
@@ -125,6 +135,8 @@ def test_simulate_errors(rng):
         ilc.simulate(G, law, np.ones(10), 1, noise=[0.1, 0.2])
     with pytest.raises(ValueError, match="noise .* must be non-negative"):
         ilc.simulate(G, law, np.ones(10), 1, noise=-0.1)
+    with pytest.raises(ValueError, match=r"trial_disturbance must be a scalar or have shape"):
+        ilc.simulate(G, law, np.ones(10), 1, trial_disturbance=np.ones(2))
     with pytest.raises(ValueError, match=r"plant returned an output of shape \(3,\)"):
         ilc.simulate(lambda u: np.ones(3), law, np.ones(10), 1, lifted=G)
     with pytest.raises(ValueError, match="divergence_threshold must be positive"):
