@@ -1,0 +1,140 @@
+"""Robust margins and noise covariance against brute force and Monte Carlo."""
+
+import control as ct
+import numpy as np
+import pytest
+from conftest import random_plant
+
+import ilc
+from ilc.examples import flexible_servo, smooth_step
+from ilc.noise import converged_error_covariance, monte_carlo
+from ilc.robust import robust_margin, robustness_tradeoff
+
+DT = 1e-3
+WEIGHT = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), DT)
+
+
+def _perturbed_bound(law, model, delta_fn, omega):
+    """sup σ(T) for the plant Ĝ (1 + W Δ) with Δ(ω) given pointwise (brute force)."""
+    G = ilc.LiftedSystem(model, 2)
+    Au, Be = law.bind(G).affine_frequency(omega)
+    H = G.frequency_response(omega)[0, 0]
+    W = np.array([WEIGHT(np.exp(1j * w * DT)) for w in omega])
+    Hp = H * (1 + W * delta_fn(omega))
+    return np.max(np.abs(Au[:, 0, 0] - Be[:, 0, 0] * Hp))
+
+
+@pytest.mark.parametrize("cutoff", [None, 8.0])
+def test_robust_margin_against_sampled_perturbations(cutoff):
+    model = flexible_servo(DT)
+    law = ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.7),
+                        None if cutoff is None else ilc.ZeroPhaseLowPass(cutoff))
+    rm = robust_margin(law, model, WEIGHT)
+    assert 0 < rm.margin < np.inf
+    omega = np.linspace(1e-3, np.pi / DT, 3000)
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # any perturbation inside the margin keeps the bound below 1
+        phase = rng.uniform(0, 2 * np.pi, len(omega))
+        radius = 0.98 * rm.margin * rng.uniform(0.5, 1.0, len(omega))
+        assert _perturbed_bound(law, model, lambda w, p=phase, r=radius: r * np.exp(1j * p),
+                                omega) < 1
+    # the worst perturbation just outside the margin, at the critical frequency, breaks it
+    G = ilc.LiftedSystem(model, 2)
+    w0 = np.array([rm.frequency])
+    Au, Be = law.bind(G).affine_frequency(w0)
+    H = G.frequency_response(w0)[0, 0, 0]
+    T0 = Au[0, 0, 0] - Be[0, 0, 0] * H
+    B = Be[0, 0, 0] * H * WEIGHT(np.exp(1j * w0[0] * DT))
+    delta = 1.02 * rm.margin * (-np.conj(B) * T0 / (abs(B) * abs(T0)))  # align the phases
+    assert abs(T0 - B * delta) > 1
+
+
+def test_robust_margin_closed_form_and_errors():
+    model = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)
+    for g in (0.3, 1.0, 1.5):
+        rm = robust_margin(ilc.UpdateLaw(ilc.ModelInverse(model, gain=g)), model)
+        assert rm.margin == pytest.approx((1 - abs(1 - g)) / g, rel=1e-9)
+    bad = robust_margin(ilc.UpdateLaw(ilc.ModelInverse(model, gain=2.5)), model)
+    assert bad.margin == 0 and bad.nominal_bound > 1
+    with pytest.raises(TypeError, match="weight must be a python-control LTI system"):
+        robust_margin(ilc.UpdateLaw(ilc.PType(1.0)), model, weight=2.0)
+    with pytest.raises(ValueError, match="weight must be discrete-time"):
+        robust_margin(ilc.UpdateLaw(ilc.PType(1.0)), model, weight=ct.tf([1], [1, 1]))
+    nmp = ct.tf([1.0, -3.0], [1.0, -0.5, 0.06], 0.1)
+    with pytest.raises(ValueError, match="needs a law whose operators are LTI"):
+        robust_margin(ilc.UpdateLaw(ilc.ModelInverse(nmp)), nmp)
+
+
+def test_robust_margin_certifies_simulated_monotone_convergence():
+    """A real, constant perturbation inside the margin: the simulated errors never rise."""
+    model = flexible_servo(DT)
+    law = ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.7))
+    gamma = robust_margin(law, model).margin  # W = 1: G = (1 + δ) Ĝ
+    for delta in (-0.95 * gamma, 0.95 * gamma):
+        true = ct.ss(model.A, model.B, (1 + delta) * model.C, model.D, DT)
+        res = ilc.simulate(ilc.LiftedSystem(true, 150), law, smooth_step(150, DT), 10)
+        assert np.all(np.diff(res.error_norms) <= 1e-12 * res.error_norms[0])
+
+
+def test_tradeoff_filtering_buys_margin_and_costs_accuracy():
+    rows = robustness_tradeoff(flexible_servo(DT), gains=(1.0, 0.5), cutoffs_hz=(None, 20.0, 5.0),
+                               weight=WEIGHT, N=200)
+    by = {(r["gain"], r["cutoff_hz"]): r for r in rows}
+    for g in (1.0, 0.5):
+        m = [by[(g, c)]["margin"] for c in (None, 20.0, 5.0)]
+        res = [by[(g, c)]["residual"] for c in (None, 20.0, 5.0)]
+        assert m[0] < m[1] < m[2] and res[0] < res[1] < res[2]
+    assert by[(0.5, None)]["rate"] == pytest.approx(0.5) and by[(1.0, None)]["rate"] < 1e-9
+
+
+# -- noise -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("law_name", ["inverse", "pd", "norm-optimal"])
+def test_predicted_noise_covariance_matches_monte_carlo(rng, law_name):
+    plant = random_plant(rng, n_states=2, radius=0.5)
+    G = ilc.LiftedSystem(plant, 30)
+    hr = G.markov[0, 0, 0]
+    law = {"inverse": ilc.UpdateLaw(ilc.ModelInverse(plant, gain=0.6)),
+           "pd": ilc.UpdateLaw(ilc.PDType(0.3 / hr, 0.1 * G.dt / hr)),
+           "norm-optimal": ilc.NormOptimal(plant, change_weight=0.1)}[law_name]
+    rep = ilc.convergence(G, law)
+    trials = int(np.ceil(np.log(1e-8) / np.log(rep.spectral_radius))) + 5
+    cov = converged_error_covariance(G, law, noise=0.01, trial_disturbance=0.005)
+    mc = monte_carlo(G, law, np.ones(30), trials=trials, runs=400, noise=0.01,
+                     trial_disturbance=0.005, seed=2)
+    # RMS agrees within the Monte Carlo error (400 runs: ~5 %), and so does the covariance
+    assert mc.error_rms == pytest.approx(cov.error_rms, rel=0.08)
+    diag = np.diag(cov.error_covariance)
+    assert np.mean(np.abs(np.diag(mc.error_covariance) - diag) / diag) < 0.1
+    np.testing.assert_allclose(mc.mean_error, 0.0, atol=5 * np.sqrt(diag.max() / 400))
+
+
+def test_exact_inverse_passes_noise_once_and_high_gain_p_type_amplifies_it(rng):
+    plant = random_plant(rng, n_states=2, radius=0.5)
+    G = ilc.LiftedSystem(plant, 30)
+    exact = converged_error_covariance(G, ilc.UpdateLaw(ilc.ModelInverse(plant)), noise=0.01)
+    assert exact.noise_gain == pytest.approx(1.0, rel=1e-9)
+    hr = G.markov[0, 0, 0]
+    gains = [converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(f / hr)), noise=0.01)
+             .noise_gain for f in (0.2, 1.0, 1.8)]
+    assert gains[0] < gains[1] < gains[2]
+    with pytest.raises(ValueError, match="not asymptotically stable"):
+        converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(2.5 / hr)), noise=0.01)
+    with pytest.raises(ValueError, match="noise must be a finite non-negative"):
+        converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(0.5)), noise=-1.0)
+
+
+def test_monte_carlo_is_reproducible_whatever_n_jobs(rng):
+    plant = random_plant(rng, n_states=2)
+    G = ilc.LiftedSystem(plant, 20)
+    law = ilc.UpdateLaw(ilc.ModelInverse(plant, gain=0.5))
+    a = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11, n_jobs=1)
+    b = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11, n_jobs=2)
+    np.testing.assert_array_equal(a.final_errors, b.final_errors)
+    c = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=12)
+    assert not np.array_equal(a.final_errors, c.final_errors)
+    with pytest.raises(ValueError, match="runs must be an integer >= 2"):
+        monte_carlo(G, law, np.ones(20), trials=5, runs=1)
+    with pytest.raises(ValueError, match="n_jobs must be a positive integer"):
+        monte_carlo(G, law, np.ones(20), trials=5, runs=3, n_jobs=0)
