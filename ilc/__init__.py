@@ -10,7 +10,7 @@ operators, update laws, trial simulation and convergence certificates.
 'monotone'
 """
 
-from . import examples, plot
+from . import examples, plot, tasks
 from .arm import ArmRun, ArmTrial, PlanarArm, direct_drive_arm
 from .bounds import ConvergenceReport, GainInterval, convergence, gain_interval
 from .compare import compare
@@ -75,5 +75,6 @@ __all__ = [
     "plot",
     "quintic",
     "simulate",
+    "tasks",
     "unlift",
 ]

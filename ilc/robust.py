@@ -34,7 +34,7 @@ from .laws import Law, UpdateLaw
 from .lifted import LiftedSystem
 from .operators import ModelInverse, ZeroPhaseLowPass, _lti_frequency_response
 
-__all__ = ["RobustMargin", "robust_margin", "robustness_tradeoff"]
+__all__ = ["RobustMargin", "WorstCase", "parametric_worst_case", "robust_margin", "robustness_tradeoff"]
 
 
 @dataclass(frozen=True)
@@ -190,3 +190,193 @@ def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None
                          "residual": rep.converged_error_norm / ref_norm,
                          "frequency_bound": rm.nominal_bound})
     return rows
+
+
+# -- parametric uncertainty ----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """Result of :func:`parametric_worst_case`.
+
+    Attributes
+    ----------
+    parameters : numpy.ndarray
+        The worst parameters found by optimisation.
+    value : float
+        The measure there (spectral radius or monotone bound).
+    sampled_parameters : numpy.ndarray
+        The worst point of the dense sampling of the box.
+    sampled_value : float
+        The measure there; ``value >= sampled_value`` up to the optimiser's tolerance
+        is the cross-check.
+    starts : numpy.ndarray
+        ``(n_starts, n)``: the optimiser's starting points.
+    evaluations : int
+        How many times the measure was evaluated in all.
+    """
+
+    parameters: np.ndarray
+    value: float
+    sampled_parameters: np.ndarray
+    sampled_value: float
+    starts: np.ndarray
+    evaluations: int
+
+
+_MEASURES = ("spectral_radius", "monotone_bound", "error_monotone_bound")
+
+
+class _Measure:
+    """The measure as a function of normalised parameters in [0, 1]^n, counting calls.
+
+    The law's ``(A_u, B_e)`` depend on its model and the trial's shape, not on the
+    true plant: they are computed once, and each evaluation only lifts the plant
+    and forms ``T = A_u − B_e G`` (and ``E = I − G B_e`` when ``A_u = I``).
+    """
+
+    def __init__(self, plant_fn, law, lower, upper, N, measure):
+        self.plant_fn, self.law, self.N, self.measure = plant_fn, law, N, measure
+        self.lower, self.span = lower, upper - lower
+        self.calls = 0
+        G0 = self.lift(self.params(np.full(lower.size, 0.5)))
+        self.shape, self.delay, self.nu = G0.shape, G0.delay, G0.n_inputs
+        self.Au, self.Be = law.affine(G0)
+        self.identity = bool(law.bind(G0).input_identity)
+        if measure == "error_monotone_bound" and not self.identity:
+            raise ValueError("measure='error_monotone_bound' needs a law without a Q filter "
+                             "(A_u = I); use 'monotone_bound'")
+
+    def params(self, s):
+        return self.lower + self.span * np.clip(s, 0.0, 1.0)
+
+    def lift(self, p):
+        from .lifted import LiftedMatrix
+
+        plant = self.plant_fn(p)
+        if not isinstance(plant, LiftedSystem | LiftedMatrix):
+            if self.N is None:
+                raise ValueError("N must be given when plant_fn returns an LTI system")
+            plant = LiftedSystem(plant, self.N)
+        return plant
+
+    def __call__(self, s):
+        from .bounds import spectral_radius
+
+        self.calls += 1
+        G = self.lift(self.params(np.asarray(s, dtype=float)))
+        if G.shape != self.shape or G.delay != self.delay:
+            raise ValueError(f"plant_fn returned a plant of lifted shape {G.shape} and delay "
+                             f"{G.delay}; the box centre's has {self.shape} and {self.delay}")
+        Gm = G.matrix
+        if self.measure == "error_monotone_bound":
+            return float(np.linalg.norm(np.eye(Gm.shape[0]) - Gm @ self.Be, 2))
+        T = self.Au - self.Be @ Gm
+        if self.measure == "spectral_radius":
+            return spectral_radius(T, self.nu)
+        return float(np.linalg.norm(T, 2))
+
+
+def _casadi_maximise(fun, n, start, max_iter):
+    import casadi as ca
+
+    class Objective(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("worst_case_objective", {"enable_fd": True,
+                                                    "fd_method": "central"})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(n, 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(1, 1)
+
+        def eval(self, arg):
+            return [-fun(np.array(arg[0]).ravel())]
+
+    obj = Objective()
+    x = ca.MX.sym("s", n)
+    solver = ca.nlpsol("worst_case", "ipopt", {"x": x, "f": obj(x)}, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+        "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6,
+    })
+    sol = solver(x0=start, lbx=np.zeros(n), ubx=np.ones(n))
+    return np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
+
+
+def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = None,
+                          measure: str = "monotone_bound", starts: int = 3,
+                          samples_per_axis: int = 7, seed=0, max_iter: int = 25) -> WorstCase:
+    """Worst case over a box of plant parameters of a law's convergence measure.
+
+    The measure (``spectral_radius``, ``monotone_bound`` or
+    ``error_monotone_bound`` of :func:`ilc.convergence`) is maximised over the box
+    by CasADi's ``nlpsol`` (IPOPT, central finite-difference gradients through a
+    ``casadi.Callback``, limited-memory Hessian) from the box centre and
+    ``starts − 1`` random points, and checked against a dense grid of
+    ``samples_per_axis`` points per parameter.  The larger of the two is returned
+    as ``parameters`` / ``value``.
+
+    Parameters
+    ----------
+    plant_fn : callable
+        ``params (n,) -> plant``: a python-control LTI (lifted over ``N``
+        samples), a :class:`~ilc.LiftedSystem` or a :class:`~ilc.LiftedMatrix`
+        (e.g. the linearised arm).
+    law : Law
+        The learning law (its model stays fixed while the plant varies).
+    lower, upper : array_like
+        The box ``(n,)``.
+    N : int, optional
+        Trial length; needed when ``plant_fn`` returns an LTI system.
+    measure : str
+        Which certificate to maximise.
+    starts : int
+        Optimiser starts.
+    samples_per_axis : int
+        Density of the cross-checking grid (``samples_per_axis ** n`` points).
+    seed : int
+        Seed of the random starts.
+    max_iter : int
+        IPOPT iterations per start.
+
+    Returns
+    -------
+    WorstCase
+    """
+    from .signals import as_array
+
+    lo = as_array(lower, "lower", ndim=1)
+    hi = as_array(upper, "upper", shape=lo.shape)
+    if np.any(hi < lo):
+        raise ValueError("upper must be >= lower in every parameter")
+    if measure not in _MEASURES:
+        raise ValueError(f"measure must be one of {_MEASURES}, got {measure!r}")
+    if not isinstance(starts, int) or starts < 1:
+        raise ValueError(f"starts must be a positive integer, got {starts!r}")
+    fun = _Measure(plant_fn, law, lo, hi, N, measure)
+    n = lo.size
+    rng = np.random.default_rng(seed)
+    x0 = np.vstack([np.full(n, 0.5), rng.uniform(size=(starts - 1, n))])
+    best_s, best_v = None, -np.inf
+    for start in x0:
+        s = _casadi_maximise(fun, n, start, max_iter)
+        v = fun(s)
+        if v > best_v:
+            best_s, best_v = s, v
+    axes = [np.linspace(0.0, 1.0, samples_per_axis)] * n
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, n)
+    values = np.array([fun(g) for g in grid])
+    j = int(np.argmax(values))
+    if values[j] > best_v:
+        best_s, best_v = grid[j], float(values[j])
+    return WorstCase(fun.params(best_s), float(best_v), fun.params(grid[j]), float(values[j]),
+                     fun.params(x0), fun.calls)

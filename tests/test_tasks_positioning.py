@@ -1,0 +1,342 @@
+"""Tests of ilc.tasks.positioning: input- and output-disturbance learning of a camera-seen tip.
+
+Every prediction is checked against an independent computation: CasADi Jacobians against
+finite differences, the iteration matrix of eq. 15 against a finite-difference Jacobian of
+one nonlinear learning step, the predicted rate against the rate the run shows, the
+fixed point against the analytic inverse kinematics, the eigenvalues against closed forms.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from ilc.arm import PlanarArm, direct_drive_arm
+from ilc.signals import DimensionError
+from ilc.tasks.positioning import (
+    DEFAULT_TARGET,
+    RATE_FLOOR,
+    Camera,
+    PositioningResult,
+    PositioningTask,
+    default_camera,
+    default_model,
+    default_model_camera,
+    observed_rate,
+    positioning,
+    positioning_rate,
+)
+
+FORMS = ("input", "output")
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return direct_drive_arm()
+
+
+@pytest.fixture(scope="module")
+def task():
+    return PositioningTask()
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {form: positioning(form, attempts=10) for form in FORMS}
+
+
+def rotated_camera(error_deg, scale=1.0):
+    """The true camera seen with an angle error and a scale ratio (offset exact)."""
+    cam = default_camera()
+    return Camera(cam.angle + math.radians(error_deg), cam.scale * scale, cam.offset)
+
+
+def central_jacobian(f, x, h=1e-6):
+    x = np.asarray(x, dtype=float)
+    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)]
+    return np.column_stack(cols)
+
+
+# ---------------------------------------------------------------------------------------------
+# the camera, the model and the symbolic maps
+# ---------------------------------------------------------------------------------------------
+def test_camera_projects_and_inverts():
+    cam = Camera(angle=0.3, scale=1.7, offset=(0.2, -0.1))
+    p = np.array([0.4, -0.25])
+    x = cam.project(p)
+    c, s = math.cos(0.3), math.sin(0.3)
+    np.testing.assert_allclose(x, 1.7 * np.array([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+                               + [0.2, -0.1], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(cam.unproject(x), p, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"scale": 0.0}, ValueError, "camera scale must be positive"),
+    ({"scale": -1.0}, ValueError, "camera scale must be positive"),
+    ({"angle": float("nan")}, ValueError, "angle contains NaN"),
+    ({"offset": (1.0, 2.0, 3.0)}, DimensionError, r"offset must have shape \(2,\)"),
+])
+def test_camera_rejects_bad_parameters(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        Camera(**kwargs)
+
+
+def test_default_model_errors_are_the_documented_ones(arm):
+    model, cam, model_cam = default_model(arm), default_camera(), default_model_camera()
+    np.testing.assert_allclose(model.lengths / arm.lengths, [1.08, 0.94])
+    assert math.degrees(model_cam.angle - cam.angle) == pytest.approx(3.0)
+    assert model_cam.scale / cam.scale == pytest.approx(1.04)
+    np.testing.assert_allclose(np.subtract(model_cam.offset, cam.offset), [0.03, -0.02])
+
+
+def test_symbolic_maps_match_the_numeric_chain(task, arm):
+    theta = np.array([0.4, -1.1])
+    np.testing.assert_allclose(task.true_system(theta),
+                               task.camera.project(arm.forward_kinematics(theta)), atol=1e-14)
+    np.testing.assert_allclose(task.model_output(theta),
+                               task.model_camera.project(task.model.forward_kinematics(theta)),
+                               atol=1e-14)
+    # the model inverse undoes the model
+    np.testing.assert_allclose(task.model_inverse(task.model_output(theta), "up"), theta,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("theta", [[0.4, -1.1], [2.0, 0.7], [-1.3, 2.5]])
+def test_casadi_jacobians_match_finite_differences(task, theta):
+    np.testing.assert_allclose(task.true_jacobian(theta),
+                               central_jacobian(task.true_system, theta), atol=1e-8)
+    np.testing.assert_allclose(task.model_jacobian(theta),
+                               central_jacobian(task.model_output, theta), atol=1e-8)
+
+
+@pytest.mark.parametrize("elbow", ["up", "down"])
+def test_fixed_point_matches_the_analytic_inverse_kinematics(arm, elbow):
+    task = PositioningTask(elbow=elbow)
+    theta = task.fixed_point()
+    np.testing.assert_allclose(task.true_system(theta), task.target_camera, atol=1e-12)
+    analytic = arm.inverse_kinematics(task.camera.unproject(task.target_camera), elbow=elbow)
+    np.testing.assert_allclose(theta, analytic, atol=1e-10)
+    np.testing.assert_allclose(task.target, DEFAULT_TARGET)
+
+
+def test_fixed_point_failure_is_reported(task):
+    # the stretched arm is singular: Newton cannot start there
+    with pytest.raises(RuntimeError, match="no fixed point F\\(theta\\) = x_d found"):
+        task.fixed_point([0.0, 0.0])
+
+
+# ---------------------------------------------------------------------------------------------
+# the decent default model: both forms converge, at the predicted rate
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("form", FORMS)
+def test_default_model_converges_monotonically(runs, form, task):
+    res = runs[form]
+    assert isinstance(res, PositioningResult)
+    assert res.form == form
+    assert res.commands.shape == (11, 2) and res.tips.shape == (11, 2)
+    assert res.error_norms.shape == (11,) and res.camera_errors.shape == (11,)
+    # attempt 0 is the model's guess, a few cm off
+    np.testing.assert_allclose(res.commands[0], task.model_inverse(task.target_camera, "up"))
+    assert 0.02 < res.error_norms[0] < 0.1
+    assert np.all(np.diff(res.error_norms) < 0)
+    assert res.error_norms[-1] < 1e-9 * res.error_norms[0]
+    np.testing.assert_allclose(res.commands[-1], res.fixed_point, atol=1e-9)
+    np.testing.assert_allclose(res.error_norms,
+                               np.linalg.norm(res.tips - np.array(DEFAULT_TARGET), axis=1))
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_predicted_rate_matches_observed_rate(runs, form):
+    # Ratios are taken where the error is 1e-5..1e-8 m: deep in the linear regime (the
+    # quadratic remainder is ~|δθ| ~ 1e-6 relative) and far above round-off (1e-16 m), so
+    # what remains is the decaying second mode, (λ2/λ1)^n ~ 1e-3 here.  5 % is generous.
+    res = runs[form]
+    assert res.predicted_rate < 0.2
+    assert res.observed_rate == pytest.approx(res.predicted_rate, rel=0.05)
+    assert res.predicted_rate == pytest.approx(np.max(np.abs(res.eigenvalues)))
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_iteration_matrix_matches_finite_difference_of_one_learning_step(task, form):
+    """Eq. 15 against the actual nonlinear iteration: d(step)/d(state) at the fixed point."""
+    rate = task.rate(form)
+    np.testing.assert_allclose(task.step(form, rate.fixed_state), rate.fixed_state, atol=1e-12)
+    numeric = central_jacobian(lambda s: task.step(form, s, elbow="up"), rate.fixed_state)
+    np.testing.assert_allclose(rate.matrix, numeric, atol=1e-7)
+    # command-error coordinates: the similar matrix I - Ĵ⁻¹J, with the same eigenvalues
+    np.testing.assert_allclose(
+        rate.command_matrix, np.eye(2) - np.linalg.solve(rate.model_jacobian, rate.true_jacobian))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(rate.command_matrix)),
+                               np.sort_complex(rate.eigenvalues), atol=1e-12)
+
+
+def test_the_forms_differ_only_in_where_the_model_jacobian_is_evaluated(task):
+    inp, out = task.rate("input"), task.rate("output")
+    np.testing.assert_allclose(inp.fixed_point, out.fixed_point)
+    np.testing.assert_allclose(out.model_jacobian, task.model_jacobian(out.fixed_point))
+    theta_hat = task.model_inverse(task.target_camera, "up")
+    np.testing.assert_allclose(inp.model_jacobian, task.model_jacobian(theta_hat))
+    # evaluated at θ* instead, the input form's matrix is the output form's command matrix
+    Jm = task.model_jacobian(inp.fixed_point)
+    np.testing.assert_allclose(np.eye(2) - np.linalg.solve(Jm, inp.true_jacobian),
+                               out.command_matrix, atol=1e-12)
+    np.testing.assert_allclose(out.fixed_state,
+                               task.model_output(out.fixed_point) - task.target_camera)
+
+
+def test_positioning_rate_helper_matches_the_run(runs):
+    for form in FORMS:
+        rate = positioning_rate(form)
+        assert rate.form == form
+        assert rate.spectral_radius == pytest.approx(runs[form].predicted_rate)
+        np.testing.assert_allclose(rate.command_matrix, runs[form].iteration_matrix)
+
+
+# ---------------------------------------------------------------------------------------------
+# closed forms: camera rotation and scale errors
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("error_deg", "ratio"), [(10.0, 1.0), (45.0, 1.0), (75.0, 1.0),
+                                                  (0.0, 0.6), (0.0, 0.45), (20.0, 1.3)])
+def test_output_form_eigenvalues_are_one_minus_k_exp_i_epsilon(arm, error_deg, ratio):
+    """Exact arm model: Ĵ⁻¹J = K'⁻¹ (k R(ε)) K', eigenvalues 1 - k e^{±iε}, k = s/ŝ."""
+    # a target close in, so that the model's (scaled) image of it stays reachable
+    rate = positioning_rate("output", model=arm, model_camera=rotated_camera(error_deg, ratio),
+                            target=(0.2, 0.15))
+    k, eps = 1.0 / ratio, math.radians(error_deg)
+    expected = 1 - k * np.exp(np.array([1j, -1j]) * eps)
+    np.testing.assert_allclose(np.sort_complex(rate.eigenvalues), np.sort_complex(expected),
+                               atol=1e-10)
+
+
+def test_output_form_divergence_thresholds(arm):
+    def radius(error_deg, ratio=1.0):
+        return positioning_rate("output", model=arm, model_camera=rotated_camera(error_deg, ratio),
+                                target=(0.2, 0.15)).spectral_radius
+    # rotation: |1 - e^{iε}| = 2 sin(ε/2) crosses 1 at ε = 60°
+    assert radius(59.0) < 1 < radius(61.0)
+    # scale: |1 - k| crosses 1 at k = 2, i.e. a model scale of half the true one
+    assert radius(0.0, 0.51) < 1 < radius(0.0, 0.49)
+    # over-estimating the scale only slows learning, however large
+    assert radius(0.0, 5.0) == pytest.approx(0.8)
+
+
+def test_input_form_is_blind_to_the_model_camera_angle():
+    """F̂⁻¹(x) = ik̂((x - ô)/ŝ rotated) = ik̂(...) - (φ̂, 0): the difference cancels φ̂ exactly."""
+    base = default_model_camera()
+    cameras = [Camera(base.angle + math.radians(d), base.scale, base.offset) for d in (0, 75)]
+    start = np.array([1.2, -1.3])
+    runs = [positioning("input", attempts=4, model_camera=c, q_start=start) for c in cameras]
+    np.testing.assert_allclose(runs[0].commands, runs[1].commands, atol=1e-12)
+    assert runs[1].predicted_rate == pytest.approx(runs[0].predicted_rate, rel=1e-9)
+    # only the model's own first guess F̂⁻¹(x_d) suffers (rotated 75° about the shoulder),
+    # and one learning step removes that
+    guesses = [positioning("input", attempts=1, model_camera=c) for c in cameras]
+    assert guesses[1].error_norms[0] > 10 * guesses[0].error_norms[0]
+    assert guesses[1].error_norms[1] < 0.1 * guesses[1].error_norms[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# a bad model: practice makes it worse
+# ---------------------------------------------------------------------------------------------
+def test_camera_rotated_75_degrees_makes_output_learning_diverge():
+    model_camera = rotated_camera(75.0, 1.0)
+    rate = positioning_rate("output", model_camera=model_camera)
+    assert rate.spectral_radius > 1.15
+    # start 7 mrad off the fixed point, in the linear regime (the default first guess is
+    # rotated 75°, 0.8 m off, and its first correction leaves the reachable annulus)
+    res = positioning("output", attempts=10, model_camera=model_camera,
+                      q_start=rate.fixed_point + np.array([0.005, -0.005]))
+    assert res.predicted_rate > 1
+    assert res.error_norms[-1] > 5 * res.error_norms[0]
+    assert np.sum(np.diff(res.error_norms) > 0) >= 8
+    assert res.observed_rate == pytest.approx(res.predicted_rate, rel=0.05)
+
+
+def test_half_scale_model_camera_makes_input_learning_diverge(arm):
+    model_camera = rotated_camera(0.0, 0.5)
+    target = (0.3, 0.1)
+    rate = positioning_rate("input", model=arm, model_camera=model_camera, target=target)
+    assert rate.spectral_radius > 1.5
+    res = positioning("input", attempts=6, model=arm, model_camera=model_camera, target=target,
+                      q_start=rate.fixed_point + np.array([0.002, -0.002]))
+    assert np.all(np.diff(res.error_norms) > 0)
+    assert res.observed_rate == pytest.approx(res.predicted_rate, rel=0.05)
+
+
+def test_run_stops_with_a_clear_error_when_the_model_cannot_invert(arm):
+    with pytest.raises(ValueError, match="attempt 1: the model cannot invert the learning "
+                                         "signal: .*reachable annulus"):
+        positioning("input", attempts=3, model=arm, model_camera=rotated_camera(0.0, 0.5),
+                    target=(0.3, 0.1))
+
+
+# ---------------------------------------------------------------------------------------------
+# options: start, elbow, noise
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("form", FORMS)
+def test_given_start_and_down_elbow(form):
+    start = np.array([0.2, 1.4])
+    res = positioning(form, attempts=8, q_start=start)
+    np.testing.assert_allclose(res.commands[0], start)
+    assert res.commands[-1, 1] > 0  # stays on the elbow-down branch
+    assert res.error_norms[-1] < 1e-6 * res.error_norms[0]
+    ref = positioning(form, attempts=8, elbow="down")
+    np.testing.assert_allclose(res.fixed_point, ref.fixed_point, atol=1e-10)
+
+
+def test_noise_is_seeded_and_sets_the_error_floor():
+    a = positioning("output", attempts=12, noise=1e-3, seed=7)
+    b = positioning("output", attempts=12, noise=1e-3, seed=7)
+    c = positioning("output", attempts=12, noise=1e-3, seed=8)
+    np.testing.assert_array_equal(a.commands, b.commands)
+    assert not np.allclose(a.commands, c.commands)
+    assert 1e-4 < np.median(a.error_norms[4:]) < 1e-2  # at the noise level, not below
+    np.testing.assert_allclose(a.camera_errors,
+                               np.linalg.norm(a.measurements - a.target_camera, axis=1))
+
+
+def test_observed_rate_helper():
+    assert observed_rate([1.0, 0.5, 0.25, 0.125, 1e-13]) == pytest.approx(0.5)
+    assert observed_rate([1.0, 0.1, 0.01, 0.001, 1e-4], last=2) == pytest.approx(0.1)
+    assert math.isnan(observed_rate([1.0]))
+    assert math.isnan(observed_rate([RATE_FLOOR / 2, RATE_FLOOR / 4]))
+
+
+def test_zero_attempts():
+    res = positioning("input", attempts=0)
+    assert res.commands.shape == (1, 2) and res.error_norms.shape == (1,)
+    assert math.isnan(res.observed_rate)
+
+
+# ---------------------------------------------------------------------------------------------
+# bad input
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"target": (1.5, 0.0)}, ValueError,
+     r"target \[1.5, 0.0\] is unreachable by the arm: .*reachable annulus .*\[0.02, 0.9\]"),
+    ({"target": (0.01, 0.0)}, ValueError, r"target \[0.01, 0.0\] is unreachable by the arm"),
+    ({"target": (0.0, 0.89), "model_camera": Camera(0.0, 0.9)}, ValueError,
+     r"camera image of target \[0.0, 0.89\] is unreachable by the model: .*annulus"),
+    ({"target": (0.1, 0.2, 0.3)}, DimensionError, r"target must have shape \(2,\), got \(3,\)"),
+    ({"target": (np.nan, 0.2)}, ValueError, "target contains NaN or infinite values"),
+    ({"q_start": (0.1,)}, DimensionError, r"q_start must have shape \(2,\), got \(1,\)"),
+    ({"q_start": (0.1, np.inf)}, ValueError, "q_start contains NaN or infinite values"),
+    ({"attempts": -1}, ValueError, "attempts must be non-negative, got -1"),
+    ({"attempts": 2.5}, TypeError, "attempts must be an integer, got float"),
+    ({"form": "both"}, ValueError, "form must be 'input' or 'output', got 'both'"),
+    ({"noise": -0.1}, ValueError, "noise must be non-negative"),
+    ({"elbow": "left"}, ValueError, "elbow must be 'up' or 'down', got 'left'"),
+    ({"arm": "arm"}, TypeError, "arm must be a PlanarArm, got str"),
+    ({"model_camera": (0.0, 1.0)}, TypeError, "model_camera must be a Camera, got tuple"),
+    ({"camera": None, "model": PlanarArm([0.3, 0.3, 0.3], [1, 1, 1], [0.1] * 3, [0.1] * 3)},
+     ValueError, "model must have two links"),
+])
+def test_bad_input_is_rejected_with_a_clear_message(kwargs, error, match):
+    kwargs = {"form": "input", "attempts": 2, **kwargs}
+    with pytest.raises(error, match=match):
+        positioning(**kwargs)
+
+
+def test_unknown_form_in_the_rate_helper():
+    with pytest.raises(ValueError, match="form must be 'input' or 'output', got 'in'"):
+        positioning_rate("in")

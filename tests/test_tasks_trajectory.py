@@ -1,0 +1,312 @@
+"""Trajectory learning (Atkeson et al. 1988, third experiment): ilc.tasks.trajectory."""
+
+import numpy as np
+import pytest
+
+import ilc
+from ilc.arm import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
+from ilc.signals import DimensionError, DivergenceWarning
+from ilc.tasks.trajectory import (
+    DEFAULT_NOISE,
+    TRUE_ARM_ERRORS,
+    ArimotoGains,
+    TrajectoryResult,
+    arimoto_condition,
+    arimoto_gains,
+    movements_to_reach,
+    trajectory_learning,
+)
+
+FAMILIES = ("p", "d", "pd")
+BUDGET = 20  # practice movements the P-, D- and PD-type operators get in these tests
+
+
+def _documented_true_arm():
+    """The default true arm rebuilt from the documented parameter errors."""
+    p, e = DIRECT_DRIVE_PARAMETERS, TRUE_ARM_ERRORS
+    return ilc.direct_drive_arm(**{k: np.multiply(p[k], e[k]) for k in ("masses", "com",
+                                                                        "inertias")},
+                                viscous=e["viscous"], coulomb=e["coulomb"])
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+@pytest.fixture(scope="module")
+def model_run():
+    return trajectory_learning("model", movements=4)
+
+
+@pytest.fixture(scope="module")
+def arimoto_runs():
+    return {f: trajectory_learning(f, movements=BUDGET + 1) for f in FAMILIES}
+
+
+@pytest.fixture(scope="module")
+def desired():
+    _, q, qd, qdd = ilc.TABLE1.sample(1e-3)
+    return q, qd, qdd
+
+
+# -- the paper's claim -------------------------------------------------------------------
+
+
+def test_model_based_learning_reduces_the_error_tenfold_by_the_fourth_movement(model_run):
+    assert model_run.noise is not None
+    np.testing.assert_array_equal(model_run.noise, DEFAULT_NOISE)
+    factor = model_run.reduction(3)
+    assert factor >= 10, f"model-based reduction by movement 4 only {factor:.2f}x"
+    assert model_run.true_error_norms[0] / model_run.true_error_norms[3] >= 10
+    assert np.all(np.diff(model_run.error_norms) < 0)
+
+
+def test_arimoto_operators_need_more_practice_than_the_model_based_one(model_run,
+                                                                       arimoto_runs):
+    target = model_run.error_norms[3]
+    needed = {}
+    for family in FAMILIES:
+        run = arimoto_runs[family]
+        assert not run.diverged and run.movements == BUDGET + 1
+        k = movements_to_reach(target, family, budget=BUDGET)
+        assert k == run.movements_to(target)
+        if k is not None:
+            assert run.error_norms[k] <= target < run.error_norms[:k].min()
+        else:
+            assert run.error_norms.min() > target
+        # they do learn (the statement below is not vacuous) ...
+        assert run.error_norms[-1] < 0.5 * run.error_norms[0]
+        # ... but none reaches the model-based fourth-movement error in 3 practice movements
+        assert k is None or k > 3, f"{family}-type reached {target:.4g} rad/s after {k}"
+        needed[family] = k
+    print(f"\nmodel-based: {model_run.reduction(3):.1f}x by movement 4 "
+          f"(RMS {target:.4g} rad/s); practice movements needed (budget {BUDGET}): {needed}")
+
+
+def test_the_model_reaches_its_own_target_when_asked(model_run):
+    assert movements_to_reach(model_run.error_norms[3], "model", budget=3) <= 3
+    assert movements_to_reach(1e-9, "model", budget=1) is None
+
+
+# -- the result --------------------------------------------------------------------------
+
+
+def test_result_holds_what_figures_6_and_7_need(model_run, desired):
+    q, qd, qdd = desired
+    res = model_run
+    assert isinstance(res, TrajectoryResult) and res.operator == "model" and res.gains is None
+    M, n, N = res.feedforward.shape
+    assert (M, n, N) == (4, 2, 1500) and res.movements == 4
+    for arr in (res.positions, res.velocities, res.velocity_errors, res.feedback):
+        assert arr.shape == (M, n, N)
+    np.testing.assert_allclose(res.t, 1e-3 * np.arange(1, N + 1))
+    np.testing.assert_allclose(res.t_input, res.t - 1e-3)
+    np.testing.assert_array_equal(res.desired_velocities, qd[:, 1:])
+    np.testing.assert_array_equal(res.velocity_errors, qd[None, :, 1:] - res.velocities)
+    np.testing.assert_allclose(res.error_norms, [_rms(e) for e in res.velocity_errors])
+    # eq. 19: the first feedforward is the model's inverse dynamics along the desired motion
+    tau0 = ilc.direct_drive_arm().inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])
+    np.testing.assert_allclose(res.model_feedforward, tau0)
+    np.testing.assert_array_equal(res.feedforward[0], res.model_feedforward)
+
+
+def test_learned_feedforward_approaches_the_true_inverse_dynamics(model_run, desired):
+    """Figure 6: the learned torques move from the model's towards the true arm's."""
+    q, qd, qdd = desired
+    true_tau = _documented_true_arm().inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])
+    mismatch = [_rms(ff - true_tau) for ff in model_run.feedforward]
+    # one update of eq. 22 (the model's estimate of the command error) removes > 90 % of it
+    assert mismatch[1] < 0.1 * mismatch[0]
+    assert mismatch[3] <= mismatch[1]
+    assert _rms(model_run.feedback[3]) < 0.1 * _rms(model_run.feedback[0])
+
+
+def test_default_true_arm_is_the_documented_one(model_run):
+    explicit = trajectory_learning("model", movements=4, true_arm=_documented_true_arm())
+    np.testing.assert_array_equal(explicit.error_norms, model_run.error_norms)
+
+
+def test_same_seed_same_result_and_a_shared_first_movement(model_run, arimoto_runs):
+    again = trajectory_learning("model", movements=4, seed=0)
+    for name in ("positions", "velocities", "feedforward", "feedback", "error_norms"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(model_run, name))
+    other = trajectory_learning("model", movements=1, seed=1)
+    assert not np.array_equal(other.velocities[0], model_run.velocities[0])
+    np.testing.assert_array_equal(other.feedforward[0], model_run.feedforward[0])
+    for family in FAMILIES:
+        run = arimoto_runs[family]
+        for name in ("positions", "velocities", "feedforward", "feedback"):
+            np.testing.assert_array_equal(getattr(run, name)[0], getattr(model_run, name)[0])
+        assert run.error_norms[0] == model_run.error_norms[0]
+
+
+# -- cross-checks ------------------------------------------------------------------------
+
+
+def test_exact_model_leaves_only_the_sample_and_hold_residual(model_run, desired):
+    exact = ilc.direct_drive_arm()
+    res = trajectory_learning("model", movements=4, true_arm=exact, noise=None)
+    assert res.error_norms[0] < 0.02 * model_run.error_norms[0]
+    # the residual is the zero-order hold: the model's torque at the middle of each
+    # sample interval removes almost all of it
+    q, qd, _ = desired
+    t_mid = 1e-3 * (np.arange(1500) + 0.5)
+    qm, qdm, qddm = ilc.quintic(np.array(ilc.TABLE1.q0), np.array(ilc.TABLE1.qf),
+                                ilc.TABLE1.duration, t_mid)
+    trial = ilc.ArmTrial(exact, q[:, :-1], qd[:, :-1], kp=DEFAULT_KP, kd=DEFAULT_KD)
+    y = trial(exact.inverse_dynamics(qm, qdm, qddm))
+    assert _rms(qd[:, 1:] - y[2:]) < 0.05 * res.error_norms[0]
+    # the model-based correction does not make it worse
+    assert np.all(res.error_norms[1:] <= res.error_norms[0])
+
+
+def test_filtering_the_whole_command_leaves_a_growing_bias_with_an_exact_model():
+    exact = ilc.direct_drive_arm()
+    common = {"movements": 6, "true_arm": exact, "noise": None}
+    command = trajectory_learning("model", filter_on="command", **common)
+    increment = trajectory_learning("model", filter_on="increment", **common)
+    assert command.filter_on == "command"
+    assert command.error_norms[5] > command.error_norms[1]
+    assert command.error_norms[5] > 10 * increment.error_norms[5]
+    # the bias sits at the ends of the motion, where the filter erodes the command
+    e = command.velocity_errors[5]
+    ends, middle = _rms(np.hstack([e[:, :100], e[:, -100:]])), _rms(e[:, 100:-100])
+    assert ends > 3 * middle
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_arimoto_condition_agrees_with_the_lifted_convergence_certificate(family):
+    """The closed-form condition vs ilc.convergence on the dense lifted Jacobian."""
+    model = ilc.direct_drive_arm()
+    _, q, qd, qdd = ilc.TABLE1.sample(1e-3)
+    Ns = 40
+    short = ilc.ArmTrial(_documented_true_arm(), q[:, :Ns], qd[:, :Ns], kp=DEFAULT_KP,
+                         kd=DEFAULT_KD)
+    u = model.inverse_dynamics(q[:, :Ns], qd[:, :Ns], qdd[:, :Ns])
+    G = ilc.LiftedMatrix(short.jacobian(u), n_inputs=2, n_outputs=4, dt=1e-3)
+    g = arimoto_gains(family)
+    direction = {"p": lambda s: ilc.PType(s * g.kp_direction),
+                 "d": lambda s: ilc.DType(s * g.kd_direction),
+                 "pd": lambda s: ilc.PDType(s * g.kp_direction, s * g.kd_direction)}[family]
+    _, limit = arimoto_condition(short, direction(1.0), u)
+    assert limit > 0
+    for fraction, verdict_divergent in ((0.5, False), (1.1, True)):
+        op = direction(fraction * limit)
+        rho, _ = arimoto_condition(short, op, u)
+        rep = ilc.convergence(G, ilc.UpdateLaw(op), max_power=10)
+        np.testing.assert_allclose(rho, rep.spectral_radius, rtol=1e-9)
+        assert (rho >= 1) == verdict_divergent == (rep.verdict == "divergent")
+    rho_edge, _ = arimoto_condition(short, direction(limit), u)
+    np.testing.assert_allclose(rho_edge, 1.0, rtol=1e-9)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_gains_are_the_best_scanned_within_the_stability_limit(family, arimoto_runs):
+    g = arimoto_gains(family)
+    assert isinstance(g, ArimotoGains) and g.family == family
+    assert 0 < g.scale < g.limit and g.spectral_radius < 1
+    assert np.all(g.scales < g.limit)
+    assert g.scale == g.scales[np.argmin(g.scan_errors)]
+    np.testing.assert_allclose(g.kp, g.scale * g.kp_direction)
+    np.testing.assert_allclose(g.kd, g.scale * g.kd_direction)
+    # the limit is Arimoto's: just inside it is stable, just outside it is not
+    res = arimoto_runs[family]
+    model = ilc.direct_drive_arm()
+    _, q, qd, qdd = ilc.TABLE1.sample(1e-3)
+    trial = ilc.ArmTrial(_documented_true_arm(), q[:, :-1], qd[:, :-1], kp=DEFAULT_KP,
+                         kd=DEFAULT_KD)
+    u0 = model.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])
+    np.testing.assert_allclose(u0, res.model_feedforward)
+    for factor, stable in ((0.999, True), (1.001, False)):
+        scaled = ilc.PDType(factor * g.limit * g.kp_direction, factor * g.limit * g.kd_direction)
+        assert (arimoto_condition(trial, scaled, u0)[0] < 1) == stable
+    # the experiment with these gains repeats the scan's best run (same seed and noise)
+    assert res.gains is g
+    assert res.error_norms[g.scan_movements] == g.scan_errors.min()
+
+
+def test_gains_given_as_matrices_reproduce_the_chosen_ones(arimoto_runs):
+    for family in FAMILIES:
+        g = arimoto_gains(family)
+        given = {"p": g.kp, "d": g.kd, "pd": (g.kp, g.kd)}[family]
+        res = trajectory_learning(family, movements=3, gains=given)
+        np.testing.assert_array_equal(res.error_norms, arimoto_runs[family].error_norms[:3])
+        assert np.isnan(res.gains.scale)
+        np.testing.assert_allclose(res.gains.spectral_radius, g.spectral_radius)
+
+
+def test_gains_beyond_the_limit_diverge_with_a_warning():
+    g = arimoto_gains("p")
+    with pytest.warns(DivergenceWarning, match="diverged"):
+        res = trajectory_learning("p", movements=8, gains=0.9 * g.limit * g.kp_direction)
+    assert res.diverged and res.movements < 8
+    assert res.error_norms.shape == (res.movements,)
+
+
+# -- bad input ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"operator": "i"}, ValueError, "operator must be one of"),
+    ({"movements": 0}, ValueError, "movements must be an integer >= 1"),
+    ({"movements": 2.5}, ValueError, "movements must be an integer"),
+    ({"dt": 0.0}, ValueError, "dt must be positive"),
+    ({"dt": -1e-3}, ValueError, "dt must be positive"),
+    ({"dt": 0.5}, ValueError, "dt = 0.5 s is too coarse"),
+    ({"cutoff_hz": 0.0}, ValueError, "cutoff_hz must be positive"),
+    ({"cutoff_hz": 600.0}, ValueError, "cutoff_hz = 600 Hz must be below the Nyquist"),
+    ({"filter_on": "both"}, ValueError, "filter_on must be one of"),
+    ({"noise": [1e-4, 1e-3, 1e-3]}, DimensionError, "noise must be a scalar or have shape"),
+    ({"noise": -1e-3}, ValueError, "noise must be non-negative"),
+    ({"kp": [1.0, 2.0, 3.0]}, DimensionError, "kp must be a scalar or have shape"),
+    ({"seed": "zero"}, TypeError, "seed must be an integer"),
+    ({"true_arm": "arm"}, TypeError, "true_arm must be a PlanarArm"),
+    ({"model_arm": ilc.PlanarArm([1.0], [1.0], [0.5], [0.1])}, DimensionError,
+     "model_arm must have 2 links"),
+    ({"operator": "model", "gains": np.zeros((2, 4))}, ValueError, "gains apply to"),
+    ({"operator": "p", "gains": np.zeros((2, 2))}, DimensionError,
+     r"gains must have shape \(2, 4\)"),
+    ({"operator": "d", "gains": np.zeros(4)}, DimensionError, r"gains must have shape"),
+    ({"operator": "pd", "gains": np.zeros((2, 4))}, DimensionError,
+     "gains for 'pd' must be a pair"),
+    ({"operator": "pd", "gains": (np.zeros((2, 4)), np.zeros((4, 2)))}, DimensionError,
+     r"gains kd must have shape \(2, 4\)"),
+])
+def test_bad_arguments_of_trajectory_learning(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        trajectory_learning(**kwargs)
+
+
+def test_gains_of_another_family_are_refused():
+    with pytest.raises(ValueError, match="gains are for the 'p' family, not 'd'"):
+        trajectory_learning("d", gains=arimoto_gains("p"))
+
+
+@pytest.mark.parametrize(("call", "error", "match"), [
+    (lambda: arimoto_gains("pid"), ValueError, "family must be one of"),
+    (lambda: arimoto_gains("p", fractions=[0.0, 0.5]), ValueError, r"fractions must be"),
+    (lambda: arimoto_gains("p", fractions=[]), ValueError, r"fractions must be"),
+    (lambda: arimoto_gains("p", scan_movements=0), ValueError, "scan_movements must be"),
+    (lambda: arimoto_gains("p", cutoff_hz=-8.0), ValueError, "cutoff_hz must be positive"),
+    (lambda: movements_to_reach(0.0, "p"), ValueError, "target_rms must be positive"),
+    (lambda: movements_to_reach(1e-3, "p", budget=-1), ValueError, "budget must be"),
+    (lambda: movements_to_reach(1e-3, "p", movements=3), TypeError, "do not pass movements"),
+    (lambda: movements_to_reach(1e-3, "q"), ValueError, "operator must be one of"),
+])
+def test_bad_arguments_of_the_helpers(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_bad_arguments_of_arimoto_condition():
+    arm = ilc.PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+    trial = ilc.ArmTrial(arm, np.zeros((1, 3)), np.zeros((1, 3)), kp=0.0, kd=0.0, dt=0.1)
+    u = np.zeros((1, 3))
+    with pytest.raises(TypeError, match="trial must be an ilc.ArmTrial"):
+        arimoto_condition("trial", ilc.PType([[0.0, 1.0]]), u)
+    with pytest.raises(TypeError, match="operator must be an ilc.PType, DType or PDType"):
+        arimoto_condition(trial, ilc.ZeroPhaseLowPass(8.0), u)
+    with pytest.raises(DimensionError, match=r"operator gain must have shape \(1, 2\)"):
+        arimoto_condition(trial, ilc.PType(1.0), u)
+    with pytest.raises(DimensionError, match=r"u must have shape \(1, 3\)"):
+        arimoto_condition(trial, ilc.DType([[0.0, 1.0]]), np.zeros((1, 4)))
