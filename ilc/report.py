@@ -101,6 +101,7 @@ def linear_section(quick: bool, seed: int, progress) -> Section:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
+    ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, len(laws))))
     for name, norms in table.attrs["error_norms"].items():
         plot_error_norms(norms, ax=ax, label=name, relative=True)
     ax.set_title("Flexible servo: error norm per trial")
@@ -149,6 +150,185 @@ def linear_section(quick: bool, seed: int, progress) -> Section:
                    {"table": table})
 
 
+def arm_section(quick: bool, seed: int, progress) -> Section:
+    """Certificates on the arm's trial map, linearised along the Table 1 trajectory."""
+    import pandas as pd
+
+    from .bounds import convergence
+    from .compare import to_markdown
+    from .laws import UpdateLaw
+    from .operators import ModelInverse
+    from .tasks.trajectory import arimoto_gains, linearised_trials
+
+    horizon = 60 if quick else 150
+    true, model = linearised_trials(horizon, seed=seed)
+    laws = {}
+    for family in ("p", "d", "pd"):
+        g = arimoto_gains(family, seed=seed)
+        laws[f"{family.upper()}-type (g = {g.scale:.3g})"] = UpdateLaw(g.operator())
+    laws["model inverse (model arm)"] = UpdateLaw(ModelInverse(model))
+    laws["model inverse (true arm)"] = UpdateLaw(ModelInverse(true))
+    rows = {}
+    for name, law in laws.items():
+        rep = convergence(true, law, max_power=30)
+        rows[name] = {k: rep.as_dict()[k] for k in ("verdict", "spectral_radius",
+                                                    "monotone_bound", "error_monotone_bound",
+                                                    "transient_growth")}
+        progress.step(f"arm: {name}")
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.index.name = "law"
+    model_row = table.loc["model inverse (model arm)"]
+    text = (
+        f"The closed-loop trial map of the true arm (PD feedback, feedforward torques → "
+        f"measured joint angles and velocities) linearised by CasADi along the first "
+        f"{horizon} samples of Table 1, at the model's feedforward (eq. 19): a lifted, "
+        f"time-varying {true.shape[0]} × {true.shape[1]} system.  Arimoto gains as chosen by "
+        "`ilc.tasks.trajectory.arimoto_gains` (their stability condition, then a scan); "
+        "transient growth searched over 30 trials.\n\n" + to_markdown(table) + "\n\n"
+        f"- The inverse of the *model* arm's linearisation has spectral radius "
+        f"{_fmt(model_row['spectral_radius'])} on the true arm: the model error, not the "
+        "learning law, sets the rate, as the paper says of its model-based learning."
+    )
+    return Section("The arm, linearised along the trajectory", text, {}, {"table": table})
+
+
+def trajectory_section(quick: bool, seed: int, progress) -> Section:
+    """The paper's trajectory learning (eqs. 18–22), model-based and Arimoto-style."""
+    import matplotlib.pyplot as plt
+
+    from .plot import plot_error_norms, plot_feedforward, plot_velocity_errors
+    from .tasks.trajectory import movements_to_reach, trajectory_learning
+
+    runs = {}
+    for op in ("model", "p", "d", "pd"):
+        runs[op] = trajectory_learning(op, movements=4, seed=seed)
+        progress.step(f"trajectory learning: {op}")
+    target = float(runs["model"].error_norms[3])
+    budget = 12 if quick else 30
+    needed = {}
+    for op in ("p", "d", "pd"):
+        needed[op] = movements_to_reach(target, op, budget=budget, seed=seed)
+        progress.step(f"movements to reach: {op}")
+    rows = ["| operator | RMS velocity error per movement (rad/s) | reduction by movement 4 "
+            f"| movements to reach {target:.3g} rad/s (budget {budget}) |", "|---|---|---|---|"]
+    for op, res in runs.items():
+        reach = "4 (reference)" if op == "model" else (
+            "not within budget" if needed[op] is None else str(needed[op]))
+        rows.append(f"| {op} | {', '.join(f'{v:.3g}' for v in res.error_norms)} | "
+                    f"{res.error_norms[0] / res.error_norms[3]:.3g}× | {reach} |")
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for op, res in runs.items():
+        plot_error_norms(res.error_norms, ax=ax, label=op)
+    ax.set_xlabel("practice movement")
+    ax.set_ylabel("RMS velocity error (rad/s)")
+    ax.set_title("Trajectory learning on the arm (Table 1)")
+    fig6, axes6 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True)
+    plot_feedforward(runs["model"], axes6)
+    axes6[0].set_title("Figure 6: feedforward torques, model vs learned")
+    fig7, axes7 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True)
+    plot_velocity_errors(runs["model"], (0, 3), axes7)
+    axes7[0].set_title("Figure 7: velocity errors, first vs fourth movement")
+    model = runs["model"]
+    text = (
+        "The Table 1 quintic (1.5 s, joint 1 from 0.5 to 4.5 rad, joint 2 from 5.0 to 1.0 rad) "
+        "on an arm whose masses, centres of mass and inertias differ from the model's by 10–25 %"
+        " and which has friction the model lacks; measurement noise on (seed "
+        f"{seed}); learning data and references through the 8 Hz zero-phase filter.  Every "
+        "operator starts from the model's feedforward (eq. 19) with the same noise.\n\n"
+        + "\n".join(rows) + "\n\n"
+        f"- Model-based learning (eqs. 21–22) reduces the RMS velocity error "
+        f"{model.error_norms[0] / model.error_norms[3]:.3g}× in three practice movements.\n"
+        + "".join(
+            f"- {op.upper()}-type learning, with its gain as large as its convergence condition "
+            "and a scan allow, "
+            + ("does not reach that error within " + str(budget) + " movements.\n"
+               if needed[op] is None else f"needs {needed[op]} movements to reach it.\n")
+            for op in ("p", "d", "pd"))
+    )
+    return Section("Learning a trajectory with an inverse-dynamics model", text,
+                   {"trajectory_learning.png": fig, "figure6_feedforward.png": fig6,
+                    "figure7_velocity_errors.png": fig7}, {"runs": runs, "needed": needed})
+
+
+def positioning_section(quick: bool, seed: int, progress) -> Section:
+    """Positioning at a visual target: predicted (eq. 15) against observed rates."""
+    import math
+
+    import matplotlib.pyplot as plt
+
+    from .plot import plot_eigenvalues, plot_error_norms
+    from .tasks.positioning import Camera, default_camera, positioning, positioning_rate
+
+    cam = default_camera()
+    bad_camera = Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
+    bad_rate = positioning_rate("output", model_camera=bad_camera)
+    cases = {
+        "input form, default model": positioning("input", attempts=10),
+        "output form, default model": positioning("output", attempts=10),
+        "output form, camera 75° off": positioning(
+            "output", attempts=10, model_camera=bad_camera,
+            q_start=bad_rate.fixed_point + np.array([0.005, -0.005])),
+    }
+    progress.step("positioning")
+    rows = ["| case | eigenvalues of I − Ĵ⁻¹J | predicted rate | observed rate | first error (m) "
+            "| last error (m) |", "|---|---|---|---|---|---|"]
+    for name, r in cases.items():
+        ev = ", ".join(f"{z.real:.3g}{z.imag:+.3g}j" if abs(z.imag) > 1e-12 else f"{z.real:.3g}"
+                       for z in r.eigenvalues)
+        rows.append(f"| {name} | {ev} | {r.predicted_rate:.4g} | {r.observed_rate:.4g} | "
+                    f"{r.error_norms[0]:.3g} | {r.error_norms[-1]:.3g} |")
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    plot_eigenvalues({k: r.eigenvalues for k, r in cases.items()}, ax=ax1)
+    ax1.set_title("eigenvalues of I − Ĵ⁻¹J")
+    for name, r in cases.items():
+        plot_error_norms(r.error_norms, ax=ax2, label=name)
+    ax2.set_xlabel("attempt")
+    ax2.set_ylabel("tip distance from target (m)")
+    bad = cases["output form, camera 75° off"]
+    text = (
+        "A camera measures the tip; the model has wrong link lengths (+8 %, −6 %) and a wrong "
+        "camera calibration (angle +3°, scale +4 %, offset a few cm).  Input-disturbance "
+        "learning (eqs. 7–10) and output-disturbance learning (eqs. 16–17); the rate is "
+        "predicted by the spectral radius of I − Ĵ⁻¹J at the fixed point (eq. 15, CasADi "
+        "Jacobians) and observed as the ratio of successive errors.\n\n" + "\n".join(rows)
+        + "\n\n- Predicted and observed rates agree; with the camera model 75° off an "
+        f"eigenvalue leaves the unit circle (rate {bad.predicted_rate:.3g}) and practice makes "
+        f"performance worse: the error grows from {bad.error_norms[0]:.3g} m to "
+        f"{bad.error_norms[-1]:.3g} m in 10 attempts."
+    )
+    return Section("Positioning at a visual target", text, {"positioning.png": fig},
+                   {"cases": cases})
+
+
+def throwing_section(quick: bool, seed: int, progress) -> Section:
+    """Throwing a ball at a target with a gravity-only model (Figure 4)."""
+    import matplotlib.pyplot as plt
+
+    from .plot import plot_throws
+    from .tasks.throwing import throwing
+
+    fixed = throwing(12)
+    refined = throwing(12, refine_model=True)
+    progress.step("throwing")
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
+    ax.set_title("Figure 4: throws at a target 5 m away")
+    text = (
+        "The last link as a catapult on a quintic from 225° to 45°, the ball released at 135°, "
+        "the throw's duration as the command; the model is gravity-only ballistics, the true "
+        "throw has what it ignores: air drag on a 4 cm ball, a release that comes late, and "
+        "the ball seated beyond the link's end (calibrated so that the first throw lands "
+        "about 28 cm high, as in the paper).  Output-offset learning "
+        "(eqs. 16–17): aim lower when hitting high, the model deciding by how much.\n\n"
+        f"- First throw: {100 * fixed.errors[0]:+.1f} cm above the target.\n"
+        f"- With the fixed model the ball lands within its radius "
+        f"({100 * fixed.hit_radius:.0f} cm) of the target on throw {fixed.throws_to_hit}; "
+        f"refining the model during practice gets there on throw {refined.throws_to_hit}."
+    )
+    return Section("Throwing at a target", text, {"figure4_throwing.png": fig},
+                   {"fixed": fixed, "refined": refined})
+
+
 def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force: bool = False,
                  stream=None) -> Path:
     """Run the default study and write ``report.md`` and its figures into ``out``.
@@ -177,7 +357,8 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
     import matplotlib.pyplot as plt
 
     out = prepare_directory(out, force=force)
-    builders = [linear_section]
+    builders = [linear_section, arm_section, trajectory_section, positioning_section,
+                throwing_section]
     progress = _Progress(total=_steps(quick), stream=stream)
     sections = [build(quick, seed, progress) for build in builders]
     lines = ["# ilc report", "",
@@ -194,4 +375,4 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
 
 def _steps(quick: bool) -> int:
-    return 11
+    return 11 + 5 + 7 + 1 + 1

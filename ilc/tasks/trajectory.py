@@ -65,6 +65,7 @@ __all__ = [
     "TrajectoryResult",
     "arimoto_condition",
     "arimoto_gains",
+    "linearised_trials",
     "movements_to_reach",
     "trajectory_learning",
 ]
@@ -694,3 +695,40 @@ def movements_to_reach(target_rms, operator, budget=30, **setting) -> int | None
         warnings.simplefilter("ignore", DivergenceWarning)
         res = trajectory_learning(operator, budget + 1, **setting)
     return res.movements_to(target)
+
+
+def linearised_trials(horizon: int | None = None, **setting):
+    """The closed-loop trial maps of the true and the model arm, linearised along Table 1.
+
+    Both are linearised at the initial feedforward ``tau_ff^0`` of eq. 19 (CasADi
+    automatic differentiation, :meth:`~ilc.ArmTrial.jacobian`) over the first
+    ``horizon`` samples of the trajectory (all of it by default): lifted,
+    time-varying systems from the feedforward torques ``(n, N)`` to the measured
+    joint positions and velocities ``(2n, N)``, on which :func:`ilc.convergence`
+    certifies a learning law.
+
+    Parameters
+    ----------
+    horizon : int, optional
+        Samples of the linearisation (``2 <= horizon <= N``).
+    **setting
+        The experiment, as in :func:`trajectory_learning`.
+
+    Returns
+    -------
+    true, model : LiftedMatrix
+        The true arm's and the model arm's linearised trial maps.
+    """
+    from ..lifted import LiftedMatrix
+
+    task = _Task(**setting)
+    N = task.N if horizon is None else _count(horizon, "horizon", 2)
+    if N > task.N:
+        raise ValueError(f"horizon must be at most the trajectory's {task.N} samples, got {N}")
+    lifted = []
+    for arm in (task.true_arm, task.model_arm):
+        trial = ArmTrial(arm, task.q_d[:, :N], task.qd_d[:, :N], kp=task.kp, kd=task.kd,
+                         dt=task.dt)
+        lifted.append(LiftedMatrix(trial.jacobian(task.u0[:, :N]), n_inputs=task.n,
+                                   n_outputs=2 * task.n, dt=task.dt, delay=1))
+    return tuple(lifted)
