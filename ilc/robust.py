@@ -20,6 +20,13 @@ closing remark — "reducing or filtering the estimated command correction will
 make model-based learning more robust to modelling errors; convergence will be
 slowed" — as the margin against the nominal convergence rate when the learning
 gain and the Q-filter bandwidth vary.
+
+Parametric uncertainty
+----------------------
+:func:`parametric_worst_case` maximises the spectral radius or a monotone bound of
+the lifted iteration over a box of plant parameters (a python-control model built
+from them, or the arm's linearised trial map) with CasADi's ``nlpsol`` from
+several starts, and checks the optimum against a dense grid of the box.
 """
 
 from __future__ import annotations
@@ -34,7 +41,13 @@ from .laws import Law, UpdateLaw
 from .lifted import LiftedSystem
 from .operators import ModelInverse, ZeroPhaseLowPass, _lti_frequency_response
 
-__all__ = ["RobustMargin", "WorstCase", "parametric_worst_case", "robust_margin", "robustness_tradeoff"]
+__all__ = [
+    "RobustMargin",
+    "WorstCase",
+    "parametric_worst_case",
+    "robust_margin",
+    "robustness_tradeoff",
+]
 
 
 @dataclass(frozen=True)

@@ -138,3 +138,58 @@ def test_monte_carlo_is_reproducible_whatever_n_jobs(rng):
         monte_carlo(G, law, np.ones(20), trials=5, runs=1)
     with pytest.raises(ValueError, match="n_jobs must be a positive integer"):
         monte_carlo(G, law, np.ones(20), trials=5, runs=3, n_jobs=0)
+
+
+# -- parametric worst case --------------------------------------------------------------
+
+
+def _first_order(p):
+    a, b = p
+    return ct.ss(a, 1.0, b, 0.0, 0.1)
+
+
+def test_parametric_worst_case_finds_the_closed_form_worst_spectral_radius():
+    from ilc.robust import parametric_worst_case
+
+    law = ilc.UpdateLaw(ilc.PType(1.5))  # ρ = |1 − 1.5 b|, worst at b = 1.2: 0.8
+    wc = parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], N=20,
+                               measure="spectral_radius", starts=2, samples_per_axis=5)
+    assert wc.value == pytest.approx(0.8, abs=1e-6)
+    assert wc.parameters[1] == pytest.approx(1.2, abs=1e-6)
+    assert wc.value >= wc.sampled_value - 1e-12
+
+
+def test_parametric_worst_monotone_bound_beats_random_sampling_of_the_box():
+    from ilc.robust import parametric_worst_case
+
+    law = ilc.UpdateLaw(ilc.PType(0.9))
+    lower, upper = np.array([0.2, 0.5]), np.array([0.8, 1.2])
+    wc = parametric_worst_case(_first_order, law, lower, upper, N=20, starts=3,
+                               samples_per_axis=4)
+    rng = np.random.default_rng(5)
+    sampled = [ilc.convergence(ilc.LiftedSystem(_first_order(p), 20), law).monotone_bound
+               for p in rng.uniform(lower, upper, size=(60, 2))]
+    assert wc.value >= max(sampled) - 1e-9
+    assert np.all(wc.parameters >= lower) and np.all(wc.parameters <= upper)
+    direct = ilc.convergence(ilc.LiftedSystem(_first_order(wc.parameters), 20), law)
+    assert direct.monotone_bound == pytest.approx(wc.value, rel=1e-10)
+
+
+def test_parametric_worst_case_errors():
+    from ilc.robust import parametric_worst_case
+
+    law = ilc.UpdateLaw(ilc.PType(0.9))
+    with pytest.raises(ValueError, match="upper must be >= lower"):
+        parametric_worst_case(_first_order, law, [0.5, 1.0], [0.4, 1.2], N=10)
+    with pytest.raises(ValueError, match="measure must be one of"):
+        parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], N=10, measure="x")
+    with pytest.raises(ValueError, match="N must be given"):
+        parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2])
+    with pytest.raises(ilc.DimensionError, match=r"upper must have shape \(2,\)"):
+        parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8], N=10)
+    with pytest.raises(ValueError, match="starts must be a positive integer"):
+        parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], N=10, starts=0)
+    filtered = ilc.UpdateLaw(ilc.PType(0.9), ilc.ZeroPhaseLowPass(1.0))
+    with pytest.raises(ValueError, match="needs a law without a Q filter"):
+        parametric_worst_case(_first_order, filtered, [0.2, 0.5], [0.8, 1.2], N=10,
+                              measure="error_monotone_bound")
