@@ -16,6 +16,7 @@ from .bounds import ConvergenceReport, GainInterval, convergence, gain_interval
 from .compare import compare
 from .laws import Law, NormOptimal, UpdateLaw
 from .lifted import LiftedMatrix, LiftedSystem, markov_parameters
+from .noise import converged_error_covariance, monte_carlo
 from .operators import (
     DType,
     Gradient,
@@ -26,6 +27,7 @@ from .operators import (
     PType,
     ZeroPhaseLowPass,
 )
+from .robust import parametric_worst_case, robust_margin, robustness_tradeoff
 from .signals import (
     DimensionError,
     DivergenceWarning,
@@ -66,14 +68,19 @@ __all__ = [
     "UpdateLaw",
     "ZeroPhaseLowPass",
     "compare",
+    "converged_error_covariance",
     "convergence",
     "direct_drive_arm",
     "examples",
     "gain_interval",
     "lift",
     "markov_parameters",
+    "monte_carlo",
+    "parametric_worst_case",
     "plot",
     "quintic",
+    "robust_margin",
+    "robustness_tradeoff",
     "simulate",
     "tasks",
     "unlift",

@@ -329,6 +329,145 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
                    {"fixed": fixed, "refined": refined})
 
 
+def robustness_section(quick: bool, seed: int, progress) -> Section:
+    """Robust margins, the gain/bandwidth trade-off, parametric worst cases, noise."""
+    from dataclasses import replace
+
+    import control as ct
+    import matplotlib.pyplot as plt
+
+    from .compare import arimoto_gain
+    from .examples import ServoParameters, flexible_servo, smooth_step
+    from .laws import NormOptimal, UpdateLaw
+    from .lifted import LiftedSystem
+    from .noise import converged_error_covariance, monte_carlo
+    from .operators import DType, ModelInverse, ZeroPhaseLowPass
+    from .robust import parametric_worst_case, robustness_tradeoff
+
+    dt = 1e-3
+    model = flexible_servo(dt)
+    # model error of 10 % at low frequency, growing past 100 % above about 15 Hz
+    weight = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), dt)
+    cutoffs = (None, 40.0, 20.0, 8.0)
+    rows = robustness_tradeoff(model, gains=(1.0, 0.5, 0.25), cutoffs_hz=cutoffs,
+                               weight=weight, N=100 if quick else 200)
+    progress.step("robustness trade-off")
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for c in cutoffs:
+        pts = [r for r in rows if r["cutoff_hz"] == c]
+        ax.plot([r["rate"] for r in pts], [r["margin"] for r in pts], marker="o",
+                label="no Q filter" if c is None else f"Q at {c:g} Hz")
+    ax.set_xlabel("nominal convergence rate ρ (gain 1 → 0.25)")
+    ax.set_ylabel("robust margin γ*")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title("Reducing or filtering the correction buys robustness")
+    trade = ["| gain | Q bandwidth | robust margin γ* | nominal rate ρ | unlearned share of y_d |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        band = "none" if r["cutoff_hz"] is None else f"{r['cutoff_hz']:g} Hz"
+        trade.append(f"| {r['gain']:g} | {band} | {r['margin']:.3g} | {r['rate']:.3g} | "
+                     f"{r['residual']:.3g} |")
+
+    def plant(p):
+        return flexible_servo(dt, replace(ServoParameters(), J_load=p[0], stiffness=p[1]))
+
+    lower, upper = [0.01, 25.0], [0.03, 75.0]
+    N, starts, samples = (60, 1, 3) if quick else (100, 2, 5)
+    worst = {}
+    for label, law in (("model inverse, gain 0.5", UpdateLaw(ModelInverse(model, gain=0.5))),
+                       ("model inverse, gain 0.5, Q at 8 Hz",
+                        UpdateLaw(ModelInverse(model, gain=0.5), ZeroPhaseLowPass(8.0)))):
+        worst[label] = {m: parametric_worst_case(plant, law, lower, upper, N=N, measure=m,
+                                                 starts=starts, samples_per_axis=samples,
+                                                 seed=seed, max_iter=15)
+                        for m in ("spectral_radius", "monotone_bound")}
+    progress.step("parametric worst case")
+    wc_rows = ["| law | worst ρ | at (J_load, stiffness) | grid's worst ρ | worst ‖T‖₂ | "
+               "at (J_load, stiffness) |", "|---|---|---|---|---|---|"]
+    for label, w in worst.items():
+        r, m = w["spectral_radius"], w["monotone_bound"]
+        wc_rows.append(f"| {label} | {r.value:.3g} | ({r.parameters[0]:.3g}, "
+                       f"{r.parameters[1]:.3g}) | {r.sampled_value:.3g} | {m.value:.3g} | "
+                       f"({m.parameters[0]:.3g}, {m.parameters[1]:.3g}) |")
+
+    Nn = 60 if quick else 100
+    G = LiftedSystem(flexible_servo(dt), Nn)
+    hr = G.markov[0, 0, 0]
+    noise = 1e-3
+    gd = arimoto_gain(G, "d")
+    laws = {"model inverse, gain 1": UpdateLaw(ModelInverse(model)),
+            "model inverse, gain 0.3": UpdateLaw(ModelInverse(model, gain=0.3)),
+            f"D-type, Γ = {gd:.3g} (best monotone)": UpdateLaw(DType(gd)),
+            "D-type, Γ = 0.3 dt/h_r": UpdateLaw(DType(0.3 * dt / hr)),
+            "norm-optimal": NormOptimal(model, change_weight=1e-8)}
+    ref = smooth_step(Nn, dt)
+    noise_rows = ["| law | ρ | predicted RMS error | Monte Carlo RMS error (trials) | noise gain |",
+                  "|---|---|---|---|---|"]
+    gains = {}
+    for label, law in laws.items():
+        from .bounds import convergence
+
+        rep = convergence(G, law, max_power=1)
+        if rep.spectral_radius >= 1:
+            noise_rows.append(f"| {label} | {rep.spectral_radius:.3g} | unstable | – | – |")
+            continue
+        cov = converged_error_covariance(G, law, noise=noise)
+        trials = int(min(60, np.ceil(np.log(1e-6) / np.log(max(rep.spectral_radius, 1e-3)))))
+        mc = monte_carlo(G, law, ref, trials=max(trials, 3), runs=40 if quick else 120,
+                         noise=noise, seed=seed, n_jobs=2)
+        gains[label] = cov.noise_gain
+        noise_rows.append(f"| {label} | {rep.spectral_radius:.4g} | {cov.error_rms:.3g} | "
+                          f"{mc.error_rms:.3g} ({max(trials, 3)}) | {cov.noise_gain:.3g} |")
+    progress.step("noise")
+    most = max(gains, key=gains.get)
+    text = (
+        "**Trade-off.**  Model error of 10 % at low frequency growing past 100 % above about "
+        "15 Hz (a weight W); the robust margin γ* certifies monotone convergence for every "
+        "plant Ĝ(1 + WΔ), ‖Δ‖∞ < γ* (`ilc.robust_margin`).\n\n" + "\n".join(trade)
+        + "\n\n" + _tradeoff_finding(rows) + "\n\n"
+        "**Parametric worst case.**  Load inertia in [0.01, 0.03] kg m² and coupling "
+        "stiffness in [25, 75] N m/rad (the model: 0.02 and 50), by CasADi `nlpsol` from "
+        f"{starts} start(s), checked on a {samples} × {samples} grid "
+        "(`ilc.parametric_worst_case`).\n\n"
+        + "\n".join(wc_rows) + "\n\n"
+        f"**Noise.**  Measurement noise σ = {noise:g} on the flexible servo; the converged "
+        "error's covariance predicted from the lifted model (a discrete Lyapunov equation) "
+        "against Monte Carlo.\n\n" + "\n".join(noise_rows) + "\n\n"
+        f"- The largest noise amplification: {most} (noise gain {gains[most]:.3g}).  The exact "
+        "model inverse passes each trial's noise once (gain 1); a smaller learning gain "
+        "averages it over trials."
+    )
+    return Section("Robustness and noise", text, {"robustness_tradeoff.png": fig},
+                   {"tradeoff": rows, "worst": worst, "noise_gains": gains})
+
+
+def _tradeoff_finding(rows) -> str:
+    """The trade-off's finding, in words generated from its numbers."""
+    def margin(g, c):
+        return next(r["margin"] for r in rows if r["gain"] == g and r["cutoff_hz"] == c)
+
+    gains = sorted({r["gain"] for r in rows}, reverse=True)
+    cuts = [c for c in dict.fromkeys(r["cutoff_hz"] for r in rows) if c is not None]
+    g0, c_low = gains[0], cuts[-1]
+    unfiltered = [margin(g, None) for g in gains]
+    same = np.allclose(unfiltered, unfiltered[0], rtol=1e-6)
+    return (
+        f"- Filtering buys margin: at gain {g0:g} it rises from {margin(g0, None):.3g} without "
+        f"a Q filter to {margin(g0, c_low):.3g} with one at {c_low:g} Hz, while more of the "
+        "reference stays unlearned.  Reducing the gain slows every trial (ρ = 1 − gain) and, "
+        f"with a Q filter at {c_low:g} Hz, raises the margin from {margin(g0, c_low):.3g} to "
+        f"{margin(gains[-1], c_low):.3g}"
+        + ("; without a filter it leaves the margin unchanged (the disc |1 − g(1 + Δ)| < 1 "
+           "allows |Δ| < 1 at any gain g ≤ 1, so the high-frequency model error decides)"
+           if same else "")
+        + ".  This is the paper's \"reducing or filtering the estimated command correction "
+        "will make model-based learning more robust to modelling errors; convergence will be "
+        "slowed\"."
+    )
+
+
 def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force: bool = False,
                  stream=None) -> Path:
     """Run the default study and write ``report.md`` and its figures into ``out``.
@@ -358,7 +497,7 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
     out = prepare_directory(out, force=force)
     builders = [linear_section, arm_section, trajectory_section, positioning_section,
-                throwing_section]
+                throwing_section, robustness_section]
     progress = _Progress(total=_steps(quick), stream=stream)
     sections = [build(quick, seed, progress) for build in builders]
     lines = ["# ilc report", "",
@@ -375,4 +514,4 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
 
 def _steps(quick: bool) -> int:
-    return 11 + 5 + 7 + 1 + 1
+    return 11 + 5 + 7 + 1 + 1 + 3

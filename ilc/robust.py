@@ -197,7 +197,7 @@ def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None
         for gain in gains:
             law = UpdateLaw(ModelInverse(G.plant, gain=gain), Q)
             rm = robust_margin(law, G, weight)
-            rep = convergence(G, law, reference)
+            rep = convergence(G, law, reference, max_power=1)  # no transient-growth search
             rows.append({"gain": gain, "cutoff_hz": cutoff, "margin": rm.margin,
                          "rate": rep.spectral_radius,
                          "residual": rep.converged_error_norm / ref_norm,
@@ -226,7 +226,7 @@ class WorstCase:
     starts : numpy.ndarray
         ``(n_starts, n)``: the optimiser's starting points.
     evaluations : int
-        How many times the measure was evaluated in all.
+        How many distinct parameter points the measure was evaluated at.
     """
 
     parameters: np.ndarray
@@ -251,7 +251,7 @@ class _Measure:
     def __init__(self, plant_fn, law, lower, upper, N, measure):
         self.plant_fn, self.law, self.N, self.measure = plant_fn, law, N, measure
         self.lower, self.span = lower, upper - lower
-        self.calls = 0
+        self.calls, self._cache = 0, {}
         G0 = self.lift(self.params(np.full(lower.size, 0.5)))
         self.shape, self.delay, self.nu = G0.shape, G0.delay, G0.n_inputs
         self.Au, self.Be = law.affine(G0)
@@ -274,10 +274,16 @@ class _Measure:
         return plant
 
     def __call__(self, s):
+        key = tuple(np.round(np.clip(np.asarray(s, dtype=float), 0.0, 1.0), 12))
+        if key not in self._cache:
+            self._cache[key] = self._evaluate(np.array(key))
+        return self._cache[key]
+
+    def _evaluate(self, s):
         from .bounds import spectral_radius
 
         self.calls += 1
-        G = self.lift(self.params(np.asarray(s, dtype=float)))
+        G = self.lift(self.params(s))
         if G.shape != self.shape or G.delay != self.delay:
             raise ValueError(f"plant_fn returned a plant of lifted shape {G.shape} and delay "
                              f"{G.delay}; the box centre's has {self.shape} and {self.delay}")
