@@ -340,3 +340,173 @@ def test_bad_input_is_rejected_with_a_clear_message(kwargs, error, match):
 def test_unknown_form_in_the_rate_helper():
     with pytest.raises(ValueError, match="form must be 'input' or 'output', got 'in'"):
         positioning_rate("in")
+
+
+# ---------------------------------------------------------------------------------------------
+# refining the model during practice: a Broyden secant update of the learning step
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def refined_runs():
+    return {form: positioning(form, attempts=10, refine_model=True) for form in FORMS}
+
+
+def _signals(task, form, res):
+    """Learning states s_i and signals g_i of a run, recomputed from its commands."""
+    xd, branch = task.target_camera, "up"
+    if form == "input":
+        states = res.commands
+        signals = [np.angle(np.exp(1j * (task.model_inverse(x, branch)
+                                         - task.model_inverse(xd, branch))))
+                   for x in res.measurements]
+    else:
+        states = [task.model_output(theta) - xd for theta in res.commands]
+        signals = [x - xd for x in res.measurements]
+    return np.array(states), np.array(signals)
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_refinement_needs_fewer_attempts_for_the_default_model(runs, refined_runs, form):
+    fixed, refined = runs[form], refined_runs[form]
+    assert refined.refine_model and not fixed.refine_model
+    # attempt 1 is the paper's step (one attempt gives no secant)
+    np.testing.assert_allclose(refined.commands[:2], fixed.commands[:2], atol=1e-15)
+    counts = {tol: (fixed.attempts_to(tol), refined.attempts_to(tol))
+              for tol in (1e-3, 1e-5, 1e-6, 1e-9)}
+    assert counts[1e-3][0] == counts[1e-3][1] == 2  # 56 mm -> 4 mm -> 0.2-0.5 mm either way
+    for tol in (1e-5, 1e-6, 1e-9):
+        assert counts[tol][1] < counts[tol][0], (tol, counts[tol])
+    assert counts[1e-9][0] - counts[1e-9][1] >= 3  # superlinear against a rate of ~0.1
+    print(f"\n{form} form, attempts (fixed, refined) to reach a tolerance (m): {counts}")
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_the_refined_step_solves_the_refined_model_for_the_target(task, refined_runs, form):
+    """F̃_i(θ_{i+1}) = x_d exactly, with F̃_i the model behind H_i (module docstring)."""
+    res = refined_runs[form]
+    xd = task.target_camera
+    for i in range(4):
+        H, theta, nxt, x = res.corrections[i], res.commands[i], res.commands[i + 1], \
+            res.measurements[i]
+        if form == "input":
+            lhs = task.model_inverse(x, "up") + H @ (nxt - theta)
+            np.testing.assert_allclose(lhs, task.model_inverse(xd, "up"), atol=1e-12)
+        else:
+            refined_model = x + H @ (task.model_output(nxt) - task.model_output(theta))
+            np.testing.assert_allclose(refined_model, xd, atol=1e-12)
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_secant_condition_and_the_jacobian_approaches_the_true_one(task, refined_runs, form):
+    res = refined_runs[form]
+    states, signals = _signals(task, form, res)
+    adopted = np.flatnonzero(res.refinements_adopted)
+    assert adopted.size >= 3 and list(adopted[:3]) == [1, 2, 3]
+    for i in adopted:  # H_i δs = δg: Broyden's secant condition, from independent s, g
+        np.testing.assert_allclose(res.corrections[i] @ (states[i] - states[i - 1]),
+                                   signals[i] - signals[i - 1], rtol=1e-9, atol=1e-15)
+    # the refined model's Jacobian approaches J(θ*) along the secant directions ...
+    rate = task.rate(form)
+    J, k = rate.true_jacobian, adopted[-1]
+    d = res.commands[k] - res.commands[k - 1]
+    assert np.linalg.norm((res.jacobians[k] - J) @ d) < 1e-5 * np.linalg.norm(J @ d)
+    # ... and as a whole (two secant directions in 2-D) far better than the model's
+    model_error = np.linalg.norm(task.model_jacobian(rate.fixed_point) - J)
+    assert np.linalg.norm(res.jacobians[k] - J) < 0.25 * model_error
+    # the eq.-15 rate of the refined step falls from the model's to ~0
+    assert res.predicted_rates[0] == pytest.approx(res.predicted_rate)
+    assert res.predicted_rates[k] < 0.01 * res.predicted_rate
+    # secants below the noise floor (here: round-off) are not used once converged
+    assert res.refinement_status[0] == "first" and res.refinement_status[-1] == "short"
+
+
+def test_a_fixed_run_reports_the_identity_correction(runs):
+    res = runs["output"]
+    np.testing.assert_array_equal(res.corrections, np.tile(np.eye(2), (11, 1, 1)))
+    assert res.refinement_status == ("fixed",) * 11 and not res.refinements_adopted.any()
+    np.testing.assert_allclose(res.predicted_rates, res.predicted_rate)
+    assert np.all(np.isnan(res.certificates))
+
+
+def test_refinement_rescues_the_75_degree_camera_model():
+    model_camera = rotated_camera(75.0, 1.0)
+    rate = positioning_rate("output", model_camera=model_camera)
+    start = rate.fixed_point + np.array([0.005, -0.005])
+    common = {"model_camera": model_camera, "q_start": start, "attempts": 10}
+    fixed = positioning("output", **common)
+    refined = positioning("output", refine_model=True, **common)
+    assert fixed.attempts_to(1e-3) is None and fixed.error_norms[-1] > 5 * fixed.error_norms[0]
+    # the first secant alone cannot be certified (one direction) and overshoots once;
+    # with the second the refined step contracts and converges superlinearly
+    assert refined.error_norms[2] > refined.error_norms[0]
+    assert refined.attempts_to(1e-3) == 4 and refined.attempts_to(1e-9) <= 8
+    assert refined.predicted_rates[0] > 1.15 and refined.predicted_rates[3] < 0.2
+    print(f"\n75° camera, output form: attempts to 1 mm fixed {fixed.attempts_to(1e-3)}, "
+          f"refined {refined.attempts_to(1e-3)} (1 nm: {refined.attempts_to(1e-9)})")
+
+
+def test_refinement_rescues_the_half_scale_camera_model(arm):
+    model_camera, target = rotated_camera(0.0, 0.5), (0.3, 0.1)
+    rate = positioning_rate("input", model=arm, model_camera=model_camera, target=target)
+    common = {"model": arm, "model_camera": model_camera, "target": target, "attempts": 8,
+              "q_start": rate.fixed_point + np.array([0.002, -0.002])}
+    fixed = positioning("input", **common)
+    refined = positioning("input", refine_model=True, **common)
+    assert np.all(np.diff(fixed.error_norms) > 0) and fixed.attempts_to(1e-4) is None
+    assert refined.attempts_to(1e-4) == 2 and refined.attempts_to(1e-9) <= 5
+    assert refined.predicted_rates[0] > 1.5 and refined.predicted_rates[2] < 0.1
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_noise_stops_the_refinement_at_the_secant_floor(form):
+    for seed in range(3):
+        fixed = positioning(form, attempts=12, noise=1e-5, seed=seed)
+        refined = positioning(form, attempts=12, noise=1e-5, seed=seed, refine_model=True)
+        # secants shorter than 10 noise levels are not used: refinement stops near 0.1 mm
+        assert refined.refinement_status[4:] == ("short",) * 9
+        moves = np.linalg.norm(np.diff(refined.measurements, axis=0), axis=1)
+        short = np.array(refined.refinement_status[1:]) == "short"
+        assert np.all(moves[short] <= 1e-4) and np.all(moves[~short] > 1e-4)
+        # both end at the noise level, refinement no worse than the fixed model
+        assert np.median(refined.error_norms[5:]) < 2 * np.median(fixed.error_norms[5:])
+        assert np.median(refined.error_norms[5:]) < 3e-5
+
+
+def test_the_safeguard_keeps_noisy_secants_from_wrecking_the_learning():
+    """With every secant used (secant_floor=0) at 1 mm noise, Broyden's update learns noise."""
+    def worst(form, seed, safeguard):
+        try:
+            res = positioning(form, attempts=15, noise=1e-3, seed=seed, refine_model=True,
+                              secant_floor=0.0, safeguard=safeguard)
+        except ValueError:  # the model could not invert a learning signal
+            return np.inf, 0
+        return res.error_norms[3:].max(), res.refinement_status.count("rejected")
+
+    guarded = [worst(f, s, True) for f in FORMS for s in range(10)]
+    loose = [worst(f, s, False) for f in FORMS for s in range(10)]
+    assert all(np.isfinite(w) and w < 0.05 for w, _ in guarded)
+    assert sum(r for _, r in guarded) >= 40  # the certificate rejects ~a third of them
+    assert sum(not w < 0.05 for w, _ in loose) >= 4
+    assert all(r == 0 for _, r in loose)
+
+
+def test_attempts_to():
+    res = positioning("output", attempts=4)
+    assert res.attempts_to(1.0) == 0
+    assert res.attempts_to(res.error_norms[3]) == 3
+    assert res.attempts_to(1e-12) is None
+    with pytest.raises(ValueError, match="tolerance must be positive, got 0.0"):
+        res.attempts_to(0.0)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"refine_model": "yes"}, TypeError, "refine_model must be a bool, got str"),
+    ({"refine_model": 1}, TypeError, "refine_model must be a bool, got int"),
+    ({"safeguard": None}, TypeError, "safeguard must be a bool, got NoneType"),
+    ({"secant_floor": -1e-3}, ValueError, "secant_floor must be non-negative"),
+    ({"secant_floor": [0.1, 0.2]}, DimensionError, r"secant_floor must have shape \(\)"),
+    ({"secant_floor": np.nan}, ValueError, "secant_floor contains NaN"),
+])
+def test_bad_refinement_arguments(kwargs, error, match):
+    kwargs = {"form": "input", "attempts": 2, "refine_model": True, **kwargs}
+    with pytest.raises(error, match=match):
+        positioning(**kwargs)

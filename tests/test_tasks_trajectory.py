@@ -5,6 +5,7 @@ import pytest
 
 import ilc
 from ilc.arm import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
+from ilc.regressor import InertialRegressor
 from ilc.signals import DimensionError, DivergenceWarning
 from ilc.tasks.trajectory import (
     DEFAULT_NOISE,
@@ -310,3 +311,128 @@ def test_bad_arguments_of_arimoto_condition():
         arimoto_condition(trial, ilc.PType(1.0), u)
     with pytest.raises(DimensionError, match=r"u must have shape \(1, 3\)"):
         arimoto_condition(trial, ilc.DType([[0.0, 1.0]]), np.zeros((1, 4)))
+
+
+# -- refining the model during practice (recursive least squares of the parameters) --------
+
+
+@pytest.fixture(scope="module")
+def refined_run():
+    return trajectory_learning("model", movements=8, refine_model=True)
+
+
+@pytest.fixture(scope="module")
+def noise_free_runs():
+    return (trajectory_learning("model", movements=8, noise=None),
+            trajectory_learning("model", movements=8, noise=None, refine_model=True))
+
+
+def test_refined_model_needs_fewer_movements(model_run, refined_run):
+    fixed = trajectory_learning("model", movements=8)
+    np.testing.assert_array_equal(fixed.error_norms[:4], model_run.error_norms)
+    assert refined_run.refine_model and not fixed.refine_model
+    assert refined_run.error_norms[0] == fixed.error_norms[0]  # the same first movement
+    # one correction with the refined model leaves less than half the fixed model's error
+    assert refined_run.error_norms[1] < 0.5 * fixed.error_norms[1]
+    counts = {tol: (fixed.movements_to(tol), refined_run.movements_to(tol))
+              for tol in (0.01, 0.005, float(fixed.error_norms[3]))}
+    assert counts[0.01] == (2, 1) and counts[0.005] == (3, 2)
+    # the fixed model's fourth-movement error: reached on the same movement (both then sit
+    # near the 2.5e-3 rad/s noise floor, see the module docstring of ilc.tasks.refinement)
+    assert counts[float(fixed.error_norms[3])] == (3, 3)
+    assert movements_to_reach(0.005, "model", budget=3, refine_model=True) == 2
+    print(f"\nmovements (fixed, refined) to reach an RMS velocity error (rad/s): {counts}")
+
+
+@pytest.mark.parametrize("noisy", [True, False])
+def test_parameter_estimates_converge_to_the_true_arms(refined_run, noise_free_runs, noisy):
+    res = refined_run if noisy else noise_free_runs[1]
+    reg = InertialRegressor(ilc.direct_drive_arm())
+    np.testing.assert_allclose(res.true_parameters, reg.parameters(_documented_true_arm()))
+    np.testing.assert_allclose(res.prior_parameters, reg.parameters(ilc.direct_drive_arm()))
+    assert res.parameter_names == reg.names and res.parameters.shape == (8, 8)
+    error = np.abs(res.parameters - res.true_parameters) / np.abs(res.true_parameters)
+    prior = np.abs(res.prior_parameters - res.true_parameters) / np.abs(res.true_parameters)
+    # the model is 4-56 % off in its inertial parameters and lacks friction (100 % off);
+    # one movement brings every parameter within 2 %, at least 20 times closer.  The 2 %
+    # is the learning filter's distortion (test_refinement: exact states give 0.2 %),
+    # not noise: the noisy and the noise-free estimates agree to 1 %.
+    assert np.all(error < 0.02)
+    assert np.all(error.max(axis=0) < 0.05 * prior)
+    other = (noise_free_runs[1] if noisy else refined_run).parameters
+    np.testing.assert_allclose(res.parameters, other, rtol=0.01)
+
+
+def test_the_safeguards_prediction_matches_the_next_movement(noise_free_runs):
+    _, res = noise_free_runs
+    assert res.refinements_adopted.all() and res.refinement_status == ("adopted",) * 8
+    np.testing.assert_array_equal(res.model_parameters, res.parameters)
+    # the adopted model predicted each next movement's error (noise-free) to 5 %
+    np.testing.assert_allclose(res.predicted_errors[:-1], res.true_error_norms[1:], rtol=0.05)
+
+
+def test_refinement_rescues_a_model_with_twice_the_masses():
+    heavy = ilc.direct_drive_arm(masses=(18.0, 8.0), inertias=(0.6, 0.16))
+    common = {"movements": 12, "model_arm": heavy, "true_arm": _documented_true_arm()}
+    fixed = trajectory_learning("model", **common)
+    refined = trajectory_learning("model", refine_model=True, **common)
+    # the fixed heavy model over-corrects: after a few movements its error grows again
+    assert fixed.error_norms[-1] > 1.5 * fixed.error_norms[3] and fixed.movements_to(0.05) is None
+    assert refined.movements_to(0.05) == 1 and refined.movements_to(0.01) <= 4
+    assert refined.error_norms[-1] < 0.03 * fixed.error_norms[-1]
+    print(f"\ntwice the masses: RMS after 11 practice movements fixed "
+          f"{fixed.error_norms[-1]:.3g}, refined {refined.error_norms[-1]:.3g} rad/s")
+
+
+def test_the_operators_coulomb_term_is_widened_for_stability():
+    """The exact arm, Coulomb friction at its 0.01 rad/s smoothing, as the learning operator
+    makes the error grow again after ~20 movements; the refined operator does not."""
+    exact = trajectory_learning("model", movements=40, model_arm=_documented_true_arm(),
+                                true_arm=_documented_true_arm())
+    assert exact.error_norms[-1] > 3 * exact.error_norms[10]
+    start = np.sqrt(np.mean(exact.velocity_errors[-1][:, :100] ** 2))
+    assert start > 3 * exact.error_norms[-1]  # it grows at the start of the motion
+    refined = trajectory_learning("model", movements=40, refine_model=True)
+    assert refined.error_norms[10:].max() < 1.2 * refined.error_norms[10]
+    assert refined.error_norms[-1] < 0.003
+
+
+def test_the_physical_check_rejects_estimates_the_motion_does_not_excite():
+    """With an exact model the arm follows Table 1, whose joints move oppositely
+    (q1 + q2 constant): link 2 does not turn, so zz2* is seen only through tracking errors.
+    Its estimate drifts until the mass matrix is no longer positive definite; those
+    estimates are rejected and the learning stays at the noise floor."""
+    _, q, _, _ = ilc.TABLE1.sample(1e-3)
+    np.testing.assert_allclose(q[0] + q[1], q[0, 0] + q[1, 0], atol=1e-12)
+    exact = _documented_true_arm()
+    fixed = trajectory_learning("model", movements=10, model_arm=exact, true_arm=exact)
+    refined = trajectory_learning("model", movements=10, model_arm=exact, true_arm=exact,
+                                  refine_model=True)
+    rejected = [s for s in refined.refinement_status if s != "adopted"]
+    assert len(rejected) >= 3
+    assert set(rejected) == {"rejected: mass matrix not positive definite"}
+    assert np.all(np.isnan(refined.predicted_errors[~refined.refinements_adopted]))
+    # a rejected estimate leaves the model in use unchanged
+    for k in np.flatnonzero(~refined.refinements_adopted):
+        np.testing.assert_array_equal(refined.model_parameters[k],
+                                      refined.model_parameters[k - 1])
+    assert refined.error_norms.max() < 1.2 * fixed.error_norms.max()
+    # the well-excited parameters stay within 2 %; zz2* is the one that drifts
+    error = np.abs(refined.parameters[-1] - refined.true_parameters) / refined.true_parameters
+    assert np.all(np.delete(error, 2) < 0.02) and error[2] > 0.3
+
+
+def test_a_fixed_run_has_no_refinement_fields(model_run):
+    assert not model_run.refine_model and model_run.parameters is None
+    assert model_run.refinement_status == () and model_run.predicted_errors is None
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"refine_model": "yes"}, TypeError, "refine_model must be a bool, got str"),
+    ({"refine_model": 1}, TypeError, "refine_model must be a bool, got int"),
+    ({"operator": "pd", "refine_model": True}, ValueError,
+     "refine_model applies to the 'model' operator only, not 'pd'"),
+])
+def test_bad_refinement_arguments_of_trajectory_learning(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        trajectory_learning(**{"movements": 2, **kwargs})

@@ -69,18 +69,39 @@ that has converged to machine precision does not report round-off noise.
 Default errors of the model (:func:`default_model`): link lengths +8 % and −6 %,
 camera angle 3° off, scale 4 % too large, offset 3 cm and −2 cm off — a
 "decent" model; both forms then converge at a rate of about 0.1 per attempt.
+
+Refining the model during practice (``refine_model=True``)
+----------------------------------------------------------
+Both forms iterate ``s_{i+1} = s_i - g_i``: the command ``θ`` with the command error
+``g_i = F̂⁻¹(x_i) - F̂⁻¹(x_d)`` (input form, rad), or the offset ``Δ`` with ``g_i = x_i -
+x_d`` (output form, camera units), a step that is exact if ``∂g/∂s = I``.  Refined, it is
+``s_{i+1} = s_i - H_i⁻¹ g_i`` with ``H_0 = I`` and Broyden's secant update ``H_i δs = δg``
+from each attempt, adopted only past the safeguard
+(:class:`~ilc.tasks.refinement.SecantCorrection`).  That solves a refined model for the
+target exactly, ``F̃_i(θ_{i+1}) = x_d``, corrected where the form puts the disturbance
+and anchored at the latest measurement (``F̃_i(θ_i) = x_i``)::
+
+    input form:   F̃_i(θ) = F̂(F̂⁻¹(x_i) + H_i (θ - θ_i))     (a learned map of the command)
+    output form:  F̃_i(θ) = x_i + H_i (F̂(θ) - F̂(θ_i))        (a learned map of the image)
+
+with Jacobian ``Ĵ(F̂⁻¹(x_i)) H_i`` or ``H_i Ĵ(θ_i)`` in camera coordinates (for the
+output form ``H_i δx̂ = δx`` is, to first order, Broyden's ``Ĵ_i δθ = δx``).  Attempt 1
+is the paper's step; at the fixed point ``δs_{i+1} = (I - H_i⁻¹ g') δs_i`` with ``g' = I
+- matrix`` of eq. 15, so ``H → g'`` gives superlinear convergence.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ..arm import PlanarArm, direct_drive_arm
 from ..signals import as_array
+from .camera import Camera, default_camera, default_model_camera
+from .positioning_result import RATE_FLOOR, PositioningRate, PositioningResult, observed_rate
+from .refinement import SECANT_NOISE_FACTOR, SecantCorrection, SecantUpdate, secant_fields
 
 __all__ = [
     "DEFAULT_TARGET",
@@ -101,91 +122,11 @@ __all__ = [
 #: reachable annulus of both the true and the model arm, elbow away from the stretched arm.
 DEFAULT_TARGET = (0.45, 0.45)
 
-#: Errors (m) below which successive-error ratios are not used for the observed rate.
-RATE_FLOOR = 1e-9
-
 _FORMS = ("input", "output")
-
-
-def _rotation(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s], [s, c]])
 
 
 def _wrap(angle):
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
-@dataclass(frozen=True)
-class Camera:
-    """A planar camera: ``x_cam = scale * R(angle) @ p + offset``.
-
-    Parameters
-    ----------
-    angle : float, default 0
-        Rotation of the camera axes relative to the world axes (rad).
-    scale : float, default 1
-        Camera units per metre, positive.
-    offset : tuple of float, default (0, 0)
-        Camera coordinates of the world origin (the shoulder).
-
-    Raises
-    ------
-    ValueError
-        If a parameter is NaN or infinite, or ``scale`` is not positive.
-    DimensionError
-        If ``offset`` is not shaped (2,).
-
-    Examples
-    --------
-    >>> cam = Camera(angle=np.pi / 2, scale=2.0, offset=(1.0, 0.0))
-    >>> cam.project([1.0, 0.0]).round(12) + 0.0
-    array([1., 2.])
-    >>> cam.unproject(cam.project([0.3, -0.2])).round(12)
-    array([ 0.3, -0.2])
-    """
-
-    angle: float = 0.0
-    scale: float = 1.0
-    offset: tuple[float, float] = (0.0, 0.0)
-
-    def __post_init__(self):
-        angle = float(as_array(self.angle, "angle", shape=()))
-        scale = float(as_array(self.scale, "scale", shape=()))
-        if not scale > 0:
-            raise ValueError(f"camera scale must be positive, got {scale}")
-        offset = as_array(self.offset, "offset", shape=(2,))
-        object.__setattr__(self, "angle", angle)
-        object.__setattr__(self, "scale", scale)
-        object.__setattr__(self, "offset", (float(offset[0]), float(offset[1])))
-
-    @property
-    def matrix(self) -> np.ndarray:
-        """The linear part ``scale * R(angle)``, shape (2, 2)."""
-        return self.scale * _rotation(self.angle)
-
-    def project(self, p) -> np.ndarray:
-        """Camera coordinates of the world point ``p`` (2,)."""
-        return self.matrix @ as_array(p, "p", shape=(2,)) + np.array(self.offset)
-
-    def unproject(self, x) -> np.ndarray:
-        """World point seen at camera coordinates ``x`` (2,) (the inverse of :meth:`project`)."""
-        x = as_array(x, "x", shape=(2,))
-        return _rotation(-self.angle) @ (x - np.array(self.offset)) / self.scale
-
-    def symbolic(self, p):
-        """The projection of a CasADi expression ``p`` (2×1)."""
-        return ca.mtimes(ca.DM(self.matrix), p) + ca.DM(self.offset)
-
-
-def default_camera() -> Camera:
-    """The true camera: rotated 10°, unit scale, origin seen at (5, −2) cm."""
-    return Camera(angle=math.radians(10.0), scale=1.0, offset=(0.05, -0.02))
-
-
-def default_model_camera() -> Camera:
-    """The model's calibration of :func:`default_camera`: +3°, scale +4 %, offset (+3, −2) cm."""
-    return Camera(angle=math.radians(13.0), scale=1.04, offset=(0.08, -0.04))
 
 
 def default_model(arm: PlanarArm | None = None) -> PlanarArm:
@@ -213,39 +154,6 @@ def _form(form) -> str:
 
 def _elbow(theta) -> str:
     return "up" if math.sin(theta[1]) < 0 else "down"
-
-
-@dataclass(frozen=True)
-class PositioningRate:
-    """The linearised learning iteration at the fixed point (eq. 15).
-
-    Attributes
-    ----------
-    form : str
-        ``"input"`` or ``"output"``.
-    matrix, command_matrix : numpy.ndarray, shape (2, 2)
-        Jacobian of one learning step in the learning state (the command ``θ``
-        or the offset ``Δ``), and the same map in command-error coordinates,
-        ``I - Ĵ⁻¹ J`` (eq. 15): similar matrices.
-    eigenvalues : numpy.ndarray, shape (2,), complex
-        Their eigenvalues; ``spectral_radius`` (float) is the largest magnitude,
-        the predicted error ratio per attempt.
-    fixed_point, fixed_state : numpy.ndarray, shape (2,)
-        ``θ*`` with ``F(θ*) = x_d``, and the learning state there (``θ*`` or
-        ``Δ* = F̂(θ*) - x_d``).
-    true_jacobian, model_jacobian : numpy.ndarray, shape (2, 2)
-        ``J(θ*)`` and ``Ĵ`` at its evaluation point (``θ̂_d`` or ``θ*``).
-    """
-
-    form: str
-    matrix: np.ndarray
-    command_matrix: np.ndarray
-    eigenvalues: np.ndarray
-    spectral_radius: float
-    fixed_point: np.ndarray
-    fixed_state: np.ndarray
-    true_jacobian: np.ndarray
-    model_jacobian: np.ndarray
 
 
 class PositioningTask:
@@ -446,67 +354,6 @@ class PositioningTask:
                                theta_star, state, J, Jm)
 
 
-@dataclass(frozen=True)
-class PositioningResult:
-    """A positioning run: attempt 0 (before learning) first.
-
-    Attributes
-    ----------
-    form : str
-        ``"input"`` or ``"output"``.
-    target, target_camera : numpy.ndarray, shape (2,)
-        Tip target, world coordinates (m), and its camera image ``x_d``.
-    commands, tips, measurements : numpy.ndarray, shape (attempts+1, 2)
-        Joint commands ``θ_i`` (rad), true tip positions (world, m) and camera
-        measurements ``x_i`` (with noise, if any).
-    error_norms : numpy.ndarray, shape (attempts+1,)
-        Tip distance from the target (m).
-    camera_errors : numpy.ndarray, shape (attempts+1,)
-        ``|x_i - x_d|`` in camera units, what the learner sees.
-    fixed_point : numpy.ndarray, shape (2,)
-        ``θ*`` with ``F(θ*) = x_d``.
-    iteration_matrix : numpy.ndarray, shape (2, 2)
-        The linearised step in command-error coordinates, ``I - Ĵ⁻¹J``;
-        ``eigenvalues`` (complex, (2,)) are its eigenvalues and
-        ``predicted_rate`` (float) their largest magnitude.
-    observed_rate : float
-        :func:`observed_rate` of ``error_norms``: geometric mean of the last
-        (up to) three successive ratios above :data:`RATE_FLOOR`, or NaN.
-    """
-
-    form: str
-    target: np.ndarray
-    target_camera: np.ndarray
-    commands: np.ndarray
-    tips: np.ndarray
-    measurements: np.ndarray
-    error_norms: np.ndarray
-    camera_errors: np.ndarray
-    fixed_point: np.ndarray
-    iteration_matrix: np.ndarray
-    eigenvalues: np.ndarray
-    predicted_rate: float
-    observed_rate: float
-
-
-def observed_rate(error_norms, last: int = 3, floor: float = RATE_FLOOR) -> float:
-    """Observed rate: geometric mean of the last ``last`` ratios ``e_{i+1}/e_i``.
-
-    Only ratios with both errors above ``floor`` are used; NaN if there is none.
-
-    Examples
-    --------
-    >>> observed_rate([1.0, 0.5, 0.25, 0.125, 1e-12])
-    0.5
-    """
-    e = np.asarray(error_norms, dtype=float)
-    usable = np.flatnonzero((e[:-1] > floor) & (e[1:] > floor))
-    if usable.size == 0:
-        return float("nan")
-    ratios = e[usable + 1] / e[usable]
-    return float(np.exp(np.mean(np.log(ratios[-last:]))))
-
-
 def _attempts(attempts) -> int:
     if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)):
         raise TypeError(f"attempts must be an integer, got {type(attempts).__name__}")
@@ -515,9 +362,16 @@ def _attempts(attempts) -> int:
     return int(attempts)
 
 
+def _flag(value, name: str) -> bool:
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be a bool, got {type(value).__name__}")
+    return bool(value)
+
+
 def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
                 model_camera=None, target=None, q_start=None, seed=None, noise=0.0,
-                elbow="up") -> PositioningResult:
+                elbow="up", refine_model=False, secant_floor=None,
+                safeguard=True) -> PositioningResult:
     """Learn to put the arm's tip on a target seen by a camera, with a model as the operator.
 
     Parameters
@@ -542,6 +396,16 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
         Standard deviation of white camera-measurement noise (camera units).
     elbow : {"up", "down"}, default "up"
         Elbow branch of the default first command.
+    refine_model : bool, default False
+        Refine the model from each attempt by a Broyden secant update (module
+        docstring, "Refining the model during practice").
+    secant_floor : float, optional
+        Secants whose measured change ``|x_i - x_{i-1}|`` (camera units) is at most this
+        are not used; default ``max(RATE_FLOOR, 10 * noise)``
+        (:data:`~ilc.tasks.refinement.SECANT_NOISE_FACTOR`).
+    safeguard : bool, default True
+        Check each refined Jacobian's conditioning and certificate before adopting it
+        (:mod:`ilc.tasks.refinement`); ``False`` adopts every secant above the floor.
 
     Returns
     -------
@@ -550,14 +414,16 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     Raises
     ------
     ValueError
-        If ``form`` is unknown, ``attempts`` or ``noise`` is negative, the target is
+        If ``form`` is unknown, ``attempts``, ``noise`` or ``secant_floor`` is negative,
+        the target is
         unreachable (the message gives the reachable annulus), ``target`` or
         ``q_start`` is not finite, or the model cannot invert a measurement
         during the run.
     DimensionError
         If ``target`` or ``q_start`` is not shaped (2,).
     TypeError
-        If ``attempts`` is not an integer or an arm/camera has the wrong type.
+        If ``attempts`` is not an integer, ``refine_model`` or ``safeguard`` not a bool,
+        or an arm/camera has the wrong type.
 
     Examples
     --------
@@ -566,13 +432,25 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     True
     >>> bool(abs(res.observed_rate - res.predicted_rate) < 0.02)
     True
+    >>> refined = positioning("input", attempts=6, refine_model=True)
+    >>> res.attempts_to(1e-6), refined.attempts_to(1e-6)
+    (5, 4)
     """
     form = _form(form)
     attempts = _attempts(attempts)
     noise = float(as_array(noise, "noise", shape=()))
     if noise < 0:
         raise ValueError(f"noise must be non-negative, got {noise}")
+    refine, safeguard = _flag(refine_model, "refine_model"), _flag(safeguard, "safeguard")
+    if secant_floor is None:
+        floor = max(RATE_FLOOR, SECANT_NOISE_FACTOR * noise)
+    else:
+        floor = float(as_array(secant_floor, "secant_floor", shape=()))
+        if floor < 0:
+            raise ValueError(f"secant_floor must be non-negative, got {floor}")
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
+    secant = SecantCorrection(2, floor, safeguard) if refine else None
+    updates, matrices = [], []
     rng = np.random.default_rng(seed)
     theta = task.first_command(q_start)
     branch = _elbow(theta)
@@ -581,14 +459,28 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     for i in range(attempts + 1):
         if i:
             try:
-                state = task.update(form, state, measurements[-1],
-                                    _elbow(theta) if form == "input" else branch)
+                model_elbow = _elbow(theta) if form == "input" else branch
+                if secant is None:
+                    state = task.update(form, state, measurements[-1], model_elbow)
+                else:
+                    signal = state - task.update(form, state, measurements[-1], model_elbow)
+                    updates.append(secant.observe(state, signal, measurements[-1]))
+                    matrices.append(secant.matrix)
+                    state = secant.step(state, signal)
                 theta = task.command(form, state, branch)
             except ValueError as exc:
                 raise ValueError(f"attempt {i}: the model cannot invert the learning "
                                  f"signal: {exc}") from None
         commands.append(theta)
         measurements.append(task.true_system(theta) + noise * rng.standard_normal(2))
+    if secant is not None:  # the last attempt's secant: the final refined model
+        try:
+            signal = state - task.update(form, state, measurements[-1],
+                                         _elbow(theta) if form == "input" else branch)
+            updates.append(secant.observe(state, signal, measurements[-1]))
+        except ValueError:
+            updates.append(SecantUpdate("uninvertible", float("nan"), float("nan")))
+        matrices.append(secant.matrix)
     commands, measurements = np.array(commands), np.array(measurements)
     tips = task.arm.forward_kinematics(commands.T).T
     rate = task.rate(form, commands[0])
@@ -599,7 +491,9 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
         camera_errors=np.linalg.norm(measurements - task.target_camera, axis=1),
         fixed_point=rate.fixed_point, iteration_matrix=rate.command_matrix,
         eigenvalues=rate.eigenvalues, predicted_rate=rate.spectral_radius,
-        observed_rate=observed_rate(errors))
+        observed_rate=observed_rate(errors),
+        **secant_fields(task, form, rate.matrix, commands, measurements, updates, matrices,
+                        refine, _elbow))
 
 
 def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_camera=None,
