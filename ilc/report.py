@@ -210,9 +210,10 @@ def trajectory_section(quick: bool, seed: int, progress) -> Section:
         needed[op] = movements_to_reach(target, op, budget=budget, seed=seed)
         progress.step(f"movements to reach: {op}")
     rows = ["| operator | RMS velocity error per movement (rad/s) | reduction by movement 4 "
-            f"| movements to reach {target:.3g} rad/s (budget {budget}) |", "|---|---|---|---|"]
+            f"| practice movements to reach {target:.3g} rad/s (budget {budget}) |",
+            "|---|---|---|---|"]
     for op, res in runs.items():
-        reach = "4 (reference)" if op == "model" else (
+        reach = "3 (the reference)" if op == "model" else (
             "not within budget" if needed[op] is None else str(needed[op]))
         rows.append(f"| {op} | {', '.join(f'{v:.3g}' for v in res.error_norms)} | "
                     f"{res.error_norms[0] / res.error_norms[3]:.3g}× | {reach} |")
@@ -241,8 +242,9 @@ def trajectory_section(quick: bool, seed: int, progress) -> Section:
         + "".join(
             f"- {op.upper()}-type learning, with its gain as large as its convergence condition "
             "and a scan allow, "
-            + ("does not reach that error within " + str(budget) + " movements.\n"
-               if needed[op] is None else f"needs {needed[op]} movements to reach it.\n")
+            + ("does not reach that error within " + str(budget) + " practice movements.\n"
+               if needed[op] is None else f"needs {needed[op]} practice movements to reach it "
+               "(the model-based operator: 3).\n")
             for op in ("p", "d", "pd"))
     )
     return Section("Learning a trajectory with an inverse-dynamics model", text,
@@ -443,6 +445,71 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
                    {"tradeoff": rows, "worst": worst, "noise_gains": gains})
 
 
+def refinement_section(quick: bool, seed: int, progress) -> Section:
+    """Learning the model during practice: counts with and without refinement."""
+    import math
+
+    from .tasks.camera import Camera, default_camera
+    from .tasks.positioning import positioning, positioning_rate
+    from .tasks.throwing import throwing
+    from .tasks.trajectory import trajectory_learning
+
+    rows = ["| task | model | tolerance | fixed model | refined during practice |",
+            "|---|---|---|---|---|"]
+
+    def count(v, unit=""):
+        return "not reached" if v is None else f"{v}{unit}"
+
+    for form in ("input", "output"):
+        a, b = (positioning(form, attempts=10, refine_model=r) for r in (False, True))
+        rows.append(f"| positioning, {form} form | default | 1 µm | "
+                    f"{count(a.attempts_to(1e-6), ' attempts')} | "
+                    f"{count(b.attempts_to(1e-6), ' attempts')} |")
+    cam = default_camera()
+    bad_cam = Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
+    start = positioning_rate("output", model_camera=bad_cam).fixed_point + np.array([0.005,
+                                                                                     -0.005])
+    a, b = (positioning("output", attempts=10, model_camera=bad_cam, q_start=start,
+                        refine_model=r) for r in (False, True))
+    rows.append(f"| positioning, output form | camera 75° off | 1 mm | "
+                f"{count(a.attempts_to(1e-3), ' attempts')} | "
+                f"{count(b.attempts_to(1e-3), ' attempts')} |")
+    progress.step("refinement: positioning")
+    movements = 4 if quick else 6
+    fixed, refined = (trajectory_learning("model", movements=movements, seed=seed,
+                                          refine_model=r) for r in (False, True))
+    for tol in (0.01, 0.005):
+        rows.append(f"| trajectory learning | inertial errors, friction | {tol:g} rad/s | "
+                    f"{count(fixed.movements_to(tol), ' practice movements')} | "
+                    f"{count(refined.movements_to(tol), ' practice movements')} |")
+    progress.step("refinement: trajectory")
+    t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
+    rows.append(f"| throwing | gravity only | ball radius | "
+                f"{_throw(t_fixed.throws_to_hit)} | {_throw(t_refined.throws_to_hit)} |")
+    err = np.abs(refined.parameters[-1] / refined.true_parameters - 1)
+    prior, true = refined.prior_parameters, refined.true_parameters
+    true_inertial = np.abs(prior) > 0
+    text = (
+        "Positioning refines the learner's Jacobian by Broyden's secant update from each "
+        "attempt; trajectory learning estimates the arm's base inertial and friction "
+        "parameters by recursive least squares from each movement (the dynamics are linear "
+        "in them; the regressor is built with CasADi) and uses the refined model as the "
+        "learning operator; throwing refines the ballistic model from the observed throws.  "
+        "A refinement is adopted only if its certificate passes (a contraction check for "
+        "the Jacobian; a physically valid model whose predicted correction does not increase "
+        "the error for the arm).\n\n" + "\n".join(rows) + "\n\n"
+        f"- After {movements} movements the estimated arm parameters are within "
+        f"{100 * err.max():.2g} % of the true arm's; the model's inertial parameters are off by "
+        f"up to {100 * np.abs(prior / true - 1)[true_inertial].max():.2g} % and it has no "
+        "friction."
+    )
+    return Section("Learning the model during practice", text, {}, {"trajectory": refined})
+
+
+def _throw(k) -> str:
+    return "not reached" if k is None else f"throw {k}"
+
+
 def _tradeoff_finding(rows) -> str:
     """The trade-off's finding, in words generated from its numbers."""
     def margin(g, c):
@@ -497,7 +564,7 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
     out = prepare_directory(out, force=force)
     builders = [linear_section, arm_section, trajectory_section, positioning_section,
-                throwing_section, robustness_section]
+                throwing_section, robustness_section, refinement_section]
     progress = _Progress(total=_steps(quick), stream=stream)
     sections = [build(quick, seed, progress) for build in builders]
     lines = ["# ilc report", "",
@@ -514,4 +581,4 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
 
 def _steps(quick: bool) -> int:
-    return 11 + 5 + 7 + 1 + 1 + 3
+    return 11 + 5 + 7 + 1 + 1 + 3 + 2
