@@ -18,8 +18,20 @@ obeys ``u_{k+1} = T u_k + B_e (y_d − d)`` with ``T = A_u − B_e G``
 * ``converged_error`` ``e_∞ = [I − G (I − T)⁻¹ B_e] (y_d − d)``;
 * ``verdict``: ``"monotone"``, ``"asymptotic with transient growth"`` or ``"divergent"``.
 
-These are computed from the dense lifted matrices, the reference for trials of
-up to a few thousand samples.
+Two paths compute them (``method=`` of :func:`convergence`):
+
+* ``"dense"``: from the dense lifted matrices, the reference, O(N³); exact
+  spectral radius for block lower-triangular iterations, SVD norms, powers of
+  ``E`` for the transient growth (proven maximum, see :func:`transient_growth`);
+* ``"iterative"``: matrix-free, O(N) per operator product, for long trials
+  (:mod:`ilc.iterative`): diagonal blocks or Arnoldi for ``ρ``, Lanczos for the
+  norms (tolerance :data:`~ilc.iterative.NORM_RTOL`), a lower estimate of the
+  transient growth (``transient_exact = False``), GMRES for ``e_∞``;
+* ``"auto"`` (default): dense while ``N * max(nu, ny) <=``
+  :data:`~ilc.lifted.DENSE_AUTO_MAX` (1500), iterative beyond.
+
+The frequency bound is the same on both paths (python-control frequency
+responses, independent of ``N``).
 """
 
 from __future__ import annotations
@@ -30,13 +42,16 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.optimize as opt
 
+from . import iterative
+from .gains import GainInterval, gain_interval
 from .laws import Law
-from .lifted import LiftedSystem
-from .operators import DType, PType, _check_lifted, _gain_matrix
+from .lifted import DENSE_AUTO_MAX, LiftedSystem
+from .operators import _check_lifted
 from .signals import DimensionError, as_array, as_signal, restore_shape
 
 __all__ = [
     "ASYMPTOTIC",
+    "CONVERGENCE_METHODS",
     "DIVERGENT",
     "MONOTONE",
     "ConvergenceReport",
@@ -47,6 +62,9 @@ __all__ = [
     "spectral_radius",
     "transient_growth",
 ]
+
+#: The ``method`` values of :func:`convergence`.
+CONVERGENCE_METHODS = ("auto", "dense", "iterative")
 
 MONOTONE = "monotone"
 ASYMPTOTIC = "asymptotic with transient growth"
@@ -65,7 +83,10 @@ class ConvergenceReport:
         ``‖T‖₂``: the input error ``u_∞ − u_k`` shrinks every trial if ``< 1``.
     error_monotone_bound : float or None
         ``‖E‖₂`` of the error iteration; the errors ``e_k − e_∞`` shrink in norm every
-        trial if ``< 1`` (``None`` when ``A_u ≠ I`` and ``G`` is not square).
+        trial if ``< 1`` (``None`` when ``A_u ≠ I`` and ``G`` is not square; on the
+        iterative path also when ``A_u ≠ I`` and ``G`` has no stable causal
+        inverse — non-minimum phase or singular ``h_r`` — since ``E = G T G⁻¹``
+        needs ``G⁻¹``; the verdict then uses ``monotone_bound``).
     frequency_bound : float or None
         ``sup_ω σ_max(T(e^{jω}))``; ``None`` when the plant or an operator is not LTI.
     transient_growth : float
@@ -75,14 +96,19 @@ class ConvergenceReport:
         The trial ``k`` at which that maximum occurs.
     transient_exact : bool
         False if the search for the maximum stopped at ``max_power`` trials before
-        it was proven (then ``transient_growth`` is a lower bound).
+        it was proven, or on the iterative path, whose value is a lower estimate
+        attained by actual vectors (see :mod:`ilc.iterative`); then
+        ``transient_growth`` is a lower bound.
     converged_error : numpy.ndarray or None
-        ``e_∞`` for the reference given (``None`` without a reference or when divergent).
+        ``e_∞`` for the reference given (``None`` without a reference, when
+        divergent, or on the iterative path when GMRES does not converge).
     verdict : str
         :data:`MONOTONE` (``ρ < 1`` and the error bound ``< 1``), :data:`ASYMPTOTIC`
         (``ρ < 1``, errors may grow first by up to ``transient_growth``) or
         :data:`DIVERGENT` (``ρ ≥ 1``: the error does not converge for every
         initial input).
+    method : str
+        ``"dense"`` or ``"iterative"``: how the numbers were computed.
     """
 
     spectral_radius: float
@@ -95,6 +121,11 @@ class ConvergenceReport:
     converged_error: np.ndarray | None
     verdict: str
     _details: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def method(self) -> str:
+        """``"dense"`` or ``"iterative"``: the path that computed the report."""
+        return self._details.get("method", "dense")
 
     @property
     def converged_error_norm(self) -> float | None:
@@ -138,7 +169,10 @@ def spectral_radius(T: np.ndarray, block: int = 1) -> float:
     A causal learning iteration is block lower triangular; its eigenvalues are
     those of its diagonal blocks.  Computing them from the blocks avoids the
     large errors that a general eigenvalue solver makes on such strongly
-    non-normal matrices.
+    non-normal matrices.  For other (non-causal) iterations
+    :func:`numpy.linalg.eigvals` is used; when they are strongly non-normal
+    their eigenvalues are ill-conditioned and the result only locates the
+    ε-pseudospectrum (the matrix-free Arnoldi of :mod:`ilc.iterative` likewise).
 
     Parameters
     ----------
@@ -369,7 +403,7 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
 
 
 def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int = 2000,
-                n_freq: int = 2048) -> ConvergenceReport:
+                n_freq: int = 2048, method: str = "auto") -> ConvergenceReport:
     """Convergence certificate of ``law`` on the lifted plant ``G``.
 
     Parameters
@@ -386,10 +420,19 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         Most trials searched for the peak of the transient growth.
     n_freq : int, default 2048
         Frequency grid of the frequency bound.
+    method : {"auto", "dense", "iterative"}, default "auto"
+        ``"dense"``: dense lifted matrices (the reference); ``"iterative"``:
+        matrix-free, O(N) per product (:mod:`ilc.iterative`); ``"auto"``: dense
+        while ``N * max(nu, ny) <=`` :data:`~ilc.lifted.DENSE_AUTO_MAX`.
 
     Returns
     -------
     ConvergenceReport
+
+    Raises
+    ------
+    ValueError
+        If ``method`` is not one of :data:`CONVERGENCE_METHODS`.
 
     Examples
     --------
@@ -405,49 +448,51 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     >>> rep = ilc.convergence(G, ilc.UpdateLaw(ilc.PType(1.5)))
     >>> round(rep.spectral_radius, 12), rep.verdict, f"{rep.transient_growth:.1e}"
     (0.5, 'asymptotic with transient growth', '4.3e+13')
+
+    The matrix-free path gives the same numbers (the growth as a lower estimate):
+
+    >>> it = ilc.convergence(G, ilc.UpdateLaw(ilc.PType(1.5)), method="iterative")
+    >>> round(it.monotone_bound, 6) == round(rep.monotone_bound, 6), it.transient_exact
+    (True, False)
     """
     _check_lifted(G)
     if not isinstance(law, Law):
         raise TypeError(f"law must be an ilc update law (UpdateLaw, NormOptimal), got "
                         f"{type(law).__name__}")
-    bound = law.bind(G)
-    Au, Be = bound.affine()
-    Gm = G.matrix
-    T = Au - Be @ Gm
-    rho = spectral_radius(T, G.n_inputs)
-    monotone = float(np.linalg.norm(T, 2))
-
-    if bound.input_identity:
-        E = np.eye(Gm.shape[0]) - Gm @ Be
-    elif Gm.shape[0] == Gm.shape[1]:
-        lu = sla.lu_factor(Gm)
-        E = sla.lu_solve(lu, (Gm @ T).T, trans=1).T  # (G T) G⁻¹
-    else:
-        E = None
-    error_bound = None if E is None else float(np.linalg.norm(E, 2))
-    fb = frequency_bound(G, law, n_freq)
-
-    stable = rho < 1.0
-    decisive = error_bound if error_bound is not None else monotone
-    if not stable:
-        verdict, growth, peak, exact = DIVERGENT, np.inf, 0, True
-    elif decisive < 1.0:
-        verdict, growth, peak, exact = MONOTONE, 1.0, 0, True
-    else:
-        verdict = ASYMPTOTIC
-        growth, peak, exact = transient_growth(E if E is not None else T, max_power,
-                                                block=G.n_outputs if E is not None else G.n_inputs)
-
-    e_inf = None
+    if method not in CONVERGENCE_METHODS:
+        raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
+    if method == "auto":
+        method = "dense" if G.lifted_dimension <= DENSE_AUTO_MAX else "iterative"
+    r2 = was_1d = None
     if reference is not None:
         r2, was_1d = as_signal(reference, "reference", G.n_outputs, G.N)
         if disturbance is not None:
             d2, _ = as_signal(disturbance, "disturbance", G.n_outputs, G.N)
             r2 = r2 - d2
-        if stable:
+    bound = law.bind(G)
+    if method == "dense":
+        parts = _dense_parts(G, bound, max_power)
+    else:
+        parts = _iterative_parts(G, bound, max_power)
+    rho, monotone, error_bound, growth, peak, exact, details = parts
+    fb = frequency_bound(G, law, n_freq)
+
+    stable = rho < 1.0
+    decisive = error_bound if error_bound is not None else monotone
+    verdict = DIVERGENT if not stable else MONOTONE if decisive < 1.0 else ASYMPTOTIC
+
+    e_inf = None
+    if r2 is not None and stable:
+        if method == "dense":
+            T, Be = details["T"], details["Be"]
             rv = r2.T.reshape(-1)
             u_inf = np.linalg.solve(np.eye(T.shape[0]) - T, Be @ rv)
-            e_inf = restore_shape((rv - Gm @ u_inf).reshape(G.N, G.n_outputs).T, was_1d)
+            e2 = (rv - G.matrix @ u_inf).reshape(G.N, G.n_outputs).T
+        else:
+            e2, details["converged_error_method"] = iterative.converged_error_matrix_free(
+                G, bound, details["T"], r2)
+        e_inf = None if e2 is None else restore_shape(e2, was_1d)
+    details.pop("Be", None)
 
     return ConvergenceReport(
         spectral_radius=rho,
@@ -459,121 +504,57 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         transient_exact=bool(exact),
         converged_error=e_inf,
         verdict=verdict,
-        _details={"T": T, "E": E},
+        _details=details,
     )
 
 
-# -- gain intervals --------------------------------------------------------------------
+def _verdict_growth(rho, decisive, transient):
+    """``(growth, peak, exact)``: ``inf`` if divergent, 1 if monotone, else ``transient()``."""
+    if not rho < 1.0:
+        return np.inf, 0, True
+    if decisive < 1.0:
+        return 1.0, 0, True
+    return transient()
 
 
-@dataclass(frozen=True)
-class GainInterval:
-    """Learning gains ``g`` (operator ``family(g * direction)``) that make learning converge.
-
-    Attributes
-    ----------
-    family : str
-        ``"p"`` or ``"d"``.
-    asymptotic : tuple of float
-        Open interval ``(lo, hi)`` of asymptotically stable gains, in closed form
-        from ``h_r``: the diagonal block of ``I − L G`` is ``I − g Γ₀ h_r`` (P-type)
-        or ``I − g Γ₀ h_r / dt`` (D-type); ``(0, 0)`` when none exists.
-    monotone : tuple of float or None
-        Open interval of gains for which the error iteration's 2-norm is below 1
-        (computed: the norm is convex in ``g``); ``None`` when no gain is monotone.
-    best_gain : float
-        The gain that minimises that norm.
-    best_bound : float
-        The minimal norm.
-    """
-
-    family: str
-    asymptotic: tuple[float, float]
-    monotone: tuple[float, float] | None
-    best_gain: float
-    best_bound: float
-
-    def operator(self, gain: float, direction=None):
-        """The operator of this family with ``gain`` (times ``direction``)."""
-        cls = PType if self.family == "p" else DType
-        return cls(gain if direction is None else gain * np.asarray(direction))
-
-
-_FAMILIES = {"p": "p", "d": "d", PType: "p", DType: "d"}
-
-
-def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10) -> GainInterval:
-    """Gains of P- or D-type learning (``Q = I``) that converge asymptotically and monotonically.
-
-    Parameters
-    ----------
-    G : LiftedSystem or LiftedMatrix
-        The plant (its delay gives ``h_r``).
-    operator_family : {"p", "d", PType, DType}
-        The family.
-    direction : array_like, optional
-        ``Γ₀`` ``(nu, ny)``: the gain is ``g Γ₀``; default the identity (square plants).
-    tol : float
-        Relative tolerance of the monotone interval's end points.
-
-    Returns
-    -------
-    GainInterval
-
-    Examples
-    --------
-    >>> import control as ct, ilc
-    >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 2.0, 0.0, 0.1), N=20)   # h_1 = 2
-    >>> gi = ilc.gain_interval(G, "p")
-    >>> gi.asymptotic
-    (0.0, 1.0)
-    """
-    _check_lifted(G)
-    try:
-        family = _FAMILIES[operator_family.lower() if isinstance(operator_family, str)
-                           else operator_family]
-    except (KeyError, TypeError):
-        raise ValueError(
-            f"operator_family must be 'p', 'd', ilc.PType or ilc.DType, got {operator_family!r}"
-        ) from None
-    nu, ny = G.n_inputs, G.n_outputs
-    G0 = _gain_matrix(1.0 if direction is None else as_array(direction, "direction", ndim=2),
-                      "direction", nu, ny)
-    if nu != ny:
-        raise DimensionError(f"gain_interval needs a square plant, got {ny} outputs and {nu} "
-                             "inputs")
+def _dense_parts(G, bound, max_power):
+    Au, Be = bound.affine()
     Gm = G.matrix
-    hr = Gm[:ny, :nu]
-    scale = 1.0 if family == "p" else 1.0 / G.dt
-    mu = np.linalg.eigvals(G0 @ hr * scale)
-    lo, hi = -np.inf, np.inf
-    for m in mu:
-        if abs(m.real) <= 1e-300:
-            lo, hi = 0.0, 0.0
-            break
-        edge = 2.0 * m.real / abs(m) ** 2
-        lo, hi = (max(lo, 0.0), min(hi, edge)) if edge > 0 else (max(lo, edge), min(hi, 0.0))
-    if not lo < hi:
-        lo = hi = 0.0
-    asymptotic = (float(lo), float(hi))
+    T = Au - Be @ Gm
+    rho = spectral_radius(T, G.n_inputs)
+    monotone = float(np.linalg.norm(T, 2))
+    if bound.input_identity:
+        E = np.eye(Gm.shape[0]) - Gm @ Be
+    elif Gm.shape[0] == Gm.shape[1]:
+        lu = sla.lu_factor(Gm)
+        E = sla.lu_solve(lu, (Gm @ T).T, trans=1).T  # (G T) G⁻¹
+    else:
+        E = None
+    error_bound = None if E is None else float(np.linalg.norm(E, 2))
+    decisive = error_bound if error_bound is not None else monotone
+    growth, peak, exact = _verdict_growth(
+        rho, decisive,
+        lambda: transient_growth(E if E is not None else T, max_power,
+                                 block=G.n_outputs if E is not None else G.n_inputs))
+    return rho, monotone, error_bound, growth, peak, exact, {
+        "method": "dense", "T": T, "E": E, "Be": Be}
 
-    L0 = (PType if family == "p" else DType)(G0).matrix(G)
-    M = Gm @ L0
-    eye = np.eye(M.shape[0])
 
-    def norm(g):
-        return float(np.linalg.norm(eye - g * M, 2))
+def _iterative_parts(G, bound, max_power):
+    T = iterative.iteration_operator(G, bound)
+    monotone = iterative.operator_norm(T)
+    rho, rho_how = iterative.spectral_radius_matrix_free(G, bound, T, monotone)
+    E, e_how = iterative.error_operator(G, bound, T)
+    error_bound = None if E is None else iterative.operator_norm(E)
+    decisive = error_bound if error_bound is not None else monotone
+    X = E if E is not None else T
 
-    if lo == hi:
-        return GainInterval(family, asymptotic, None, 0.0, 1.0)
-    res = opt.minimize_scalar(norm, bounds=(lo, hi), method="bounded",
-                              options={"xatol": tol * (hi - lo)})
-    g_best, f_best = float(res.x), float(res.fun)
-    monotone = None
-    if f_best < 1.0:
-        xt = tol * max(abs(lo), abs(hi))
-        a = opt.brentq(lambda g: norm(g) - 1.0, lo, g_best, xtol=xt) if norm(lo) >= 1 else lo
-        b = opt.brentq(lambda g: norm(g) - 1.0, g_best, hi, xtol=xt) if norm(hi) >= 1 else hi
-        monotone = (float(a), float(b))
-    return GainInterval(family, asymptotic, monotone, g_best, f_best)
+    def transient():
+        starts = [iterative.top_singular_vector(X),
+                  np.random.default_rng(1).standard_normal(X.shape[0])]
+        return iterative.transient_growth_matrix_free(X, max_power, starts)
 
+    growth, peak, exact = _verdict_growth(rho, decisive, transient)
+    return rho, monotone, error_bound, growth, peak, exact, {
+        "method": "iterative", "T": T, "E": E, "spectral_radius_method": rho_how,
+        "error_iteration": e_how}

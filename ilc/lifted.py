@@ -13,6 +13,15 @@ holds that map for an LTI plant; :class:`LiftedMatrix` holds any (for example
 time-varying) lifted map given as a matrix.  Both apply the map to signals
 shaped ``(n, N)``; :class:`LiftedSystem` does it in O(N) time and memory by a
 blocked state recursion, never forming the dense matrix.
+
+Long trials: ``G.apply``, ``G.adjoint`` and ``G.as_linear_operator()`` are
+O(N) and work for trials of 10⁶ samples; ``G.shifted`` gives the state space
+``(A, B, C A^r, h_r)`` of the shifted plant that the Riccati solutions and the
+inverse systems use.  The dense ``G.matrix`` is refused beyond
+:data:`MAX_DENSE_ELEMENTS` entries (:func:`check_dense`) with a
+:class:`MemoryError` that points to the matrix-free methods, and the
+package's automatic choices switch from dense to matrix-free methods above a
+lifted dimension of :data:`DENSE_AUTO_MAX`.
 """
 
 from __future__ import annotations
@@ -26,12 +35,27 @@ import scipy.sparse.linalg as spla
 
 from .signals import DimensionError, NotDiscreteError, as_array, as_signal, restore_shape
 
-__all__ = ["MAX_DENSE_ELEMENTS", "LiftedMatrix", "LiftedSystem", "markov_parameters"]
+__all__ = [
+    "DENSE_AUTO_MAX",
+    "MAX_DENSE_ELEMENTS",
+    "LiftedMatrix",
+    "LiftedSystem",
+    "check_dense",
+    "markov_parameters",
+]
 
 #: Largest number of entries a dense lifted matrix may have (8 bytes each):
-#: 2e8 entries are 1.6 GB.  Beyond it :attr:`LiftedSystem.matrix` raises and
-#: points to the matrix-free methods.
+#: 2e8 entries are 1.6 GB, a SISO trial of about 14 000 samples.  Beyond it
+#: :attr:`LiftedSystem.matrix` and every operator's ``matrix`` raise a
+#: :class:`MemoryError` that points to the matrix-free methods (``apply``,
+#: ``adjoint``, ``as_linear_operator``) instead of exhausting memory.
 MAX_DENSE_ELEMENTS = 200_000_000
+
+#: Largest lifted dimension ``N * max(nu, ny)`` for which the automatic choices
+#: of the package (``method="auto"`` of :func:`ilc.convergence`, the inverse of a
+#: non-minimum-phase model, condition-number checks) use dense matrices; above
+#: it they use the matrix-free O(N) methods.
+DENSE_AUTO_MAX = 1500
 
 #: Relative size below which a Markov parameter counts as zero when the delay
 #: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
@@ -116,6 +140,11 @@ class _LiftedBase:
         return (self.N * self.n_outputs, self.N * self.n_inputs)
 
     @property
+    def lifted_dimension(self) -> int:
+        """``N * max(nu, ny)``: the size compared with :data:`DENSE_AUTO_MAX`."""
+        return self.N * max(self.n_inputs, self.n_outputs)
+
+    @property
     def time(self) -> np.ndarray:
         """Sample times of the output window, ``(r .. r+N-1) * dt``."""
         return (self.delay + np.arange(self.N)) * self.dt
@@ -170,6 +199,8 @@ class LiftedSystem(_LiftedBase):
         Trial length, sample time, delay ``r``, and dimensions.
     markov : numpy.ndarray
         ``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}``.
+    shifted : tuple of numpy.ndarray
+        ``(A, B, C A^r, h_r)``, the state space of the shifted plant ``z^r G(z)``.
 
     Notes
     -----
@@ -252,10 +283,28 @@ class LiftedSystem(_LiftedBase):
         Raises
         ------
         MemoryError
-            If it would exceed :data:`MAX_DENSE_ELEMENTS` entries; use
-            :meth:`apply`, :meth:`adjoint` or :meth:`as_linear_operator`.
+            If it would exceed :data:`MAX_DENSE_ELEMENTS` entries (checked
+            before anything is allocated); use :meth:`apply`, :meth:`adjoint`
+            or :meth:`as_linear_operator`.
         """
+        check_dense(self.shape, "lifted matrix")
         return _block_toeplitz(self.markov, self.shape)
+
+    @functools.cached_property
+    def shifted(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """State-space matrices ``(A, B, C A^r, h_r)`` of the shifted plant ``z^r G(z)``.
+
+        Its Markov parameters are ``h_r, h_{r+1}, ...``: from a zero initial state
+        it maps ``u(0..N-1)`` to the output window ``y(r..r+N-1)`` directly,
+        with direct feedthrough ``h_r``.  The model of the Riccati solutions and
+        of the inverse systems.
+        """
+        A, B, C, D = self._A, self._B, self._C, self._D
+        r = self.delay
+        if r == 0:
+            return A, B, C, D
+        Cr = C @ np.linalg.matrix_power(A, r - 1)
+        return A, B, Cr @ A, Cr @ B
 
     # -- matrix-free -------------------------------------------------------------
     @functools.cached_property
@@ -421,15 +470,44 @@ class LiftedMatrix(_LiftedBase):
 # -- helpers ---------------------------------------------------------------------
 
 
+def check_dense(shape, what: str = "lifted matrix") -> None:
+    """Refuse a dense matrix of ``shape`` with more than :data:`MAX_DENSE_ELEMENTS` entries.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The matrix's shape.
+    what : str
+        What the matrix is, for the message.
+
+    Raises
+    ------
+    MemoryError
+        If ``shape[0] * shape[1] > MAX_DENSE_ELEMENTS``; the message points to
+        the matrix-free methods.
+
+    Examples
+    --------
+    >>> check_dense((1000, 1000))
+    >>> check_dense((10**6, 10**6))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    MemoryError: the dense lifted matrix would have 1000000 x 1000000 entries, ...
+    """
+    if int(shape[0]) * int(shape[1]) > MAX_DENSE_ELEMENTS:
+        raise MemoryError(
+            f"the dense {what} would have {shape[0]} x {shape[1]} entries, more than "
+            f"ilc.lifted.MAX_DENSE_ELEMENTS = {MAX_DENSE_ELEMENTS}; use the matrix-free "
+            "G.apply, G.adjoint or G.as_linear_operator() (operators: op.apply, "
+            "op.apply_adjoint; laws: law.iteration_operator; ilc.convergence(..., "
+            "method='iterative')) instead"
+        )
+
+
 def _block_toeplitz(markov: np.ndarray, shape) -> np.ndarray:
     """Dense block lower-triangular Toeplitz matrix of ``markov`` (N, ny, nu)."""
     N, ny, nu = markov.shape
-    if shape[0] * shape[1] > MAX_DENSE_ELEMENTS:
-        raise MemoryError(
-            f"the dense lifted matrix would have {shape[0]} x {shape[1]} entries, more than "
-            f"ilc.lifted.MAX_DENSE_ELEMENTS = {MAX_DENSE_ELEMENTS}; use the matrix-free "
-            "G.apply, G.adjoint or G.as_linear_operator() instead"
-        )
+    check_dense(shape)
     M = np.zeros((N, ny, N, nu))
     for k in range(N):  # k-th block sub-diagonal holds h_{r+k}
         idx = np.arange(N - k)
@@ -443,6 +521,9 @@ class _BlockedRecursion:
     Inside a block of ``b`` samples ``Y_k = O x_k + T U_k`` and
     ``x_{k+1} = A^b x_k + W U_k``; only the state carry over the ``N/b`` blocks
     is sequential, everything else is one matrix product over all blocks.
+    (Nesting the carry, itself an LTI recursion with ``A^b``, would cut the
+    sequential steps further but costs accuracy for non-normal ``A``: powers
+    ``A^{b j}`` lose digits that the step-by-step carry keeps.)
     """
 
     def __init__(self, A, B, C, D, block: int = _BLOCK):
@@ -472,8 +553,11 @@ class _BlockedRecursion:
             X = A @ X
         self.T = _block_toeplitz(h, (b * ny, b * nu))
 
-    def run(self, u: np.ndarray, x0=None) -> np.ndarray:
-        """Outputs ``y(0..T-1)`` (ny, T) for inputs ``u`` (nu, T) from ``x0`` (default 0)."""
+    def run(self, u: np.ndarray, x0=None, *, final_state: bool = False):
+        """Outputs ``y(0..T-1)`` (ny, T) for inputs ``u`` (nu, T) from ``x0`` (default 0).
+
+        With ``final_state=True`` it returns ``(y, x(T))``.
+        """
         nu, T = u.shape
         ny, n, b = self.C.shape[0], self.A.shape[0], self.b
         K = -(-T // b)
@@ -482,12 +566,18 @@ class _BlockedRecursion:
         # blocks as columns: (b*nu, K), time-major inside each block
         Ub = U.reshape(nu, K, b).transpose(2, 0, 1).reshape(b * nu, K)
         V = self.W @ Ub  # (n, K): input contribution to the next block's state
-        X = np.empty((n, K))
         x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
-        Ab = self.Ab
-        for k in range(K):
-            X[:, k] = x
-            x = Ab @ x + V[:, k]
+        dot, starts = self.Ab.dot, []
+        for v in V.T:  # the only sequential part: K = T/b small steps
+            starts.append(x)
+            x = dot(x) + v
+        X = np.array(starts).T.reshape(n, K)
         Yb = self.O @ X + self.T @ Ub  # (b*ny, K)
         Y = Yb.reshape(b, ny, K).transpose(1, 2, 0).reshape(ny, K * b)
-        return Y[:, :T]
+        if not final_state:
+            return Y[:, :T]
+        if K:
+            x = X[:, K - 1]
+            for t in range((K - 1) * b, T):  # the last (partial) block, sample by sample
+                x = self.A @ x + self.B @ u[:, t]
+        return Y[:, :T], x

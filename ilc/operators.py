@@ -8,9 +8,15 @@ per-trial application costs only the application.  For a given ``G`` each
 operator offers
 
 * ``op.apply(G, x)``: the matrix-free application to a signal ``(n, N)``;
+* ``op.apply_adjoint(G, y)``: the transpose of the lifted operator, matrix-free;
+* ``op.linear_operator(G)``: both as a :class:`scipy.sparse.linalg.LinearOperator`;
 * ``op.matrix(G)``: its dense lifted matrix (time-major), the reference;
 * ``op.frequency_response(G, omega)``: its frequency response ``(n_out, n_in, W)``
   when it is LTI (as ``N`` grows), else ``None``.
+
+On a :class:`~ilc.LiftedSystem` (or an LTI model) every application and
+transpose is O(N) in time and memory, so trials of 10⁶ samples work without
+an N × N matrix; see each class for how.
 
 Learning operators map the error window ``e`` (``ny`` signals) to an input
 correction (``nu`` signals):
@@ -23,27 +29,49 @@ correction (``nu`` signals):
 * :class:`LTIFilter`: any python-control LTI system, causal or zero-phase.
 
 Q filters map an input to an input: :class:`ZeroPhaseLowPass` (forward–backward
-Butterworth) and :class:`LTIFilter`; ``Q=None`` in a law is the identity.
+Butterworth) and :class:`LTIFilter`; ``Q=None`` in a law is the identity.  The
+filters are defined in :mod:`ilc.filters` and re-exported here.
 """
 
 from __future__ import annotations
 
-import numbers
 import warnings
-import weakref
 from dataclasses import dataclass
 from typing import Any
 
-import control as ct
 import numpy as np
 import scipy.linalg as sla
-import scipy.signal as sig
 
-from .lifted import LiftedMatrix, LiftedSystem, _block_toeplitz, _BlockedRecursion
-from .signals import DimensionError, IllConditionedWarning, as_array, as_signal, restore_shape
+from .filters import LTIFilter, ZeroPhaseLowPass
+from .inversion import (
+    LsqrInverse,
+    StableInverse,
+    inverse_system,
+    toeplitz_inverse_markov,
+)
+from .lifted import DENSE_AUTO_MAX, LiftedSystem, _block_toeplitz, check_dense
+from .operator_core import (
+    _TRIAL_ATTRIBUTES,
+    Operator,
+    _Bindable,
+    _Bound,
+    _check_lifted,
+    _check_model,
+    _check_trial,
+    _FunctionBound,
+    _gain_matrix,
+    _gain_scalar,
+    _gain_value,
+    _lift_model,
+    _lti_frequency_response,
+    _user_stacklevel,
+)
+from .riccati import LQSolver
+from .signals import IllConditionedWarning
 
 __all__ = [
     "COND_WARN",
+    "NMP_GROWTH_MAX",
     "DType",
     "Gradient",
     "LTIFilter",
@@ -54,153 +82,24 @@ __all__ = [
     "ZeroPhaseLowPass",
 ]
 
+# names other modules import from here
+_REEXPORTED = (_TRIAL_ATTRIBUTES, _Bindable, _check_lifted, _check_model, _check_trial,
+               _lti_frequency_response)
+
 #: Condition number of a model's lifted matrix above which :class:`ModelInverse`
 #: warns with :class:`~ilc.signals.IllConditionedWarning`.
 COND_WARN = 1e10
 
-#: Largest lifted dimension for which a condition number is computed densely.
-_COND_DENSE_MAX = 1500
+#: With ``method="auto"``, :class:`ModelInverse` uses the exact lifted inverse of a
+#: non-minimum-phase model only while its growth ``|z_max|^N`` stays below this
+#: (and the lifted dimension below :data:`~ilc.lifted.DENSE_AUTO_MAX`); beyond,
+#: stable inversion.
+NMP_GROWTH_MAX = 1e12
 
-
-def _lti_frequency_response(plant, omega, dt) -> np.ndarray:
-    """``H(e^{j ω dt})`` of a discrete python-control system, ``(ny, nu, W)``."""
-    w = omega * dt if plant.dt is True else omega  # python-control takes dt=True as 1
-    resp = ct.frequency_response(plant, w)
-    return np.asarray(resp.complex).reshape(plant.noutputs, plant.ninputs, len(omega))
-
-
-_TRIAL_ATTRIBUTES = ("N", "dt", "delay", "n_inputs", "n_outputs")
-
-
-def _check_lifted(G, name: str = "G"):
-    """``G`` must be a lifted map: a LiftedSystem or a LiftedMatrix."""
-    if not isinstance(G, LiftedSystem | LiftedMatrix):
-        raise TypeError(
-            f"{name} must be an ilc.LiftedSystem or ilc.LiftedMatrix, got {type(G).__name__}"
-        )
-    return G
-
-
-def _check_trial(G, name: str = "G"):
-    """``G`` must describe a trial: ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``.
-
-    Lifted maps do, and so does any trial map that carries those attributes (such
-    as :class:`~ilc.arm_trial.ArmTrial`); operators that need no plant matrix bind
-    to any of them.
-    """
-    if isinstance(G, LiftedSystem | LiftedMatrix):
-        return G
-    missing = [a for a in _TRIAL_ATTRIBUTES if not hasattr(G, a)]
-    if missing:
-        raise TypeError(
-            f"{name} must be an ilc.LiftedSystem, an ilc.LiftedMatrix or a trial map with the "
-            f"attributes {', '.join(_TRIAL_ATTRIBUTES)}; {type(G).__name__} lacks "
-            f"{', '.join(missing)}"
-        )
-    return G
-
-
-def _trial_shape(G) -> tuple[int, int]:
-    return (G.N * G.n_outputs, G.N * G.n_inputs)
-
-
-class _Bindable:
-    """Caches per-``G`` precomputations of a frozen dataclass (not public)."""
-
-    def bind(self, G):
-        """Precompute this object for the trial ``G`` (cached per ``G``).
-
-        ``G`` is a :class:`~ilc.LiftedSystem`, a :class:`~ilc.LiftedMatrix` or a
-        trial map with ``N``, ``dt``, ``delay``, ``n_inputs`` and ``n_outputs``.
-        """
-        _check_trial(G)
-        cache = self.__dict__.get("_bindings")
-        if cache is None:
-            cache = weakref.WeakKeyDictionary()
-            object.__setattr__(self, "_bindings", cache)
-        bound = cache.get(G)
-        if bound is None:
-            bound = self._bind(G)
-            cache[G] = bound
-        return bound
-
-    def _bind(self, G):  # pragma: no cover - abstract
-        raise NotImplementedError
-
-
-class _Bound:
-    """An operator bound to one lifted system: sizes, apply, matrix, frequency response."""
-
-    n_in: int
-    n_out: int
-    #: True when ``matrix`` is exactly block lower triangular (a causal operator).
-    causal: bool = False
-
-    def apply(self, x: np.ndarray) -> np.ndarray:  # (n_in, N) -> (n_out, N)
-        raise NotImplementedError  # pragma: no cover
-
-    def matrix(self) -> np.ndarray:
-        raise NotImplementedError  # pragma: no cover
-
-    def frequency_response(self, omega: np.ndarray) -> np.ndarray | None:
-        return None
-
-
-class Operator(_Bindable):
-    """Base class of learning operators and Q filters.
-
-    Subclasses implement ``_bind(G)`` returning an object with ``n_in``,
-    ``n_out``, ``apply``, ``matrix`` and ``frequency_response``.
-    """
-
-    def apply(self, G, x, *, name: str = "x") -> np.ndarray:
-        """Apply the operator to a signal ``x`` shaped ``(n_in, N)`` of the trial ``G``.
-
-        A 1-D ``x`` (one signal) gives a 1-D result when the output is one signal.
-        """
-        b = self.bind(G)
-        x2, was_1d = as_signal(x, name, b.n_in, G.N)
-        return restore_shape(b.apply(x2), was_1d)
-
-    def matrix(self, G) -> np.ndarray:
-        """Dense lifted matrix ``(N*n_out, N*n_in)``, time-major."""
-        return self.bind(G).matrix()
-
-    def frequency_response(self, G, omega) -> np.ndarray | None:
-        """Frequency response ``(n_out, n_in, len(omega))``, or ``None`` if not LTI."""
-        omega = as_array(omega, "omega", ndim=1)
-        return self.bind(G).frequency_response(omega)
+_INVERSE_METHODS = ("auto", "lifted", "stable")
 
 
 # -- gains ---------------------------------------------------------------------------
-
-
-def _gain_value(gain, name: str):
-    """Validate a gain at construction: a finite scalar or a finite 2-D matrix."""
-    if isinstance(gain, numbers.Number) and not isinstance(gain, bool):
-        if isinstance(gain, complex) or not np.isfinite(gain):
-            raise ValueError(f"{name} must be a finite real number or matrix, got {gain!r}")
-        return float(gain)
-    arr = as_array(gain, name, ndim=(0, 2))
-    return float(arr) if arr.ndim == 0 else arr
-
-
-def _gain_matrix(gain, name: str, n_out: int, n_in: int) -> np.ndarray:
-    """The gain as an ``(n_out, n_in)`` matrix for a given trial."""
-    if np.ndim(gain) == 0:
-        if n_out != n_in:
-            raise DimensionError(
-                f"a scalar {name} needs as many plant inputs as outputs; this plant has "
-                f"{n_out} inputs and {n_in} outputs: give {name} as a ({n_out}, {n_in}) matrix"
-            )
-        return float(gain) * np.eye(n_in)
-    gain = np.asarray(gain)
-    if gain.shape != (n_out, n_in):
-        raise DimensionError(
-            f"{name} must have shape ({n_out}, {n_in}) (inputs x outputs) for this plant, "
-            f"got {gain.shape}"
-        )
-    return gain
 
 
 class _PDBound(_Bound):
@@ -216,8 +115,17 @@ class _PDBound(_Bound):
         de = np.diff(e, axis=1, prepend=0.0) / self.dt
         return self.Kp @ e + self.Kd @ de
 
+    def apply_adjoint(self, w):
+        # (I − S)ᵀ w = w(t) − w(t+1), with w(N) = 0
+        dw = (w - np.concatenate([w[:, 1:], np.zeros((w.shape[0], 1))], axis=1)) / self.dt
+        return self.Kp.T @ w + self.Kd.T @ dw
+
+    def diagonal(self):
+        return self.Kp + self.Kd / self.dt
+
     def matrix(self):
         N = self.N
+        check_dense((N * self.n_out, N * self.n_in), "operator matrix")
         D = (np.eye(N) - np.eye(N, k=-1)) / self.dt
         return np.kron(np.eye(N), self.Kp) + np.kron(D, self.Kd)
 
@@ -314,65 +222,6 @@ class PDType(Operator):
 # -- model-based operators -------------------------------------------------------------
 
 
-def _lift_model(model, G, name="model"):
-    """The model lifted on the window of ``G`` (same N and delay)."""
-    if isinstance(model, LiftedMatrix):
-        if model.shape != _trial_shape(G):
-            raise DimensionError(
-                f"{name} has lifted shape {model.shape}, the trial needs {_trial_shape(G)}"
-            )
-        return model
-    if isinstance(G, LiftedSystem):
-        return G.lifted_like(model)
-    lifted = model if isinstance(model, LiftedSystem) else LiftedSystem(model, G.N, delay=G.delay)
-    if lifted.shape != _trial_shape(G):
-        raise DimensionError(
-            f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
-        )
-    return lifted
-
-
-def _check_model(model, name="model"):
-    if not isinstance(model, LiftedSystem | LiftedMatrix | ct.LTI):
-        raise TypeError(
-            f"{name} must be a python-control LTI system, an ilc.LiftedSystem or an "
-            f"ilc.LiftedMatrix, got {type(model).__name__}"
-        )
-    return model
-
-
-def _toeplitz_inverse_markov(h: np.ndarray) -> np.ndarray:
-    """Blocks ``g_k`` of the inverse of the block lower-triangular Toeplitz of ``h``."""
-    N = h.shape[0]
-    h0inv = np.linalg.inv(h[0])
-    g = np.empty_like(h)
-    g[0] = h0inv
-    for k in range(1, N):
-        acc = np.einsum("jab,jbc->ac", h[1 : k + 1], g[k - 1 :: -1][:k])
-        g[k] = -h0inv @ acc
-    return g
-
-
-class _DenseBound(_Bound):
-    def __init__(self, M, n_in, n_out, apply_fn=None, freq_fn=None, causal=False):
-        self._M, self.n_in, self.n_out = M, n_in, n_out
-        self._apply_fn, self._freq_fn, self.causal = apply_fn, freq_fn, causal
-
-    def apply(self, x):
-        if self._apply_fn is not None:
-            return self._apply_fn(x)
-        N = x.shape[1]
-        return (self.matrix() @ x.T.reshape(-1)).reshape(N, self.n_out).T
-
-    def matrix(self):
-        if callable(self._M):
-            self._M = self._M()
-        return self._M
-
-    def frequency_response(self, omega):
-        return None if self._freq_fn is None else self._freq_fn(omega)
-
-
 @dataclass(frozen=True, eq=False)
 class ModelInverse(Operator):
     """The model-based operator ``L = gain * Ĝ⁻¹`` (Atkeson et al., 1988).
@@ -393,22 +242,47 @@ class ModelInverse(Operator):
         ``λ ≥ 0``.  With ``λ > 0`` the Tikhonov-regularised inverse
         ``(ĜᵀĜ + λ I)⁻¹ Ĝᵀ`` is used; with ``λ = 0`` the exact inverse (or the
         Moore–Penrose pseudo-inverse for a non-square model).
+    method : {"auto", "lifted", "stable"}, default "auto"
+        How a *non-minimum-phase* LTI model is inverted (for other models all
+        three are the same): ``"lifted"`` the exact lifted inverse (dense,
+        growing like ``|z_max|^N``), ``"stable"`` stable inversion (bounded,
+        non-causal, see :mod:`ilc.inversion`), ``"auto"`` the lifted inverse
+        while the lifted dimension is at most :data:`~ilc.lifted.DENSE_AUTO_MAX`
+        and ``|z_max|^N <=`` :data:`NMP_GROWTH_MAX`, stable inversion beyond.
 
     Notes
     -----
-    For a square LTI model whose shifted inverse ``(z^r Ĝ(z))⁻¹`` is stable
-    (minimum phase) the inverse is applied in O(N) by running the inverse
-    system.  Otherwise it is applied through the dense lifted inverse.  A
-    non-minimum-phase model makes the lifted matrix ill-conditioned for long
-    trials (its inverse grows like ``|z_max|^N``); when the condition number
-    exceeds :data:`COND_WARN` an :class:`~ilc.signals.IllConditionedWarning`
-    suggests ``regularization``.  The frequency response is ``None`` for the
-    unregularised inverse of a non-minimum-phase or time-varying model.
+    How each case is applied, all O(N) on an LTI model unless noted:
+
+    * square model, minimum phase (the shifted inverse ``(z^r Ĝ(z))⁻¹`` has its
+      poles on or inside the unit circle): the inverse system run forward in
+      time, exactly the lifted inverse; its transpose is the dual inverse system
+      run backward in time;
+    * non-minimum phase: the lifted inverse grows like ``|z_max|^N``, and an
+      :class:`~ilc.signals.IllConditionedWarning` suggests ``regularization``.
+      At short trials it is applied through the dense lifted inverse; at long
+      trials (or ``method="stable"``) by **stable inversion**, a bounded
+      two-sided inverse with frequency response ``Ĝ(e^{jω})⁻¹`` that is *not*
+      the lifted inverse (``Ĝ L = gain · I`` only away from the trial's edges);
+      the frequency response is ``None`` for the lifted inverse;
+    * ``regularization > 0``: the Riccati two-pass solution of
+      ``min ‖e − ĜΔ‖² + λ‖Δ‖²`` (:class:`~ilc.riccati.LQSolver`); the transpose
+      ``Ĝ (ĜᵀĜ + λI)⁻¹`` is one more solve and a model application;
+    * non-square model or singular ``h_r``: the dense pseudo-inverse at short
+      trials, LSQR on the matrix-free model (:class:`~ilc.inversion.LsqrInverse`)
+      at long trials;
+    * :class:`~ilc.LiftedMatrix` model: dense LU / Cholesky / pseudo-inverse.
+
+    For short trials (lifted dimension up to :data:`~ilc.lifted.DENSE_AUTO_MAX`)
+    the condition number of the lifted model is computed and a warning is
+    issued above :data:`COND_WARN`; for longer trials of an invertible LTI
+    model it is estimated from the frequency response.
     """
 
     model: Any
     gain: float = 1.0
     regularization: float = 0.0
+    method: str = "auto"
 
     def __post_init__(self):
         _check_model(self.model)
@@ -417,110 +291,139 @@ class ModelInverse(Operator):
         if lam < 0:
             raise ValueError(f"regularization must be >= 0, got {lam!r}")
         object.__setattr__(self, "regularization", lam)
+        if self.method not in _INVERSE_METHODS:
+            raise ValueError(f"method must be 'auto', 'lifted' or 'stable', got {self.method!r}")
 
     def _bind(self, G):
         Gh = _lift_model(self.model, G)
-        n_in, n_out = Gh.n_outputs, Gh.n_inputs
+        n_in, n_out, N = Gh.n_outputs, Gh.n_inputs, G.N
         g, lam = self.gain, self.regularization
         lti = isinstance(Gh, LiftedSystem)
-
         if lam > 0:
-            Gm = Gh.matrix
-            n = Gm.shape[1]
-            cho = sla.cho_factor(Gm.T @ Gm + lam * np.eye(n))
-            N = G.N
-
-            def apply_reg(e):
-                rhs = Gh._adjoint2d(e).T.reshape(-1)
-                return g * sla.cho_solve(cho, rhs).reshape(N, n_out).T
-
-            def freq_reg(omega):
-                H = Gh.frequency_response(omega).transpose(2, 0, 1)
-                Hh = H.conj().transpose(0, 2, 1)
-                R = np.linalg.solve(Hh @ H + lam * np.eye(n_out), Hh)
-                return g * R.transpose(1, 2, 0)
-
-            return _DenseBound(
-                lambda: g * sla.cho_solve(cho, Gm.T), n_in, n_out, apply_reg,
-                freq_reg if lti else None,
-            )
-
-        if n_in != n_out:
-            Gm = Gh.matrix
-            P = np.linalg.pinv(Gm)
-            return _DenseBound(g * P, n_in, n_out)
-
+            return _regularised_inverse(Gh, g, lam)
+        square = n_in == n_out
         if lti:
-            h0 = Gh.markov[0]
-            if np.linalg.cond(h0) > 1e12:
+            singular = square and np.linalg.cond(Gh.shifted[3]) > 1e12
+            if singular:
                 _warn_cond(np.inf, "its first Markov parameter h_r is singular")
-                return _DenseBound(g * np.linalg.pinv(Gh.matrix), n_in, n_out)
-            inv = _inverse_system(Gh)
-            poles = np.linalg.eigvals(inv[0]) if inv[0].size else np.zeros(0)
-            minimum_phase = poles.size == 0 or np.max(np.abs(poles)) < 1.0
-
-            def matrix():
-                return g * _block_toeplitz(_toeplitz_inverse_markov(Gh.markov), Gh.shape)
-
-            if minimum_phase:
-                rec = _BlockedRecursion(*inv)
-
-                def freq_inv(omega):
-                    H = Gh.frequency_response(omega).transpose(2, 0, 1)
-                    return g * np.linalg.inv(H).transpose(1, 2, 0)
-
-                _maybe_warn_dense_cond(Gh)
-                return _DenseBound(matrix, n_in, n_out, lambda e: g * rec.run(e), freq_inv,
-                                   causal=True)
-            M = matrix()
-            _maybe_warn_dense_cond(Gh, reason="the model is non-minimum phase")
-            return _DenseBound(M, n_in, n_out, causal=True)
-
+            if not square or singular:
+                if Gh.lifted_dimension <= DENSE_AUTO_MAX:
+                    return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gh.matrix))
+                lsqr = LsqrInverse(Gh)
+                return _FunctionBound(n_in, n_out, N, apply=lambda e: g * lsqr.apply(e),
+                                      adjoint=lambda w: g * lsqr.adjoint(w))
+            return self._lti_inverse(Gh)
+        if not square:
+            return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gh.matrix))
         Gm = Gh.matrix
         cond = np.linalg.cond(Gm)
         if cond > COND_WARN:
             _warn_cond(cond, "")
         lu = sla.lu_factor(Gm)
-        N = G.N
-        return _DenseBound(
-            lambda: g * sla.lu_solve(lu, np.eye(Gm.shape[0])), n_in, n_out,
-            lambda e: g * sla.lu_solve(lu, e.T.reshape(-1)).reshape(N, n_out).T,
+        return _FunctionBound(
+            n_in, n_out, N,
+            apply=lambda e: g * sla.lu_solve(lu, e.T.reshape(-1)).reshape(N, n_out).T,
+            adjoint=lambda w: g * sla.lu_solve(lu, w.T.reshape(-1), trans=1).reshape(N, n_in).T,
+            matrix=lambda: g * sla.lu_solve(lu, np.eye(Gm.shape[0])),
         )
 
+    def _lti_inverse(self, Gh):
+        g, N, n = self.gain, Gh.N, Gh.n_inputs
+        si = StableInverse(inverse_system(Gh))
 
-def _gain_scalar(value, name):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return float(value)
+        def freq_inv(omega):
+            H = Gh.frequency_response(omega).transpose(2, 0, 1)
+            return g * np.linalg.inv(H).transpose(1, 2, 0)
+
+        def lifted_matrix():
+            return g * _block_toeplitz(toeplitz_inverse_markov(Gh.markov), Gh.shape)
+
+        if si.causal:  # minimum phase: the causal inverse system is the lifted inverse
+            _maybe_warn_cond(Gh)
+            return _FunctionBound(n, n, N, apply=lambda e: g * si.apply(e),
+                                  adjoint=lambda w: g * si.adjoint(w), matrix=lifted_matrix,
+                                  freq=freq_inv, causal=True, diagonal=g * np.linalg.inv(
+                                      Gh.shifted[3]))
+        method = self.method
+        log_growth = N * np.log10(si.max_pole)
+        if method == "auto":
+            small = (Gh.lifted_dimension <= DENSE_AUTO_MAX
+                     and log_growth <= np.log10(NMP_GROWTH_MAX))
+            method = "lifted" if small else "stable"
+        if method == "lifted":
+            M = lifted_matrix()
+            _maybe_warn_cond(Gh, reason="the model is non-minimum phase")
+            return _FunctionBound(n, n, N, matrix=M, causal=True)
+        _warn_cond(
+            np.inf,
+            f"the model is non-minimum phase, with zeros up to |z| = {si.max_pole:.4g}: its "
+            f"lifted inverse grows like |z|^N = 1e{log_growth:.0f}; ModelInverse uses stable "
+            "inversion, a bounded non-causal inverse with frequency response 1/Ĝ that is not "
+            "the lifted inverse (edge effects at the ends of the trial)",
+        )
+        return _FunctionBound(n, n, N, apply=lambda e: g * si.apply(e),
+                              adjoint=lambda w: g * si.adjoint(w), freq=freq_inv)
+
+
+def _regularised_inverse(Gh, g, lam):
+    """``g (ĜᵀĜ + λI)⁻¹ Ĝᵀ``: Riccati two-pass for an LTI model, dense Cholesky otherwise."""
+    n_in, n_out, N = Gh.n_outputs, Gh.n_inputs, Gh.N
+    lti = isinstance(Gh, LiftedSystem)
+
+    def dense():
+        Gm = Gh.matrix
+        return g * sla.cho_solve(sla.cho_factor(Gm.T @ Gm + lam * np.eye(Gm.shape[1])), Gm.T)
+
+    def freq_reg(omega):
+        H = Gh.frequency_response(omega).transpose(2, 0, 1)
+        Hh = H.conj().transpose(0, 2, 1)
+        R = np.linalg.solve(Hh @ H + lam * np.eye(n_out), Hh)
+        return g * R.transpose(1, 2, 0)
+
+    if lti:
+        solver = LQSolver(Gh.shifted, np.eye(n_in), lam * np.eye(n_out), N)
+        return _FunctionBound(
+            n_in, n_out, N, apply=lambda e: g * solver.solve(q=e),
+            adjoint=lambda w: g * Gh._apply2d(solver.solve(b=w)), matrix=dense, freq=freq_reg)
+    Gm = Gh.matrix
+    cho = sla.cho_factor(Gm.T @ Gm + lam * np.eye(Gm.shape[1]))
+
+    def solve(x):
+        return sla.cho_solve(cho, x.T.reshape(-1)).reshape(N, n_out).T
+
+    return _FunctionBound(
+        n_in, n_out, N, apply=lambda e: g * solve(Gh._adjoint2d(e)),
+        adjoint=lambda w: g * Gh._apply2d(solve(w)), matrix=lambda: g * sla.cho_solve(cho, Gm.T))
 
 
 def _warn_cond(cond, reason):
     why = f" ({reason})" if reason else ""
+    size = "" if not np.isfinite(cond) else f" (condition number {cond:.3g})"
     warnings.warn(
-        f"the model's lifted matrix is ill-conditioned (condition number {cond:.3g}){why}; "
+        f"the model's lifted matrix is ill-conditioned{size}{why}; "
         "its inverse amplifies noise and model error: consider ModelInverse(..., "
         "regularization=λ > 0) or a shorter trial",
         IllConditionedWarning,
-        stacklevel=5,
+        stacklevel=_user_stacklevel(),
     )
 
 
-def _maybe_warn_dense_cond(Gh, reason=""):
-    if max(Gh.shape) <= _COND_DENSE_MAX:
+def _maybe_warn_cond(Gh, reason=""):
+    """Warn when the model is ill-conditioned: dense condition number for short trials,
+    the frequency-response estimate ``max σ_max / min σ_min`` for long ones."""
+    if Gh.lifted_dimension <= DENSE_AUTO_MAX:
         cond = np.linalg.cond(Gh.matrix)
         if cond > COND_WARN:
             _warn_cond(cond, reason)
-    elif reason:
+        return
+    if reason:
         _warn_cond(np.inf, reason + "; its lifted inverse grows exponentially with N")
-
-
-def _inverse_system(Gh: LiftedSystem):
-    """State-space matrices of ``(z^r Ĝ(z))⁻¹`` (square models with invertible ``h_r``)."""
-    A, B, C = Gh._A, Gh._B, Gh._C
-    r = Gh.delay
-    Cr = C @ np.linalg.matrix_power(A, r)
-    h0inv = np.linalg.inv(Gh.markov[0])
-    return (A - B @ h0inv @ Cr, B @ h0inv, -h0inv @ Cr, h0inv)
+        return
+    omega = np.linspace(0.0, np.pi / Gh.dt, 1024)
+    s = np.linalg.svd(Gh.frequency_response(omega).transpose(2, 0, 1), compute_uv=False)
+    cond = float(s[:, 0].max() / max(s[:, -1].min(), 1e-300))
+    if cond > COND_WARN:
+        _warn_cond(cond, "estimated from the frequency response")
 
 
 @dataclass(frozen=True, eq=False)
@@ -529,6 +432,8 @@ class Gradient(Operator):
 
     Each update is a step of size ``step`` along ``−∇ ½‖e‖²`` predicted with the
     model.  With an exact model it is monotone for ``0 < step < 2 / ‖Ĝ‖²``.
+    ``Ĝᵀ`` is the dual model run backward in time (O(N)); the transpose of the
+    operator is the model itself.
 
     Parameters
     ----------
@@ -552,148 +457,8 @@ class Gradient(Operator):
         def freq(omega):
             return s * Gh.frequency_response(omega).conj().transpose(1, 0, 2)
 
-        return _DenseBound(
-            lambda: s * Gh.matrix.T, Gh.n_outputs, Gh.n_inputs,
-            lambda e: s * Gh._adjoint2d(e),
-            freq if isinstance(Gh, LiftedSystem) else None,
+        return _FunctionBound(
+            Gh.n_outputs, Gh.n_inputs, G.N, apply=lambda e: s * Gh._adjoint2d(e),
+            adjoint=lambda w: s * Gh._apply2d(w), matrix=lambda: s * Gh.matrix.T,
+            freq=freq if isinstance(Gh, LiftedSystem) else None,
         )
-
-
-# -- filters ------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class ZeroPhaseLowPass(Operator):
-    """Zero-phase low-pass Q filter: forward–backward Butterworth on every signal.
-
-    As the 8 Hz filtering of the learning data in Atkeson et al. (1988): the
-    forward and backward passes cancel each other's phase, and the magnitude
-    response is ``|H(e^{jω})|²`` of a Butterworth filter of ``order``.  Edges
-    use odd padding (:func:`scipy.signal.sosfiltfilt`).
-
-    Parameters
-    ----------
-    cutoff_hz : float
-        Cutoff frequency (Hz) of the Butterworth design; below the Nyquist frequency.
-    order : int, default 2
-        Butterworth order of each pass.
-    """
-
-    cutoff_hz: float
-    order: int = 2
-
-    def __post_init__(self):
-        c = _gain_scalar(self.cutoff_hz, "cutoff_hz")
-        if c <= 0:
-            raise ValueError(f"cutoff_hz must be positive, got {c!r}")
-        object.__setattr__(self, "cutoff_hz", c)
-        if not isinstance(self.order, numbers.Integral) or self.order < 1:
-            raise ValueError(f"order must be a positive integer, got {self.order!r}")
-
-    def sos(self, dt: float) -> np.ndarray:
-        """Second-order sections of one pass for sample time ``dt``."""
-        nyquist = 0.5 / dt
-        if self.cutoff_hz >= nyquist:
-            raise ValueError(
-                f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist frequency "
-                f"{nyquist:g} Hz of the sample time dt = {dt:g} s"
-            )
-        return sig.butter(self.order, self.cutoff_hz, fs=1.0 / dt, output="sos")
-
-    def filter(self, x, dt: float) -> np.ndarray:
-        """Filter the rows of ``x`` ``(n, N)`` (or a 1-D signal) sampled at ``dt``."""
-        x = as_array(x, "x", ndim=(1, 2))
-        sos = self.sos(dt)
-        N = x.shape[-1]
-        default = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
-        return sig.sosfiltfilt(sos, x, axis=-1, padlen=min(default, N - 1))
-
-    def _bind(self, G):
-        dt, n, N = G.dt, G.n_inputs, G.N
-        sos = self.sos(dt)
-        this = self
-
-        class _B(_Bound):
-            n_in = n_out = n
-
-            def apply(self, x):
-                return this.filter(x, dt)
-
-            def matrix(self):
-                return np.kron(this.filter(np.eye(N), dt).T, np.eye(n))
-
-            def frequency_response(self, omega):
-                _, h = sig.sosfreqz(sos, worN=omega * dt)
-                return (np.abs(h) ** 2)[None, None, :] * np.eye(n)[:, :, None]
-
-        return _B()
-
-
-@dataclass(frozen=True, eq=False)
-class LTIFilter(Operator):
-    """Any python-control LTI system as an operator (a Q filter or a learning filter).
-
-    Parameters
-    ----------
-    system : control.LTI
-        Discrete-time, with the trial's sample time (or unspecified, ``dt=True``).
-    zero_phase : bool, default False
-        Filter forward and then backward in time (``J F J F`` with ``J`` the time
-        reversal): zero phase, magnitude ``|F|²``; needs a square system.
-
-    Notes
-    -----
-    The causal filter starts from rest at the first sample of the window and is
-    the block lower-triangular Toeplitz matrix of all its Markov parameters
-    (including ``h_0 = D``).
-    """
-
-    system: Any
-    zero_phase: bool = False
-
-    def __post_init__(self):
-        if not isinstance(self.system, ct.LTI):
-            raise TypeError(f"system must be a python-control LTI system, got "
-                            f"{type(self.system).__name__}")
-        sys = ct.ss(self.system)
-        if not ct.isdtime(sys, strict=True):
-            raise ValueError(
-                "system must be a discrete-time LTI filter; discretise it first, for example "
-                "with control.c2d(system, dt)"
-            )
-        if self.zero_phase and sys.ninputs != sys.noutputs:
-            raise DimensionError(
-                f"a zero-phase LTIFilter needs a square system, got {sys.noutputs} outputs and "
-                f"{sys.ninputs} inputs"
-            )
-
-    def _bind(self, G):
-        dt = getattr(self.system, "dt", True)
-        if dt is not True and not np.isclose(float(dt), G.dt, rtol=1e-9, atol=0):
-            raise ValueError(f"system sample time {float(dt):g} differs from the trial's {G.dt:g}")
-        F = LiftedSystem(self.system, G.N, delay=0)
-        zp = self.zero_phase
-
-        class _B(_Bound):
-            n_in, n_out, causal = F.n_inputs, F.n_outputs, not zp
-
-            def apply(self, x):
-                y = F._apply2d(x)
-                return F._apply2d(y[:, ::-1])[:, ::-1] if zp else y
-
-            def matrix(self):
-                M = F.matrix
-                if not zp:
-                    return M
-                n, N = F.n_inputs, F.N
-                J = np.kron(np.eye(N)[::-1], np.eye(n))
-                return J @ M @ J @ M
-
-            def frequency_response(self, omega):
-                H = _lti_frequency_response(F.plant, omega, G.dt)
-                if not zp:
-                    return H
-                Hc = H.conj().transpose(2, 0, 1)
-                return (Hc @ H.transpose(2, 0, 1)).transpose(1, 2, 0)
-
-        return _B()

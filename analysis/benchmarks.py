@@ -1,0 +1,484 @@
+"""Benchmarks of the long-trial (O(N)) paths of ``ilc`` against the dense baselines.
+
+Every fast path is timed against its dense reference *in the same run* and
+reported as a ratio, with the agreement of the two results:
+
+1. ``NormOptimal`` update, Riccati two-pass vs dense Cholesky solve, N = 4000 SISO
+   (the first update including each method's precomputation, and a repeated update);
+2. ``G.apply`` vs building the dense lifted matrix and a matvec, N = 4000
+   (``analysis/bench_lifted.py``, called);
+3. the monotone bound ``‖T‖₂``, Lanczos on the matrix-free ``T`` vs dense ``T`` and SVD,
+   N = 2000;
+4. one learning trial (``ilc.simulate`` with one update) from N = 10⁴ to 10⁶ SISO
+   (and 10⁵ for a 2 × 2 plant), each in a fresh subprocess for its peak memory:
+   the process's resident high-water mark (``VmHWM`` of ``/proc/self/status``,
+   which starts afresh at ``exec``; ``ru_maxrss`` elsewhere, which on Linux
+   would inherit the parent's peak) and the ``tracemalloc`` peak;
+5. every operator's ``apply`` / ``apply_adjoint`` at N = 10⁶ (SISO) and 10⁵ (2 × 2);
+6. ``ilc.convergence`` at long N (matrix-free certificate);
+7. the arm's trial map and Jacobian-vector products at long N.
+
+Times are the best of ``--repeats`` runs (``time.perf_counter``).  The table is
+printed and written, with the machine, the library versions and the date, to
+``analysis/results/benchmarks.md``.
+
+Usage, from the repository root::
+
+    python analysis/benchmarks.py            # full run (a few minutes)
+    python analysis/benchmarks.py --quick    # smaller sizes, fewer repeats
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime
+import io
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import scipy
+
+import ilc
+from ilc.examples import MODEL_PARAMETERS, flexible_servo, smooth_step
+from ilc.iterative import operator_norm
+
+__all__ = ["best_of", "machine", "main", "peak_rss_mb"]
+
+HERE = Path(__file__).resolve().parent
+DT = 1e-3
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process (MB): ``VmHWM``, else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def best_of(fn, repeats: int):
+    """Best wall time of ``repeats`` calls of ``fn`` and the last result."""
+    best, out = np.inf, None
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def machine() -> dict:
+    """The machine and library versions, for the report."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            names = [ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")]
+        if names:
+            cpu = f"{names[0]} ({len(names)} logical CPUs)"
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "control": ct.__version__,
+        "ilc": ilc.__version__,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(unset)"),
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+
+
+def _plants(mimo: bool = False):
+    """The flexible servo and its model (30 % low load inertia, 20 % stiff, no friction);
+    for ``mimo`` two of them side by side with 20 % input coupling."""
+    plant, model = flexible_servo(DT), flexible_servo(DT, MODEL_PARAMETERS)
+    if not mimo:
+        return plant, model
+    mix = np.array([[1.0, 0.2], [0.2, 1.0]])
+    mix_model = np.array([[1.0, 0.15], [0.25, 1.0]])
+    two = ct.append(plant, plant)
+    two_model = ct.append(model, model)
+    return (ct.ss(two.A, two.B @ mix, two.C, two.D, DT),
+            ct.ss(two_model.A, two_model.B @ mix_model, two_model.C, two_model.D, DT))
+
+
+def _reference(N: int, n: int = 1) -> np.ndarray:
+    r = smooth_step(N, DT)
+    return r if n == 1 else np.vstack([r * (1 + 0.5 * i) for i in range(n)])
+
+
+# -- 1. norm-optimal ---------------------------------------------------------------------
+
+
+def bench_norm_optimal(N: int, repeats: int) -> list[dict]:
+    plant, model = _plants()
+    G = ilc.LiftedSystem(plant, N)
+    rng = np.random.default_rng(0)
+    u, e = rng.standard_normal(N), rng.standard_normal(N)
+    weights = {"change_weight": 1e-3, "input_weight": 1e-6}
+
+    def first(method):
+        law = ilc.NormOptimal(model, method=method, **weights)
+        return law, law.update(G, u, e)
+
+    t_dense, (law_d, y_d) = best_of(lambda: first("dense"), max(1, repeats // 2))
+    t_ric, (law_r, y_r) = best_of(lambda: first("riccati"), repeats)
+    agree = float(np.abs(y_r - y_d).max() / np.abs(y_d).max())
+    t_dense2, _ = best_of(lambda: law_d.update(G, u, e), repeats)
+    t_ric2, _ = best_of(lambda: law_r.update(G, u, e), repeats)
+    tail = law_r.bind(G).solver.tail
+    return [
+        {"what": f"NormOptimal first update (with precomputation), N = {N} SISO",
+         "fast": t_ric, "dense": t_dense, "agreement": agree,
+         "note": f"Riccati gains (time-varying tail {tail} samples) + sweeps vs dense "
+                 "Ĝ, M = ĜᵀWĜ + R, Cholesky, solve"},
+        {"what": f"NormOptimal repeated update (cached), N = {N} SISO",
+         "fast": t_ric2, "dense": t_dense2, "agreement": agree,
+         "note": "two O(N) sweeps vs cached Cholesky solve"},
+    ]
+
+
+# -- 2. G.apply --------------------------------------------------------------------------
+
+
+def bench_apply(N: int) -> dict:
+    sys.path.insert(0, str(HERE))
+    import bench_lifted
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        res = bench_lifted.main(N)
+    return {"what": f"G.apply, N = {N} SISO (analysis/bench_lifted.py)", "fast": res["apply"],
+            "dense": res["dense"], "agreement": res["error"],
+            "note": "blocked state recursion vs dense build + matvec"}
+
+
+# -- 3. monotone bound -------------------------------------------------------------------
+
+
+def bench_monotone(N: int, repeats: int) -> dict:
+    plant, model = _plants()
+    G = ilc.LiftedSystem(plant, N)
+    law = ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.8), Q=ilc.ZeroPhaseLowPass(20.0))
+
+    def dense():
+        law.__dict__.pop("_bindings", None)  # rebuild everything, as a cold certificate would
+        return float(np.linalg.norm(law.iteration_matrix(G), 2))
+
+    def iterative():
+        law.__dict__.pop("_bindings", None)
+        return operator_norm(law.iteration_operator(G))
+
+    t_dense, s_dense = best_of(dense, max(1, repeats // 2))
+    t_it, s_it = best_of(iterative, repeats)
+    return {"what": f"monotone bound ‖T‖₂, N = {N}, Q (I − 0.8 Ĝ⁻¹ G)", "fast": t_it,
+            "dense": t_dense, "agreement": abs(s_it - s_dense) / s_dense,
+            "note": f"Lanczos on TᵀT (LinearOperator) vs dense T + SVD; ‖T‖₂ = {s_dense:.8g}"}
+
+
+# -- 4. one learning trial in a subprocess -------------------------------------------------
+
+
+def _child_trial(N: int, mimo: bool, law_name: str) -> dict:
+    """Run in a fresh process: build, bind and run one learning trial; time and memory."""
+    import tracemalloc
+
+    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+    plant, model = _plants(mimo)
+    n = 2 if mimo else 1
+    ref = _reference(N, n)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    G = ilc.LiftedSystem(plant, N)
+    law = _trial_law(law_name, model)
+    res = ilc.simulate(G, law, ref, trials=1)
+    cold = time.perf_counter() - t0
+    _, peak_traced = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    # the law's precomputation is cached now: best of three
+    warm, res = best_of(lambda: ilc.simulate(G, law, ref, trials=1), 3)
+    return {"N": N, "cold": cold, "warm": warm, "traced_mb": peak_traced / 2**20,
+            "finite": bool(np.all(np.isfinite(res.error_norms))),
+            "matrix_built": "matrix" in G.__dict__,
+            "ratio_error": float(res.error_norms[1] / res.error_norms[0])}
+
+
+def _trial_law(name: str, model):
+    if name == "norm-optimal":
+        return ilc.NormOptimal(model, change_weight=1e-3, input_weight=1e-6)
+    return ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.8), Q=ilc.ZeroPhaseLowPass(20.0))
+
+
+def _run_child(N: int, mimo: bool, law_name: str) -> dict:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child-trial", str(N), law_name]
+    if mimo:
+        cmd.append("--mimo")
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_trials(sizes, law_name: str, mimo: bool = False) -> list[dict]:
+    return [_run_child(N, mimo, law_name) for N in sizes]
+
+
+# -- 5. operators at long N ----------------------------------------------------------------
+
+
+def bench_operators(N: int, mimo: bool, repeats: int) -> list[dict]:
+    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+    plant, model = _plants(mimo)
+    G = ilc.LiftedSystem(plant, N)
+    n = G.n_inputs
+    lowpass = ct.c2d(ct.tf([50.0], [1.0, 50.0]), DT)
+    ops = {
+        "PType": ilc.PType(0.5),
+        "DType": ilc.DType(1e-3),
+        "PDType": ilc.PDType(0.5, 1e-3),
+        "ModelInverse (minimum phase)": ilc.ModelInverse(model, gain=0.8),
+        "ModelInverse(regularization=1e-4) (Riccati)": ilc.ModelInverse(model,
+                                                                       regularization=1e-4),
+        "Gradient": ilc.Gradient(model, 1.0),
+        "LTIFilter": ilc.LTIFilter(lowpass if n == 1 else ct.append(lowpass, lowpass)),
+        "ZeroPhaseLowPass": ilc.ZeroPhaseLowPass(20.0),
+    }
+    if not mimo:
+        nmp = flexible_servo(DT, MODEL_PARAMETERS, output="load")  # a sampling zero outside
+        ops["ModelInverse (non-minimum phase, stable inversion)"] = ilc.ModelInverse(nmp)
+    x = np.random.default_rng(0).standard_normal((n, N))
+    rows = []
+    for name, op in ops.items():
+        t_bind, _ = best_of(lambda op=op: op.bind(G), 1)
+        t_apply, y = best_of(lambda op=op: op.apply(G, x), repeats)
+        t_adj, z = best_of(lambda op=op: op.apply_adjoint(G, x), repeats)
+        ok = bool(np.all(np.isfinite(y)) and np.all(np.isfinite(z)))
+        rows.append({"name": name, "bind": t_bind, "apply": t_apply, "adjoint": t_adj, "ok": ok})
+    law = ilc.NormOptimal(model, change_weight=1e-3)
+    t_bind, _ = best_of(lambda: law.bind(G), 1)
+    t_upd, y = best_of(lambda: law.update(G, x, x), repeats)
+    rows.append({"name": "NormOptimal (Riccati) update", "bind": t_bind, "apply": t_upd,
+                 "adjoint": np.nan, "ok": bool(np.all(np.isfinite(y)))})
+    return rows
+
+
+# -- 6. certificates at long N -------------------------------------------------------------
+
+
+def bench_convergence(N: int) -> list[dict]:
+    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+    plant, model = _plants()
+    G = ilc.LiftedSystem(plant, N)
+    laws = {
+        "ModelInverse(exact model, gain 0.8)": ilc.UpdateLaw(ilc.ModelInverse(plant, 0.8)),
+        "ModelInverse(model, gain 0.8)": ilc.UpdateLaw(ilc.ModelInverse(model, 0.8)),
+        "NormOptimal(exact model, Wd = 1e-3)": ilc.NormOptimal(plant, change_weight=1e-3),
+        "P-type (gain 0.5/h_r)": ilc.UpdateLaw(ilc.PType(0.5 / G.shifted[3][0, 0])),
+    }
+    rows = []
+    for name, law in laws.items():
+        t, rep = best_of(lambda law=law: ilc.convergence(G, law, _reference(N)), 1)
+        rows.append({"name": name, "time": t, "rho": rep.spectral_radius,
+                     "rho_how": rep._details["spectral_radius_method"],
+                     "monotone": rep.monotone_bound, "frequency": rep.frequency_bound,
+                     "growth": rep.transient_growth, "verdict": rep.verdict})
+    return rows
+
+
+# -- 7. the arm -----------------------------------------------------------------------------
+
+
+def _child_arm(N: int) -> dict:
+    from ilc.arm import DEFAULT_KD, DEFAULT_KP, ArmTrial, direct_drive_arm
+
+    arm = direct_drive_arm()
+    t = np.arange(N) * DT
+    q = np.vstack([0.3 * np.sin(t), 0.2 * np.cos(t)])
+    qd = np.vstack([0.3 * np.cos(t), -0.2 * np.sin(t)])
+    t_build, trial = best_of(lambda: ArmTrial(arm, q, qd, kp=DEFAULT_KP, kd=DEFAULT_KD, dt=DT),
+                             1)
+    u = np.zeros((2, N))
+    t_run, _ = best_of(lambda: trial(u, noise=False), 2)
+    v, w = np.ones((2, N)), np.ones((4, N))
+    t_jvp, a = best_of(lambda: trial.jvp(u, v), 2)
+    t_vjp, b = best_of(lambda: trial.vjp(u, w), 2)
+    return {"N": N, "build": t_build, "run": t_run, "jvp": t_jvp, "vjp": t_vjp,
+            "finite": bool(np.all(np.isfinite(a)) and np.all(np.isfinite(b)))}
+
+
+def bench_arm(sizes) -> list[dict]:
+    rows = []
+    for N in sizes:
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--child-arm", str(N)]
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    return rows
+
+
+# -- report ---------------------------------------------------------------------------------
+
+
+def _ms(t):
+    return "—" if not np.isfinite(t) else f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
+
+
+def _g(v):
+    return "n/a" if v is None else f"{v:.4g}"
+
+
+def report(res: dict, quick: bool) -> str:
+    m = res["machine"]
+    lines = [
+        "# Long-trial benchmarks",
+        "",
+        f"Command: `python analysis/benchmarks.py{' --quick' if quick else ''}` "
+        f"({m['date']}).",
+        "",
+        f"Machine: {m['cpu']}; {m['platform']}; Python {m['python']}, numpy {m['numpy']}, "
+        f"scipy {m['scipy']}, python-control {m['control']}, ilc {m['ilc']}; "
+        f"OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}.  Times are best of {res['repeats']}; "
+        "each ratio is measured against the dense baseline in the same run.",
+        "",
+        "## Fast paths against their dense baselines",
+        "",
+        "| benchmark | fast | dense | ratio | target | agreement | how |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in res["ratios"]:
+        ratio = row["dense"] / row["fast"]
+        target = row.get("target")
+        tgt = "" if target is None else f"≥ {target}× {'✓' if ratio >= target else '✗'}"
+        lines.append(f"| {row['what']} | {_ms(row['fast'])} | {_ms(row['dense'])} | "
+                     f"{ratio:.0f}× | {tgt} | {row['agreement']:.1e} | {row['note']} |")
+    for key, title in (("trials", "SISO"), ("trials_mimo", "2 × 2 MIMO")):
+        rows = res.get(key)
+        if not rows:
+            continue
+        lines += ["", f"## One learning trial, {title}: `ilc.simulate(G, law, y_d, trials=1)`", "",
+                  f"Law: {res[key + '_law']}.  *Cold*: lifting, the law's precomputation and "
+                  "two plant runs and one update (one run); *warm*: the same with the "
+                  "precomputation cached (best of 3).  Each size in a fresh subprocess; peak "
+                  "memory is that process's resident high-water mark `VmHWM` (interpreter "
+                  "and libraries included, "
+                  f"{res['baseline_rss_mb']:.0f} MB for a process that only imports them) "
+                  "and the `tracemalloc` peak of the trial itself.", "",
+                  "| N | cold | warm | cold / cold(N₀) | warm / warm(N₀) | peak RSS | "
+                  "tracemalloc peak | dense matrix built |",
+                  "|---|---|---|---|---|---|---|---|"]
+        c0, w0 = rows[0]["cold"], rows[0]["warm"]
+        for r in rows:
+            lines.append(f"| {r['N']:,} | {_ms(r['cold'])} | {_ms(r['warm'])} | "
+                         f"{r['cold'] / c0:.1f}× | {r['warm'] / w0:.1f}× | "
+                         f"{r['maxrss_mb']:.0f} MB | {r['traced_mb']:.0f} MB | "
+                         f"{'yes' if r['matrix_built'] else 'no'} |")
+        if key == "trials" and len(rows) > 1:
+            big = rows[-1]
+            ok_t = big["cold"] / c0 <= 150 and big["warm"] / w0 <= 150
+            ok_m = big["maxrss_mb"] < 1024
+            lines += ["", f"Target: time from N = {rows[0]['N']:,} to {big['N']:,} grows at most "
+                      f"150× ({'✓' if ok_t else '✗'}: {big['cold'] / c0:.0f}× cold, "
+                      f"{big['warm'] / w0:.0f}× warm); peak memory at N = {big['N']:,} under "
+                      f"1 GB ({'✓' if ok_m else '✗'}: {big['maxrss_mb']:.0f} MB)."]
+    for key, title in (("operators", "SISO"), ("operators_mimo", "2 × 2 MIMO")):
+        rows = res.get(key)
+        if not rows:
+            continue
+        lines += ["", f"## Operators matrix-free, {title}, N = {res[key + '_N']:,}", "",
+                  "| operator | bind | apply | apply_adjoint | finite |", "|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['name']} | {_ms(r['bind'])} | {_ms(r['apply'])} | "
+                         f"{_ms(r['adjoint'])} | {'yes' if r['ok'] else 'NO'} |")
+    if res.get("convergence"):
+        lines += ["", f"## `ilc.convergence` matrix-free, N = {res['convergence_N']:,} "
+                  "(SISO servo)", "",
+                  "| law | time | ρ | how | ‖T‖₂ | frequency bound | transient growth | verdict |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in res["convergence"]:
+            lines.append(f"| {r['name']} | {_ms(r['time'])} | {_g(r['rho'])} | {r['rho_how']} | "
+                         f"{_g(r['monotone'])} | {_g(r['frequency'])} | {_g(r['growth'])} | "
+                         f"{r['verdict']} |")
+    if res.get("arm"):
+        lines += ["", "## Arm trial map and Jacobian-vector products (`ilc.ArmTrial`, 2 links)",
+                  "", "Each size in a fresh subprocess.", "",
+                  "| N | build | trial | jvp | vjp | peak RSS |", "|---|---|---|---|---|---|"]
+        for r in res["arm"]:
+            lines.append(f"| {r['N']:,} | {_ms(r['build'])} | {_ms(r['run'])} | "
+                         f"{_ms(r['jvp'])} | {_ms(r['vjp'])} | {r['maxrss_mb']:.0f} MB |")
+    return "\n".join(lines) + "\n"
+
+
+def _baseline_rss() -> float:
+    code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); import benchmarks; "
+            "print(benchmarks.peak_rss_mb())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return float(out.stdout.split()[-1])
+
+
+def main(argv=None) -> dict:
+    """Run the benchmarks, print the report and write ``analysis/results/benchmarks.md``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
+    parser.add_argument("--repeats", type=int, default=None, help="repeats per timing (best of)")
+    parser.add_argument("--output", type=Path, default=HERE / "results" / "benchmarks.md")
+    parser.add_argument("--child-trial", nargs=2, metavar=("N", "LAW"), help=argparse.SUPPRESS)
+    parser.add_argument("--child-arm", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--mimo", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+
+    if args.child_trial or args.child_arm:  # a subprocess measuring one size
+        res = (_child_trial(int(args.child_trial[0]), args.mimo, args.child_trial[1])
+               if args.child_trial else _child_arm(args.child_arm))
+        res["maxrss_mb"] = peak_rss_mb()
+        print(json.dumps(res))
+        return res
+
+    quick = args.quick
+    repeats = args.repeats or (3 if quick else 5)
+    big = 10**5 if quick else 10**6
+    res = {"machine": machine(), "repeats": repeats}
+    print(f"machine: {res['machine']['cpu']}, numpy {np.__version__}, scipy {scipy.__version__}")
+    res["baseline_rss_mb"] = _baseline_rss()
+    sizes = [10**4, 10**5] + ([] if quick else [10**6])
+    res["trials_law"] = ("NormOptimal(model, change_weight=1e-3, input_weight=1e-6), "
+                         "Riccati two-pass")
+    res["trials"] = bench_trials(sizes, "norm-optimal")
+    res["trials_mimo_law"] = res["trials_law"]
+    res["trials_mimo"] = bench_trials([10**4, 10**5] if not quick else [10**4], "norm-optimal",
+                                      mimo=True)
+    ratios = []
+    for row in bench_norm_optimal(4000, repeats):
+        row["target"] = 50
+        ratios.append(row)
+    ratios.append({**bench_apply(4000), "target": 20})
+    ratios.append({**bench_monotone(2000, repeats), "target": 10})
+    res["ratios"] = ratios
+    res["operators_N"] = big
+    res["operators"] = bench_operators(big, False, repeats)
+    res["operators_mimo_N"] = 10**5 if not quick else 10**4
+    res["operators_mimo"] = bench_operators(res["operators_mimo_N"], True, repeats)
+    res["convergence_N"] = 10**5 if not quick else 10**4
+    res["convergence"] = bench_convergence(res["convergence_N"])
+    res["arm"] = bench_arm([10**4] if quick else [10**4, 10**5])
+    text = report(res, quick)
+    print(text)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(text)
+    print(f"written to {args.output}")
+    return res
+
+
+if __name__ == "__main__":
+    main()
