@@ -83,7 +83,9 @@ class ConvergenceReport:
         ``‖T‖₂``: the input error ``u_∞ − u_k`` shrinks every trial if ``< 1``.
     error_monotone_bound : float or None
         ``‖E‖₂`` of the error iteration; the errors ``e_k − e_∞`` shrink in norm every
-        trial if ``< 1`` (``None`` when ``A_u ≠ I`` and ``G`` is not square; on the
+        trial if ``< 1``.  For a plant with more outputs than inputs it is the norm
+        on ``range(G)``, where ``e_k − e_∞ = G (u_∞ − u_k)`` always lies (dense path;
+        ``None`` when ``A_u ≠ I`` and ``G`` is wide; on the
         iterative path also when ``A_u ≠ I`` and ``G`` has no stable causal
         inverse — non-minimum phase or singular ``h_r`` — since ``E = G T G⁻¹``
         needs ``G⁻¹``; the verdict then uses ``monotone_bound``).
@@ -523,7 +525,18 @@ def _dense_parts(G, bound, max_power):
     T = Au - Be @ Gm
     rho = spectral_radius(T, G.n_inputs)
     monotone = float(np.linalg.norm(T, 2))
-    if bound.input_identity:
+    block = G.n_outputs
+    if Gm.shape[0] > Gm.shape[1]:
+        # More outputs than inputs: e_k − e_∞ = G (u_∞ − u_k) stays in range(G).  With
+        # G = U R (reduced QR) the error iteration there is R T R⁻¹ in U's coordinates
+        # (I − R B_e U when A_u = I), whose 2-norm is that of E on range(G).
+        U, R = np.linalg.qr(Gm)
+        if bound.input_identity:
+            E = np.eye(R.shape[0]) - R @ Be @ U
+        else:
+            E = sla.solve_triangular(R, (R @ T).T, trans="T").T
+        block = 1
+    elif bound.input_identity:
         E = np.eye(Gm.shape[0]) - Gm @ Be
     elif Gm.shape[0] == Gm.shape[1]:
         lu = sla.lu_factor(Gm)
@@ -535,7 +548,7 @@ def _dense_parts(G, bound, max_power):
     growth, peak, exact = _verdict_growth(
         rho, decisive,
         lambda: transient_growth(E if E is not None else T, max_power,
-                                 block=G.n_outputs if E is not None else G.n_inputs))
+                                 block=block if E is not None else G.n_inputs))
     return rho, monotone, error_bound, growth, peak, exact, {
         "method": "dense", "T": T, "E": E, "Be": Be}
 

@@ -291,3 +291,20 @@ def test_gain_interval_errors():
         ilc.convergence("G", UpdateLaw(PType(1.0)))
     with pytest.raises(ilc.DimensionError, match=r"reference must have shape \(1, 5\)"):
         ilc.convergence(G, UpdateLaw(PType(1.0)), np.ones(4))
+
+
+def test_error_bound_of_a_tall_plant_lives_on_the_errors_it_can_produce(rng):
+    """More outputs than inputs: the certificate holds for e_k − e_∞ ∈ range(G)."""
+    plant = random_plant(rng, n_states=3, n_outputs=2, n_inputs=1, radius=0.5)
+    G = LiftedSystem(plant, 15)
+    Gm = LiftedMatrix(G.matrix, n_inputs=1, n_outputs=2, dt=G.dt)
+    exact = ilc.convergence(Gm, UpdateLaw(ModelInverse(Gm)))  # least-squares inverse
+    assert exact.verdict == MONOTONE and exact.error_monotone_bound < 1e-8
+    direction = np.linalg.pinv(G.markov[0])  # (1, 2)
+    law = UpdateLaw(PType(0.5 * direction))
+    rep = ilc.convergence(Gm, law)
+    ref = rng.normal(size=(2, 15))
+    res = ilc.simulate(Gm, law, ref, 40)
+    e_inf = res.errors[-1]  # converged (ρ = 0.5)
+    dev = np.linalg.norm((res.errors - e_inf).reshape(41, -1), axis=1)[:20]
+    assert np.all(dev[1:] <= rep.error_monotone_bound * dev[:-1] * (1 + 1e-9) + 1e-12)
