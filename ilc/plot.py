@@ -80,7 +80,10 @@ def plot_frequency_bound(omega, values, ax=None, *, label=None, **kwargs):
 
 def plot_frequency_curves(omega, curves: dict, ax=None):
     """Several ``σ_max(T(e^{jω}))`` curves (dict label -> values or ``None``), log-log."""
+    import matplotlib.pyplot as plt
+
     ax = _axes(ax)
+    ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, max(len(curves), 2))))
     f = np.asarray(omega) / (2 * np.pi)
     for name, values in curves.items():
         if values is not None:
