@@ -193,3 +193,31 @@ def test_parametric_worst_case_errors():
     with pytest.raises(ValueError, match="needs a law without a Q filter"):
         parametric_worst_case(_first_order, filtered, [0.2, 0.5], [0.8, 1.2], N=10,
                               measure="error_monotone_bound")
+
+
+def test_remaining_error_messages():
+    from ilc.examples import flexible_servo, model_parameters
+    from ilc.robust import parametric_worst_case
+    from ilc.tasks.trajectory import linearised_trials
+
+    model = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)
+    with pytest.raises(ValueError, match=r"weight must be 1 x 1 \(input multiplicative\)"):
+        robust_margin(ilc.UpdateLaw(ilc.PType(1.0)), model, weight=ct.ss(
+            0.5, [[1.0, 1.0]], [[1.0], [1.0]], np.zeros((2, 2)), 0.1))
+
+    def shape_changing(p):
+        return ct.ss(0.5, 1.0, 1.0, 0.0, 0.1) if p[0] < 0.5 else ct.ss(
+            0.5, 1.0, 1.0, 1.0, 0.1)  # delay 1, then delay 0
+
+    ok = parametric_worst_case(shape_changing, ilc.UpdateLaw(ilc.PType(0.5)), [0.0], [0.4],
+                               N=5, starts=1, samples_per_axis=3)
+    assert ok.value == pytest.approx(0.5)  # |1 − 0.5 h_1| with h_1 = 1
+    with pytest.raises(ValueError, match="plant_fn returned a plant of lifted shape"):
+        parametric_worst_case(shape_changing, ilc.UpdateLaw(ilc.PType(0.5)), [0.0], [1.0],
+                              N=5, starts=1, samples_per_axis=3)
+    with pytest.raises(ValueError, match=r"error must be in \[0, 1\)"):
+        model_parameters(1.5)
+    with pytest.raises(ValueError, match="output must be 'motor' or 'load'"):
+        flexible_servo(output="tip")
+    with pytest.raises(ValueError, match="horizon must be at most the trajectory's 1500"):
+        linearised_trials(2000)
