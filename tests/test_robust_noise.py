@@ -210,7 +210,7 @@ def test_remaining_error_messages():
             0.5, 1.0, 1.0, 1.0, 0.1)  # delay 1, then delay 0
 
     ok = parametric_worst_case(shape_changing, ilc.UpdateLaw(ilc.PType(0.5)), [0.0], [0.4],
-                               N=5, starts=1, samples_per_axis=3)
+                               N=5, starts=1, samples_per_axis=3, measure="spectral_radius")
     assert ok.value == pytest.approx(0.5)  # |1 − 0.5 h_1| with h_1 = 1
     with pytest.raises(ValueError, match="plant_fn returned a plant of lifted shape"):
         parametric_worst_case(shape_changing, ilc.UpdateLaw(ilc.PType(0.5)), [0.0], [1.0],
