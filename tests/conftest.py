@@ -12,8 +12,13 @@ from hypothesis import HealthCheck, settings
 
 matplotlib.use("Agg")
 
+# CI runs a fixed set of examples (derandomize); HYPOTHESIS_PROFILE=explore searches anew.
 settings.register_profile(
-    "ilc", max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    "ilc", max_examples=25, deadline=None, derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile(
+    "explore", max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ilc"))
 
