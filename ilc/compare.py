@@ -18,11 +18,12 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from .bounds import convergence, gain_interval
+from .bounds import convergence, gain_interval, iteration_frequency_response
 from .laws import NormOptimal, UpdateLaw
 from .lifted import LiftedSystem
 from .operators import DType, Gradient, ModelInverse, PDType, PType, ZeroPhaseLowPass
 from .signals import DivergenceWarning, as_signal
+from .simulate import simulate
 
 __all__ = [
     "CERTIFICATE_COLUMNS",
@@ -73,20 +74,8 @@ def q_cutoff(G, model, *, fraction: float = 1.0, n_freq: int = 4096) -> float | 
 
 
 def frequency_curves(G, laws: dict, omega) -> dict:
-    """``σ_max(T(e^{jω}))`` of each law's iteration on ``G`` (``None`` where not LTI).
-
-    ``T(e^{jω}) = A_u(e^{jω}) − B_e(e^{jω}) e^{jωr} G(e^{jω})``, for an
-    :class:`~ilc.UpdateLaw` ``Q (I − L z^r G)``: the curve whose supremum is the
-    frequency bound of :func:`ilc.convergence`.
-    """
-    omega = np.asarray(omega, dtype=float)
-    H = G.frequency_response(omega).transpose(2, 0, 1)
-    curves = {}
-    for name, law in laws.items():
-        ab = law.bind(G).affine_frequency(omega)
-        curves[name] = None if ab is None else np.linalg.svd(ab[0] - ab[1] @ H,
-                                                             compute_uv=False)[:, 0]
-    return curves
+    """:func:`ilc.bounds.iteration_frequency_response` of each law (``None`` where not LTI)."""
+    return {name: iteration_frequency_response(G, law, omega) for name, law in laws.items()}
 
 
 def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
@@ -142,8 +131,8 @@ def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
 def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DivergenceWarning)
-        res = _quiet_simulate(G, law, reference, trials)
-        noisy = _quiet_simulate(G, law, reference, trials, noise=noise, seed=seed)
+        res = simulate(G, law, reference, trials)
+        noisy = simulate(G, law, reference, trials, noise=noise, seed=seed)
     e0 = res.error_norms[0]
     if res.diverged:
         final, worst, hit = math.inf, math.inf, res.trials_to(tolerance)
@@ -159,12 +148,6 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
     return ({"trials_to_tolerance": hit, "final_error": float(final),
              "worst_error": float(worst), "noise_gain": gain, "diverged": bool(res.diverged)},
             res.error_norms)
-
-
-def _quiet_simulate(G, law, reference, trials, **kw):
-    from .simulate import simulate
-
-    return simulate(G, law, reference, trials, **kw)
 
 
 def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,

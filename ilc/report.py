@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .compare import _fmt
+
 __all__ = ["MARKER", "ReportError", "Section", "prepare_directory", "write_report"]
 
 #: File that marks a directory as written by ``ilc report`` (so it may be overwritten).
@@ -78,12 +80,6 @@ def prepare_directory(out, *, force: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     (out / MARKER).write_text("written by ilc report\n")
     return out
-
-
-def _fmt(v, digits=3) -> str:
-    from .compare import _fmt as fmt
-
-    return fmt(v) if not isinstance(v, float) else (fmt(v) if math.isfinite(v) else "∞")
 
 
 # -- sections ----------------------------------------------------------------------
@@ -254,7 +250,6 @@ def trajectory_section(quick: bool, seed: int, progress) -> Section:
 
 def positioning_section(quick: bool, seed: int, progress) -> Section:
     """Positioning at a visual target: predicted (eq. 15) against observed rates."""
-    import math
 
     import matplotlib.pyplot as plt
 
@@ -447,7 +442,6 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
 
 def refinement_section(quick: bool, seed: int, progress) -> Section:
     """Learning the model during practice: counts with and without refinement."""
-    import math
 
     from .tasks.camera import Camera, default_camera
     from .tasks.positioning import positioning, positioning_rate
