@@ -114,13 +114,19 @@ def linear_section(quick: bool, seed: int, progress) -> Section:
     p_rows = [k for k in table.index if k.startswith("P-type") and not k.endswith("+ Q")]
     p = table.loc[p_rows[0]]
     filtered = table.loc["model inverse (50 % error) + Q"]
+    t = [table.loc[f"model inverse ({m})", "trials_to_tolerance"]
+         for m in ("exact", "10 % error", "50 % error")]
+    reached = all(x is not None and not (isinstance(x, float) and math.isnan(x)) for x in t)
+    ordered = reached and t[0] <= t[1] <= t[2]
     findings = [
         f"- The model-based operator with the exact model converges in "
         f"{_fmt(table.loc['model inverse (exact)', 'trials_to_tolerance'])} trial(s); with 10 % "
         f"and 50 % parameter error it needs "
         f"{_fmt(table.loc['model inverse (10 % error)', 'trials_to_tolerance'])} and "
         f"{_fmt(table.loc['model inverse (50 % error)', 'trials_to_tolerance'])} trials to reach "
-        f"a relative error of 1e-3: a better model learns faster.",
+        "a relative error of 1e-3"
+        + (": a better model learns faster." if ordered else
+           ": in this run the better model does not learn faster."),
         f"- P-type learning ({p_rows[0]}) satisfies Arimoto's condition (spectral radius "
         f"{_fmt(p['spectral_radius'])}) yet its error can first grow by a factor "
         f"{_fmt(p['transient_growth'])}; in simulation it "
@@ -182,8 +188,9 @@ def arm_section(quick: bool, seed: int, progress) -> Section:
         "`ilc.tasks.trajectory.arimoto_gains` (their stability condition, then a scan); "
         "transient growth searched over 30 trials.\n\n" + to_markdown(table) + "\n\n"
         f"- The inverse of the *model* arm's linearisation has spectral radius "
-        f"{_fmt(model_row['spectral_radius'])} on the true arm: the model error, not the "
-        "learning law, sets the rate, as the paper says of its model-based learning."
+        f"{_fmt(model_row['spectral_radius'])} on the true arm; the inverse of the true arm's "
+        f"own linearisation has {_fmt(table.loc['model inverse (true arm)', 'spectral_radius'])}:"
+        " the same operator, and the model error alone sets the rate."
     )
     return Section("The arm, linearised along the trajectory", text, {}, {"table": table})
 
@@ -282,13 +289,15 @@ def positioning_section(quick: bool, seed: int, progress) -> Section:
     ax2.set_xlabel("attempt")
     ax2.set_ylabel("tip distance from target (m)")
     bad = cases["output form, camera 75° off"]
+    mismatch = max(abs(r.observed_rate / r.predicted_rate - 1) for r in cases.values())
     text = (
         "A camera measures the tip; the model has wrong link lengths (+8 %, −6 %) and a wrong "
         "camera calibration (angle +3°, scale +4 %, offset a few cm).  Input-disturbance "
         "learning (eqs. 7–10) and output-disturbance learning (eqs. 16–17); the rate is "
         "predicted by the spectral radius of I − Ĵ⁻¹J at the fixed point (eq. 15, CasADi "
         "Jacobians) and observed as the ratio of successive errors.\n\n" + "\n".join(rows)
-        + "\n\n- Predicted and observed rates agree; with the camera model 75° off an "
+        + f"\n\n- Predicted and observed rates agree within {100 * mismatch:.2g} %; with the "
+        "camera model 75° off an "
         f"eigenvalue leaves the unit circle (rate {bad.predicted_rate:.3g}) and practice makes "
         f"performance worse: the error grows from {bad.error_norms[0]:.3g} m to "
         f"{bad.error_norms[-1]:.3g} m in 10 attempts."

@@ -25,6 +25,10 @@ def test_quick_report_writes_tables_and_figures(quick_report):
         png = quick_report / link
         assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "nan" not in text.lower()
+    # the findings are generated from the numbers; these are the paper's claims
+    assert "a better model learns faster" in text
+    agree = float(re.search(r"rates agree within ([\d.e+-]+) %", text).group(1))
+    assert agree < 5
     numbers = [float(x) for x in re.findall(r"(?<![\w.])-?\d+\.?\d*(?:e[+-]?\d+)?(?![\w.])",
                                             text)]
     assert numbers and np.all(np.isfinite(numbers))
