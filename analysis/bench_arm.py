@@ -1,7 +1,7 @@
-"""Benchmark one Table-1 trial of :class:`ilc.arm.ArmTrial` against SciPy.
+"""Benchmark one Table-1 trial of :class:`ilc.arm.trial.ArmTrial` against SciPy.
 
-Runs the paper's test motion (``ilc.trajectories.TABLE1``, N = 1500 samples at
-dt = 1 ms) on :func:`ilc.arm.direct_drive_arm` under the default digital PD
+Runs the paper's test motion (``ilc.arm.trajectories.TABLE1``, N = 1500 samples at
+dt = 1 ms) on :func:`ilc.arm.model.direct_drive_arm` under the default digital PD
 feedback, with the inverse-dynamics model's torques as feedforward, three ways:
 
 * ``ArmTrial``: one CasADi ``mapaccum`` call, one RK4 step per sample;
@@ -29,8 +29,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ilc.arm import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS, ArmTrial, direct_drive_arm
-from ilc.trajectories import TABLE1
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS, direct_drive_arm
+from ilc.arm.trajectories import TABLE1
+from ilc.arm.trial import ArmTrial
 
 __all__ = ["best_time", "main", "numpy_rate", "simulate_numpy_rk4", "simulate_solve_ivp"]
 

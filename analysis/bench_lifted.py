@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 import ilc
-from ilc.examples import flexible_servo
+from ilc.reporting.examples import flexible_servo
 
 
 def best_of(fn, repeats=5):

@@ -49,8 +49,9 @@ import numpy as np
 import scipy
 
 import ilc
-from ilc.examples import MODEL_PARAMETERS, flexible_servo, smooth_step
-from ilc.iterative import operator_norm
+from ilc.certificates.matrix_free import operator_norm
+from ilc.core.signals import smooth_step
+from ilc.reporting.examples import MODEL_PARAMETERS, flexible_servo
 
 __all__ = ["best_of", "machine", "main", "peak_rss_mb"]
 
@@ -301,7 +302,8 @@ def bench_convergence(N: int) -> list[dict]:
 
 
 def _child_arm(N: int) -> dict:
-    from ilc.arm import DEFAULT_KD, DEFAULT_KP, ArmTrial, direct_drive_arm
+    from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, direct_drive_arm
+    from ilc.arm.trial import ArmTrial
 
     arm = direct_drive_arm()
     t = np.arange(N) * DT

@@ -4,17 +4,18 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ilc.arm import (
+from ilc._validate import DimensionError
+from ilc.arm.model import (
     COULOMB_SMOOTHING,
     DEFAULT_KD,
     DEFAULT_KP,
     DIRECT_DRIVE_PARAMETERS,
-    ArmTrial,
     PlanarArm,
     direct_drive_arm,
 )
-from ilc.signals import DimensionError, lift, unlift
-from ilc.trajectories import TABLE1
+from ilc.arm.trajectories import TABLE1
+from ilc.arm.trial import ArmTrial
+from ilc.core.signals import lift, unlift
 
 THREE_LINKS = {"lengths": [0.5, 0.4, 0.3], "masses": [3.0, 2.0, 1.0], "com": [0.25, 0.2, 0.1],
                "inertias": [0.1, 0.05, 0.02]}

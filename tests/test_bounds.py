@@ -10,18 +10,18 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 
 import ilc
-from ilc import (
-    DType,
-    Gradient,
-    LiftedMatrix,
-    LiftedSystem,
-    ModelInverse,
-    PDType,
-    PType,
-    UpdateLaw,
-    ZeroPhaseLowPass,
+from ilc.certificates.bounds import (
+    ASYMPTOTIC,
+    DIVERGENT,
+    MONOTONE,
+    spectral_radius,
+    transient_growth,
 )
-from ilc.bounds import ASYMPTOTIC, DIVERGENT, MONOTONE, spectral_radius, transient_growth
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import LiftedMatrix, LiftedSystem
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.core.operators.model import Gradient, ModelInverse
 
 seeds = st.integers(0, 2**32 - 1)
 

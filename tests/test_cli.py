@@ -5,8 +5,8 @@ import sys
 import numpy as np
 import pytest
 
-from ilc.cli import main
-from ilc.report import MARKER, ReportError, prepare_directory
+from ilc.reporting.cli import main
+from ilc.reporting.report import MARKER, ReportError, prepare_directory
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +63,7 @@ def test_bad_arguments_exit_non_zero_with_a_message(capsys, argv, message):
 
 
 def test_console_script_entry_point_runs():
-    out = subprocess.run([sys.executable, "-m", "ilc.cli", "--version"], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "ilc.reporting.cli", "--version"],
+                         capture_output=True,
                          text=True, check=True)
     assert out.stdout.startswith("ilc ")

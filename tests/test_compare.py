@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 import ilc
-from ilc.compare import (
+from ilc.core.signals import smooth_step
+from ilc.reporting.comparison import (
     CERTIFICATE_COLUMNS,
     arimoto_gain,
     compare,
@@ -16,7 +17,7 @@ from ilc.compare import (
     q_cutoff,
     to_markdown,
 )
-from ilc.examples import flexible_servo, model_parameters, smooth_step
+from ilc.reporting.examples import flexible_servo, model_parameters
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc.lifted import LiftedMatrix, LiftedSystem, markov_parameters
-from ilc.signals import DimensionError, NotDiscreteError
+from ilc._validate import DimensionError, NotDiscreteError
+from ilc.core.lifted import LiftedMatrix, LiftedSystem, markov_parameters
 
 
 def _forced(plant, u, delay):

@@ -9,25 +9,18 @@ import pytest
 from conftest import random_plant
 
 import ilc
-import ilc.inversion
-import ilc.iterative
-from ilc import (
-    DType,
-    Gradient,
-    LiftedMatrix,
-    LiftedSystem,
-    LTIFilter,
-    ModelInverse,
-    NormOptimal,
-    PDType,
-    PType,
-    UpdateLaw,
-    ZeroPhaseLowPass,
-)
-from ilc.examples import MODEL_PARAMETERS, flexible_servo
-from ilc.inversion import LsqrInverse, StableInverse, inverse_system
-from ilc.lifted import DENSE_AUTO_MAX, MAX_DENSE_ELEMENTS, check_dense
-from ilc.riccati import LQSolver, _TimeVaryingRecursion
+import ilc.certificates.matrix_free
+import ilc.core.operators.inversion
+from ilc._validate import MAX_DENSE_ELEMENTS, check_dense
+from ilc.core.laws.norm_optimal import NormOptimal
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import DENSE_AUTO_MAX, LiftedMatrix, LiftedSystem
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
+from ilc.core.operators.inversion import LsqrInverse, StableInverse, inverse_system
+from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.riccati import LQSolver, _TimeVaryingRecursion
+from ilc.reporting.examples import MODEL_PARAMETERS, flexible_servo
 
 NMP = ct.tf([1.0, -3.0], [1.0, -0.5, 0.06], 0.01)  # zero at z = 3
 
@@ -216,7 +209,7 @@ def test_lsqr_pseudo_inverse_matches_pinv(rng, monkeypatch):
     P = np.linalg.pinv(G.matrix)
     assert _rel(ilc.lift(lsqr.apply(e)), P @ ilc.lift(e)) < 1e-6
     assert _rel(ilc.lift(lsqr.adjoint(w)), P.T @ ilc.lift(w)) < 1e-6
-    monkeypatch.setattr(ilc.inversion, "LSQR_MAXITER", 1)
+    monkeypatch.setattr(ilc.core.operators.inversion, "LSQR_MAXITER", 1)
     with pytest.warns(ilc.IllConditionedWarning, match="LSQR pseudo-inverse of the model stopped"):
         LsqrInverse(G).apply(e)
 
@@ -279,7 +272,7 @@ def test_iterative_certificate_agrees_with_the_dense_one(rng, name):
     assert it.monotone_bound == pytest.approx(d.monotone_bound, rel=1e-6)
     assert it.error_monotone_bound == pytest.approx(d.error_monotone_bound, rel=1e-6)
     assert it.frequency_bound == d.frequency_bound
-    if d.verdict == ilc.bounds.ASYMPTOTIC:
+    if d.verdict == ilc.certificates.bounds.ASYMPTOTIC:
         assert not it.transient_exact
         assert d.transient_growth * 1e-3 <= it.transient_growth <= d.transient_growth * (1 + 1e-9)
     else:
@@ -298,7 +291,7 @@ def test_iterative_transient_growth_of_the_classic_example_is_a_tight_lower_esti
     law = UpdateLaw(PType(0.5 / G.markov[0, 0, 0]))
     d = ilc.convergence(G, law, method="dense")
     it = ilc.convergence(G, law, method="iterative")
-    assert d.verdict == it.verdict == ilc.bounds.ASYMPTOTIC
+    assert d.verdict == it.verdict == ilc.certificates.bounds.ASYMPTOTIC
     assert d.transient_growth > 1e9 and not it.transient_exact
     assert 0.5 * d.transient_growth <= it.transient_growth <= d.transient_growth * (1 + 1e-9)
     assert abs(it.transient_peak - d.transient_peak) <= 0.2 * d.transient_peak
@@ -327,7 +320,7 @@ def test_error_iteration_is_skipped_for_a_non_minimum_phase_plant_with_a_q_filte
 
 
 def test_convergence_method_choice_and_error(rng, monkeypatch):
-    monkeypatch.setattr(ilc.bounds, "DENSE_AUTO_MAX", 60)
+    monkeypatch.setattr(ilc.certificates.bounds, "DENSE_AUTO_MAX", 60)
     plant = random_plant(rng)
     law = UpdateLaw(ModelInverse(plant, 0.5))
     assert ilc.convergence(LiftedSystem(plant, 60), law).method == "dense"
@@ -387,13 +380,13 @@ def test_long_trial_simulation_and_certificate_run_matrix_free():
     N = 100_000
     plant, model = flexible_servo(1e-3), flexible_servo(1e-3, MODEL_PARAMETERS)
     G = LiftedSystem(plant, N)
-    ref = ilc.examples.smooth_step(N, 1e-3)
+    ref = ilc.smooth_step(N, 1e-3)
     law = UpdateLaw(ModelInverse(model, 0.8), Q=ZeroPhaseLowPass(5.0))
     res = ilc.simulate(G, law, ref, trials=2)
     assert np.all(np.isfinite(res.error_norms)) and res.error_norms[2] < res.error_norms[0]
     exact = UpdateLaw(ModelInverse(plant, 0.8))
     rep = ilc.convergence(G, exact)
-    assert rep.method == "iterative" and rep.verdict == ilc.bounds.MONOTONE
+    assert rep.method == "iterative" and rep.verdict == ilc.certificates.bounds.MONOTONE
     assert rep.spectral_radius == pytest.approx(0.2, abs=1e-9)
     assert rep.monotone_bound == pytest.approx(0.2, rel=1e-6)
     assert "matrix" not in G.__dict__
@@ -447,8 +440,8 @@ def test_arnoldi_falls_back_to_the_power_iteration_growth_rate(rng, monkeypatch)
     G = LiftedSystem(plant, 120)
     law = UpdateLaw(ModelInverse(plant, 0.8), Q=ZeroPhaseLowPass(10.0))
     dense = ilc.convergence(G, law, method="dense").spectral_radius
-    monkeypatch.setattr(ilc.iterative, "ARNOLDI_MAXITER", 1)
-    monkeypatch.setattr(ilc.iterative, "ARNOLDI_TOL", 1e-15)
+    monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_MAXITER", 1)
+    monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_TOL", 1e-15)
     it = ilc.convergence(G, law, method="iterative")
     assert it._details["spectral_radius_method"].startswith("power iteration")
     assert it.spectral_radius == pytest.approx(dense, rel=1e-2)

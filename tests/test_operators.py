@@ -6,19 +6,11 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc import (
-    DType,
-    Gradient,
-    IllConditionedWarning,
-    LiftedMatrix,
-    LiftedSystem,
-    LTIFilter,
-    ModelInverse,
-    PDType,
-    PType,
-    ZeroPhaseLowPass,
-)
-from ilc.signals import DimensionError
+from ilc._validate import DimensionError, IllConditionedWarning
+from ilc.core.lifted import LiftedMatrix, LiftedSystem
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
+from ilc.core.operators.model import Gradient, ModelInverse
 
 NAMES = ["P", "D", "PD", "inverse", "inverse-reg", "gradient", "lti", "lti-zero-phase", "lowpass"]
 

@@ -12,14 +12,10 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc.regressor import InertialRegressor, RecursiveLeastSquares
-from ilc.signals import DimensionError
-from ilc.tasks.refinement import (
-    MAX_CONDITION,
-    InertialRefinement,
-    SecantCorrection,
-)
-from ilc.tasks.trajectory_setting import _perturbed, _Task
+from ilc._validate import DimensionError
+from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
+from ilc.tasks.refinement import MAX_CONDITION, InertialRefinement, SecantCorrection
+from ilc.tasks.trajectory import _perturbed, _Task
 
 
 @pytest.fixture(scope="module")
@@ -346,7 +342,7 @@ def test_the_operators_coulomb_gain_is_capped_at_the_feedback_damping(first_move
     task, refiner, _, _ = first_movement
     coulomb = refiner.true_parameters[6:]
     eps = refiner.operator_smoothing(refiner.true_parameters)
-    eps_arm = ilc.arm.COULOMB_SMOOTHING
+    eps_arm = ilc.arm.model.COULOMB_SMOOTHING
     np.testing.assert_allclose(coulomb / eps, np.minimum(coulomb / eps_arm, task.kd))
     np.testing.assert_allclose(eps, [1.5 / 40.0, 0.5 / 5.0])  # the default arm: capped
     undamped = InertialRefinement(_Task(kd=(40.0, 0.0)))

@@ -6,9 +6,10 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc.examples import flexible_servo, smooth_step
-from ilc.noise import converged_error_covariance, monte_carlo
-from ilc.robust import robust_margin, robustness_tradeoff
+from ilc.certificates.noise import converged_error_covariance, monte_carlo
+from ilc.certificates.robust import robust_margin, robustness_tradeoff
+from ilc.core.signals import smooth_step
+from ilc.reporting.examples import flexible_servo
 
 DT = 1e-3
 WEIGHT = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), DT)
@@ -149,7 +150,7 @@ def _first_order(p):
 
 
 def test_parametric_worst_case_finds_the_closed_form_worst_spectral_radius():
-    from ilc.robust import parametric_worst_case
+    from ilc.certificates.robust import parametric_worst_case
 
     law = ilc.UpdateLaw(ilc.PType(1.5))  # ρ = |1 − 1.5 b|, worst at b = 1.2: 0.8
     wc = parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], N=20,
@@ -160,7 +161,7 @@ def test_parametric_worst_case_finds_the_closed_form_worst_spectral_radius():
 
 
 def test_parametric_worst_monotone_bound_beats_random_sampling_of_the_box():
-    from ilc.robust import parametric_worst_case
+    from ilc.certificates.robust import parametric_worst_case
 
     law = ilc.UpdateLaw(ilc.PType(0.9))
     lower, upper = np.array([0.2, 0.5]), np.array([0.8, 1.2])
@@ -176,7 +177,7 @@ def test_parametric_worst_monotone_bound_beats_random_sampling_of_the_box():
 
 
 def test_parametric_worst_case_errors():
-    from ilc.robust import parametric_worst_case
+    from ilc.certificates.robust import parametric_worst_case
 
     law = ilc.UpdateLaw(ilc.PType(0.9))
     with pytest.raises(ValueError, match="upper must be >= lower"):
@@ -196,8 +197,8 @@ def test_parametric_worst_case_errors():
 
 
 def test_remaining_error_messages():
-    from ilc.examples import flexible_servo, model_parameters
-    from ilc.robust import parametric_worst_case
+    from ilc.certificates.robust import parametric_worst_case
+    from ilc.reporting.examples import flexible_servo, model_parameters
     from ilc.tasks.trajectory import linearised_trials
 
     model = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)

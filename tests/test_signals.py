@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from ilc.signals import DimensionError, as_array, as_signal, lift, restore_shape, unlift
+from ilc._validate import DimensionError, as_array, as_signal
+from ilc.core.signals import lift, restore_shape, unlift
 
 
 def test_lift_is_time_major_and_unlift_inverts_it():

@@ -1,4 +1,4 @@
-"""Tests of ilc.tasks.positioning: input- and output-disturbance learning of a camera-seen tip.
+"""Tests of the positioning task: input- and output-disturbance learning of a camera-seen tip.
 
 Every prediction is checked against an independent computation: CasADi Jacobians against
 finite differences, the iteration matrix of eq. 15 against a finite-difference Jacobian of
@@ -11,17 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from ilc.arm import PlanarArm, direct_drive_arm
-from ilc.signals import DimensionError
-from ilc.tasks.positioning import (
+from ilc._validate import DimensionError
+from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.tasks.camera import Camera, default_camera, default_model_camera
+from ilc.tasks.target_positioning import (
     DEFAULT_TARGET,
     RATE_FLOOR,
-    Camera,
     PositioningResult,
     PositioningTask,
-    default_camera,
     default_model,
-    default_model_camera,
     observed_rate,
     positioning,
     positioning_rate,

@@ -1,4 +1,4 @@
-"""Tests of ilc.tasks.throwing: output-offset learning of a ball throw (paper, Fig. 4).
+"""Tests of ilc.tasks.ball_throwing: output-offset learning of a ball throw (paper, Fig. 4).
 
 Cross-checks: the closed-form gravity-only model against an independent numerical
 integration, the release against the arm's kinematics and Jacobian, the model inverse
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ilc.arm import direct_drive_arm
-from ilc.signals import DimensionError
-from ilc.tasks.throwing import (
+from ilc._validate import DimensionError
+from ilc.arm.model import direct_drive_arm
+from ilc.tasks.ball_throwing import (
     BALL_OFFSET,
     FIRST_THROW_ERROR,
     RELEASE_DELAY,

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc.arm import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
-from ilc.regressor import InertialRegressor
-from ilc.signals import DimensionError, DivergenceWarning
+from ilc._validate import DimensionError, DivergenceWarning
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
+from ilc.arm.regressor import InertialRegressor
 from ilc.tasks.trajectory import (
     DEFAULT_NOISE,
     TRUE_ARM_ERRORS,

@@ -1,12 +1,12 @@
-"""Tests of ilc.trajectories: quintic point-to-point motions and the paper's Table 1."""
+"""Tests of ilc.arm.trajectories: quintic point-to-point motions and the paper's Table 1."""
 
 import math
 
 import numpy as np
 import pytest
 
-from ilc.signals import DimensionError
-from ilc.trajectories import TABLE1, PointToPoint, quintic
+from ilc._validate import DimensionError
+from ilc.arm.trajectories import TABLE1, PointToPoint, quintic
 
 
 def test_boundary_conditions_and_hold():

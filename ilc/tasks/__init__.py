@@ -1,21 +1,29 @@
 """The seed paper's three experiments on the planar arm (Atkeson et al., 1988).
 
-* :func:`positioning` — positioning the arm's tip at a visual target seen by a
-  miscalibrated camera: input- and output-disturbance learning, with the
-  convergence rate predicted by the eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
-* :func:`throwing` — throwing a ball at a plate, learning an output offset
-  with a gravity-only ballistic model (eqs. 16–17, Figure 4);
-* :func:`trajectory_learning` — learning the Table 1 quintic trajectory on a
-  direct-drive arm with an inverse-dynamics model (eqs. 18–22, Figures 6 and 7),
-  beside Arimoto-style P-, D- and PD-type learning.
+* :func:`positioning` (:mod:`~ilc.tasks.target_positioning`) — positioning the
+  arm's tip at a visual target seen by a miscalibrated camera: input- and
+  output-disturbance learning, with the convergence rate predicted by the
+  eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
+* :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
+  plate, learning an output offset with a gravity-only ballistic model
+  (eqs. 16–17, Figure 4);
+* :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
+  Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
+  model (eqs. 18–22, Figures 6 and 7), beside Arimoto-style P-, D- and PD-type
+  learning.
 
 Each returns a frozen result with ``error_norms`` (the task's performance
 measure per attempt, attempt 0 first) and the signals of its figures.
 """
 
-from .positioning import PositioningResult, positioning, positioning_rate
-from .throwing import ThrowingResult, throwing
-from .trajectory import TrajectoryResult, arimoto_gains, movements_to_reach, trajectory_learning
+from ilc.tasks.ball_throwing import ThrowingResult, throwing
+from ilc.tasks.target_positioning import PositioningResult, positioning, positioning_rate
+from ilc.tasks.trajectory import (
+    TrajectoryResult,
+    arimoto_gains,
+    movements_to_reach,
+    trajectory_learning,
+)
 
 __all__ = [
     "PositioningResult",

@@ -1,4 +1,6 @@
-"""A planar camera and the calibrations of the positioning task (:mod:`ilc.tasks.positioning`).
+"""A planar camera and the calibrations of the positioning task.
+
+Used by :mod:`ilc.tasks.target_positioning`.
 
 :class:`Camera` maps world points to camera coordinates, ``x_cam = s R(φ) p + o``;
 :func:`default_camera` is the true camera of the positioning experiment and
@@ -13,9 +15,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..signals import as_array
+from ilc._validate import as_array
 
-__all__ = ["Camera", "default_camera", "default_model_camera"]
+__all__ = [
+    "Camera",
+    "default_camera",
+    "default_model_camera",
+]
 
 
 def _rotation(angle: float) -> np.ndarray:

@@ -4,13 +4,13 @@ Atkeson et al. (1988) close with the question of improving the model while
 practising.  Two refinements answer it, each adopting a refined model only when a
 check says that it will not make the learning worse:
 
-* :class:`SecantCorrection` (positioning, :func:`ilc.tasks.positioning.positioning`):
+* :class:`SecantCorrection` (positioning, :func:`ilc.tasks.target_positioning.positioning`):
   a Broyden (secant) update, from each attempt, of the Jacobian that a learning step
   assumes;
 * :class:`InertialRefinement` (trajectory learning,
   :func:`ilc.tasks.trajectory.trajectory_learning`): recursive least squares of the
   arm's inertial and friction parameters from each movement
-  (:class:`ilc.regressor.InertialRegressor`), the refined model then being ``F̂`` of
+  (:class:`ilc.arm.regressor.InertialRegressor`), the refined model then being ``F̂`` of
   eqs. 21–22.
 
 Secant correction of a learning step
@@ -53,7 +53,7 @@ samples ``t`` and ``t+1``), which removes the half-sample bias of the zero-order
 Rows of a joint whose filtered speed is below :data:`VELOCITY_FLOOR` are left out:
 there the smooth Coulomb term switches sign within ``±COULOMB_SMOOTHING`` while the
 filter spreads the switch of the torque over tens of milliseconds, and the equation
-is wrong by up to about 1 N m.  The estimator is :class:`ilc.regressor.RecursiveLeastSquares`
+is wrong by up to about 1 N m.  The estimator is :class:`ilc.arm.regressor.RecursiveLeastSquares`
 with the model's parameters as the prior (standard deviations
 :data:`PRIOR_RELATIVE_STD` of each inertial parameter and :data:`FRICTION_PRIOR_STD`
 for the friction the model lacks), a row noise of :data:`TORQUE_NOISE_STD` and the
@@ -80,7 +80,7 @@ candidate to be
 1. *physical*: non-negative friction, a mass matrix positive definite at every
    sample of the desired and the measured motion, and an arm with positive masses and
    non-negative inertias that has these base parameters
-   (:meth:`ilc.regressor.InertialRegressor.realization`);
+   (:meth:`ilc.arm.regressor.InertialRegressor.realization`);
 2. *predicted not to increase the error by its correction*: that arm, under the same
    PD loop, is run (noise-free) with the command the candidate's correction would
    give, and the predicted RMS velocity error of the next movement must not exceed
@@ -100,9 +100,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import COULOMB_SMOOTHING
-from ..arm_trial import ArmTrial
-from ..regressor import InertialRegressor, RecursiveLeastSquares
+from ilc.arm.model import COULOMB_SMOOTHING
+from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
+from ilc.arm.trial import ArmTrial
 
 __all__ = [
     "FORGETTING",
@@ -121,27 +121,37 @@ __all__ = [
 
 #: Largest condition number of an adopted secant-corrected Jacobian ``H``.
 MAX_CONDITION = 1e6
+
+
 #: Largest condition number of the two column-normalised secant directions for which the
 #: measured Jacobian ``S`` of the certificate is formed (about a 1° angle between them).
 SECANT_CONDITION = 1e2
+
+
 #: Default secant floor of positioning, in units of the camera noise: a secant whose
 #: measured change is below ``SECANT_NOISE_FACTOR * noise`` is noise to ~20 % or more.
 SECANT_NOISE_FACTOR = 10.0
 
+
 #: Rows of a joint slower than this (rad/s, filtered) are not used for the regression.
 VELOCITY_FLOOR = 0.5
+
+
 #: Prior standard deviation of each inertial base parameter, relative to the model's value.
 PRIOR_RELATIVE_STD = 0.5
+
+
 #: Prior standard deviation of the friction coefficients (N m s/rad, N m), prior mean 0.
 FRICTION_PRIOR_STD = 1.0
+
+
 #: Standard deviation (N m) of the equation error of one regression row: generous, the
 #: residual of the filtered data is below 0.01 N m on the default arm.
 TORQUE_NOISE_STD = 0.05
+
+
 #: Forgetting factor of the estimator per movement (1: none, the parameters are constant).
 FORGETTING = 1.0
-
-
-# -- positioning: the secant correction ---------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -153,7 +163,7 @@ class SecantUpdate:
     status : str
         ``"adopted"``, ``"rejected"`` (by the conditioning or the certificate) or
         ``"short"`` (the measured change is below the floor, or no step: not used);
-        :func:`~ilc.tasks.positioning.positioning` adds ``"uninvertible"`` for a last
+        :func:`~ilc.tasks.target_positioning.positioning` adds ``"uninvertible"`` for a last
         measurement the model cannot invert.
     certificate : float
         ``ρ(I - H_c⁻¹ S)`` of the candidate, NaN when it could not be formed.
@@ -295,9 +305,6 @@ def secant_fields(task, form, matrix, commands, measurements, updates, matrices,
             "predicted_rates": rates}
 
 
-# -- trajectory learning: recursive least squares of the arm's parameters -------------------
-
-
 class InertialRefinement:
     """Recursive least squares of the arm model's base parameters during trajectory learning.
 
@@ -306,7 +313,7 @@ class InertialRefinement:
 
     Parameters
     ----------
-    task : ilc.tasks.trajectory_setting._Task
+    task : ilc.tasks.trajectory._Task
         The experiment: arms, trajectory, filter, PD gains.
 
     Attributes

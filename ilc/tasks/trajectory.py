@@ -1,84 +1,28 @@
-"""Trajectory learning on a direct-drive arm: the third experiment of Atkeson et al. (1988).
+"""The setting of the trajectory-learning experiment (:mod:`ilc.tasks.trajectory`).
 
-The arm follows the quintic of Table 1 (:data:`ilc.TABLE1`: 1.5 s, joint 1 from 0.5
-to 4.5 rad, joint 2 from 5.0 to 1.0 rad, peak velocities ±5.0 rad/s, peak
-accelerations ±10.3 rad/s²) under a digital PD loop (:class:`ilc.ArmTrial`).  The
-*true* arm is not the *model*: its masses, centres of mass and inertias are 10–30 %
-off and it has viscous and Coulomb friction that the model lacks
-(:data:`TRUE_ARM_ERRORS`).  The model is the rigid-body inverse dynamics of eq. 18,
-``F̂(q, qd, qdd) = M(q) qdd + C(q, qd) qd + g(q)``.  Movement ``i`` applies
-``tau^i = tau_ff^i + tau_fb^i`` (eq. 20; learning never modifies the PD feedback
-``tau_fb``) and measures ``q_i``, ``qd_i`` with seeded sensor noise
-(:data:`DEFAULT_NOISE`).
-
-* eq. 19: the first movement's feedforward is ``tau_ff^0 = F̂(q_d, qd_d, qdd_d)`` for
-  every operator, and every operator gets the same noise draws: they differ only in
-  how they learn;
-* ``"model"``, eqs. 21–22: ``tau_ff^{i+1} = tau^i + F̂(q_d, qd_d, qdd_d) − F̂(q_i,
-  qd_i, qdd_i)``: the model explains which command produced the movement actually
-  made and corrects by its difference to the desired one.  ``q_i`` and ``qd_i`` go
-  through the 8 Hz zero-phase low-pass (a second-order Butterworth run forward and
-  backward, :class:`ilc.ZeroPhaseLowPass`); ``qdd_i`` comes from a differentiating
-  filter, the filtered velocity differentiated by central differences
-  (:func:`numpy.gradient`, one-sided at the ends) and filtered again.  The desired
-  trajectory goes through the same filters, so their distortion cancels;
-* ``"p"``, ``"d"``, ``"pd"``: Arimoto-style ``tau_ff^{i+1} = tau_ff^i + Q L e_i`` with
-  :class:`ilc.PType`, :class:`ilc.DType`, :class:`ilc.PDType` on the measured error
-  ``e = [q_d − q; qd_d − qd]`` (``2n`` rows, samples ``1..N``) through
-  ``ilc.UpdateLaw(L, Q=ilc.ZeroPhaseLowPass(cutoff_hz))``: the 8 Hz filter acts on
-  the learning data ``L e``.  The gains are chosen by :func:`arimoto_gains`.
-
-Where the filter acts (``filter_on``): by default on the learning *increment*,
-``tau_ff^i + Q(tau_fb^i + F̂_d − F̂_i)`` and ``tau_ff^i + Q(L e_i)``.  With
-``filter_on="command"`` it filters the whole next command, ``Q(tau^i + F̂_d − F̂_i)``
-and ``Q(tau_ff^i + L e_i)`` (``law.update(trial, u, e)``): repeated every movement,
-that erodes the command at the ends of the motion, a bias that grows over the
-movements even with an exact model.
-
-The performance measure is the RMS joint velocity error of a movement (both joints,
-all samples) from the measured velocities (with their noise), as in Figure 7.
-
-``refine_model=True`` (``"model"`` only) improves the model during practice: after
-each movement, recursive least squares of the arm's base inertial parameters and
-joint friction (the dynamics are linear in them, :class:`ilc.regressor.InertialRegressor`)
-on the filtered measured motion and the applied torque; a refined model that is
-physical and whose correction is predicted not to increase the error becomes ``F̂``
-of eqs. 21–22 for the next correction (:mod:`ilc.tasks.refinement`).  With the
-defaults the estimates are within 2 % of the true arm's after the first movement, the
-error after one correction is less than half the fixed model's, and 0.005 rad/s is
-reached after two practice movements instead of three; a model with twice the true
-masses, with which the fixed-model learning diverges, converges once refined.
+:class:`_Task` validates an experiment's arms, sample time, filter, noise and seed,
+samples the Table 1 quintic and runs the movements of a learning run; the learning
+operators (:mod:`ilc.tasks.trajectory`, :mod:`ilc.tasks.trajectory`,
+:mod:`ilc.tasks.refinement`) plug into :meth:`_Task.learn` as a step function.
 """
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
-from ..arm import DEFAULT_KD, DEFAULT_KP
-from ..arm_trial import ArmTrial
-from ..signals import DivergenceWarning
-from .arimoto import (
-    DEFAULT_FRACTIONS,
-    ArimotoGains,
-    _given_gains,
-    arimoto_condition,
-    arimoto_gains,
-)
-from .refinement import InertialRefinement
-from .trajectory_setting import (
-    DEFAULT_NOISE,
-    DIVERGENCE_FACTOR,
-    TRUE_ARM_ERRORS,
-    _choice,
-    _count,
-    _frozen,
-    _positive,
-    _rms,
-    _Task,
-)
+from ilc._validate import DimensionError, DivergenceWarning, as_array, as_signal, frozen, per_joint
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
+from ilc.arm.trajectories import TABLE1
+from ilc.arm.trial import ArmTrial
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.tasks.refinement import InertialRefinement
 
 __all__ = [
     "DEFAULT_FRACTIONS",
@@ -95,11 +39,428 @@ __all__ = [
     "trajectory_learning",
 ]
 
+#: Sensor noise standard deviations of ``q_1, q_2`` (rad) and ``qd_1, qd_2`` (rad/s):
+#: 1e-4 rad is about the step of a 16-bit resolver (2π/65536 = 9.6e-5 rad), 2e-3
+#: rad/s the noise of a filtered tachometer or of an encoder differentiated at 1 kHz
+#: and smoothed.  The noise also enters the PD feedback.
+DEFAULT_NOISE = (1e-4, 1e-4, 2e-3, 2e-3)
+
+
+#: The default true arm: factors on the model's masses, centre-of-mass distances and
+#: inertias (links 1, 2), and unmodelled friction, viscous (N m s/rad) and Coulomb (N m).
+TRUE_ARM_ERRORS = MappingProxyType({
+    "masses": (1.20, 0.80),
+    "com": (1.10, 0.85),
+    "inertias": (1.25, 0.75),
+    "viscous": (0.8, 0.3),
+    "coulomb": (1.5, 0.5),
+})
+
+
+#: A run stops (DivergenceWarning) when the RMS error exceeds this factor times the first.
+DIVERGENCE_FACTOR = 1e3
+
+
+_FILTER_ON = ("increment", "command")
+
+
+def _perturbed(model: PlanarArm) -> PlanarArm:
+    """The default true arm: ``model`` with :data:`TRUE_ARM_ERRORS` applied."""
+    e = TRUE_ARM_ERRORS
+    return PlanarArm(model.lengths, model.masses * e["masses"], model.com * e["com"],
+                     model.inertias * e["inertias"], gravity=model.gravity,
+                     viscous=e["viscous"], coulomb=e["coulomb"])
+
+
+def _positive(value, name: str) -> float:
+    v = float(as_array(value, name, shape=()))
+    if not v > 0:
+        raise ValueError(f"{name} must be positive, got {v!r}")
+    return v
+
+
+def _count(value, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _choice(value, name: str, allowed) -> str:
+    if not isinstance(value, str) or value.lower() not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+    return value.lower()
+
+
+def _arm(arm, name: str, n: int) -> PlanarArm:
+    if not isinstance(arm, PlanarArm):
+        raise TypeError(f"{name} must be a PlanarArm, got {type(arm).__name__}")
+    if arm.n != n:
+        raise DimensionError(f"{name} must have {n} links for the Table 1 trajectory, "
+                             f"got {arm.n}")
+    return arm
+
+
+class _Task:
+    """The validated setting of an experiment: arms, trajectory, filter, noise, seed."""
+
+    def __init__(self, true_arm=None, model_arm=None, dt=1e-3, noise=DEFAULT_NOISE, seed=0,
+                 cutoff_hz=8.0, kp=DEFAULT_KP, kd=DEFAULT_KD, filter_order=2,
+                 filter_on="increment"):
+        n = self.n = TABLE1.n
+        self.model_arm = _arm(direct_drive_arm() if model_arm is None else model_arm,
+                              "model_arm", n)
+        self.true_arm = _arm(_perturbed(self.model_arm) if true_arm is None else true_arm,
+                             "true_arm", n)
+        self.dt = _positive(dt, "dt")
+        if self.dt > TABLE1.duration / 10:
+            raise ValueError(f"dt = {self.dt:g} s is too coarse for the {TABLE1.duration} s "
+                             "trajectory (at most a tenth of it)")
+        self.cutoff_hz = _positive(cutoff_hz, "cutoff_hz")
+        if self.cutoff_hz >= 0.5 / self.dt:
+            raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
+                             f"frequency {0.5 / self.dt:g} Hz of dt = {self.dt:g} s")
+        self.filter_order = _count(filter_order, "filter_order", 1)
+        self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order)
+        self.filter_on = _choice(filter_on, "filter_on", _FILTER_ON)
+        self.noise = None if noise is None else per_joint(noise, "noise", 2 * n)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
+            raise TypeError(f"seed must be an integer or None, got {type(seed).__name__}")
+        self.seed = seed
+        self.kp, self.kd = per_joint(kp, "kp", n), per_joint(kd, "kd", n)
+        _, q, qd, qdd = TABLE1.sample(self.dt)
+        self.q_d, self.qd_d, self.qdd_d = q, qd, qdd  # samples 0..N
+        self.N = q.shape[1] - 1
+        self.u0 = self.model_arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])  # eq. 19
+        self.F_desired = self._model_torque(q, qd)
+
+    def key(self) -> tuple:
+        """A hashable description of the setting (for the gain cache)."""
+        noise = None if self.noise is None else tuple(self.noise.tolist())
+        return (repr(self.true_arm), repr(self.model_arm), self.dt, noise, self.seed,
+                self.cutoff_hz, self.filter_order, self.filter_on, tuple(self.kp.tolist()),
+                tuple(self.kd.tolist()))
+
+    def filt(self, x):
+        return self.lowpass.filter(x, self.dt)
+
+    def filtered_states(self, q, qd):
+        """Low-passed ``q``, ``qd`` and the differentiating filter's ``qdd`` (samples 0..N)."""
+        qf, qdf = self.filt(q), self.filt(qd)
+        return qf, qdf, self.filt(np.gradient(qdf, self.dt, axis=1))
+
+    def _model_torque(self, q, qd, dynamics=None):
+        """``F̂`` of filtered positions and velocities (samples 0..N), at samples 0..N-1.
+
+        ``dynamics`` (q, qd, qdd -> tau) replaces the model arm's inverse dynamics.
+        """
+        dynamics = self.model_arm.inverse_dynamics if dynamics is None else dynamics
+        return dynamics(*self.filtered_states(q, qd))[:, :-1]
+
+    def trial(self) -> ArmTrial:
+        """A fresh trial of the true arm (the same seed draws the same noise)."""
+        return ArmTrial(self.true_arm, self.q_d[:, :-1], self.qd_d[:, :-1], kp=self.kp,
+                        kd=self.kd, dt=self.dt, noise=self.noise, seed=self.seed)
+
+    def model_step(self, trial, u, run, dynamics=None, desired=None):
+        """Eqs. 21–22, the model-based correction (``dynamics``: another ``F̂``, whose
+        ``desired = F̂(q_d, qd_d, qdd_d)`` is then given too)."""
+        desired = self.F_desired if desired is None else desired
+        correction = desired - self._model_torque(run.q_meas, run.qd_meas, dynamics)
+        if self.filter_on == "increment":
+            return u + self.filt(run.tau_fb + correction)
+        return self.filt(run.tau + correction)
+
+    def arimoto_step(self, operator):
+        law = UpdateLaw(operator, Q=self.lowpass)
+
+        def step(trial, u, run):
+            e = np.vstack([self.q_d - run.q_meas, self.qd_d - run.qd_meas])[:, 1:]
+            if self.filter_on == "increment":  # Q(0 + L e): the filtered correction
+                return u + law.update(trial, np.zeros_like(u), e)
+            return law.update(trial, u, e)
+
+        return step
+
+    def learn(self, step, movements: int, observe=None) -> dict:
+        """Run ``movements`` movements, learning with ``step`` between them.
+
+        ``observe(k, run, rms)``, if given, sees each recorded movement before ``step``.
+        """
+        trial, u = self.trial(), self.u0
+        rec = {k: [] for k in ("ff", "fb", "q", "qd", "qd_true")}
+        diverged, first = False, None
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(movements):
+                run = trial.run(u)
+                rms = float(np.sqrt(np.mean((self.qd_d[:, 1:] - run.qd_meas[:, 1:]) ** 2)))
+                first = rms if first is None else first
+                if not np.isfinite(rms) or rms > DIVERGENCE_FACTOR * first:
+                    diverged = True
+                    break
+                for key, val in (("ff", u), ("fb", run.tau_fb), ("q", run.q_meas[:, 1:]),
+                                 ("qd", run.qd_meas[:, 1:]), ("qd_true", run.qd[:, 1:])):
+                    rec[key].append(val)
+                if observe is not None:
+                    observe(k, run, rms)
+                if k < movements - 1:
+                    u = step(trial, u, run)
+                    if not np.all(np.isfinite(u)):
+                        diverged = True
+                        break
+        return {"diverged": diverged, **{key: np.array(val) for key, val in rec.items()}}
+
+
+def _rms(errors: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(errors.reshape(len(errors), -1) ** 2, axis=1))
+
+
+#: Fractions of the stability limit ``g_max`` that :func:`arimoto_gains` scans.
+DEFAULT_FRACTIONS = tuple(float(f) for f in np.geomspace(0.01, 0.95, 12))
+
+
+_GAIN_CACHE: dict = {}
+
+
+def _diagonal_eigenvalues(trial, operator, u) -> np.ndarray:
+    """Eigenvalues ``(N, n)`` of ``(Kp + Kd/dt) h_1(t)``, the diagonal blocks of ``L J``."""
+    if not isinstance(trial, ArmTrial):
+        raise TypeError(f"trial must be an ilc.ArmTrial, got {type(trial).__name__}")
+    parts = {PType: ("gain", None), DType: (None, "gain"), PDType: ("kp", "kd")}
+    if type(operator) not in parts:
+        raise TypeError(f"operator must be an ilc.PType, DType or PDType, got "
+                        f"{type(operator).__name__}")
+    shape = (trial.n_inputs, trial.n_outputs)
+    Kp, Kd = (np.zeros(shape) if a is None else as_array(getattr(operator, a), f"operator {a}",
+                                                         shape=shape)
+              for a in parts[type(operator)])
+    u, _ = as_signal(u, "u", trial.n_inputs, trial.N)
+    _, B = trial.step_jacobians(u)  # B[t] = dy(t+1)/du(t) = h_1(t)
+    return np.linalg.eigvals(np.einsum("ab,tbc->tac", Kp + Kd / trial.dt, B))
+
+
+def arimoto_condition(trial, operator, u) -> tuple[float, float]:
+    """Arimoto's stability condition of P-, D-, PD-type learning on the linearised trial.
+
+    The lifted Jacobian ``J`` of the closed-loop trial at ``u`` is block lower
+    triangular, and so is ``L`` of a P-, D- or PD-type operator; with ``Q = I`` the
+    iteration ``I − L J`` has the eigenvalues of its diagonal blocks ``I − (Kp +
+    Kd/dt) h_1(t)``, with ``h_1(t) = ∂y(t+1)/∂u(t)`` the first Markov block of the
+    time-varying linearisation at sample ``t`` (all equal for an LTI plant).  They
+    come from :meth:`ilc.ArmTrial.step_jacobians` in O(N), without the dense ``J``.
+    With ``μ`` their eigenvalues, ``|1 − g μ| < 1`` iff ``0 < g < 2 Re μ / |μ|²``.
+
+    Parameters
+    ----------
+    trial : ArmTrial
+        The trial map (its noise is not used).
+    operator : PType, DType or PDType
+        With ``(n, 2n)`` matrix gains.
+    u : array_like, shape (n, N)
+        The linearisation point (feedforward torques).
+
+    Returns
+    -------
+    spectral_radius : float
+        ``max_t ρ(I − (Kp + Kd/dt) h_1(t))``: learning converges asymptotically iff ``< 1``.
+    gain_limit : float
+        ``g_max``: ``g * operator`` is stable for every ``0 < g < g_max`` (0 if some
+        ``Re μ ≤ 0``).
+
+    Raises
+    ------
+    TypeError, DimensionError
+        If ``trial`` is not an ArmTrial, ``operator`` not P-, D- or PD-type, a gain
+        not ``(n, 2n)`` or ``u`` not ``(n, N)``.
+
+    Examples
+    --------
+    >>> import numpy as np, ilc
+    >>> arm = ilc.PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+    >>> trial = ilc.ArmTrial(arm, np.zeros((1, 3)), np.zeros((1, 3)), kp=0.0, kd=0.0, dt=0.1)
+    >>> rho, limit = arimoto_condition(trial, ilc.PType([[0.0, 1.25]]), np.zeros((1, 3)))
+    >>> round(rho, 12), round(limit, 12)
+    (0.5, 4.0)
+    """
+    mu = _diagonal_eigenvalues(trial, operator, u).ravel()
+    limit = 0.0 if np.any(mu.real <= 0) else float(np.min(2.0 * mu.real / np.abs(mu) ** 2))
+    return float(np.max(np.abs(1.0 - mu))), limit
+
+
+@dataclass(frozen=True, eq=False)
+class ArimotoGains:
+    """Gains of P-, D- or PD-type learning and how they were chosen (:func:`arimoto_gains`).
+
+    Attributes
+    ----------
+    family : str
+        ``"p"``, ``"d"`` or ``"pd"``.
+    kp, kd : numpy.ndarray, shape (n, 2n)
+        The gains ``scale * kp_direction``, ``scale * kd_direction`` on ``[e_q; e_qd]``.
+    scale : float
+        The chosen ``g``.  For gains given as matrices ``scale`` and ``limit`` are
+        ``nan``, the directions are the gains and the scan is empty.
+    kp_direction, kd_direction : numpy.ndarray, shape (n, 2n)
+        ``"p"``: ``[Kp_fb, Kd_fb]`` and 0; ``"d"``: 0 and ``[Kd_fb, M̄]``; ``"pd"``:
+        ``[Kp_fb, 0]`` and ``[Kd_fb, M̄]``.
+    limit : float
+        ``g_max`` (:func:`arimoto_condition`) on the true arm linearised at ``tau_ff^0``.
+    spectral_radius : float
+        :func:`arimoto_condition` at the chosen gains.
+    scales, scan_errors : numpy.ndarray
+        The scanned ``g`` and the RMS velocity error (rad/s) each reached at movement
+        ``scan_movements`` (``inf`` if it diverged).
+    scan_movements : int
+        Practice movements of each scan run.
+    """
+
+    family: str
+    kp: np.ndarray
+    kd: np.ndarray
+    scale: float
+    kp_direction: np.ndarray
+    kd_direction: np.ndarray
+    limit: float
+    spectral_radius: float
+    scales: np.ndarray
+    scan_errors: np.ndarray
+    scan_movements: int
+
+    def operator(self):
+        """The learning operator: ``PType(kp)``, ``DType(kd)`` or ``PDType(kp, kd)``."""
+        return _make_operator(self.family, self.kp, self.kd)
+
+
+def _make_operator(family, kp, kd):
+    if family == "p":
+        return PType(kp)
+    return DType(kd) if family == "d" else PDType(kp, kd)
+
+
+def _directions(task: _Task, family: str):
+    """``(kp, kd)`` directions of a family: parts of ``Z = M̄ s² + Kd_fb s + Kp_fb``."""
+    n = task.n
+    kp_fb, kd_fb, zero = np.diag(task.kp), np.diag(task.kd), np.zeros((n, n))
+    m_bar = task.model_arm.mass_matrix(task.q_d).mean(axis=2)
+    d_dir = np.hstack([kd_fb, m_bar])
+    if family == "p":
+        return np.hstack([kp_fb, kd_fb]), np.zeros((n, 2 * n))
+    if family == "d":
+        return np.zeros((n, 2 * n)), d_dir
+    return np.hstack([kp_fb, zero]), d_dir
+
+
+def _scan(task: _Task, family: str, fractions, scan_movements: int) -> ArimotoGains:
+    kp_dir, kd_dir = _directions(task, family)
+    trial = task.trial()
+    _, limit = arimoto_condition(trial, _make_operator(family, kp_dir, kd_dir), task.u0)
+    if limit <= 0:
+        raise ValueError(f"no positive {family!r}-type gain scale is stable on this arm (an "
+                         "eigenvalue of (Kp + Kd/dt) h_1 has a non-positive real part)")
+    scales = limit * np.asarray(fractions)
+    errors = np.full(len(scales), np.inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)
+        for i, g in enumerate(scales):
+            step = task.arimoto_step(_make_operator(family, g * kp_dir, g * kd_dir))
+            rec = task.learn(step, scan_movements + 1)
+            if not rec["diverged"]:
+                errors[i] = _rms(task.qd_d[None, :, 1:] - rec["qd"][-1:])[0]
+    g = float(scales[int(np.argmin(errors))])
+    rho, _ = arimoto_condition(trial, _make_operator(family, g * kp_dir, g * kd_dir), task.u0)
+    return ArimotoGains(family, frozen(g * kp_dir), frozen(g * kd_dir), g, frozen(kp_dir),
+                        frozen(kd_dir), float(limit), rho, frozen(scales), frozen(errors),
+                        scan_movements)
+
+
+def arimoto_gains(family, *, fractions=DEFAULT_FRACTIONS, scan_movements=3,
+                  **setting) -> ArimotoGains:
+    """Choose P-, D- or PD-type gains as well as their convergence condition allows.
+
+    1. *Directions.*  With the PD feedback closed, a command error ``δτ`` makes the
+       position error ``e`` of ``Z e = M ë + Kd_fb ė + Kp_fb e ≈ δτ``
+       (``Kp_fb = diag(kp)``, ``Kd_fb = diag(kd)``).  The directions are parts of ``Z``
+       with the model's mass matrix ``M̄`` averaged along the desired trajectory:
+       P-type ``g [Kp_fb, Kd_fb]`` on ``[e_q; e_qd]`` (the torque the feedback makes
+       of the error); D-type ``g [Kd_fb, M̄]`` on its derivative, ``g (Kd_fb ė + M̄ ë)``
+       (Arimoto's ``Γ ≈ M`` on the acceleration error, plus the damping part);
+       PD-type ``kp = g [Kp_fb, 0]``, ``kd = g [Kd_fb, M̄]``, so ``Δu = g Z e``: the
+       inverse of the linearised closed loop with a constant inertia and without
+       gravity, Coriolis or friction terms.
+    2. *Condition.*  The true arm's closed-loop trial, linearised at ``tau_ff^0``
+       (eq. 19), gives the asymptotically stable scales ``0 < g < g_max``
+       (:func:`arimoto_condition`, from the first Markov blocks ``h_1(t)`` of the
+       full horizon, Q = I).
+    3. *Scan.*  For ``g = f g_max``, ``f`` in ``fractions``, the learning runs on the
+       true arm (same seed and noise as the experiment) for ``scan_movements``
+       practice movements; the ``g`` with the smallest RMS velocity error then wins.
+       This is generous to the Arimoto operators: they are tuned on the true arm
+       with practice that the model-based operator does not get.
+
+    Results are cached per setting (unless ``seed`` is None).
+
+    Parameters
+    ----------
+    family : {"p", "d", "pd"}
+    fractions : sequence of float, default :data:`DEFAULT_FRACTIONS`
+        Scanned fractions of ``g_max``, in ``(0, 1)``.
+    scan_movements : int, default 3
+        Practice movements per scanned gain (3: the fourth movement is compared).
+    **setting
+        The experiment: ``true_arm``, ``model_arm``, ``dt``, ``noise``, ``seed``,
+        ``cutoff_hz``, ``kp``, ``kd``, ``filter_order``, ``filter_on`` as in
+        :func:`trajectory_learning`.
+
+    Returns
+    -------
+    ArimotoGains
+
+    Raises
+    ------
+    ValueError
+        On an unknown family, fractions outside ``(0, 1)``, ``scan_movements < 1``,
+        no stable gain, or an invalid setting (see :func:`trajectory_learning`).
+    """
+    family = _choice(family, "family", ("p", "d", "pd"))
+    task = _Task(**setting)
+    fr = as_array(fractions, "fractions", ndim=1)
+    if fr.size == 0 or np.any((fr <= 0) | (fr >= 1)):
+        raise ValueError(f"fractions must be a non-empty sequence in (0, 1), got {fr}")
+    scan_movements = _count(scan_movements, "scan_movements", 1)
+    if task.seed is None:
+        return _scan(task, family, fr, scan_movements)
+    key = (family, task.key(), tuple(fr), scan_movements)
+    if key not in _GAIN_CACHE:
+        if len(_GAIN_CACHE) >= 64:
+            _GAIN_CACHE.pop(next(iter(_GAIN_CACHE)))
+        _GAIN_CACHE[key] = _scan(task, family, fr, scan_movements)
+    return _GAIN_CACHE[key]
+
+
+def _given_gains(family: str, gains, task: _Task) -> ArimotoGains:
+    """User-given gains as an :class:`ArimotoGains`."""
+    if isinstance(gains, ArimotoGains):
+        if gains.family != family:
+            raise ValueError(f"gains are for the {gains.family!r} family, not {family!r}")
+        return gains
+    n = task.n
+    zero = np.zeros((n, 2 * n))
+    if family == "pd":
+        if not isinstance(gains, tuple | list) or len(gains) != 2:
+            raise DimensionError(f"gains for 'pd' must be a pair (kp, kd) of ({n}, {2 * n}) "
+                                 f"matrices, got {type(gains).__name__}")
+        kp = as_array(gains[0], "gains kp", shape=(n, 2 * n))
+        kd = as_array(gains[1], "gains kd", shape=(n, 2 * n))
+    else:
+        g = as_array(gains, "gains", shape=(n, 2 * n))
+        kp, kd = (g, zero) if family == "p" else (zero, g)
+    rho, _ = arimoto_condition(task.trial(), _make_operator(family, kp, kd), task.u0)
+    empty = frozen(np.zeros(0))
+    return ArimotoGains(family, frozen(kp), frozen(kd), np.nan, frozen(kp), frozen(kd),
+                        np.nan, rho, empty, empty, 0)
+
+
 #: The learning operators of :func:`trajectory_learning`.
 OPERATORS = ("model", "p", "d", "pd")
-
-
-# -- the experiment ---------------------------------------------------------------------
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,7 +500,7 @@ class TrajectoryResult:
         Whether the model was refined during practice (the fields below are then set,
         else ``None`` or empty).
     parameter_names : tuple of str
-        Names of the base parameters ``pi`` (:class:`ilc.regressor.InertialRegressor`).
+        Names of the base parameters ``pi`` (:class:`ilc.arm.regressor.InertialRegressor`).
     parameters : numpy.ndarray, shape (M, p)
         The recursive least-squares estimate after each movement.
     model_parameters : numpy.ndarray, shape (M, p)
@@ -238,7 +599,8 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         pair ``(kp, kd)`` of them; or an :class:`ArimotoGains`.  Default:
         :func:`arimoto_gains` for this setting.  Must be ``None`` for ``"model"``.
     kp, kd : array_like, shape (n,)
-        PD feedback gains (default :data:`ilc.arm.DEFAULT_KP`, :data:`ilc.arm.DEFAULT_KD`).
+        PD feedback gains (defaults :data:`~ilc.arm.model.DEFAULT_KP` and
+        :data:`~ilc.arm.model.DEFAULT_KD`).
     filter_order : int, default 2
         Butterworth order of each pass of the low-pass.
     filter_on : {"increment", "command"}, default "increment"
@@ -326,13 +688,13 @@ def _refinement_fields(refiner) -> dict:
     true = refiner.true_parameters
     return {
         "refine_model": True, "parameter_names": reg.names,
-        "parameters": _frozen(np.reshape(r["estimate"], (-1, reg.n_parameters))),
-        "model_parameters": _frozen(np.reshape(r["model"], (-1, reg.n_parameters))),
-        "prior_parameters": _frozen(refiner.estimator.prior),
-        "true_parameters": None if true is None else _frozen(true),
+        "parameters": frozen(np.reshape(r["estimate"], (-1, reg.n_parameters))),
+        "model_parameters": frozen(np.reshape(r["model"], (-1, reg.n_parameters))),
+        "prior_parameters": frozen(refiner.estimator.prior),
+        "true_parameters": None if true is None else frozen(true),
         "refinements_adopted": np.array(r["adopted"], dtype=bool),
         "refinement_status": tuple(r["status"]),
-        "predicted_errors": _frozen(r["predicted"]),
+        "predicted_errors": frozen(r["predicted"]),
     }
 
 
@@ -395,7 +757,7 @@ def linearised_trials(horizon: int | None = None, **setting):
     true, model : LiftedMatrix
         The true arm's and the model arm's linearised trial maps.
     """
-    from ..lifted import LiftedMatrix
+    from ilc.core.lifted import LiftedMatrix
 
     task = _Task(**setting)
     N = task.N if horizon is None else _count(horizon, "horizon", 2)

@@ -1,0 +1,387 @@
+"""Matrix-free convergence certificates for long trials (the iterative path of
+:func:`ilc.convergence`).
+
+The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
+:class:`scipy.sparse.linalg.LinearOperator` objects whose products cost O(N)
+(:meth:`ilc.core.laws.base.Law.iteration_operator`); nothing N × N is formed.
+
+* **Spectral radius.**  When the law is causal and the plant is causal (every
+  lifted LTI plant is), ``T`` is block lower triangular and its eigenvalues are
+  those of its diagonal blocks ``A_u,ii − B_e,ii h_r``: computed exactly, in
+  closed form, from the operators' first Markov parameters.  A symmetric ``T``
+  (an exact-model gradient or norm-optimal law; tested as ``‖Tv − Tᵀv‖ ≤
+  1e-10 ‖Tv‖`` on a random ``v``) has ``ρ = ‖T‖₂``.  Otherwise the
+  largest-magnitude eigenvalue by implicitly restarted Arnoldi
+  (:func:`scipy.sparse.linalg.eigs`, ``ncv = 40``, tolerance
+  :data:`ARNOLDI_TOL`, at most :data:`ARNOLDI_MAXITER` restarts), and if that
+  does not converge the asymptotic growth rate ``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}``
+  of a power iteration (``K = 400``).  Both are *approximate* for strongly
+  non-normal iterations (a zero-phase Q filter on a lightly damped plant, for
+  example), whose eigenvalues are ill-conditioned: a relative perturbation of
+  1e-15 can move them by 0.1, so that the dense ``numpy.linalg.eigvals`` and
+  Arnoldi only locate the ε-pseudospectrum; ``_details["spectral_radius_method"]``
+  of the report says which method was used.
+* **2-norms** ``‖T‖₂`` and ``‖E‖₂``: the Lanczos recurrence on ``XᵀX``
+  (:func:`operator_norm`), stopped when the largest Ritz value changes by less
+  than :data:`NORM_RTOL` (relative, on ``σ²``) over five steps, at most
+  :data:`LANCZOS_MAXITER` steps; the value is a lower bound that converges to
+  ``‖X‖₂``.
+* **Error iteration.**  ``E = I − G B_e`` when ``A_u = I``.  Otherwise
+  ``E = G T G⁻¹``, with ``G⁻¹`` applied exactly by the plant's causal inverse
+  system when the plant is square and minimum phase with invertible ``h_r``;
+  for other plants ``E`` is not formed (``error_monotone_bound = None`` and the
+  verdict uses ``‖T‖₂``).
+* **Transient growth** ``max_k ‖E^k‖₂``: a lower estimate
+  (``transient_exact = False``).  ``x_k = E^k v`` is propagated (normalised,
+  the scale tracked in logarithms so growth past 1e308 is reported as ``inf``)
+  from the top right singular vector of ``E`` and a seeded random vector, until
+  ``‖x_k‖ ≤ ‖v‖`` again or ``max_power`` trials; at the peak trial ``k̂`` the
+  start vector is improved by power iteration on ``(E^k̂)ᵀ E^k̂`` (up to
+  :data:`TRANSIENT_REFINE` steps within a budget of ``2 max_power``
+  applications) and propagated again.  Every number reported is attained by
+  an actual vector, so it never overstates the growth; growth beyond 1e308 is
+  reported as ``inf`` as soon as it is reached.  Cost: at most ``5 max_power``
+  products with ``E``.
+* **Converged error** ``e_∞ = y_d − d − G u_∞``: with ``A_u = I``, a square plant
+  and ``ρ(T) < 1`` it is exactly zero; otherwise ``(I − T) u_∞ = B_e (y_d − d)``
+  is solved by GMRES (relative tolerance :data:`GMRES_RTOL`), and ``None`` is
+  reported if GMRES does not converge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ilc.core.lifted import LiftedMatrix, LiftedSystem
+from ilc.core.operators.inversion import StableInverse, inverse_system
+
+__all__ = [
+    "ARNOLDI_MAXITER",
+    "ARNOLDI_TOL",
+    "GMRES_RTOL",
+    "LANCZOS_MAXITER",
+    "NORM_RTOL",
+    "TRANSIENT_REFINE",
+    "converged_error_matrix_free",
+    "error_operator",
+    "operator_norm",
+    "spectral_radius_matrix_free",
+    "top_singular_vector",
+    "transient_growth_matrix_free",
+]
+
+#: Relative tolerance of the Lanczos norm computations, on ``σ²`` (``σ`` to about
+#: half of it).  Finer is not attainable in general: the computed products carry
+#: round-off of the operators' conditioning (an inverse model, for example), and
+#: Lanczos then slowly climbs into that noise.
+NORM_RTOL = 1e-9
+
+
+#: Most Lanczos steps of a norm computation.
+LANCZOS_MAXITER = 500
+
+
+#: Relative tolerance of the Arnoldi spectral radius (non-causal iterations).
+ARNOLDI_TOL = 1e-8
+
+
+#: Most implicit restarts of Arnoldi before the power-iteration fallback.
+ARNOLDI_MAXITER = 15
+
+
+#: Relative residual tolerance of GMRES for the converged error.
+GMRES_RTOL = 1e-10
+
+
+#: Most power-iteration steps that refine the worst start vector of the transient growth.
+TRANSIENT_REFINE = 3
+
+
+_SMALL = 24  # below this size an operator is made dense (ARPACK needs room)
+
+
+def _dense(op) -> np.ndarray:
+    return op.matmat(np.eye(op.shape[1]))
+
+
+def _v0(n: int) -> np.ndarray:
+    return np.random.default_rng(0).standard_normal(n)
+
+
+def operator_norm(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
+                  ) -> float:
+    """``‖op‖₂`` by the Lanczos recurrence on ``opᵀ op`` (matrix-free, O(n) memory).
+
+    The largest Ritz value of the Lanczos tridiagonal is a lower bound of
+    ``‖op‖₂²`` that increases to it; the recurrence stops when it has changed by
+    less than ``tol`` (relative) over five steps, at an invariant subspace, or
+    after ``maxiter`` steps.  No reorthogonalisation is needed for the extreme
+    eigenvalue (lost orthogonality only duplicates converged Ritz values), and
+    unlike ARPACK's residual test this converges fast on the clustered top
+    singular values of long Toeplitz-like operators.  Small operators are
+    made dense.
+
+    Parameters
+    ----------
+    op : scipy.sparse.linalg.LinearOperator
+        With ``matvec`` and ``rmatvec``.
+    tol : float
+        Relative tolerance on ``σ²``.
+    maxiter : int
+        Most Lanczos steps.
+
+    Returns
+    -------
+    float
+    """
+    if min(op.shape) < _SMALL:
+        return float(np.linalg.svd(_dense(op), compute_uv=False)[0])
+    theta, _ = _lanczos(op, tol, maxiter)
+    return float(np.sqrt(max(theta, 0.0)))
+
+
+def top_singular_vector(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
+                        ) -> np.ndarray:
+    """The unit Ritz vector of the largest singular value of ``op`` (Lanczos run twice)."""
+    if min(op.shape) < _SMALL:
+        return np.linalg.svd(_dense(op))[2][0]
+    _, steps = _lanczos(op, tol, maxiter)
+    _, s = _lanczos(op, tol, steps, replay=True)
+    return s
+
+
+def _lanczos(op, tol, maxiter, replay=False):
+    """Lanczos on ``opᵀop`` from a seeded start: ``(θ_max, steps)``, or with ``replay`` the
+    same ``maxiter`` steps again accumulating the Ritz vector: ``(θ_max, vector)``."""
+    from scipy.linalg import eigh_tridiagonal
+
+    n = op.shape[1]
+    q = _v0(n)
+    q /= np.linalg.norm(q)
+    q_prev, beta = np.zeros(n), 0.0
+    alphas, betas, history, basis = [], [], [], []
+    for j in range(maxiter):
+        if replay:
+            basis.append(q)
+        w = op.rmatvec(op.matvec(q)) - beta * q_prev
+        alpha = float(q @ w)
+        w -= alpha * q
+        alphas.append(alpha)
+        theta = float(eigh_tridiagonal(np.array(alphas), np.array(betas), eigvals_only=True,
+                                       select="i", select_range=(j, j))[0])
+        history.append(theta)
+        beta = float(np.linalg.norm(w))
+        done = beta <= 1e-14 * max(abs(theta), 1e-300) or (
+            j >= 5 and history[-1] - history[-6] <= tol * abs(theta))
+        if (done and not replay) or j == maxiter - 1:
+            break
+        betas.append(beta)
+        q_prev, q = q, w / beta
+    if not replay:
+        return theta, len(alphas)
+    _, S = eigh_tridiagonal(np.array(alphas), np.array(betas[:len(alphas) - 1]))
+    v = np.array(basis[:len(alphas)]).T @ S[:, -1]
+    return theta, v / np.linalg.norm(v)
+
+
+def _plant_diagonal(G):
+    """Diagonal blocks of a causal plant (``(ny, nu)`` or ``(N, ny, nu)``), or ``None``."""
+    if isinstance(G, LiftedSystem):
+        return G.shifted[3]
+    if isinstance(G, LiftedMatrix):
+        N, ny, nu = G.N, G.n_outputs, G.n_inputs
+        M = G.matrix.reshape(N, ny, N, nu)
+        iu = np.triu_indices(N, 1)
+        if np.any(M[iu[0], :, iu[1], :]):
+            return None
+        idx = np.arange(N)
+        return M[idx, :, idx, :]
+    return None  # pragma: no cover - G is checked to be lifted
+
+
+def spectral_radius_matrix_free(G, bound, T, norm: float | None = None) -> tuple[float, str]:
+    """``ρ(T)`` and how it was found.
+
+    ``"diagonal blocks"`` (causal: exact), ``"symmetric"`` (``T = Tᵀ`` to 1e-10
+    on a random vector: ``ρ = ‖T‖₂``, given as ``norm`` or computed), ``"arnoldi"``
+    or, if Arnoldi does not converge, ``"power iteration (...)"``.
+    """
+    blocks = bound.diagonal_blocks()
+    Gd = _plant_diagonal(G) if blocks is not None else None
+    if Gd is not None:
+        Au, Be = blocks
+        Td = np.asarray(Au - Be @ Gd)
+        ev = np.linalg.eigvals(Td)
+        return float(np.max(np.abs(ev))), "diagonal blocks"
+    n = T.shape[0]
+    if n < _SMALL:
+        return float(np.max(np.abs(np.linalg.eigvals(_dense(T))))), "dense"
+    v = _v0(n)
+    a, b = T.matvec(v), T.rmatvec(v)
+    if np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(a):
+        return (operator_norm(T) if norm is None else norm), "symmetric"
+    try:
+        ev = spla.eigs(T, k=1, which="LM", tol=ARNOLDI_TOL, v0=_v0(n), ncv=min(n - 1, 40),
+                       maxiter=ARNOLDI_MAXITER, return_eigenvectors=False)
+        return float(np.max(np.abs(ev))), "arnoldi"
+    except spla.ArpackNoConvergence:
+        return _power_radius(T), "power iteration (Arnoldi did not converge)"
+
+
+def _power_radius(T, steps: int = 400) -> float:
+    """``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` for a random ``v``: the asymptotic growth rate."""
+    v = _v0(T.shape[0])
+    v /= np.linalg.norm(v)
+    log = 0.0
+    for k in range(steps):
+        if k == steps // 2:
+            log = 0.0
+        v = T.matvec(v)
+        s = np.linalg.norm(v)
+        if s == 0.0:
+            return 0.0
+        log += np.log(s)
+        v /= s
+    return float(np.exp(log / (steps - steps // 2)))
+
+
+def error_operator(G, bound, T) -> tuple[spla.LinearOperator | None, str]:
+    """The error iteration ``E`` as a LinearOperator, and how it is formed.
+
+    ``"I - G B_e"`` (``A_u = I``), ``"G T G^-1"`` (square minimum-phase plant with
+    invertible ``h_r``, inverse by the causal inverse system) or ``"none"``.
+    """
+    ny, N = G.n_outputs, G.N
+
+    def sig(v):
+        return np.asarray(v, dtype=float).reshape(N, ny).T
+
+    def vec(x):
+        return x.T.reshape(-1)
+
+    if bound.input_identity:
+        def mv(v):
+            x = sig(v)
+            return vec(x - G._apply2d(bound.apply_be(x)))
+
+        def rmv(w):
+            y = sig(w)
+            return vec(y - bound.apply_be_adjoint(G._adjoint2d(y)))
+
+        return spla.LinearOperator((N * ny, N * ny), matvec=mv, rmatvec=rmv,
+                                   dtype=float), "I - G B_e"
+    inv = _causal_inverse(G)
+    if inv is None:
+        return None, "none"
+    nu = G.n_inputs
+
+    def mv(v):  # G T G⁻¹ v
+        u = inv.apply(sig(v))
+        return vec(G._apply2d(T.matvec(vec(u)).reshape(N, nu).T))
+
+    def rmv(w):  # G⁻ᵀ Tᵀ Gᵀ w
+        z = T.rmatvec(vec(G._adjoint2d(sig(w)))).reshape(N, nu).T
+        return vec(inv.adjoint(z))
+
+    return spla.LinearOperator((N * ny, N * ny), matvec=mv, rmatvec=rmv,
+                               dtype=float), "G T G^-1"
+
+
+def _causal_inverse(G):
+    """The exact lifted inverse of a square minimum-phase LTI plant, as a recursion."""
+    if not isinstance(G, LiftedSystem) or G.n_inputs != G.n_outputs:
+        return None
+    if np.linalg.cond(G.shifted[3]) > 1e12:
+        return None
+    si = StableInverse(inverse_system(G))
+    return si if si.causal else None
+
+
+def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRANSIENT_REFINE
+                                 ) -> tuple[float, int, bool]:
+    """A lower estimate of ``max_k ‖E^k‖₂``: its value, the trial, and ``False`` (an estimate).
+
+    Parameters
+    ----------
+    E : scipy.sparse.linalg.LinearOperator
+        The (error) iteration.
+    max_power : int
+        Most trials propagated.
+    starts : list of numpy.ndarray
+        Start vectors (e.g. the top right singular vector of ``E``).
+    refine : int
+        Most power-iteration steps on ``(E^k̂)ᵀE^k̂`` at the peak ``k̂``.
+    """
+    best, peak, best_v = 0.0, 0, None
+    for v in starts:
+        log, k = _propagate(E, v, max_power)
+        if log > best:
+            best, peak, best_v = log, k, v
+    budget = 2 * max_power
+    if best_v is not None and peak > 0 and np.isfinite(best):
+        v = best_v / np.linalg.norm(best_v)
+        for _ in range(refine):
+            if 2 * peak > budget:
+                break
+            budget -= 2 * peak
+            w, logw = _power(E.matvec, v, peak)
+            z, _ = _power(E.rmatvec, w, peak)
+            if logw > best:
+                best = logw
+            v = z
+        log, k = _propagate(E, v, max_power)
+        if log > best:
+            best, peak = log, k
+    return (float(np.exp(best)) if best < 700 else np.inf), int(peak), False
+
+
+def _power(fn, v, k):
+    """``fn^k v`` normalised, and ``log ‖fn^k v‖ − log ‖v‖``."""
+    v = v / np.linalg.norm(v)
+    log = 0.0
+    for _ in range(k):
+        v = fn(v)
+        s = np.linalg.norm(v)
+        if s == 0.0 or not np.isfinite(s):
+            return v, (-np.inf if s == 0.0 else np.inf)
+        log += np.log(s)
+        v = v / s
+    return v, log
+
+
+def _propagate(E, v, max_power):
+    """Largest ``log ‖E^k v‖/‖v‖`` over ``k`` (stopping when it falls back to 0) and its ``k``."""
+    v = v / np.linalg.norm(v)
+    log, best, peak = 0.0, 0.0, 0
+    for k in range(1, max_power + 1):
+        v = E.matvec(v)
+        s = np.linalg.norm(v)
+        if s == 0.0:
+            break
+        if not np.isfinite(s):
+            return np.inf, k
+        log += np.log(s)
+        v = v / s
+        if log > best:
+            best, peak = log, k
+            if best > 710.0:  # beyond 1e308: reported as inf
+                return np.inf, k
+        if log <= 0.0:
+            break
+    return best, peak
+
+
+def converged_error_matrix_free(G, bound, T, r2) -> tuple[np.ndarray | None, str]:
+    """``e_∞`` ``(ny, N)`` for the signal ``r2 = y_d − d`` (``None`` if GMRES fails)."""
+    nu, N = G.n_inputs, G.N
+    if bound.input_identity and G.n_inputs == G.n_outputs:
+        return np.zeros_like(r2), "exact (A_u = I)"
+    rhs = bound.apply_be(r2).T.reshape(-1)
+    n = N * nu
+    A = spla.LinearOperator((n, n), matvec=lambda v: v - T.matvec(v), dtype=float)
+    x, info = spla.gmres(A, rhs, rtol=GMRES_RTOL, atol=0.0, restart=min(n, 60),
+                         maxiter=max(20, n // 60))
+    if info != 0:
+        return None, f"gmres did not converge (info {info})"
+    return r2 - G._apply2d(x.reshape(N, nu).T), "gmres"

@@ -1,0 +1,401 @@
+"""Robust convergence: certificates that hold for a set of plants around the model.
+
+Multiplicative uncertainty
+--------------------------
+For plants ``G = Ĝ (1 + W Δ)`` with ``‖Δ‖∞ ≤ γ`` (``W`` a python-control weight,
+``Δ`` any stable LTI perturbation), the iteration's frequency response is
+
+    T(e^{jω}) = T₀(e^{jω}) − B(e^{jω}) Δ(e^{jω}),
+    T₀ = A_u − B_e Ĝ_r,   B = B_e Ĝ_r W,
+
+with ``Ĝ_r = e^{jωr} Ĝ(e^{jω})`` the shifted model.  The frequency-domain
+monotone condition ``sup_ω σ_max(T) < 1`` holds for every such plant iff (SISO)
+
+    |T₀(e^{jω})| + γ |B(e^{jω})| < 1   for all ω,
+
+so the robust margin is ``γ* = inf_ω (1 − |T₀|) / |B|`` (Bristow, Tharayil &
+Alleyne 2006; for MIMO the same formula with ``σ_max`` is a sufficient margin).
+:func:`robust_margin` computes it; :func:`robustness_tradeoff` traces the paper's
+closing remark — "reducing or filtering the estimated command correction will
+make model-based learning more robust to modelling errors; convergence will be
+slowed" — as the margin against the nominal convergence rate when the learning
+gain and the Q-filter bandwidth vary.
+
+Parametric uncertainty
+----------------------
+:func:`parametric_worst_case` maximises the spectral radius or a monotone bound of
+the lifted iteration over a box of plant parameters (a python-control model built
+from them, or the arm's linearised trial map) with CasADi's ``nlpsol`` from
+several starts, and checks the optimum against a dense grid of the box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+import scipy.optimize as opt
+
+from ilc.core.laws.base import Law
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import LiftedSystem
+from ilc.core.operators.base import lti_frequency_response
+from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.core.operators.model import ModelInverse
+
+__all__ = [
+    "RobustMargin",
+    "WorstCase",
+    "parametric_worst_case",
+    "robust_margin",
+    "robustness_tradeoff",
+]
+
+
+@dataclass(frozen=True)
+class RobustMargin:
+    """Result of :func:`robust_margin`.
+
+    Attributes
+    ----------
+    margin : float
+        ``γ*``: monotone convergence (frequency-domain condition) is certified for
+        every ``‖Δ‖∞ < γ*``; 0 if the nominal law is not monotone.
+    frequency : float
+        The frequency (rad/s) where the infimum is attained.
+    nominal_bound : float
+        ``sup_ω σ_max(T₀)`` of the nominal plant.
+    """
+
+    margin: float
+    frequency: float
+    nominal_bound: float
+
+
+def _curves(law, G, omega, weight):
+    ab = law.bind(G).affine_frequency(omega)
+    if ab is None:
+        raise ValueError("robust_margin needs a law whose operators are LTI (their frequency "
+                         "response exists); this law has a time-varying or non-LTI part")
+    Au, Be = ab
+    H = G.frequency_response(omega).transpose(2, 0, 1)
+    W = lti_frequency_response(weight, omega, G.dt).transpose(2, 0, 1)
+    T0 = Au - Be @ H
+    Bp = Be @ H @ W
+    t0 = np.linalg.svd(T0, compute_uv=False)[:, 0]
+    b = np.linalg.svd(Bp, compute_uv=False)[:, 0]
+    return t0, b
+
+
+def _weight(weight, model):
+    if weight is None:
+        return ct.ss([], [], [], np.eye(model.n_inputs), model.plant.dt)
+    if not isinstance(weight, ct.LTI):
+        raise TypeError(f"weight must be a python-control LTI system or None, got "
+                        f"{type(weight).__name__}")
+    w = ct.ss(weight)
+    if w.ninputs != model.n_inputs or w.noutputs != model.n_inputs:
+        raise ValueError(f"weight must be {model.n_inputs} x {model.n_inputs} (input "
+                         f"multiplicative), got {w.noutputs} x {w.ninputs}")
+    if ct.isctime(w, strict=True):
+        raise ValueError("weight must be discrete-time, with the model's sample time")
+    return w
+
+
+def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> RobustMargin:
+    """Largest ``γ`` for which monotone convergence holds for all ``G = Ĝ (1 + W Δ)``, ``‖Δ‖∞ ≤ γ``.
+
+    Parameters
+    ----------
+    law : Law
+        An update law with LTI operators (e.g. ``UpdateLaw(ModelInverse(model), Q)``).
+    model : control.LTI or LiftedSystem
+        The nominal plant ``Ĝ`` (discrete).
+    weight : control.LTI, optional
+        The uncertainty weight ``W`` (input multiplicative, ``nu x nu``); 1 by default.
+    n_freq : int, default 4096
+        Frequency grid on ``(0, π/dt]``; the infimum is refined around the grid's minimum.
+
+    Returns
+    -------
+    RobustMargin
+
+    Examples
+    --------
+    The exact model inverse with gain ``g`` has ``T₀ = 1 − g`` and ``B = g``: the
+    margin is ``(1 − |1 − g|) / g``.
+
+    >>> import control as ct, ilc
+    >>> model = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)
+    >>> law = ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.5))
+    >>> round(robust_margin(law, model).margin, 9)
+    1.0
+    """
+    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, 2)
+    W = _weight(weight, G)
+    omega = np.linspace(0.0, np.pi / G.dt, n_freq)[1:]
+    t0, b = _curves(law, G, omega, W)
+    nominal = float(t0.max())
+    if nominal >= 1.0:
+        return RobustMargin(0.0, float(omega[int(np.argmax(t0))]), nominal)
+    with np.errstate(divide="ignore"):
+        ratio = np.where(b > 0, (1.0 - t0) / b, np.inf)
+    i = int(np.argmin(ratio))
+    best, w_best = float(ratio[i]), float(omega[i])
+    lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, len(omega) - 1)]
+    if np.isfinite(best) and hi > lo:
+        def f(w):
+            t, bb = _curves(law, G, np.array([w]), W)
+            return (1.0 - t[0]) / bb[0] if bb[0] > 0 else np.inf
+
+        res = opt.minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-10 * (hi - lo) + 1e-14})
+        if res.fun < best:
+            best, w_best = float(res.fun), float(res.x)
+    return RobustMargin(best, w_best, nominal)
+
+
+def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None,),
+                        weight=None, N: int = 200, reference=None):
+    """Robust margin against convergence for the model-based operator.
+
+    For every learning gain and Q-filter bandwidth (``None``: no filter), the law
+    ``UpdateLaw(ModelInverse(model, gain), ZeroPhaseLowPass(cutoff))`` gets its
+    robust margin (:func:`robust_margin`) and, on the nominal plant lifted over
+    ``N`` samples (:func:`ilc.convergence`), its convergence rate (the spectral
+    radius, ``|1 − gain|`` without a filter) and the share of the reference it
+    never learns (``‖e_∞‖ / ‖y_d‖``; a Q filter leaves the content above its
+    bandwidth).  Reducing the gain slows every trial; lowering the bandwidth
+    gives up accuracy; both buy margin when the model error grows with frequency.
+
+    Parameters
+    ----------
+    model : control.LTI or LiftedSystem
+        The nominal plant (and the model inside the operator).
+    gains, cutoffs_hz : sequence
+        The grid.
+    weight : control.LTI, optional
+        Uncertainty weight (see :func:`robust_margin`).
+    N : int, default 200
+        Trial length of the lifted nominal certificate.
+    reference : array_like, optional
+        ``(ny, N)``; a smooth 1-unit move by default.
+
+    Returns
+    -------
+    list of dict
+        Keys ``gain``, ``cutoff_hz``, ``margin``, ``rate``, ``residual``, ``frequency_bound``.
+    """
+    from ilc.certificates.bounds import convergence
+    from ilc.core.signals import smooth_step
+
+    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, N)
+    if reference is None:
+        reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
+    ref_norm = float(np.linalg.norm(reference))
+    rows = []
+    for cutoff in cutoffs_hz:
+        Q = None if cutoff is None else ZeroPhaseLowPass(cutoff)
+        for gain in gains:
+            law = UpdateLaw(ModelInverse(G.plant, gain=gain), Q)
+            rm = robust_margin(law, G, weight)
+            rep = convergence(G, law, reference, max_power=1)  # no transient-growth search
+            rows.append({"gain": gain, "cutoff_hz": cutoff, "margin": rm.margin,
+                         "rate": rep.spectral_radius,
+                         "residual": rep.converged_error_norm / ref_norm,
+                         "frequency_bound": rm.nominal_bound})
+    return rows
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """Result of :func:`parametric_worst_case`.
+
+    Attributes
+    ----------
+    parameters : numpy.ndarray
+        The worst parameters found by optimisation.
+    value : float
+        The measure there (spectral radius or monotone bound).
+    sampled_parameters : numpy.ndarray
+        The worst point of the dense sampling of the box.
+    sampled_value : float
+        The measure there; ``value >= sampled_value`` up to the optimiser's tolerance
+        is the cross-check.
+    starts : numpy.ndarray
+        ``(n_starts, n)``: the optimiser's starting points.
+    evaluations : int
+        How many distinct parameter points the measure was evaluated at.
+    """
+
+    parameters: np.ndarray
+    value: float
+    sampled_parameters: np.ndarray
+    sampled_value: float
+    starts: np.ndarray
+    evaluations: int
+
+
+_MEASURES = ("spectral_radius", "monotone_bound", "error_monotone_bound")
+
+
+class _Measure:
+    """The measure as a function of normalised parameters in [0, 1]^n, counting calls.
+
+    The law's ``(A_u, B_e)`` depend on its model and the trial's shape, not on the
+    true plant: they are computed once, and each evaluation only lifts the plant
+    and forms ``T = A_u − B_e G`` (and ``E = I − G B_e`` when ``A_u = I``).
+    """
+
+    def __init__(self, plant_fn, law, lower, upper, N, measure):
+        self.plant_fn, self.law, self.N, self.measure = plant_fn, law, N, measure
+        self.lower, self.span = lower, upper - lower
+        self.calls, self._cache = 0, {}
+        G0 = self.lift(self.params(np.full(lower.size, 0.5)))
+        self.shape, self.delay, self.nu = G0.shape, G0.delay, G0.n_inputs
+        self.Au, self.Be = law.affine(G0)
+        self.identity = bool(law.bind(G0).input_identity)
+        if measure == "error_monotone_bound" and not self.identity:
+            raise ValueError("measure='error_monotone_bound' needs a law without a Q filter "
+                             "(A_u = I); use 'monotone_bound'")
+
+    def params(self, s):
+        return self.lower + self.span * np.clip(s, 0.0, 1.0)
+
+    def lift(self, p):
+        from ilc.core.lifted import LiftedMatrix
+
+        plant = self.plant_fn(p)
+        if not isinstance(plant, LiftedSystem | LiftedMatrix):
+            if self.N is None:
+                raise ValueError("N must be given when plant_fn returns an LTI system")
+            plant = LiftedSystem(plant, self.N)
+        return plant
+
+    def __call__(self, s):
+        key = tuple(np.round(np.clip(np.asarray(s, dtype=float), 0.0, 1.0), 12))
+        if key not in self._cache:
+            self._cache[key] = self._evaluate(np.array(key))
+        return self._cache[key]
+
+    def _evaluate(self, s):
+        from ilc.certificates.bounds import spectral_radius
+
+        self.calls += 1
+        G = self.lift(self.params(s))
+        if G.shape != self.shape or G.delay != self.delay:
+            raise ValueError(f"plant_fn returned a plant of lifted shape {G.shape} and delay "
+                             f"{G.delay}; the box centre's has {self.shape} and {self.delay}")
+        Gm = G.matrix
+        if self.measure == "error_monotone_bound":
+            return float(np.linalg.norm(np.eye(Gm.shape[0]) - Gm @ self.Be, 2))
+        T = self.Au - self.Be @ Gm
+        if self.measure == "spectral_radius":
+            return spectral_radius(T, self.nu)
+        return float(np.linalg.norm(T, 2))
+
+
+def _casadi_maximise(fun, n, start, max_iter):
+    import casadi as ca
+
+    class Objective(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("worst_case_objective", {"enable_fd": True,
+                                                    "fd_method": "central"})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(n, 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(1, 1)
+
+        def eval(self, arg):
+            return [-fun(np.array(arg[0]).ravel())]
+
+    obj = Objective()
+    x = ca.MX.sym("s", n)
+    solver = ca.nlpsol("worst_case", "ipopt", {"x": x, "f": obj(x)}, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+        "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6,
+    })
+    sol = solver(x0=start, lbx=np.zeros(n), ubx=np.ones(n))
+    return np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
+
+
+def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = None,
+                          measure: str = "monotone_bound", starts: int = 3,
+                          samples_per_axis: int = 7, seed=0, max_iter: int = 25) -> WorstCase:
+    """Worst case over a box of plant parameters of a law's convergence measure.
+
+    The measure (``spectral_radius``, ``monotone_bound`` or
+    ``error_monotone_bound`` of :func:`ilc.convergence`) is maximised over the box
+    by CasADi's ``nlpsol`` (IPOPT, central finite-difference gradients through a
+    ``casadi.Callback``, limited-memory Hessian) from the box centre and
+    ``starts − 1`` random points, and checked against a dense grid of
+    ``samples_per_axis`` points per parameter.  The larger of the two is returned
+    as ``parameters`` / ``value``.
+
+    Parameters
+    ----------
+    plant_fn : callable
+        ``params (n,) -> plant``: a python-control LTI (lifted over ``N``
+        samples), a :class:`~ilc.LiftedSystem` or a :class:`~ilc.LiftedMatrix`
+        (e.g. the linearised arm).
+    law : Law
+        The learning law (its model stays fixed while the plant varies).
+    lower, upper : array_like
+        The box ``(n,)``.
+    N : int, optional
+        Trial length; needed when ``plant_fn`` returns an LTI system.
+    measure : str
+        Which certificate to maximise.
+    starts : int
+        Optimiser starts.
+    samples_per_axis : int
+        Density of the cross-checking grid (``samples_per_axis ** n`` points).
+    seed : int
+        Seed of the random starts.
+    max_iter : int
+        IPOPT iterations per start.
+
+    Returns
+    -------
+    WorstCase
+    """
+    from ilc._validate import as_array
+
+    lo = as_array(lower, "lower", ndim=1)
+    hi = as_array(upper, "upper", shape=lo.shape)
+    if np.any(hi < lo):
+        raise ValueError("upper must be >= lower in every parameter")
+    if measure not in _MEASURES:
+        raise ValueError(f"measure must be one of {_MEASURES}, got {measure!r}")
+    if not isinstance(starts, int) or starts < 1:
+        raise ValueError(f"starts must be a positive integer, got {starts!r}")
+    fun = _Measure(plant_fn, law, lo, hi, N, measure)
+    n = lo.size
+    rng = np.random.default_rng(seed)
+    x0 = np.vstack([np.full(n, 0.5), rng.uniform(size=(starts - 1, n))])
+    best_s, best_v = None, -np.inf
+    for start in x0:
+        s = _casadi_maximise(fun, n, start, max_iter)
+        v = fun(s)
+        if v > best_v:
+            best_s, best_v = s, v
+    axes = [np.linspace(0.0, 1.0, samples_per_axis)] * n
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, n)
+    values = np.array([fun(g) for g in grid])
+    j = int(np.argmax(values))
+    if values[j] > best_v:
+        best_s, best_v = grid[j], float(values[j])
+    return WorstCase(fun.params(best_s), float(best_v), fun.params(grid[j]), float(values[j]),
+                     fun.params(x0), fun.calls)

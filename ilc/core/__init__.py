@@ -1,0 +1,40 @@
+"""The algebra of learning, independent of any application.
+
+Lifted systems (:mod:`~ilc.core.lifted`), the O(N) recursions they run on
+(:mod:`~ilc.core.recursion`), learning operators and Q filters
+(:mod:`~ilc.core.operators`), update laws (:mod:`~ilc.core.laws`) and trial
+simulation (:mod:`~ilc.core.simulation`).
+"""
+
+from ilc.core.laws.base import Law
+from ilc.core.laws.norm_optimal import NormOptimal
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import LiftedMatrix, LiftedSystem, markov_parameters
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.base import Operator
+from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
+from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.signals import lift, smooth_step, unlift
+from ilc.core.simulation import ILCResult, simulate
+
+__all__ = [
+    "DType",
+    "Gradient",
+    "ILCResult",
+    "LTIFilter",
+    "Law",
+    "LiftedMatrix",
+    "LiftedSystem",
+    "ModelInverse",
+    "NormOptimal",
+    "Operator",
+    "PDType",
+    "PType",
+    "UpdateLaw",
+    "ZeroPhaseLowPass",
+    "lift",
+    "markov_parameters",
+    "simulate",
+    "smooth_step",
+    "unlift",
+]

@@ -1,0 +1,233 @@
+"""Update laws: how the next trial's input is made from the last input and error.
+
+Every law is affine in the last input and error::
+
+    u_{k+1} = A_u u_k + B_e e_k
+
+:class:`UpdateLaw` is ``u_{k+1} = Q (u_k + L e_k)`` (``A_u = Q``, ``B_e = Q L``);
+:class:`NormOptimal` minimises a quadratic cost predicted with a model and
+brings its own ``A_u`` and ``B_e``.  With the plant ``e_k = r − G u_k`` the input
+obeys ``u_{k+1} = T u_k + B_e r`` with the *iteration matrix* ``T = A_u − B_e G``,
+whose spectral radius and norms :func:`ilc.convergence` certifies.
+
+``law.update(G, u, e)`` is the only call a trial loop needs; the lifted system
+``G`` gives the trial's shape and sample time, and a law caches its
+precomputations (bound operators, factorisations, Riccati gains) for each ``G``.
+
+Besides the dense ``(A_u, B_e)`` (the reference, for short trials) a bound law
+applies ``A_u``, ``B_e`` and their transposes matrix-free
+(``apply_au``, ``apply_be``, ``apply_au_adjoint``, ``apply_be_adjoint`` on 2-D
+signals), so :meth:`Law.iteration_operator` gives ``T`` and ``Tᵀ`` as a
+:class:`scipy.sparse.linalg.LinearOperator` in O(N) per product; a causal law
+also gives the diagonal blocks of ``A_u`` and ``B_e`` (``diagonal_blocks()``).
+"""
+
+from __future__ import annotations
+
+import functools
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ilc._validate import as_array
+from ilc.core.laws.base import Law
+from ilc.core.lifted import LiftedSystem
+from ilc.core.operators.base import check_model, lift_model
+from ilc.core.riccati import LQSolver, _SingularProblem
+
+__all__ = [
+    "NORM_OPTIMAL_METHODS",
+    "NormOptimal",
+]
+
+#: The solvers of :class:`NormOptimal`.
+NORM_OPTIMAL_METHODS = ("auto", "riccati", "dense")
+
+
+def _weight(value, name, n):
+    """A per-sample weight: a non-negative scalar or a symmetric PSD ``(n, n)`` matrix."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        if not np.isfinite(value) or value < 0:
+            raise ValueError(f"{name} must be a finite non-negative number or matrix, got {value}")
+        return float(value) * np.eye(n)
+    W = as_array(value, name, shape=(n, n))
+    if not np.allclose(W, W.T) or np.linalg.eigvalsh(0.5 * (W + W.T)).min() < -1e-12:
+        raise ValueError(f"{name} must be symmetric positive semi-definite")
+    return W
+
+
+@dataclass(frozen=True, eq=False)
+class NormOptimal(Law):
+    """Norm-optimal ILC (Amann & Owens): the next input minimises a predicted cost.
+
+    ``u_{k+1} = argmin ‖e_{k+1}‖²_We + ‖u_{k+1} − u_k‖²_Wd + ‖u_{k+1}‖²_Wu`` with
+    ``e_{k+1} = e_k − Ĝ (u_{k+1} − u_k)`` predicted by the model.  The solution is
+
+    ``u_{k+1} = u_k + M⁻¹ (Ĝᵀ We e_k − Wu u_k)``,  ``M = Ĝᵀ We Ĝ + Wd + Wu``.
+
+    Parameters
+    ----------
+    model : control.LTI, LiftedSystem or LiftedMatrix
+        The model ``Ĝ`` (lifted on the trial's window).
+    error_weight, input_weight, change_weight : float or array_like
+        ``We`` (``ny x ny``), ``Wu`` and ``Wd`` (``nu x nu``) per sample: non-negative
+        scalars or symmetric PSD matrices.  ``input_weight > 0`` trades a non-zero
+        converged error for a smaller input; ``change_weight`` slows the update
+        and adds robustness to model error.
+    method : {"auto", "riccati", "dense"}, default "auto"
+        ``"riccati"``: the Riccati two-pass solution (Amann–Owens) on the state
+        space of the shifted model, :class:`~ilc.core.riccati.LQSolver`: the gains
+        are computed once per ``G`` (O(N n³), only the transient near the end of
+        the trial is time-varying), each update is two O(N) sweeps, nothing
+        N × N is formed.  ``"dense"``: Cholesky factorisation of the dense ``M``
+        (cached), the reference, O(N³), for trials of a few thousand samples.
+        ``"auto"``: Riccati for an LTI model, dense for a
+        :class:`~ilc.LiftedMatrix` model (which has no state space).
+
+    Notes
+    -----
+    ``affine(G)`` always returns the dense ``(A_u, B_e)`` (from the dense
+    factorisation), so it is an independent reference for the Riccati updates
+    at short trials.
+
+    Raises
+    ------
+    ValueError
+        At binding, if ``M`` is singular (no unique minimiser).
+    """
+
+    model: Any
+    error_weight: Any = 1.0
+    input_weight: Any = 0.0
+    change_weight: Any = 1.0
+    method: str = "auto"
+
+    def __post_init__(self):
+        check_model(self.model)
+        for name in ("error_weight", "input_weight", "change_weight"):
+            v = getattr(self, name)
+            if isinstance(v, numbers.Real) and not isinstance(v, bool):
+                _weight(v, name, 1)
+            else:
+                as_array(v, name, ndim=2)
+        if self.method not in NORM_OPTIMAL_METHODS:
+            raise ValueError(f"method must be 'auto', 'riccati' or 'dense', got {self.method!r}")
+
+    def _bind(self, G):
+        nu, ny = G.n_inputs, G.n_outputs
+        We = _weight(self.error_weight, "error_weight", ny)
+        Wu = _weight(self.input_weight, "input_weight", nu)
+        Wd = _weight(self.change_weight, "change_weight", nu)
+        Gh = lift_model(self.model, G)
+        lti = isinstance(Gh, LiftedSystem)
+        method = self.method
+        if method == "auto":
+            method = "riccati" if lti else "dense"
+        if method == "riccati" and not lti:
+            raise ValueError(
+                "NormOptimal(method='riccati') needs an LTI model (a python-control system or "
+                "an ilc.LiftedSystem); a LiftedMatrix model has no state space: use "
+                "method='dense'"
+            )
+        if method == "riccati":
+            try:
+                solver = LQSolver(Gh.shifted, We, Wd + Wu, G.N)
+            except _SingularProblem:
+                raise ValueError(_SINGULAR) from None
+            return _NormOptimalRiccati(Gh, We, Wu, Wd, solver)
+        return _NormOptimalDense(Gh, We, Wu, Wd)
+
+
+_SINGULAR = ("the norm-optimal cost has no unique minimiser: Ĝᵀ We Ĝ + Wd + Wu is singular; "
+             "use change_weight > 0 or input_weight > 0")
+
+
+def _weighted(Gh, We):
+    """``(I_N ⊗ We) Ĝ`` without forming the Kronecker product."""
+    Gm = Gh.matrix
+    return np.einsum("ab,ibk->iak", We, Gm.reshape(Gh.N, Gh.n_outputs, -1)).reshape(Gm.shape)
+
+
+def _dense_factor(Gh, We, Wu, Wd):
+    """Cholesky factor of the dense ``M = Ĝᵀ We Ĝ + Wd + Wu``."""
+    M = Gh.matrix.T @ _weighted(Gh, We) + np.kron(np.eye(Gh.N), Wd + Wu)
+    try:
+        return sla.cho_factor(M)
+    except np.linalg.LinAlgError:
+        raise ValueError(_SINGULAR) from None
+
+
+class _NormOptimalBase:
+    causal = False
+
+    def __init__(self, Gh, We, Wu, Wd):
+        self.Gh, self.We, self.Wu, self.Wd = Gh, We, Wu, Wd
+        self.N, self.nu, self.ny = Gh.N, Gh.n_inputs, Gh.n_outputs
+        self.input_identity = not np.any(Wu)
+
+    def solve(self, q=None, b=None):  # pragma: no cover - abstract
+        """``M⁻¹ (Ĝᵀ q + b)`` on 2-D signals."""
+        raise NotImplementedError
+
+    def update(self, u, e):
+        return u + self.solve(q=self.We @ e, b=-(self.Wu @ u))
+
+    def apply_au(self, v):
+        return v + self.solve(b=-(self.Wu @ v)) if not self.input_identity else v
+
+    def apply_be(self, e):
+        return self.solve(q=self.We @ e)
+
+    def apply_au_adjoint(self, w):
+        return w - self.Wu @ self.solve(b=w) if not self.input_identity else w
+
+    def apply_be_adjoint(self, w):
+        return self.We @ self.Gh._apply2d(self.solve(b=w))
+
+    def diagonal_blocks(self):
+        return None
+
+    @functools.cached_property
+    def _cho(self):
+        return _dense_factor(self.Gh, self.We, self.Wu, self.Wd)
+
+    def affine(self):
+        N = self.N
+        IN = np.eye(N)
+        Be = sla.cho_solve(self._cho, _weighted(self.Gh, self.We).T)  # We symmetric
+        Au = np.eye(N * self.nu) - sla.cho_solve(self._cho, np.kron(IN, self.Wu))
+        return Au, Be
+
+    def affine_frequency(self, omega):
+        if not isinstance(self.Gh, LiftedSystem):
+            return None
+        H = self.Gh.frequency_response(omega).transpose(2, 0, 1)
+        Hh = H.conj().transpose(0, 2, 1)
+        M = Hh @ self.We @ H + self.Wd + self.Wu
+        Minv = np.linalg.inv(M)
+        nu = self.nu
+        return np.eye(nu) - Minv @ self.Wu, Minv @ Hh @ self.We
+
+
+class _NormOptimalDense(_NormOptimalBase):
+    def __init__(self, Gh, We, Wu, Wd):
+        super().__init__(Gh, We, Wu, Wd)
+        _ = self._cho  # factorise now: a singular M fails at binding
+
+    def solve(self, q=None, b=None):
+        rhs = np.zeros((self.nu, self.N)) if b is None else b
+        if q is not None:
+            rhs = rhs + self.Gh._adjoint2d(q)
+        return sla.cho_solve(self._cho, rhs.T.reshape(-1)).reshape(self.N, self.nu).T
+
+
+class _NormOptimalRiccati(_NormOptimalBase):
+    def __init__(self, Gh, We, Wu, Wd, solver):
+        super().__init__(Gh, We, Wu, Wd)
+        self.solver = solver
+
+    def solve(self, q=None, b=None):
+        return self.solver.solve(q=q, b=b)

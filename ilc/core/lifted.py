@@ -1,0 +1,461 @@
+"""Lifted (super-vector) representation of a discrete plant over one trial.
+
+A discrete LTI plant ``x(t+1) = A x + B u``, ``y = C x + D u`` has Markov
+parameters ``h_0 = D``, ``h_j = C A^(j-1) B``.  Its *delay* (relative degree)
+``r`` is the index of the first nonzero ``h_j``.  Over a trial of ``N``
+samples the input window ``u(0..N-1)`` maps to the output window
+``y(r..r+N-1)`` by the block lower-triangular Toeplitz matrix::
+
+    y = G u + d,        G[i, j] = h_{r+i-j}   (i >= j, else 0)
+
+with blocks ``ny x nu`` and signals stacked time-major.  :class:`LiftedSystem`
+holds that map for an LTI plant; :class:`LiftedMatrix` holds any (for example
+time-varying) lifted map given as a matrix.  Both apply the map to signals
+shaped ``(n, N)``; :class:`LiftedSystem` does it in O(N) time and memory by a
+blocked state recursion, never forming the dense matrix.
+
+Long trials: ``G.apply``, ``G.adjoint`` and ``G.as_linear_operator()`` are
+O(N) and work for trials of 10⁶ samples; ``G.shifted`` gives the state space
+``(A, B, C A^r, h_r)`` of the shifted plant that the Riccati solutions and the
+inverse systems use.  The dense ``G.matrix`` is refused beyond
+:data:`MAX_DENSE_ELEMENTS` entries (:func:`check_dense`) with a
+:class:`MemoryError` that points to the matrix-free methods, and the
+package's automatic choices switch from dense to matrix-free methods above a
+lifted dimension of :data:`DENSE_AUTO_MAX`.
+"""
+
+from __future__ import annotations
+
+import functools
+import numbers
+
+import control as ct
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ilc._validate import DimensionError, NotDiscreteError, as_array, as_signal, check_dense
+from ilc.core.recursion import BlockedRecursion, block_toeplitz
+from ilc.core.signals import restore_shape
+
+__all__ = [
+    "DELAY_RTOL",
+    "DENSE_AUTO_MAX",
+    "LiftedMatrix",
+    "LiftedSystem",
+    "markov_parameters",
+]
+
+#: Largest lifted dimension ``N * max(nu, ny)`` for which the automatic choices
+#: of the package (``method="auto"`` of :func:`ilc.convergence`, the inverse of a
+#: non-minimum-phase model, condition-number checks) use dense matrices; above
+#: it they use the matrix-free O(N) methods.
+DENSE_AUTO_MAX = 1500
+
+
+#: Relative size below which a Markov parameter counts as zero when the delay
+#: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
+DELAY_RTOL = 1e-10
+
+
+def _discrete_statespace(plant, name: str = "plant") -> ct.StateSpace:
+    """Convert ``plant`` to a discrete-time python-control StateSpace, or raise."""
+    if not isinstance(plant, ct.LTI):
+        raise TypeError(
+            f"{name} must be a discrete python-control LTI system (StateSpace or "
+            f"TransferFunction), got {type(plant).__name__}"
+        )
+    sys = ct.ss(plant)
+    if not ct.isdtime(sys, strict=True):
+        raise NotDiscreteError(
+            f"{name} is a continuous-time system; ILC works on sampled trials: discretise it "
+            "first, for example with control.c2d(plant, dt, method='zoh')"
+        )
+    for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
+        if not np.all(np.isfinite(mat)):
+            raise ValueError(f"{name} has non-finite entries in its {label} matrix")
+    return sys
+
+
+def _sample_time(sys) -> float:
+    """The sample time of a discrete system; ``dt=True`` (unspecified) counts as 1."""
+    return 1.0 if sys.dt is True else float(sys.dt)
+
+
+def markov_parameters(plant, count: int) -> np.ndarray:
+    """Exact Markov parameters ``h_0 .. h_{count-1}`` of a discrete LTI plant.
+
+    ``h_0 = D`` and ``h_j = C A^(j-1) B``, computed from the state-space
+    matrices (not estimated from data as :func:`control.markov` does).
+
+    Parameters
+    ----------
+    plant : control.LTI
+        A discrete-time system.
+    count : int
+        How many Markov parameters to return.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(count, ny, nu)``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> markov_parameters(ct.ss(0.5, 1, 1, 0, 1), 4)[:, 0, 0]
+    array([0.  , 1.  , 0.5 , 0.25])
+    """
+    sys = _discrete_statespace(plant)
+    if not isinstance(count, numbers.Integral) or count < 1:
+        raise ValueError(f"count must be a positive integer, got {count!r}")
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    h = np.empty((count, C.shape[0], B.shape[1]))
+    h[0] = D
+    X = B
+    for j in range(1, count):
+        h[j] = C @ X
+        X = A @ X
+    return h
+
+
+class _LiftedBase:
+    """Shared checks and conversions of the lifted maps (not public)."""
+
+    N: int
+    dt: float
+    delay: int
+    n_inputs: int
+    n_outputs: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Shape of the lifted matrix, ``(N*ny, N*nu)``."""
+        return (self.N * self.n_outputs, self.N * self.n_inputs)
+
+    @property
+    def lifted_dimension(self) -> int:
+        """``N * max(nu, ny)``: the size compared with :data:`DENSE_AUTO_MAX`."""
+        return self.N * max(self.n_inputs, self.n_outputs)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times of the output window, ``(r .. r+N-1) * dt``."""
+        return (self.delay + np.arange(self.N)) * self.dt
+
+    def _input(self, u, name="u"):
+        return as_signal(u, name, self.n_inputs, self.N)
+
+    def _output(self, e, name="e"):
+        return as_signal(e, name, self.n_outputs, self.N)
+
+    def as_linear_operator(self) -> spla.LinearOperator:
+        """The lifted map as a :class:`scipy.sparse.linalg.LinearOperator` on lifted vectors."""
+        nu, ny, N = self.n_inputs, self.n_outputs, self.N
+
+        def matvec(v):
+            v = np.asarray(v).reshape(-1)
+            return self.apply(v.reshape(N, nu).T.reshape(nu, N)).reshape(ny, N).T.reshape(-1)
+
+        def rmatvec(w):
+            w = np.asarray(w).reshape(-1)
+            return self.adjoint(w.reshape(N, ny).T.reshape(ny, N)).reshape(nu, N).T.reshape(-1)
+
+        return spla.LinearOperator(self.shape, matvec=matvec, rmatvec=rmatvec, dtype=float)
+
+    def frequency_response(self, omega) -> np.ndarray | None:
+        """Frequency response of the shifted plant; ``None`` when the map is not LTI."""
+        return None
+
+
+class LiftedSystem(_LiftedBase):
+    """A discrete LTI plant lifted over a trial of ``N`` samples.
+
+    Parameters
+    ----------
+    plant : control.LTI
+        Any discrete-time python-control system (``StateSpace``,
+        ``TransferFunction``, or anything :func:`control.ss` accepts), SISO or
+        MIMO.  An unspecified sample time (``dt=True``) counts as 1.
+    N : int
+        Samples per trial (length of the input and output windows).
+    delay : int, optional
+        The delay ``r`` that places the output window.  By default it is
+        detected as the index of the first Markov parameter whose norm exceeds
+        ``DELAY_RTOL`` times the largest of ``h_0 .. h_n``.  Give it to lift a
+        *model* on the window of the true plant.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The plant as a discrete state-space system.
+    N, dt, delay, n_inputs, n_outputs, n_states : int or float
+        Trial length, sample time, delay ``r``, and dimensions.
+    markov : numpy.ndarray
+        ``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}``.
+    shifted : tuple of numpy.ndarray
+        ``(A, B, C A^r, h_r)``, the state space of the shifted plant ``z^r G(z)``.
+
+    Notes
+    -----
+    A Markov parameter counts as zero for the delay detection when its norm is
+    below ``DELAY_RTOL`` times the largest of ``h_0 .. h_n`` (``n`` states; by
+    Cayley–Hamilton these decide whether any input reaches the output).
+
+    Raises
+    ------
+    NotDiscreteError
+        If the plant is continuous-time.
+    ValueError
+        If ``N < 1``, if the plant has non-finite matrices, or if no input
+        reaches the output (every Markov parameter vanishes).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=4)
+    >>> G.delay
+    1
+    >>> G.matrix
+    array([[1.   , 0.   , 0.   , 0.   ],
+           [0.5  , 1.   , 0.   , 0.   ],
+           [0.25 , 0.5  , 1.   , 0.   ],
+           [0.125, 0.25 , 0.5  , 1.   ]])
+    >>> G.apply(np.ones(4))
+    array([1.   , 1.5  , 1.75 , 1.875])
+    """
+
+    is_lti = True
+
+    def __init__(self, plant, N: int, *, delay: int | None = None):
+        sys = _discrete_statespace(plant)
+        if not isinstance(N, numbers.Integral) or isinstance(N, bool) or N < 1:
+            raise ValueError(f"N (samples per trial) must be an integer >= 1, got {N!r}")
+        self.plant = sys
+        self.N = int(N)
+        self.dt = _sample_time(sys)
+        self.n_states = sys.nstates
+        self.n_outputs, self.n_inputs = sys.noutputs, sys.ninputs
+        self._A = np.asarray(sys.A, dtype=float)
+        self._B = np.asarray(sys.B, dtype=float)
+        self._C = np.asarray(sys.C, dtype=float)
+        self._D = np.asarray(sys.D, dtype=float)
+
+        if delay is None:
+            # Cayley-Hamilton: if h_0 .. h_n vanish, every Markov parameter does.
+            h = markov_parameters(sys, self.n_states + 1)
+            norms = np.linalg.norm(h.reshape(len(h), -1), axis=1)
+            scale = norms.max()
+            if scale == 0:
+                raise ValueError(
+                    "no input reaches the output: every Markov parameter of the plant vanishes "
+                    f"(D = 0 and C A^j B = 0 for all j), so the lifted {self.N}-sample system "
+                    "is zero and nothing can be learned"
+                )
+            self.delay = int(np.flatnonzero(norms > DELAY_RTOL * scale)[0])
+        else:
+            if not isinstance(delay, numbers.Integral) or delay < 0:
+                raise ValueError(f"delay must be a non-negative integer, got {delay!r}")
+            self.delay = int(delay)
+
+    @functools.cached_property
+    def markov(self) -> np.ndarray:
+        """``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}`` (computed on first use)."""
+        return markov_parameters(self.plant, self.delay + self.N)[self.delay :]
+
+    def __repr__(self) -> str:
+        return (
+            f"LiftedSystem(N={self.N}, dt={self.dt:g}, delay={self.delay}, "
+            f"n_inputs={self.n_inputs}, n_outputs={self.n_outputs}, n_states={self.n_states})"
+        )
+
+    # -- dense -------------------------------------------------------------------
+    @functools.cached_property
+    def matrix(self) -> np.ndarray:
+        """Dense lifted matrix ``(N*ny, N*nu)``, time-major, built on first use.
+
+        Raises
+        ------
+        MemoryError
+            If it would exceed :data:`MAX_DENSE_ELEMENTS` entries (checked
+            before anything is allocated); use :meth:`apply`, :meth:`adjoint`
+            or :meth:`as_linear_operator`.
+        """
+        check_dense(self.shape, "lifted matrix")
+        return block_toeplitz(self.markov, self.shape)
+
+    @functools.cached_property
+    def shifted(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """State-space matrices ``(A, B, C A^r, h_r)`` of the shifted plant ``z^r G(z)``.
+
+        Its Markov parameters are ``h_r, h_{r+1}, ...``: from a zero initial state
+        it maps ``u(0..N-1)`` to the output window ``y(r..r+N-1)`` directly,
+        with direct feedthrough ``h_r``.  The model of the Riccati solutions and
+        of the inverse systems.
+        """
+        A, B, C, D = self._A, self._B, self._C, self._D
+        r = self.delay
+        if r == 0:
+            return A, B, C, D
+        Cr = C @ np.linalg.matrix_power(A, r - 1)
+        return A, B, Cr @ A, Cr @ B
+
+    # -- matrix-free -------------------------------------------------------------
+    @functools.cached_property
+    def _blocked(self):
+        return BlockedRecursion(self._A, self._B, self._C, self._D)
+
+    @functools.cached_property
+    def _dual(self):
+        return BlockedRecursion(self._A.T, self._C.T, self._B.T, self._D.T)
+
+    def apply(self, u) -> np.ndarray:
+        """Output window ``G u`` for an input ``u`` shaped ``(nu, N)``, zero initial state.
+
+        O(N) time and memory: a blocked state recursion, no dense matrix.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(ny, N)``; 1-D when ``u`` is 1-D and the plant has one output.
+        """
+        u2, was_1d = self._input(u)
+        y = self._apply2d(u2)
+        return restore_shape(y, was_1d)
+
+    def adjoint(self, e) -> np.ndarray:
+        """Adjoint ``G^T e`` for a signal ``e`` shaped ``(ny, N)``, in O(N).
+
+        Computed by time reversal: ``G^T e = flip(G' flip(e))`` where ``G'`` is the
+        lifted transposed system ``(A^T, C^T, B^T, D^T)``.
+        """
+        e2, was_1d = self._output(e)
+        return restore_shape(self._adjoint2d(e2), was_1d)
+
+    def free_response(self, x0) -> np.ndarray:
+        """Output window ``y(r..r+N-1)`` of the unforced plant from the initial state ``x0``.
+
+        This is the trial-invariant part ``d`` of ``y = G u + d`` that the initial
+        state contributes.  Returns ``(ny, N)``.
+        """
+        x0 = as_array(x0, "x0", shape=(self.n_states,))
+        zeros = np.zeros((self.n_inputs, self.N + self.delay))
+        return self._blocked.run(zeros, x0)[:, self.delay :]
+
+    def _apply2d(self, u2: np.ndarray) -> np.ndarray:
+        r = self.delay
+        if r:
+            u2 = np.concatenate([u2, np.zeros((self.n_inputs, r))], axis=1)
+        return self._blocked.run(u2)[:, r:]
+
+    def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
+        # G'[i, j] = h_{r+i-j}^T: the dual system on the same shifted window.
+        r = self.delay
+        w = e2[:, ::-1]
+        if r:
+            w = np.concatenate([w, np.zeros((self.n_outputs, r))], axis=1)
+        return np.ascontiguousarray(self._dual.run(w)[:, r:][:, ::-1])
+
+    def frequency_response(self, omega) -> np.ndarray:
+        """Frequency response ``e^{j w r} G(e^{j w})`` of the shifted plant.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies in rad/s, within ``[0, pi/dt]``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex, shaped ``(ny, nu, len(omega))``.
+        """
+        omega = as_array(omega, "omega", ndim=1)
+        w = omega * self.dt if self.plant.dt is True else omega  # dt=True counts as 1
+        resp = ct.frequency_response(self.plant, w)
+        H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
+        return H * np.exp(1j * omega * self.dt * self.delay)
+
+    def lifted_like(self, plant) -> LiftedSystem:
+        """Lift another plant (for example a model) on this system's window (same N, delay)."""
+        if isinstance(plant, LiftedSystem):
+            if plant.N == self.N and plant.delay == self.delay:
+                other = plant
+            else:
+                other = LiftedSystem(plant.plant, self.N, delay=self.delay)
+        else:
+            other = LiftedSystem(plant, self.N, delay=self.delay)
+        if (other.n_inputs, other.n_outputs) != (self.n_inputs, self.n_outputs):
+            raise DimensionError(
+                f"model has {other.n_outputs} outputs and {other.n_inputs} inputs, but the "
+                f"plant has {self.n_outputs} and {self.n_inputs}"
+            )
+        if not np.isclose(other.dt, self.dt, rtol=1e-9, atol=0):
+            raise ValueError(f"model sample time {other.dt:g} differs from the plant's {self.dt:g}")
+        return other
+
+
+class LiftedMatrix(_LiftedBase):
+    """A lifted map given by its matrix (for example a time-varying linearisation).
+
+    Parameters
+    ----------
+    matrix : array_like
+        ``(N*ny, N*nu)``, time-major blocks: row block ``i`` is output sample
+        ``i`` of the window, column block ``j`` input sample ``j``.
+    n_inputs, n_outputs : int
+        Signal dimensions ``nu`` and ``ny``.
+    dt : float
+        Sample time.
+    delay : int, default 1
+        Delay of the output window (for bookkeeping and plotting).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> G = LiftedMatrix(np.tril(np.ones((3, 3))), n_inputs=1, n_outputs=1, dt=0.01)
+    >>> G.apply([1.0, 0.0, 0.0])
+    array([1., 1., 1.])
+    """
+
+    is_lti = False
+
+    def __init__(self, matrix, n_inputs: int, n_outputs: int, dt: float, *, delay: int = 1):
+        for label, val in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
+            if not isinstance(val, numbers.Integral) or val < 1:
+                raise ValueError(f"{label} must be a positive integer, got {val!r}")
+        M = as_array(matrix, "matrix", ndim=2)
+        if M.shape[0] % n_outputs or M.shape[1] % n_inputs or (
+            M.shape[0] // n_outputs != M.shape[1] // n_inputs
+        ):
+            raise DimensionError(
+                f"matrix must have shape (N*{n_outputs}, N*{n_inputs}) for some N, got {M.shape}"
+            )
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive sample time, got {dt!r}")
+        self.matrix = M
+        self.N = M.shape[1] // n_inputs
+        self.n_inputs, self.n_outputs = int(n_inputs), int(n_outputs)
+        self.dt = float(dt)
+        self.delay = int(delay)
+
+    def __repr__(self) -> str:
+        return (
+            f"LiftedMatrix(N={self.N}, dt={self.dt:g}, n_inputs={self.n_inputs}, "
+            f"n_outputs={self.n_outputs})"
+        )
+
+    def _apply2d(self, u2):
+        return (self.matrix @ u2.T.reshape(-1)).reshape(self.N, self.n_outputs).T
+
+    def _adjoint2d(self, e2):
+        return (self.matrix.T @ e2.T.reshape(-1)).reshape(self.N, self.n_inputs).T
+
+    def apply(self, u) -> np.ndarray:
+        """Output window ``G u`` for ``u`` shaped ``(nu, N)``."""
+        u2, was_1d = self._input(u)
+        return restore_shape(self._apply2d(u2), was_1d)
+
+    def adjoint(self, e) -> np.ndarray:
+        """Adjoint ``G^T e`` for ``e`` shaped ``(ny, N)``."""
+        e2, was_1d = self._output(e)
+        return restore_shape(self._adjoint2d(e2), was_1d)
+

@@ -1,0 +1,318 @@
+"""Learning operators ``L`` and Q filters, in lifted form and matrix-free.
+
+Every operator is a small frozen dataclass with one job.  Applied to a trial
+it needs the trial's :class:`~ilc.core.lifted.LiftedSystem` ``G`` (for ``N``, the
+sample time, the window's delay and the signal sizes); ``op.bind(G)``
+precomputes what the operator needs for that ``G`` once and caches it, so the
+per-trial application costs only the application.  For a given ``G`` each
+operator offers
+
+* ``op.apply(G, x)``: the matrix-free application to a signal ``(n, N)``;
+* ``op.apply_adjoint(G, y)``: the transpose of the lifted operator, matrix-free;
+* ``op.linear_operator(G)``: both as a :class:`scipy.sparse.linalg.LinearOperator`;
+* ``op.matrix(G)``: its dense lifted matrix (time-major), the reference;
+* ``op.frequency_response(G, omega)``: its frequency response ``(n_out, n_in, W)``
+  when it is LTI (as ``N`` grows), else ``None``.
+
+On a :class:`~ilc.LiftedSystem` (or an LTI model) every application and
+transpose is O(N) in time and memory, so trials of 10⁶ samples work without
+an N × N matrix; see each class for how.
+
+Learning operators map the error window ``e`` (``ny`` signals) to an input
+correction (``nu`` signals):
+
+* :class:`PType`, :class:`DType`, :class:`PDType`: Arimoto-style P, D and PD
+  learning on the shifted window;
+* :class:`ModelInverse`: the model-based operator ``L = gain * Ĝ⁻¹`` of a model
+  that may differ from the plant;
+* :class:`Gradient`: ``L = step * Ĝᵀ``, applied by the adjoint;
+* :class:`LTIFilter`: any python-control LTI system, causal or zero-phase.
+
+Q filters map an input to an input: :class:`ZeroPhaseLowPass` (forward–backward
+Butterworth) and :class:`LTIFilter`; ``Q=None`` in a law is the identity.  The
+filters are defined in :mod:`ilc.core.operators.filters` and re-exported here.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ilc._validate import IllConditionedWarning, user_stacklevel
+from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
+from ilc.core.operators.base import Operator, _FunctionBound, _gain_scalar, check_model, lift_model
+from ilc.core.operators.inversion import (
+    LsqrInverse,
+    StableInverse,
+    inverse_system,
+    toeplitz_inverse_markov,
+)
+from ilc.core.recursion import block_toeplitz
+from ilc.core.riccati import LQSolver
+
+__all__ = [
+    "COND_WARN",
+    "NMP_GROWTH_MAX",
+    "Gradient",
+    "ModelInverse",
+]
+
+#: Condition number of a model's lifted matrix above which :class:`ModelInverse`
+#: warns with :class:`~ilc._validate.IllConditionedWarning`.
+COND_WARN = 1e10
+
+
+#: With ``method="auto"``, :class:`ModelInverse` uses the exact lifted inverse of a
+#: non-minimum-phase model only while its growth ``|z_max|^N`` stays below this
+#: (and the lifted dimension below :data:`~ilc.core.lifted.DENSE_AUTO_MAX`); beyond,
+#: stable inversion.
+NMP_GROWTH_MAX = 1e12
+
+
+_INVERSE_METHODS = ("auto", "lifted", "stable")
+
+
+@dataclass(frozen=True, eq=False)
+class ModelInverse(Operator):
+    """The model-based operator ``L = gain * Ĝ⁻¹`` (Atkeson et al., 1988).
+
+    The internal model ``Ĝ`` of the controlled system turns the error into a
+    command correction; it may differ from the true plant, and the better it is
+    the faster learning converges: with the true plant ``G = (1 + δ) Ĝ`` the
+    error shrinks by ``|1 − gain (1 + δ)|`` per trial.
+
+    Parameters
+    ----------
+    model : control.LTI, LiftedSystem or LiftedMatrix
+        The model.  An LTI model is lifted on the trial's window (same ``N`` and
+        delay as the plant).
+    gain : float, default 1
+        Learning gain; ``gain = 1`` with an exact model converges in one trial.
+    regularization : float, default 0
+        ``λ ≥ 0``.  With ``λ > 0`` the Tikhonov-regularised inverse
+        ``(ĜᵀĜ + λ I)⁻¹ Ĝᵀ`` is used; with ``λ = 0`` the exact inverse (or the
+        Moore–Penrose pseudo-inverse for a non-square model).
+    method : {"auto", "lifted", "stable"}, default "auto"
+        How a *non-minimum-phase* LTI model is inverted (for other models all
+        three are the same): ``"lifted"`` the exact lifted inverse (dense,
+        growing like ``|z_max|^N``), ``"stable"`` stable inversion (bounded,
+        non-causal, see :mod:`ilc.core.operators.inversion`), ``"auto"`` the lifted inverse
+        while the lifted dimension is at most :data:`~ilc.core.lifted.DENSE_AUTO_MAX`
+        and ``|z_max|^N <=`` :data:`NMP_GROWTH_MAX`, stable inversion beyond.
+
+    Notes
+    -----
+    How each case is applied, all O(N) on an LTI model unless noted:
+
+    * square model, minimum phase (the shifted inverse ``(z^r Ĝ(z))⁻¹`` has its
+      poles on or inside the unit circle): the inverse system run forward in
+      time, exactly the lifted inverse; its transpose is the dual inverse system
+      run backward in time;
+    * non-minimum phase: the lifted inverse grows like ``|z_max|^N``, and an
+      :class:`~ilc._validate.IllConditionedWarning` suggests ``regularization``.
+      At short trials it is applied through the dense lifted inverse; at long
+      trials (or ``method="stable"``) by **stable inversion**, a bounded
+      two-sided inverse with frequency response ``Ĝ(e^{jω})⁻¹`` that is *not*
+      the lifted inverse (``Ĝ L = gain · I`` only away from the trial's edges);
+      the frequency response is ``None`` for the lifted inverse;
+    * ``regularization > 0``: the Riccati two-pass solution of
+      ``min ‖e − ĜΔ‖² + λ‖Δ‖²`` (:class:`~ilc.core.riccati.LQSolver`); the transpose
+      ``Ĝ (ĜᵀĜ + λI)⁻¹`` is one more solve and a model application;
+    * non-square model or singular ``h_r``: the dense pseudo-inverse at short
+      trials, LSQR on the matrix-free model (:class:`~ilc.core.operators.inversion.LsqrInverse`)
+      at long trials;
+    * :class:`~ilc.LiftedMatrix` model: dense LU / Cholesky / pseudo-inverse.
+
+    For short trials (lifted dimension up to :data:`~ilc.core.lifted.DENSE_AUTO_MAX`)
+    the condition number of the lifted model is computed and a warning is
+    issued above :data:`COND_WARN`; for longer trials of an invertible LTI
+    model it is estimated from the frequency response.
+    """
+
+    model: Any
+    gain: float = 1.0
+    regularization: float = 0.0
+    method: str = "auto"
+
+    def __post_init__(self):
+        check_model(self.model)
+        object.__setattr__(self, "gain", _gain_scalar(self.gain, "gain"))
+        lam = _gain_scalar(self.regularization, "regularization")
+        if lam < 0:
+            raise ValueError(f"regularization must be >= 0, got {lam!r}")
+        object.__setattr__(self, "regularization", lam)
+        if self.method not in _INVERSE_METHODS:
+            raise ValueError(f"method must be 'auto', 'lifted' or 'stable', got {self.method!r}")
+
+    def _bind(self, G):
+        Gh = lift_model(self.model, G)
+        n_in, n_out, N = Gh.n_outputs, Gh.n_inputs, G.N
+        g, lam = self.gain, self.regularization
+        lti = isinstance(Gh, LiftedSystem)
+        if lam > 0:
+            return _regularised_inverse(Gh, g, lam)
+        square = n_in == n_out
+        if lti:
+            singular = square and np.linalg.cond(Gh.shifted[3]) > 1e12
+            if singular:
+                _warn_cond(np.inf, "its first Markov parameter h_r is singular")
+            if not square or singular:
+                if Gh.lifted_dimension <= DENSE_AUTO_MAX:
+                    return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gh.matrix))
+                lsqr = LsqrInverse(Gh)
+                return _FunctionBound(n_in, n_out, N, apply=lambda e: g * lsqr.apply(e),
+                                      adjoint=lambda w: g * lsqr.adjoint(w))
+            return self._lti_inverse(Gh)
+        if not square:
+            return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gh.matrix))
+        Gm = Gh.matrix
+        cond = np.linalg.cond(Gm)
+        if cond > COND_WARN:
+            _warn_cond(cond, "")
+        lu = sla.lu_factor(Gm)
+        return _FunctionBound(
+            n_in, n_out, N,
+            apply=lambda e: g * sla.lu_solve(lu, e.T.reshape(-1)).reshape(N, n_out).T,
+            adjoint=lambda w: g * sla.lu_solve(lu, w.T.reshape(-1), trans=1).reshape(N, n_in).T,
+            matrix=lambda: g * sla.lu_solve(lu, np.eye(Gm.shape[0])),
+        )
+
+    def _lti_inverse(self, Gh):
+        g, N, n = self.gain, Gh.N, Gh.n_inputs
+        si = StableInverse(inverse_system(Gh))
+
+        def freq_inv(omega):
+            H = Gh.frequency_response(omega).transpose(2, 0, 1)
+            return g * np.linalg.inv(H).transpose(1, 2, 0)
+
+        def lifted_matrix():
+            return g * block_toeplitz(toeplitz_inverse_markov(Gh.markov), Gh.shape)
+
+        if si.causal:  # minimum phase: the causal inverse system is the lifted inverse
+            _maybe_warn_cond(Gh)
+            return _FunctionBound(n, n, N, apply=lambda e: g * si.apply(e),
+                                  adjoint=lambda w: g * si.adjoint(w), matrix=lifted_matrix,
+                                  freq=freq_inv, causal=True, diagonal=g * np.linalg.inv(
+                                      Gh.shifted[3]))
+        method = self.method
+        log_growth = N * np.log10(si.max_pole)
+        if method == "auto":
+            small = (Gh.lifted_dimension <= DENSE_AUTO_MAX
+                     and log_growth <= np.log10(NMP_GROWTH_MAX))
+            method = "lifted" if small else "stable"
+        if method == "lifted":
+            M = lifted_matrix()
+            _maybe_warn_cond(Gh, reason="the model is non-minimum phase")
+            return _FunctionBound(n, n, N, matrix=M, causal=True)
+        _warn_cond(
+            np.inf,
+            f"the model is non-minimum phase, with zeros up to |z| = {si.max_pole:.4g}: its "
+            f"lifted inverse grows like |z|^N = 1e{log_growth:.0f}; ModelInverse uses stable "
+            "inversion, a bounded non-causal inverse with frequency response 1/Ĝ that is not "
+            "the lifted inverse (edge effects at the ends of the trial)",
+        )
+        return _FunctionBound(n, n, N, apply=lambda e: g * si.apply(e),
+                              adjoint=lambda w: g * si.adjoint(w), freq=freq_inv)
+
+
+def _regularised_inverse(Gh, g, lam):
+    """``g (ĜᵀĜ + λI)⁻¹ Ĝᵀ``: Riccati two-pass for an LTI model, dense Cholesky otherwise."""
+    n_in, n_out, N = Gh.n_outputs, Gh.n_inputs, Gh.N
+    lti = isinstance(Gh, LiftedSystem)
+
+    def dense():
+        Gm = Gh.matrix
+        return g * sla.cho_solve(sla.cho_factor(Gm.T @ Gm + lam * np.eye(Gm.shape[1])), Gm.T)
+
+    def freq_reg(omega):
+        H = Gh.frequency_response(omega).transpose(2, 0, 1)
+        Hh = H.conj().transpose(0, 2, 1)
+        R = np.linalg.solve(Hh @ H + lam * np.eye(n_out), Hh)
+        return g * R.transpose(1, 2, 0)
+
+    if lti:
+        solver = LQSolver(Gh.shifted, np.eye(n_in), lam * np.eye(n_out), N)
+        return _FunctionBound(
+            n_in, n_out, N, apply=lambda e: g * solver.solve(q=e),
+            adjoint=lambda w: g * Gh._apply2d(solver.solve(b=w)), matrix=dense, freq=freq_reg)
+    Gm = Gh.matrix
+    cho = sla.cho_factor(Gm.T @ Gm + lam * np.eye(Gm.shape[1]))
+
+    def solve(x):
+        return sla.cho_solve(cho, x.T.reshape(-1)).reshape(N, n_out).T
+
+    return _FunctionBound(
+        n_in, n_out, N, apply=lambda e: g * solve(Gh._adjoint2d(e)),
+        adjoint=lambda w: g * Gh._apply2d(solve(w)), matrix=lambda: g * sla.cho_solve(cho, Gm.T))
+
+
+def _warn_cond(cond, reason):
+    why = f" ({reason})" if reason else ""
+    size = "" if not np.isfinite(cond) else f" (condition number {cond:.3g})"
+    warnings.warn(
+        f"the model's lifted matrix is ill-conditioned{size}{why}; "
+        "its inverse amplifies noise and model error: consider ModelInverse(..., "
+        "regularization=λ > 0) or a shorter trial",
+        IllConditionedWarning,
+        stacklevel=user_stacklevel(),
+    )
+
+
+def _maybe_warn_cond(Gh, reason=""):
+    """Warn when the model is ill-conditioned: dense condition number for short trials,
+    the frequency-response estimate ``max σ_max / min σ_min`` for long ones."""
+    if Gh.lifted_dimension <= DENSE_AUTO_MAX:
+        cond = np.linalg.cond(Gh.matrix)
+        if cond > COND_WARN:
+            _warn_cond(cond, reason)
+        return
+    if reason:
+        _warn_cond(np.inf, reason + "; its lifted inverse grows exponentially with N")
+        return
+    omega = np.linspace(0.0, np.pi / Gh.dt, 1024)
+    s = np.linalg.svd(Gh.frequency_response(omega).transpose(2, 0, 1), compute_uv=False)
+    cond = float(s[:, 0].max() / max(s[:, -1].min(), 1e-300))
+    if cond > COND_WARN:
+        _warn_cond(cond, "estimated from the frequency response")
+
+
+@dataclass(frozen=True, eq=False)
+class Gradient(Operator):
+    """Gradient (steepest-descent) learning: ``L = step * Ĝᵀ``, applied by the adjoint.
+
+    Each update is a step of size ``step`` along ``−∇ ½‖e‖²`` predicted with the
+    model.  With an exact model it is monotone for ``0 < step < 2 / ‖Ĝ‖²``.
+    ``Ĝᵀ`` is the dual model run backward in time (O(N)); the transpose of the
+    operator is the model itself.
+
+    Parameters
+    ----------
+    model : control.LTI, LiftedSystem or LiftedMatrix
+        The model; an LTI model is lifted on the trial's window.
+    step : float
+        Step size.
+    """
+
+    model: Any
+    step: float = 1.0
+
+    def __post_init__(self):
+        check_model(self.model)
+        object.__setattr__(self, "step", _gain_scalar(self.step, "step"))
+
+    def _bind(self, G):
+        Gh = lift_model(self.model, G)
+        s = self.step
+
+        def freq(omega):
+            return s * Gh.frequency_response(omega).conj().transpose(1, 0, 2)
+
+        return _FunctionBound(
+            Gh.n_outputs, Gh.n_inputs, G.N, apply=lambda e: s * Gh._adjoint2d(e),
+            adjoint=lambda w: s * Gh._apply2d(w), matrix=lambda: s * Gh.matrix.T,
+            freq=freq if isinstance(Gh, LiftedSystem) else None,
+        )

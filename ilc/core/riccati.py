@@ -1,0 +1,312 @@
+"""Riccati two-pass (Amann–Owens) solution of the quadratic problems of the learning laws.
+
+The norm-optimal update and the Tikhonov-regularised model inverse both solve
+
+    M Δ = Ĝᵀ q + b,        M = Ĝᵀ W Ĝ + R,
+
+for a lifted LTI model ``Ĝ`` and block-diagonal weights ``W = I_N ⊗ W₀`` and
+``R = I_N ⊗ R₀``: ``Δ`` minimises ``½ ΔᵀMΔ − (Ĝᵀq + b)ᵀΔ``, an LQ tracking
+problem on the state space of the *shifted* model ``(A, B, C A^r, h_r)`` (see
+:attr:`ilc.LiftedSystem.shifted`), whose output is the error window directly:
+
+    x(t+1) = A x(t) + B Δ(t),  x(0) = 0,   y(t) = C_r x(t) + D_r Δ(t),
+    J = Σ_t ½ yᵀ W₀ y + ½ Δᵀ R₀ Δ − q(t)ᵀ y − b(t)ᵀ Δ.
+
+:class:`LQSolver` runs the backward Riccati recursion for the gains once
+(O(N n³); it stops when ``P_t`` has converged to its stationary value and
+uses the stationary gains for the rest of the horizon, so long horizons cost
+only the transient), then every solve is two O(N) sweeps: a backward one for
+the costate ``p_t`` and a forward one for the state, each a state recursion
+(blocked for the stationary part, blocked-in-parallel for the time-varying
+tail).  No N × N matrix is formed.  Examples: ``NormOptimal`` (``W₀ = We``,
+``R₀ = Wd + Wu``, ``q = We e``, ``b = −Wu u``) and ``ModelInverse(...,
+regularization=λ)`` (``W₀ = I``, ``R₀ = λ I``, ``q = e``, ``b = 0``).
+
+Derivation: with the value function ``V_t(x) = ½ xᵀP_t x + p_tᵀx`` (``P_N = 0``,
+``p_N = 0``), ``Q = C_rᵀW₀C_r``, ``S = C_rᵀW₀D_r``, ``R̃ = R₀ + D_rᵀW₀D_r``::
+
+    H_t = R̃ + BᵀP_{t+1}B,   K_t = H_t⁻¹ (Sᵀ + BᵀP_{t+1}A)
+    P_t = Q + AᵀP_{t+1}A − (S + AᵀP_{t+1}B) K_t
+    c_t = b_t + D_rᵀq_t,   k_t = H_t⁻¹ (c_t − Bᵀp_{t+1})
+    p_t = (A − BK_t)ᵀ p_{t+1} + K_tᵀ c_t − C_rᵀq_t
+    Δ_t = −K_t x_t + k_t,   x_{t+1} = (A − BK_t) x_t + B k_t.
+
+The problem has a unique minimiser iff every ``H_t`` is positive definite
+(the recursion is a block factorisation of ``M``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ilc.core.recursion import BlockedRecursion
+
+__all__ = [
+    "RICCATI_RTOL",
+    "SINGULAR_RTOL",
+    "LQSolver",
+]
+
+#: The backward Riccati recursion is taken as stationary when the estimated
+#: distance of ``P_t`` to its limit (from the last step's change and the
+#: observed contraction rate) is below this, relative to ``max |P_t|``.
+RICCATI_RTOL = 1e-13
+
+
+#: Relative size below which the smallest eigenvalue of ``H_t`` counts as zero.
+SINGULAR_RTOL = 1e-13
+
+
+class _SingularProblem(ValueError):
+    """Some ``H_t`` of the Riccati recursion is singular: the minimiser is not unique."""
+
+
+#: Most floats the dense per-block maps of the time-varying recursion may hold.
+_DENSE_BLOCK_BUDGET = 4_000_000
+
+
+class _TimeVaryingRecursion:
+    """``s_{t+1} = Φ_t s_t + v_t`` for ``t = 0..L-1``, in blocks, with few numpy calls.
+
+    The ``L`` steps are cut into ``K`` blocks of ``b`` steps.  Normally each
+    block's map from its inputs to its states (from a zero start) is kept as a
+    dense ``(b n, b n)`` matrix, with the prefix products ``Φ_{kb+j-1}···Φ_{kb}``:
+    one batched product gives the within-block responses, the ``K`` block
+    carries are chained by the same method one level up (a time-varying
+    recursion with the block products), and one more batched product adds the
+    block-start states: a few numpy calls per level instead of ``L`` steps.
+    ``b = 8`` when the memory budget ``_DENSE_BLOCK_BUDGET`` (``L b n²``
+    floats) allows it.  For very long time-varying tails (beyond the budget)
+    the blocks are instead run side by side step by step, ``2b + K``
+    calls with ``b ≈ √(L/8)``, in ``O(L n²)`` memory.
+    """
+
+    def __init__(self, Phi: np.ndarray, budget: int = _DENSE_BLOCK_BUDGET):
+        L, n, _ = Phi.shape
+        b = min(8, L, budget // max(1, L * n * n))
+        self.dense = b >= 8 or b >= L
+        if not self.dense:
+            # a batched step costs about 4 sequential small steps: b ≈ √(L/8) balances them
+            b = max(1, int(np.ceil(np.sqrt(L / 8))))
+        K = -(-L // b)
+        P = np.broadcast_to(np.eye(n), (K * b, n, n)).copy()
+        P[:L] = Phi
+        self.L, self.n, self.b, self.K = L, n, b, K
+        Pb = P.reshape(K, b, n, n)
+        if self.dense:
+            # conv[k, j, :, i, :]: effect of v_{kb+i} on s_{kb+j} (zero start);  hom: prefix
+            conv = np.zeros((K, b + 1, n, b, n))
+            hom = np.empty((K, b + 1, n, n))
+            hom[:, 0] = np.eye(n)
+            for j in range(b):
+                conv[:, j + 1] = np.einsum("kab,kbic->kaic", Pb[:, j], conv[:, j])
+                conv[:, j + 1, :, j, :] += np.eye(n)
+                hom[:, j + 1] = Pb[:, j] @ hom[:, j]
+            self.conv = conv[:, :b].reshape(K, b * n, b * n)
+            self.end = conv[:, b].reshape(K, n, b * n)
+            self.hom = hom[:, :b]  # (K, b, n, n)
+            self.block = hom[:, b]
+            self.carry = _TimeVaryingRecursion(self.block, budget) if K > 8 else None
+        else:
+            self.Phi = Pb.transpose(1, 0, 2, 3).copy()  # (b, K, n, n)
+            prod = np.broadcast_to(np.eye(n), (K, n, n)).copy()
+            for j in range(b):
+                prod = self.Phi[j] @ prod
+            self.block = prod  # (K, n, n): Φ over each whole block
+
+    def run(self, v: np.ndarray, s0: np.ndarray) -> np.ndarray:
+        """States ``s_0 .. s_L`` shaped ``(L+1, n)`` for inputs ``v`` ``(L, n)``."""
+        L, n, b, K = self.L, self.n, self.b, self.K
+        V = np.zeros((K * b, n))
+        V[:L] = v
+        s = np.asarray(s0, dtype=float)
+        starts = np.empty((K, n))
+        out = np.empty((L + 1, n))
+        if self.dense:
+            Vb = V.reshape(K, b * n, 1)
+            a_end = (self.end @ Vb)[:, :, 0]
+            if self.carry is not None:
+                st = self.carry.run(a_end, s)
+                starts, s = st[:K], st[K]
+            else:
+                for k in range(K):
+                    starts[k] = s
+                    s = self.block[k] @ s + a_end[k]
+            S = (self.conv @ Vb).reshape(K, b, n) + (self.hom @ starts[:, None, :, None])[..., 0]
+            out[:L] = S.reshape(K * b, n)[:L]
+            out[L] = s
+            return out
+        V = V.reshape(K, b, n).transpose(1, 0, 2)  # (b, K, n)
+        a = np.zeros((K, n))
+        for j in range(b):
+            a = (self.Phi[j] @ a[:, :, None])[:, :, 0] + V[j]
+        for k in range(K):
+            starts[k] = s
+            s = self.block[k] @ s + a[k]
+        S = np.empty((b, K, n))
+        cur = starts
+        for j in range(b):
+            S[j] = cur
+            cur = (self.Phi[j] @ cur[:, :, None])[:, :, 0] + V[j]
+        out[:L] = S.transpose(1, 0, 2).reshape(K * b, n)[:L]
+        out[L] = s
+        return out
+
+
+class LQSolver:
+    """Solve ``(ĜᵀWĜ + R) Δ = Ĝᵀq + b`` by the Riccati two-pass method, in O(N).
+
+    Parameters
+    ----------
+    shifted : tuple of numpy.ndarray
+        ``(A, B, C_r, D_r)`` of the shifted model (:attr:`ilc.LiftedSystem.shifted`).
+    W : numpy.ndarray
+        Output weight ``W₀`` ``(ny, ny)``, symmetric positive semi-definite.
+    R : numpy.ndarray
+        Input weight ``R₀`` ``(nu, nu)``, symmetric positive semi-definite.
+    N : int
+        Horizon (samples per trial).
+
+    Attributes
+    ----------
+    tail : int
+        Number of samples at the end of the horizon with time-varying gains;
+        the first ``N - tail`` samples use the stationary gains.
+
+    Raises
+    ------
+    ValueError
+        If some ``H_t`` is singular: ``M`` is singular, the minimiser is not unique.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, ilc
+    >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=6)
+    >>> solver = LQSolver(G.shifted, np.eye(1), 0.1 * np.eye(1), G.N)
+    >>> q = np.ones((1, 6))
+    >>> M = G.matrix.T @ G.matrix + 0.1 * np.eye(6)
+    >>> bool(np.allclose(solver.solve(q=q)[0], np.linalg.solve(M, G.matrix.T @ q[0])))
+    True
+    """
+
+    def __init__(self, shifted, W, R, N: int):
+        A, B, Cr, Dr = (np.asarray(m, dtype=float) for m in shifted)
+        self.A, self.B, self.Cr, self.Dr = A, B, Cr, Dr
+        self.N = int(N)
+        self.n, self.nu, self.ny = A.shape[0], B.shape[1], Cr.shape[0]
+        W = np.asarray(W, dtype=float)
+        R = np.asarray(R, dtype=float)
+        self._gains(W, R)
+        self._build_sweeps()
+
+    # -- precomputation ------------------------------------------------------------
+    def _gains(self, W, R):
+        A, B, Cr, Dr, N = self.A, self.B, self.Cr, self.Dr, self.N
+        n, nu = self.n, self.nu
+        Q = Cr.T @ W @ Cr
+        S = Cr.T @ W @ Dr
+        Rt = R + Dr.T @ W @ Dr
+        At = A.T
+        P = np.zeros((n, n))
+        Ks, His = [], []
+        history = []
+        scale = 1.0
+        for i in range(N):
+            PB = P @ B
+            H = Rt + B.T @ PB
+            if nu == 1:
+                h = float(H[0, 0])
+                if not h > 0:
+                    raise _SingularProblem
+                Hi = np.array([[1.0 / h]])
+            else:
+                H = 0.5 * (H + H.T)
+                ev = np.linalg.eigvalsh(H)
+                if ev[-1] <= 0 or ev[0] <= SINGULAR_RTOL * ev[-1]:
+                    raise _SingularProblem
+                Hi = np.linalg.inv(H)
+            Ft = S + At @ PB  # (n, nu) = (Sᵀ + BᵀPA)ᵀ
+            K = Hi @ Ft.T
+            Pn = Q + At @ P @ A - Ft @ K
+            if i % 32 == 0:  # keep P symmetric against round-off; refresh the scale
+                Pn = 0.5 * (Pn + Pn.T)
+                scale = np.abs(Pn).max()
+            Ks.append(K)
+            His.append(Hi)
+            d = 0.0 if scale == 0 else np.abs(Pn - P).max() / scale
+            P = Pn
+            history.append(d)
+            if self._stationary(history):
+                break
+        # the gains of step t = N-1-i are Ks[i]; the last one is the stationary gain
+        L = len(Ks)
+        stationary = L < N
+        if stationary:
+            self.K_inf, self.Hi_inf = Ks[-1], His[-1]
+            L -= 1  # the last computed step is already stationary: it heads the head part
+        self.tail = L
+        self.K_tail = np.array(Ks[:L][::-1]).reshape(L, nu, n)  # time order t = N-L .. N-1
+        self.Hi_tail = np.array(His[:L][::-1]).reshape(L, nu, nu)
+        self.stationary = stationary
+
+    @staticmethod
+    def _stationary(history, window: int = 10) -> bool:
+        d = history[-1]
+        if d == 0.0 or d <= 1e-15:
+            return True
+        if len(history) <= window or history[-1 - window] == 0:
+            return False
+        rho = (d / history[-1 - window]) ** (1.0 / window)
+        return rho < 1.0 and d * rho / (1.0 - rho) <= RICCATI_RTOL
+
+    def _build_sweeps(self):
+        A, B, Cr = self.A, self.B, self.Cr
+        nu, ny = self.nu, self.ny
+        L = self.tail
+        if L:
+            Phi = A[None] - B[None] @ self.K_tail  # (L, n, n), t = N-L .. N-1
+            self._fwd_tail = _TimeVaryingRecursion(Phi)
+            self._bwd_tail = _TimeVaryingRecursion(Phi[::-1].transpose(0, 2, 1))
+        if self.tail < self.N:
+            K, Hi = self.K_inf, self.Hi_inf
+            Phi = A - B @ K
+            # backward, in reversed time, state p_{t+1}, input [c̃_t; q_t], output k_t
+            self._bwd_head = BlockedRecursion(
+                Phi.T, np.hstack([K.T, -Cr.T]), -Hi @ B.T, np.hstack([Hi, np.zeros((nu, ny))]))
+            # forward: state x_t, input k_t, output Δ_t
+            self._fwd_head = BlockedRecursion(Phi, B, -K, np.eye(nu))
+
+    # -- the two sweeps -------------------------------------------------------------
+    def solve(self, q=None, b=None) -> np.ndarray:
+        """``Δ = M⁻¹ (Ĝᵀ q + b)`` for signals ``q`` ``(ny, N)`` and ``b`` ``(nu, N)``.
+
+        Either may be omitted (zero).  Returns ``(nu, N)``.
+        """
+        N, nu, ny, n = self.N, self.nu, self.ny, self.n
+        q = np.zeros((ny, N)) if q is None else q
+        ct_ = np.zeros((nu, N)) if b is None else np.array(b, dtype=float)
+        ct_ += self.Dr.T @ q  # c̃_t = b_t + D_rᵀ q_t
+        L = self.tail
+        H = N - L  # samples with stationary gains
+        k = np.empty((nu, N))
+        p = np.zeros(n)
+        if L:
+            Kt, Hit = self.K_tail, self.Hi_tail
+            ctl = ct_[:, H:].T  # (L, nu), t = N-L .. N-1
+            v = np.einsum("tij,ti->tj", Kt, ctl) - q[:, H:].T @ self.Cr  # K_tᵀc̃_t − C_rᵀq_t
+            ps = self._bwd_tail.run(v[::-1], p)  # ps[i] = p_{N-i}
+            p_next = ps[:L][::-1]  # p_{t+1}, t = N-L .. N-1
+            k[:, H:] = np.einsum("tij,tj->it", Hit, ctl - p_next @ self.B)
+            p = ps[L]  # p_{N-L}
+        if H:
+            w = np.vstack([ct_[:, :H], q[:, :H]])[:, ::-1]
+            k[:, :H] = self._bwd_head.run(w, p)[:, ::-1]
+        delta = np.empty((nu, N))
+        x = np.zeros(n)
+        if H:
+            delta[:, :H], x = self._fwd_head.run(k[:, :H], final_state=True)
+        if L:
+            kt = k[:, H:].T  # (L, nu)
+            xs = self._fwd_tail.run(kt @ self.B.T, x)[:L]  # x_t, t = N-L .. N-1
+            delta[:, H:] = (kt - np.einsum("tij,tj->ti", self.K_tail, xs)).T
+        return delta

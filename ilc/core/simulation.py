@@ -1,0 +1,250 @@
+"""Running learning trials: :func:`simulate` and its result :class:`ILCResult`.
+
+A run applies a law trial after trial to a plant.  The plant is either a
+:class:`~ilc.LiftedSystem` / :class:`~ilc.LiftedMatrix` (the true system, which
+may differ from the model inside the law) or any callable mapping an input
+``(nu, N)`` to an output ``(ny, N)`` on the output window, such as the trial map
+of a nonlinear arm.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ilc._validate import DivergenceWarning, as_array, as_signal
+from ilc.core.laws.base import Law
+from ilc.core.lifted import LiftedMatrix, LiftedSystem
+from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
+
+__all__ = [
+    "DIVERGENCE_THRESHOLD",
+    "ILCResult",
+    "simulate",
+]
+
+#: A run stops when an error norm exceeds this factor times the scale of the
+#: problem (the larger of ``‖e_0‖`` and ``‖y_d − d‖``), or is not finite.
+DIVERGENCE_THRESHOLD = 1e10
+
+
+@dataclass(frozen=True)
+class ILCResult:
+    """The trials of one learning run.
+
+    Attributes
+    ----------
+    inputs, outputs, errors : numpy.ndarray
+        ``(K+1, n, N)``: trial ``k`` applied ``inputs[k]``, measured
+        ``outputs[k]`` (with noise, if any) and the error ``errors[k] = y_d −
+        outputs[k]`` that the law learned from.  Index 0 is the first trial,
+        before any learning.  ``K = trials`` unless the run diverged.
+    true_errors : numpy.ndarray
+        ``(K+1, ny, N)``: the errors of the true output (without measurement
+        noise, with the trial-varying disturbance).
+    error_norms : numpy.ndarray
+        ``(K+1,)``: 2-norms of ``errors[k]``.
+    reference : numpy.ndarray
+        ``(ny, N)``.
+    dt : float
+        Sample time.
+    delay : int
+        Delay of the output window (its first sample is plant time ``delay * dt``).
+    diverged : bool
+        True if the run was stopped early because the error diverged.
+    """
+
+    inputs: np.ndarray
+    outputs: np.ndarray
+    errors: np.ndarray
+    true_errors: np.ndarray
+    error_norms: np.ndarray
+    reference: np.ndarray
+    dt: float
+    delay: int
+    diverged: bool
+
+    @property
+    def trials(self) -> int:
+        """Number of learning updates that were run (``len(error_norms) - 1``)."""
+        return len(self.error_norms) - 1
+
+    @property
+    def true_error_norms(self) -> np.ndarray:
+        """2-norms of :attr:`true_errors`."""
+        return np.linalg.norm(self.true_errors.reshape(len(self.true_errors), -1), axis=1)
+
+    def trials_to(self, tolerance: float, *, relative: bool = True) -> int | None:
+        """First trial whose error norm is at most ``tolerance`` (relative to ``‖e_0‖``).
+
+        Returns ``None`` if no trial of the run gets there.
+        """
+        norms = self.error_norms / (self.error_norms[0] if relative else 1.0)
+        hit = np.flatnonzero(norms <= tolerance)
+        return int(hit[0]) if hit.size else None
+
+    def plot(self, ax=None, **kwargs):
+        """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`."""
+        from ilc._plotting import plot_error_norms
+
+        return plot_error_norms(self, ax=ax, **kwargs)
+
+
+def _noise_std(noise, ny, name):
+    if noise is None:
+        return None
+    std = as_array(noise, name, ndim=(0, 1))
+    if std.ndim == 1 and std.shape != (ny,):
+        raise ValueError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
+    if np.any(std < 0):
+        raise ValueError(f"{name} (a standard deviation) must be non-negative")
+    return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
+
+
+def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise=None,
+             seed=None, initial_input=None, lifted=None, trial_disturbance=None,
+             divergence_threshold: float = DIVERGENCE_THRESHOLD) -> ILCResult:
+    """Run ``trials`` learning updates of ``law`` on ``plant``.
+
+    Trial ``k`` applies ``u_k``; the plant's output is ``plant(u_k) + d + w_k``
+    (``w_k`` a trial-varying disturbance), the measurement adds noise ``n_k``, and
+    the law makes ``u_{k+1} = law.update(G, u_k, y_d − y_k)`` from the measured error.
+
+    Parameters
+    ----------
+    plant : LiftedSystem, LiftedMatrix or callable
+        The true system.  A callable maps an input ``(nu, N)`` to the output
+        window ``(ny, N)`` (see ``lifted``).
+    law : Law
+        The update law (it may hold a model different from the plant).
+    reference : array_like
+        ``y_d`` on the output window, ``(ny, N)`` (1-D for one output).
+    trials : int
+        Number of learning updates; the result holds ``trials + 1`` trials.
+    disturbance : array_like, optional
+        Trial-invariant output disturbance ``d`` ``(ny, N)``, added to every
+        output (e.g. ``G.free_response(x0)`` for a non-zero initial state).
+    noise : float or array_like, optional
+        Standard deviation of white Gaussian measurement noise (scalar or per
+        output ``(ny,)``), drawn anew every trial.
+    seed : int or numpy.random.Generator, optional
+        Seed of the noise and of the trial-varying disturbance; the same seed
+        gives the same run.
+    initial_input : array_like, optional
+        ``u_0`` ``(nu, N)``; zero by default.
+    trial_disturbance : float or array_like, optional
+        Standard deviation of a white Gaussian output disturbance ``w_k`` (scalar
+        or per output ``(ny,)``), drawn anew every trial: it acts on the true
+        output (unlike ``noise``, which only corrupts the measurement).
+    lifted : LiftedSystem, LiftedMatrix or trial map, optional
+        What ``law.update`` is given as ``G`` (trial length, sample time, window,
+        signal sizes); defaults to ``plant`` when that is lifted or a trial map
+        with ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs`` (such as
+        :class:`~ilc.ArmTrial`), required for any other callable.
+    divergence_threshold : float, default :data:`DIVERGENCE_THRESHOLD`
+        The run stops with a :class:`~ilc._validate.DivergenceWarning` and
+        ``diverged=True`` when an error norm exceeds this factor times the larger of
+        ``‖e_0‖`` and ``‖y_d − d‖`` or is not finite; the result then holds the
+        trials up to the last finite one.
+
+    Returns
+    -------
+    ILCResult
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, ilc
+    >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=20)
+    >>> res = ilc.simulate(G, ilc.UpdateLaw(ilc.ModelInverse(G)), np.ones(20), trials=2)
+    >>> res.error_norms.round(12)
+    array([4.47213595, 0.        , 0.        ])
+    """
+    if isinstance(plant, LiftedSystem | LiftedMatrix):
+        G = plant if lifted is None else check_lifted(lifted, "lifted")
+        if G.shape != plant.shape:
+            raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
+        run = plant._apply2d
+    elif callable(plant):
+        if lifted is None:
+            if not all(hasattr(plant, a) for a in TRIAL_ATTRIBUTES):
+                raise TypeError(
+                    "lifted must be given when plant is a callable without the attributes "
+                    f"{', '.join(TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
+                    "tells the law the trial's length, sample time and window"
+                )
+            lifted = plant
+        G = check_trial(lifted, "lifted")
+        run = plant
+    else:
+        raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
+                        f"{type(plant).__name__}")
+    if not isinstance(law, Law):
+        raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")
+    if isinstance(trials, bool) or not isinstance(trials, int | np.integer) or trials < 0:
+        raise ValueError(f"trials must be a non-negative integer, got {trials!r}")
+    nu, ny, N = G.n_inputs, G.n_outputs, G.N
+    r, _ = as_signal(reference, "reference", ny, N)
+    d = np.zeros((ny, N)) if disturbance is None else as_signal(disturbance, "disturbance",
+                                                                 ny, N)[0]
+    u = np.zeros((nu, N)) if initial_input is None else as_signal(initial_input,
+                                                                   "initial_input", nu, N)[0]
+    std = _noise_std(noise, ny, "noise")
+    wstd = _noise_std(trial_disturbance, ny, "trial_disturbance")
+    rng = np.random.default_rng(seed)
+    if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
+        raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
+
+    inputs, outputs, errors, true_errors = [], [], [], []
+    limit = None
+    diverged = False
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(trials + 1):
+            y_true = np.asarray(run(u), dtype=float)
+            if y_true.shape != (ny, N):
+                if y_true.shape == (N,) and ny == 1:
+                    y_true = y_true[np.newaxis]
+                else:
+                    raise ValueError(f"plant returned an output of shape {y_true.shape}, "
+                                     f"expected ({ny}, {N})")
+            y_true = y_true + d
+            if wstd is not None:
+                y_true = y_true + wstd * rng.standard_normal((ny, N))
+            y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+            e = r - y
+            norm = float(np.linalg.norm(e))
+            if limit is None:
+                limit = divergence_threshold * max(norm, float(np.linalg.norm(r - d)), 1e-300)
+            if not np.isfinite(norm) or not np.all(np.isfinite(y)) or norm > limit:
+                diverged = True
+                break
+            inputs.append(u)
+            outputs.append(y)
+            errors.append(e)
+            true_errors.append(r - y_true)
+            if k < trials:
+                u = law.bind(G).update(u, e)
+                if not np.all(np.isfinite(u)):
+                    diverged = True
+                    break
+    if diverged:
+        warnings.warn(
+            f"the learning error diverged: the run was stopped after {len(errors)} trial(s), "
+            f"when the error norm passed {divergence_threshold:g} times its scale or became "
+            "non-finite",
+            DivergenceWarning,
+            stacklevel=2,
+        )
+    errs = np.array(errors).reshape(len(errors), ny, N)
+    return ILCResult(
+        inputs=np.array(inputs).reshape(len(inputs), nu, N),
+        outputs=np.array(outputs).reshape(len(outputs), ny, N),
+        errors=errs,
+        true_errors=np.array(true_errors).reshape(len(true_errors), ny, N),
+        error_norms=np.linalg.norm(errs.reshape(len(errs), -1), axis=1),
+        reference=r,
+        dt=G.dt,
+        delay=G.delay,
+        diverged=diverged,
+    )

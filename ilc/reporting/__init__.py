@@ -1,0 +1,14 @@
+"""Comparison tables, the report, figures, example plants and the ``ilc`` command.
+
+* :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
+  as a pandas ``DataFrame``;
+* :mod:`~ilc.reporting.examples`: the flexible servo and its models;
+* :mod:`~ilc.reporting.report`: ``ilc report``;
+* :mod:`~ilc.reporting.figures`: the report's figures;
+* :mod:`~ilc.reporting.cli`: the command line.
+"""
+
+from ilc.reporting import comparison, examples, figures
+from ilc.reporting.comparison import compare
+
+__all__ = ["compare", "comparison", "examples", "figures"]

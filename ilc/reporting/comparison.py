@@ -1,0 +1,295 @@
+"""Operator comparison tables: certificates and simulations side by side.
+
+:func:`compare` puts learning laws on one plant in a :class:`pandas.DataFrame`,
+one row per law: the certificate of :func:`ilc.convergence` (spectral radius,
+monotone and frequency bounds, transient growth, verdict) next to what
+:func:`ilc.core.simulation` measures (trials to a tolerance, the final and the worst
+error, the error under measurement noise).  :func:`default_laws` builds the
+standard rows with gains chosen by their convergence conditions, so that
+every operator is shown at its best.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import control as ct
+import numpy as np
+import pandas as pd
+
+from ilc._validate import DivergenceWarning, as_signal
+from ilc.certificates.bounds import convergence
+from ilc.certificates.frequency import iteration_frequency_response
+from ilc.certificates.gains import gain_interval
+from ilc.core.laws.norm_optimal import NormOptimal
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import LiftedSystem
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.simulation import simulate
+
+__all__ = [
+    "CERTIFICATE_COLUMNS",
+    "SIMULATION_COLUMNS",
+    "TITLES",
+    "arimoto_gain",
+    "compare",
+    "default_laws",
+    "frequency_curves",
+    "q_cutoff",
+    "to_markdown",
+]
+
+#: Columns of :func:`compare` that come from :func:`ilc.convergence`.
+CERTIFICATE_COLUMNS = ("verdict", "spectral_radius", "monotone_bound", "error_monotone_bound",
+                       "frequency_bound", "transient_growth")
+
+
+#: Columns of :func:`compare` that come from :func:`ilc.core.simulation`.
+SIMULATION_COLUMNS = ("trials_to_tolerance", "final_error", "worst_error", "noise_gain")
+
+
+def arimoto_gain(G, family: str) -> float:
+    """The gain of P- (``"p"``) or D-type (``"d"``) learning chosen by its convergence conditions.
+
+    The gain minimising the error iteration's 2-norm when a monotone interval
+    exists (:func:`ilc.gain_interval`), else the middle of the asymptotic
+    interval (``1/h_r`` or ``dt/h_r``: spectral radius 0 for SISO).
+    """
+    gi = gain_interval(G, family)
+    return gi.best_gain if gi.monotone else 0.5 * (gi.asymptotic[0] + gi.asymptotic[1])
+
+
+def q_cutoff(G, model, *, fraction: float = 1.0, n_freq: int = 4096) -> float | None:
+    """A Q-filter bandwidth (Hz) for model-based learning with ``model`` on ``G``.
+
+    The lowest frequency at which ``σ_max(I − Ĝ(e^{jω})⁻¹ G(e^{jω}))`` reaches 1
+    (where the model's inverse stops reducing the error), times ``fraction``;
+    ``None`` if it stays below 1 up to the Nyquist frequency.
+    """
+    Gh = G.lifted_like(model)
+    omega = np.linspace(0.0, np.pi / G.dt, n_freq)[1:]
+    H = G.frequency_response(omega).transpose(2, 0, 1)
+    Hh = Gh.frequency_response(omega).transpose(2, 0, 1)
+    M = np.eye(G.n_inputs) - np.linalg.solve(Hh, H)
+    s = np.linalg.svd(M, compute_uv=False)[:, 0]
+    above = np.flatnonzero(s >= 1.0)
+    if above.size == 0:
+        return None
+    return float(fraction * omega[above[0]] / (2 * np.pi))
+
+
+def frequency_curves(G, laws: dict, omega) -> dict:
+    """:func:`~ilc.certificates.frequency.iteration_frequency_response` of each law or None."""
+    return {name: iteration_frequency_response(G, law, omega) for name, law in laws.items()}
+
+
+def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
+    """The standard rows of a comparison, with gains chosen by their convergence conditions.
+
+    Parameters
+    ----------
+    G : LiftedSystem
+        The true plant.
+    models : dict of str to control.LTI
+        Models for the model-based rows, by label (e.g. ``{"exact": plant, "10 %
+        error": ...}``); the first inexact one serves gradient and norm-optimal.
+    cutoff_hz : float, optional
+        Bandwidth of the Q filter of the filtered rows; by default
+        :func:`q_cutoff` of the worst model (the last one).
+
+    Returns
+    -------
+    dict of str to Law
+
+    Notes
+    -----
+    * P-, D-type: :func:`arimoto_gain`; PD-type: half of each.
+    * Model inverse: gain 1 with every model, and with the Q filter for the
+      worst model.
+    * Gradient: step ``1/‖Ĝ‖₂²`` (the largest monotone step for an exact model is
+      twice that).
+    * Norm-optimal: ``We = 1``, ``Wu = 0``, ``Wd = 0.01 ‖Ĝ‖₂²``.
+    """
+    names = list(models)
+    worst = models[names[-1]]
+    inexact = next((models[k] for k in names if k != "exact"), worst)
+    if cutoff_hz is None:
+        cutoff_hz = q_cutoff(G, worst, fraction=0.5) or 0.25 / G.dt
+    Q = ZeroPhaseLowPass(cutoff_hz)
+    gp, gd = arimoto_gain(G, "p"), arimoto_gain(G, "d")
+    laws = {
+        f"P-type Γ={gp:.3g}": UpdateLaw(PType(gp)),
+        f"P-type Γ={gp:.3g} + Q": UpdateLaw(PType(gp), Q),
+        f"D-type Γ={gd:.3g}": UpdateLaw(DType(gd)),
+        f"D-type Γ={gd:.3g} + Q": UpdateLaw(DType(gd), Q),
+        f"PD-type kp={gp / 2:.3g} kd={gd / 2:.3g}": UpdateLaw(PDType(gp / 2, gd / 2)),
+    }
+    for name, model in models.items():
+        laws[f"model inverse ({name})"] = UpdateLaw(ModelInverse(model))
+    laws[f"model inverse ({names[-1]}) + Q"] = UpdateLaw(ModelInverse(worst), Q)
+    norm2 = np.linalg.norm(G.lifted_like(inexact).matrix, 2) ** 2
+    laws["gradient"] = UpdateLaw(Gradient(inexact, 1.0 / norm2))
+    laws["norm-optimal"] = NormOptimal(inexact, change_weight=0.01 * norm2)
+    return laws
+
+
+def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)
+        res = simulate(G, law, reference, trials)
+        noisy = simulate(G, law, reference, trials, noise=noise, seed=seed)
+    e0 = res.error_norms[0]
+    if res.diverged:
+        final, worst, hit = math.inf, math.inf, res.trials_to(tolerance)
+    else:
+        final, worst, hit = res.error_norms[-1] / e0, res.error_norms.max() / e0, \
+            res.trials_to(tolerance)
+    if noisy.diverged or noise <= 0:
+        gain = math.inf if noisy.diverged else math.nan
+    else:
+        tail = noisy.true_errors[-max(1, trials // 4):]
+        rms = np.sqrt(np.mean((tail - res.true_errors[-1]) ** 2))
+        gain = float(rms / noise)
+    return ({"trials_to_tolerance": hit, "final_error": float(final),
+             "worst_error": float(worst), "noise_gain": gain, "diverged": bool(res.diverged)},
+            res.error_norms)
+
+
+def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
+            trials: int = 30, tolerance: float = 1e-3, noise: float = 1e-4, seed=0,
+            progress=None) -> pd.DataFrame:
+    """Compare learning laws on one plant: certificates and simulations, one row per law.
+
+    Parameters
+    ----------
+    plant : control.LTI or LiftedSystem, optional
+        The true plant; by default the flexible servo of :mod:`ilc.reporting.examples`.
+    model : control.LTI or dict of str to control.LTI, optional
+        The model(s) of the model-based rows.  By default, for the servo, the
+        exact plant and models with 10 % and 50 % parameter error; for a user
+        plant, the exact plant and ``model``.
+    laws : dict of str to Law, optional
+        The rows; :func:`default_laws` by default.
+    N : int, default 300
+        Samples per trial when ``plant`` is not lifted.
+    reference : array_like, optional
+        ``(ny, N)``; by default a smooth 1-unit move of every output.
+    trials : int, default 30
+        Learning updates simulated per law.
+    tolerance : float, default 1e-3
+        Relative error ``‖e_k‖/‖e_0‖`` of the ``trials_to_tolerance`` column.
+    noise : float, default 1e-4
+        Standard deviation of the measurement noise of the ``noise_gain`` run.
+    seed : int, default 0
+        Seed of that noise.
+    progress : callable, optional
+        Called as ``progress(done, total, label)`` after each row.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by law; columns :data:`CERTIFICATE_COLUMNS` (from
+        :func:`ilc.convergence`), :data:`SIMULATION_COLUMNS` and ``diverged`` (from
+        :func:`ilc.core.simulation`): ``trials_to_tolerance`` (``None`` if not reached),
+        ``final_error`` and ``worst_error`` relative to the first trial's error
+        (``inf`` if the run diverged), ``noise_gain`` = RMS of the noise-driven
+        part of the true error over the last quarter of the trials, divided by
+        the noise level (how much the law amplifies measurement noise).
+        ``table.attrs`` holds ``"error_norms"`` (the noise-free run's error norms
+        per law), ``"lifted"`` (the plant) and ``"laws"``.
+
+    Examples
+    --------
+    >>> import ilc
+    >>> table = ilc.compare(N=60, trials=5)
+    >>> table.loc["model inverse (exact)", "verdict"]
+    'monotone'
+    """
+    from ilc.core.signals import smooth_step
+    from ilc.reporting.examples import flexible_servo, model_parameters
+
+    if plant is None:
+        plant = flexible_servo()
+        if model is None:
+            model = {"exact": plant, "10 % error": flexible_servo(params=model_parameters(0.1)),
+                     "50 % error": flexible_servo(params=model_parameters(0.5))}
+    G = plant if isinstance(plant, LiftedSystem) else LiftedSystem(plant, N)
+    if model is None:
+        models = {"exact": G.plant}
+    elif isinstance(model, dict):
+        models = dict(model)
+    else:
+        models = {"exact": G.plant, "model": model}
+    if not all(isinstance(m, ct.LTI) for m in models.values()):
+        raise TypeError("model must be a python-control LTI system or a dict of them")
+    if reference is None:
+        reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
+    reference, _ = as_signal(reference, "reference", G.n_outputs, G.N)
+    laws = default_laws(G, models) if laws is None else dict(laws)
+    rows, runs = {}, {}
+    for i, (name, law) in enumerate(laws.items()):
+        rep = convergence(G, law, reference)
+        row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
+        sim, runs[name] = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
+        rows[name] = {**row, **sim}
+        if progress is not None:
+            progress(i + 1, len(laws), name)
+    df = pd.DataFrame.from_dict(rows, orient="index")
+    df.index.name = "law"
+    df.attrs["error_norms"] = runs
+    df.attrs["lifted"] = G
+    df.attrs["laws"] = laws
+    return df
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    if isinstance(v, bool | np.bool_):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, int | np.integer):
+        return str(int(v))
+    if isinstance(v, float | np.floating):
+        if math.isinf(v):
+            return "∞"
+        return f"{v:.3g}"
+    return str(v)
+
+
+#: Column titles of :func:`to_markdown`.
+TITLES = {
+    "verdict": "verdict",
+    "spectral_radius": "ρ(T)",
+    "monotone_bound": "‖T‖₂",
+    "error_monotone_bound": "‖E‖₂",
+    "frequency_bound": "sup σ(T(e^jω))",
+    "transient_growth": "max‖E^k‖",
+    "trials_to_tolerance": "trials to tol.",
+    "final_error": "final ‖e‖/‖e₀‖",
+    "worst_error": "worst ‖e‖/‖e₀‖",
+    "noise_gain": "noise gain",
+    "diverged": "diverged",
+}
+
+
+def to_markdown(table: pd.DataFrame, columns=None) -> str:
+    """Render a comparison table as markdown (no extra dependency).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        As returned by :func:`compare` (or any frame).
+    columns : sequence of str, optional
+        The columns to show, in order; all by default.
+    """
+    cols = list(table.columns if columns is None else columns)
+    head = [table.index.name or ""] + [TITLES.get(c, c) for c in cols]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for name, row in table.iterrows():
+        lines.append("| " + " | ".join([str(name)] + [_fmt(row[c]) for c in cols]) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,107 @@
+"""Built-in example plants and references.
+
+The default linear example is a motor driving a load through a flexible
+coupling, under PD feedback on the motor angle (the feedback controller that
+learning does not modify, as in Atkeson et al. 1988); the learned signal is
+the feedforward torque and the output is the motor angle.  The *true* plant and
+the *model* differ in their physical parameters, so every model-based
+operator learns with model error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import control as ct
+import numpy as np
+
+__all__ = [
+    "MODEL_PARAMETERS",
+    "ServoParameters",
+    "flexible_servo",
+    "model_parameters",
+]
+
+
+@dataclass(frozen=True)
+class ServoParameters:
+    """Physical parameters of the flexible servo (SI units).
+
+    Attributes
+    ----------
+    J_motor, J_load : float
+        Motor and load inertias (kg m²).
+    stiffness, damping : float
+        Coupling stiffness (N m/rad) and damping (N m s/rad).
+    friction : float
+        Viscous friction at the motor (N m s/rad).
+    kp, kd : float
+        PD feedback gains on the motor angle (N m/rad, N m s/rad).
+    """
+
+    J_motor: float = 0.01
+    J_load: float = 0.02
+    stiffness: float = 50.0
+    damping: float = 0.05
+    friction: float = 0.02
+    kp: float = 2.0
+    kd: float = 0.2
+
+
+def model_parameters(error: float, params: ServoParameters | None = None) -> ServoParameters:
+    """Servo parameters as a model with relative ``error`` believes them.
+
+    The load inertia, coupling damping and friction are ``error`` low and the
+    coupling stiffness ``error`` high (the feedback gains are known exactly).
+
+    Examples
+    --------
+    >>> model_parameters(0.5).J_load
+    0.01
+    """
+    if not (0.0 <= error < 1.0):
+        raise ValueError(f"error must be in [0, 1), got {error!r}")
+    p = ServoParameters() if params is None else params
+    return replace(p, J_load=p.J_load * (1 - error), stiffness=p.stiffness * (1 + error),
+                   damping=p.damping * (1 - error), friction=p.friction * (1 - error))
+
+
+#: Parameters of the model used by the model-based operators in the default
+#: example: 30 % error (:func:`model_parameters`).
+MODEL_PARAMETERS = model_parameters(0.3)
+
+
+def flexible_servo(dt: float = 1e-3, params: ServoParameters | None = None, *,
+                   output: str = "motor") -> ct.StateSpace:
+    """Closed-loop flexible servo from feedforward torque to an angle, discretised by ZOH.
+
+    Parameters
+    ----------
+    dt : float, default 1e-3
+        Sample time (s).
+    params : ServoParameters, optional
+        Physical parameters; the defaults of :class:`ServoParameters`.
+    output : {"motor", "load"}
+        The measured angle.  The motor angle (collocated) gives a minimum-phase
+        sampled plant; the load angle has a sampling zero outside the unit
+        circle (non-minimum phase).
+
+    Returns
+    -------
+    control.StateSpace
+        States: motor angle and velocity, load angle and velocity.
+    """
+    p = ServoParameters() if params is None else params
+    J1, J2, k, c, b = p.J_motor, p.J_load, p.stiffness, p.damping, p.friction
+    A = np.array([
+        [0.0, 1.0, 0.0, 0.0],
+        [-(k + p.kp) / J1, -(c + b + p.kd) / J1, k / J1, c / J1],
+        [0.0, 0.0, 0.0, 1.0],
+        [k / J2, c / J2, -k / J2, -c / J2],
+    ])
+    B = np.array([[0.0], [1.0 / J1], [0.0], [0.0]])
+    rows = {"motor": [[1.0, 0.0, 0.0, 0.0]], "load": [[0.0, 0.0, 1.0, 0.0]]}
+    if output not in rows:
+        raise ValueError(f"output must be 'motor' or 'load', got {output!r}")
+    sys = ct.ss(A, B, np.array(rows[output]), 0.0)
+    return ct.c2d(sys, dt, method="zoh")

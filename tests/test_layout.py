@@ -1,0 +1,181 @@
+"""The package's house rules: imports flow one way, no cycles, no private names across rooms.
+
+Subpackages are ranked as in the design: the private base modules
+(``ilc/_validate.py``, ``ilc/_plotting.py``, ``ilc/_version.py``) below ``core``,
+then ``core`` < ``certificates`` < ``nonlinear`` < ``arm`` < ``tasks`` = ``practice``
+< ``reporting``.  A module may import only from its own subpackage or a lower one.
+"""
+
+import ast
+import importlib
+import inspect
+import sys
+from pathlib import Path
+
+import pytest
+import tomllib
+
+import ilc
+
+PACKAGE = Path(ilc.__file__).parent
+RANK = {
+    "_base": 0, "core": 1, "certificates": 2, "nonlinear": 3, "arm": 4,
+    "tasks": 5, "practice": 5, "reporting": 6, "__init__": 7,
+}
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        yield ".".join(parts), path
+
+
+MODULES = dict(_modules())
+
+
+def _room(module: str) -> str:
+    """The subpackage a module lives in (``_base`` for the private base modules)."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return "__init__"
+    return "_base" if parts[1].startswith("_") else parts[1]
+
+
+def _imports(path: Path):
+    """``(module, names)`` of every ``ilc`` import in a file, wherever it stands."""
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "ilc":
+            assert node.level == 0
+            yield node.module, [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level:
+            yield "." * node.level + (node.module or ""), [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "ilc":
+                    yield a.name, []
+
+
+def _target(module: str, name: str) -> str:
+    """The module an ``from module import name`` reaches (a submodule if ``name`` is one)."""
+    return f"{module}.{name}" if f"{module}.{name}" in MODULES else module
+
+
+def test_imports_are_absolute():
+    relative = [(m, i) for m, p in MODULES.items() for i, _ in _imports(p) if i.startswith(".")]
+    assert relative == []
+
+
+def test_imports_flow_one_way_between_subpackages():
+    wrong = []
+    for module, path in MODULES.items():
+        room = _room(module)
+        for imported, names in _imports(path):
+            for name in names or [None]:
+                target = _room(_target(imported, name) if name else imported)
+                if target == room or module.endswith("__init__"):
+                    continue
+                if RANK[target] >= RANK[room] and room != "__init__":
+                    wrong.append(f"{module} -> {imported}")
+    assert wrong == []
+
+
+def test_no_private_name_crosses_a_subpackage():
+    crossing = []
+    for module, path in MODULES.items():
+        for imported, names in _imports(path):
+            for name in names:
+                if (name.startswith("_") and name != "__version__"
+                        and _room(imported) != _room(module)):
+                    crossing.append(f"{module}: {name} from {imported}")
+    assert crossing == []
+
+
+def test_module_import_graph_has_no_cycle():
+    graph = {m: set() for m in MODULES}
+    for module, path in MODULES.items():
+        for imported, names in _imports(path):
+            for name in names or [None]:
+                target = _target(imported, name) if name else imported
+                if target in graph and target != module:
+                    graph[module].add(target)
+    state, cycles = {}, []
+
+    def visit(m, stack):
+        state[m] = "open"
+        for t in sorted(graph[m]):
+            if state.get(t) == "open":
+                cycles.append([*stack[stack.index(t):], t])
+            elif t not in state:
+                visit(t, [*stack, t])
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert cycles == []
+
+
+def test_no_module_imports_its_own_package():
+    """A module importing the package it sits in would run that ``__init__`` half-built."""
+    own = [(m, i) for m, p in MODULES.items() for i, names in _imports(p)
+           if i in MODULES and MODULES[i].name == "__init__.py" and m.startswith(i + ".")
+           and any(_target(i, n) == i for n in names or [None])]
+    assert own == []
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_every_module_imports_in_isolation(module):
+    saved = {k: v for k, v in sys.modules.items() if k == "ilc" or k.startswith("ilc.")}
+    for k in saved:
+        del sys.modules[k]
+    try:
+        importlib.import_module(module)
+    finally:
+        for k in [k for k in sys.modules if k == "ilc" or k.startswith("ilc.")]:
+            del sys.modules[k]
+        sys.modules.update(saved)
+
+
+def test_no_public_function_shares_a_name_with_a_module_on_its_path():
+    clashes = []
+    for module, path in MODULES.items():
+        if path.name != "__init__.py":
+            continue
+        pkg = importlib.import_module(module)
+        for sub in (p.stem for p in path.parent.glob("*.py")):
+            obj = getattr(pkg, sub, None)
+            if obj is not None and inspect.isfunction(obj):
+                clashes.append(f"{module}.{sub}")
+        for sub in (p.name for p in path.parent.iterdir() if (p / "__init__.py").exists()):
+            if inspect.isfunction(getattr(pkg, sub, None)):
+                clashes.append(f"{module}.{sub}")
+    assert clashes == []
+
+
+def test_every_module_declares_all():
+    missing = [m for m, p in MODULES.items()
+               if not any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "__all__"
+                                                             for t in n.targets)
+                          for n in ast.parse(p.read_text()).body)
+               and p.name != "_version.py"]
+    assert missing == []
+
+
+def test_top_level_exports_exist_and_are_public():
+    for name in ilc.__all__:
+        assert hasattr(ilc, name), name
+    private_modules = [n for n in dir(ilc) if not n.startswith("__") and n not in ilc.__all__
+                       and not inspect.ismodule(getattr(ilc, n))]
+    assert private_modules == []
+
+
+def test_version_matches_pyproject():
+    meta = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
+    assert meta["project"]["version"] == ilc.__version__
+
+
+def test_typed_marker_ships():
+    assert (PACKAGE / "py.typed").exists()
