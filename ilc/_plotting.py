@@ -11,7 +11,9 @@ import numpy as np
 
 __all__ = [
     "axes_or_new",
+    "plot_eigenvalue_points",
     "plot_error_norms",
+    "plot_sequence",
 ]
 
 
@@ -20,6 +22,53 @@ def axes_or_new(ax):
         import matplotlib.pyplot as plt
 
         _, ax = plt.subplots(figsize=(6, 3.5))
+    return ax
+
+
+def plot_sequence(values, ax=None, *, x=None, xlabel="trial", ylabel="error norm", label=None,
+                  log=True, **kwargs):
+    """One sequence against its index (or ``x``), on a log scale by default.
+
+    Zeros are drawn at the smallest positive float so that a log axis shows them.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    values = np.asarray(values, dtype=float).ravel()
+    x = np.arange(len(values)) if x is None else np.asarray(x, dtype=float).ravel()
+    ax = axes_or_new(ax)
+    if log:
+        ax.semilogy(x, np.maximum(values, np.finfo(float).tiny), marker="o", ms=3, label=label,
+                    **kwargs)
+    else:
+        ax.plot(x, values, marker="o", ms=3, label=label, **kwargs)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    if label is not None:
+        ax.legend()
+    return ax
+
+
+def plot_eigenvalue_points(eigenvalues, ax=None, *, label=None, **kwargs):
+    """Eigenvalues in the complex plane with the unit circle (the stability boundary).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ev = np.asarray(eigenvalues, dtype=complex).ravel()
+    ax = axes_or_new(ax)
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8)
+    ax.plot(ev.real, ev.imag, "o", label=label, **kwargs)
+    ax.set_aspect("equal")
+    ax.set_xlabel("real")
+    ax.set_ylabel("imaginary")
+    ax.grid(True, alpha=0.3)
+    if label is not None:
+        ax.legend()
     return ax
 
 
@@ -46,12 +95,5 @@ def plot_error_norms(result, ax=None, *, label=None, relative=False, **kwargs):
     norms = np.asarray(getattr(result, "error_norms", result), dtype=float)
     if relative and norms.size and norms[0] > 0:
         norms = norms / norms[0]
-    ax = axes_or_new(ax)
-    ax.semilogy(np.arange(len(norms)), np.maximum(norms, np.finfo(float).tiny), marker="o",
-                ms=3, label=label, **kwargs)
-    ax.set_xlabel("trial")
-    ax.set_ylabel("relative error norm" if relative else "error norm")
-    ax.grid(True, which="both", alpha=0.3)
-    if label is not None:
-        ax.legend()
-    return ax
+    return plot_sequence(norms, ax, label=label,
+                         ylabel="relative error norm" if relative else "error norm", **kwargs)

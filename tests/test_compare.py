@@ -64,7 +64,7 @@ def test_simulation_columns_agree_with_simulate(table):
             assert table.loc[name, "worst_error"] == pytest.approx(
                 res.error_norms.max() / res.error_norms[0])
             hit = table.loc[name, "trials_to_tolerance"]
-            assert (hit is None or math.isnan(hit)) == (res.trials_to(1e-3) is None)
+            assert (hit is None or math.isnan(hit)) == (res.first_below(1e-3) is None)
 
 
 def test_better_models_learn_faster(table):

@@ -114,8 +114,8 @@ def test_divergence_stops_early_with_a_flag_and_no_nan(rng):
 def test_result_helpers_and_plot():
     G = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 10)
     res = ilc.simulate(G, UpdateLaw(ModelInverse(G, gain=0.5)), np.ones(10), 6)
-    assert res.trials_to(0.1) == 4  # 0.5^4 = 0.0625 ≤ 0.1 < 0.5^3
-    assert res.trials_to(1e-9) is None
+    assert res.first_below(0.1) == 4  # 0.5^4 = 0.0625 ≤ 0.1 < 0.5^3
+    assert res.first_below(1e-9) is None
     ax = res.plot(label="inverse")
     assert ax.get_yscale() == "log" and len(ax.lines) == 1
 

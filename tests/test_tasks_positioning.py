@@ -368,7 +368,7 @@ def test_refinement_needs_fewer_attempts_for_the_default_model(runs, refined_run
     assert refined.refine_model and not fixed.refine_model
     # attempt 1 is the paper's step (one attempt gives no secant)
     np.testing.assert_allclose(refined.commands[:2], fixed.commands[:2], atol=1e-15)
-    counts = {tol: (fixed.attempts_to(tol), refined.attempts_to(tol))
+    counts = {tol: (fixed.first_below(tol, relative=False), refined.first_below(tol, relative=False))
               for tol in (1e-3, 1e-5, 1e-6, 1e-9)}
     assert counts[1e-3][0] == counts[1e-3][1] == 2  # 56 mm -> 4 mm -> 0.2-0.5 mm either way
     for tol in (1e-5, 1e-6, 1e-9):
@@ -432,14 +432,14 @@ def test_refinement_rescues_the_75_degree_camera_model():
     common = {"model_camera": model_camera, "q_start": start, "attempts": 10}
     fixed = positioning("output", **common)
     refined = positioning("output", refine_model=True, **common)
-    assert fixed.attempts_to(1e-3) is None and fixed.error_norms[-1] > 5 * fixed.error_norms[0]
+    assert fixed.first_below(1e-3, relative=False) is None and fixed.error_norms[-1] > 5 * fixed.error_norms[0]
     # the first secant alone cannot be certified (one direction) and overshoots once;
     # with the second the refined step contracts and converges superlinearly
     assert refined.error_norms[2] > refined.error_norms[0]
-    assert refined.attempts_to(1e-3) == 4 and refined.attempts_to(1e-9) <= 8
+    assert refined.first_below(1e-3, relative=False) == 4 and refined.first_below(1e-9, relative=False) <= 8
     assert refined.predicted_rates[0] > 1.15 and refined.predicted_rates[3] < 0.2
-    print(f"\n75° camera, output form: attempts to 1 mm fixed {fixed.attempts_to(1e-3)}, "
-          f"refined {refined.attempts_to(1e-3)} (1 nm: {refined.attempts_to(1e-9)})")
+    print(f"\n75° camera, output form: attempts to 1 mm fixed {fixed.first_below(1e-3, relative=False)}, "
+          f"refined {refined.first_below(1e-3, relative=False)} (1 nm: {refined.first_below(1e-9, relative=False)})")
 
 
 def test_refinement_rescues_the_half_scale_camera_model(arm):
@@ -449,8 +449,8 @@ def test_refinement_rescues_the_half_scale_camera_model(arm):
               "q_start": rate.fixed_point + np.array([0.002, -0.002])}
     fixed = positioning("input", **common)
     refined = positioning("input", refine_model=True, **common)
-    assert np.all(np.diff(fixed.error_norms) > 0) and fixed.attempts_to(1e-4) is None
-    assert refined.attempts_to(1e-4) == 2 and refined.attempts_to(1e-9) <= 5
+    assert np.all(np.diff(fixed.error_norms) > 0) and fixed.first_below(1e-4, relative=False) is None
+    assert refined.first_below(1e-4, relative=False) == 2 and refined.first_below(1e-9, relative=False) <= 5
     assert refined.predicted_rates[0] > 1.5 and refined.predicted_rates[2] < 0.1
 
 
@@ -489,11 +489,11 @@ def test_the_safeguard_keeps_noisy_secants_from_wrecking_the_learning():
 
 def test_attempts_to():
     res = positioning("output", attempts=4)
-    assert res.attempts_to(1.0) == 0
-    assert res.attempts_to(res.error_norms[3]) == 3
-    assert res.attempts_to(1e-12) is None
+    assert res.first_below(1.0, relative=False) == 0
+    assert res.first_below(res.error_norms[3], relative=False) == 3
+    assert res.first_below(1e-12, relative=False) is None
     with pytest.raises(ValueError, match="tolerance must be positive, got 0.0"):
-        res.attempts_to(0.0)
+        res.first_below(0.0, relative=False)
 
 
 @pytest.mark.parametrize(("kwargs", "error", "match"), [

@@ -174,8 +174,8 @@ def test_first_throw_hits_28_cm_high(fixed, task):
 
 def test_fixed_model_hits_about_the_eighth_throw(fixed):
     assert fixed.commands.shape == fixed.errors.shape == (12,)
-    assert 6 <= fixed.throws_to_hit <= 9
-    k = fixed.throws_to_hit
+    assert 6 <= fixed.first_hit <= 9
+    k = fixed.first_hit
     assert fixed.error_norms[k - 1] <= fixed.hit_radius < fixed.error_norms[k - 2]
     # aim lower when hitting high: always high, falling, longer (slower) throws each time
     assert np.all(fixed.errors > 0) and np.all(np.diff(fixed.errors) < 0)
@@ -207,9 +207,9 @@ def test_slow_learning_comes_from_the_models_wrong_slope(fixed, task):
 
 def test_refined_model_needs_fewer_throws(fixed, refined):
     assert refined.refine_model and not fixed.refine_model
-    assert refined.throws_to_hit is not None
-    assert refined.throws_to_hit < fixed.throws_to_hit
-    assert refined.throws_to_hit <= 4
+    assert refined.first_hit is not None
+    assert refined.first_hit < fixed.first_hit
+    assert refined.first_hit <= 4
     # the second throw is the plain offset step; refinement starts once there are two throws
     np.testing.assert_allclose(refined.commands[:2], fixed.commands[:2])
     assert np.all(refined.error_norms[3:] < 1e-3)
@@ -217,7 +217,7 @@ def test_refined_model_needs_fewer_throws(fixed, refined):
 
 def test_gain_below_one_learns_more_slowly(fixed):
     slow = throwing(12, gain=0.5)
-    assert slow.throws_to_hit is None or slow.throws_to_hit > fixed.throws_to_hit
+    assert slow.first_hit is None or slow.first_hit > fixed.first_hit
     np.testing.assert_allclose(np.diff(slow.offsets), -0.5 * slow.errors[:-1], atol=1e-12)
 
 
@@ -239,7 +239,7 @@ def test_release_jitter_sensitivity(task):
 
 def test_zero_throws():
     res = throwing(0)
-    assert res.commands.shape == (0,) and res.throws_to_hit is None
+    assert res.commands.shape == (0,) and res.first_hit is None
 
 
 # ---------------------------------------------------------------------------------------------

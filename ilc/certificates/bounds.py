@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
+from ilc._results import Result, geometric_bounds
 from ilc._validate import DimensionError, as_array, as_signal
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
@@ -73,9 +74,14 @@ ASYMPTOTIC = "asymptotic with transient growth"
 DIVERGENT = "divergent"
 
 
-@dataclass(frozen=True)
-class ConvergenceReport:
+@dataclass(frozen=True, repr=False)
+class ConvergenceReport(Result):
     """Convergence certificate of a learning law on a lifted plant.
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_bounds`, the certified factor per trial; ``first_below(1e-3)`` is
+    the number of trials after which the certificate guarantees a thousandfold
+    reduction; ``plot()`` draws that bound per trial.
 
     Attributes
     ----------
@@ -125,6 +131,42 @@ class ConvergenceReport:
     converged_error: np.ndarray | None
     verdict: str
     _details: dict = field(default_factory=dict, repr=False, compare=False)
+
+    performance_name = "error_bounds"
+    count_in_repr = False
+
+    @property
+    def error_bounds(self) -> np.ndarray:
+        """Certified factor ``‖x_k − x_∞‖ / ‖x_0 − x_∞‖`` for trials ``k = 0 .. 100``.
+
+        ``x`` is the error (the input when :attr:`error_monotone_bound` is ``None``):
+        the powers of that bound, capped by :attr:`transient_growth` where it is
+        proven.  Below 1 from trial 1 on when the verdict is monotone.
+        """
+        rate = self.monotone_bound if self.error_monotone_bound is None \
+            else self.error_monotone_bound
+        cap = self.transient_growth if self.transient_exact else np.inf
+        return geometric_bounds(rate, cap)
+
+    def _headline(self) -> str:
+        return self.verdict
+
+    def _numbers(self) -> dict:
+        return {**self.as_dict(), "method": self.method}
+
+    def plot(self, ax=None, **kwargs):
+        """The certified factor per trial (:attr:`error_bounds`, log scale).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        ax = plot_sequence(self.error_bounds, ax, ylabel="certified error factor", **kwargs)
+        ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
+        ax.set_title(self.verdict)
+        return ax
 
     @property
     def method(self) -> str:

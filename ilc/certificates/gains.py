@@ -18,6 +18,7 @@ import numpy as np
 import scipy.optimize as opt
 import scipy.sparse.linalg as spla
 
+from ilc._results import Result, geometric_bounds
 from ilc._validate import DimensionError, as_array
 from ilc.certificates.matrix_free import operator_norm
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
@@ -30,9 +31,13 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class GainInterval:
+@dataclass(frozen=True, repr=False)
+class GainInterval(Result):
     """Learning gains ``g`` (operator ``family(g * direction)``) that make learning converge.
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_bounds`, the certified factor per trial at ``best_gain``;
+    ``plot()`` draws the two intervals on the gain axis.
 
     Attributes
     ----------
@@ -56,6 +61,44 @@ class GainInterval:
     monotone: tuple[float, float] | None
     best_gain: float
     best_bound: float
+
+    performance_name = "error_bounds"
+    count_in_repr = False
+
+    @property
+    def error_bounds(self) -> np.ndarray:
+        """``best_bound ** k`` for trials ``k = 0 .. 100``: the certified factor at the best gain."""
+        return geometric_bounds(self.best_bound)
+
+    def _headline(self) -> str:
+        return (f"{self.family.upper()}-type, monotone for g in {self.monotone[0]:.4g} .. "
+                f"{self.monotone[1]:.4g}") if self.monotone else \
+            f"{self.family.upper()}-type, no monotone gain"
+
+    def _numbers(self) -> dict:
+        return {"family": self.family, "asymptotic": self.asymptotic,
+                "monotone": self.monotone, "best_gain": self.best_gain,
+                "best_bound": self.best_bound}
+
+    def plot(self, ax=None):
+        """The asymptotic and monotone intervals on the gain axis, and the best gain.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import axes_or_new
+
+        ax = axes_or_new(ax)
+        rows = [("asymptotic", self.asymptotic), ("monotone", self.monotone)]
+        for y, (name, span) in enumerate(rows):
+            if span is not None and span[1] > span[0]:
+                ax.barh(y, span[1] - span[0], left=span[0], height=0.5, alpha=0.6, label=name)
+        ax.plot([self.best_gain], [1], "k*", ms=10, label=f"best gain {self.best_gain:.3g}")
+        ax.set_yticks([0, 1], [r[0] for r in rows])
+        ax.set_xlabel("gain g")
+        ax.legend(fontsize=8)
+        return ax
 
     def operator(self, gain: float, direction=None):
         """The operator of this family with ``gain`` (times ``direction``)."""

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ilc._results import Result
 from ilc._validate import as_signal
 from ilc.core.laws.base import Law
 from ilc.core.operators.base import check_lifted
@@ -42,9 +43,38 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class NoiseCovariance:
+class _ErrorStatistics(Result):
+    """Shared protocol of the predicted and the sampled converged-error statistics."""
+
+    performance_name = "error_std"
+    index_name = "sample"
+    frame_columns = ("error_std",)
+
+    @property
+    def error_std(self) -> np.ndarray:
+        """Standard deviation of every entry of the lifted error ``(N*ny,)``, time-major."""
+        return np.sqrt(np.clip(np.diag(self.error_covariance), 0.0, None))
+
+    def plot(self, ax=None, **kwargs):
+        """The standard deviation of the converged error at each sample.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        return plot_sequence(self.error_std, ax, xlabel="sample (lifted, time-major)",
+                             ylabel="error standard deviation", log=False, marker=None,
+                             **kwargs)
+
+
+@dataclass(frozen=True, repr=False)
+class NoiseCovariance(_ErrorStatistics):
     """Stationary covariance of the true error under noise (see the module text).
+
+    A :class:`~ilc._results.Result`: its performance sequence is :attr:`error_std`,
+    the error's standard deviation per lifted sample; ``plot()`` draws it.
 
     Attributes
     ----------
@@ -70,6 +100,14 @@ class NoiseCovariance:
     def noise_gain(self) -> float:
         """:attr:`error_rms` divided by ``sqrt(σ_w² + σ_n²)``."""
         return self.error_rms / float(np.hypot(self.noise_std, self.disturbance_std))
+
+    def _headline(self) -> str:
+        return f"converged error RMS {self.error_rms:.4g}"
+
+    def _numbers(self) -> dict:
+        return {"samples": len(self.error_covariance), "noise_std": self.noise_std,
+                "disturbance_std": self.disturbance_std, "error_rms": self.error_rms,
+                "noise_gain": self.noise_gain}
 
 
 def _std(value, name):
@@ -130,9 +168,12 @@ def converged_error_covariance(G, law: Law, *, noise: float = 0.0,
     return NoiseCovariance(Se, P, sn, sw)
 
 
-@dataclass(frozen=True)
-class MonteCarloResult:
+@dataclass(frozen=True, repr=False)
+class MonteCarloResult(_ErrorStatistics):
     """Monte Carlo estimate of the converged error's statistics.
+
+    A :class:`~ilc._results.Result`: like :class:`NoiseCovariance`, its performance
+    sequence is :attr:`error_std` and ``plot()`` draws it (the two compare directly).
 
     Attributes
     ----------
@@ -152,6 +193,14 @@ class MonteCarloResult:
     def error_rms(self) -> float:
         """RMS of the final errors' deviation from their mean."""
         return float(np.sqrt(np.trace(self.error_covariance) / len(self.error_covariance)))
+
+    def _headline(self) -> str:
+        return f"{len(self.final_errors)} runs, final error RMS {self.error_rms:.4g}"
+
+    def _numbers(self) -> dict:
+        return {"runs": len(self.final_errors), "samples": len(self.error_covariance),
+                "error_rms": self.error_rms,
+                "mean error norm": float(np.linalg.norm(self.mean_error))}
 
 
 #: The experiment of the running :func:`monte_carlo` call, inherited by forked workers

@@ -31,12 +31,13 @@ several starts, and checks the optimum against a dense grid of the box.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 import scipy.optimize as opt
 
+from ilc._results import Result, geometric_bounds
 from ilc.core.laws.base import Law
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
@@ -53,9 +54,14 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class RobustMargin:
+@dataclass(frozen=True, repr=False)
+class RobustMargin(Result):
     """Result of :func:`robust_margin`.
+
+    A :class:`~ilc._results.Result`: its performance sequence is :attr:`margins`,
+    the margin at each frequency of the grid; ``first_below(m, relative=False)`` is
+    the first grid frequency whose margin is at most ``m``; ``plot()`` draws the
+    margin against frequency.
 
     Attributes
     ----------
@@ -66,11 +72,44 @@ class RobustMargin:
         The frequency (rad/s) where the infimum is attained.
     nominal_bound : float
         ``sup_ω σ_max(T₀)`` of the nominal plant.
+    omega : numpy.ndarray
+        The frequency grid (rad/s).
+    margins : numpy.ndarray
+        ``(1 − σ_max(T₀(e^{jω}))) / σ_max(B(e^{jω}))`` on the grid (``inf`` where
+        ``B = 0``, 0 everywhere when the nominal law is not monotone).
     """
 
     margin: float
     frequency: float
     nominal_bound: float
+    omega: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    margins: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    performance_name = "margins"
+    index_name = "frequency"
+    frame_columns = ("omega", "margins")
+
+    def _headline(self) -> str:
+        return f"margin {self.margin:.4g} at {self.frequency:.4g} rad/s"
+
+    def _numbers(self) -> dict:
+        return {"margin": self.margin, "frequency": self.frequency,
+                "nominal_bound": self.nominal_bound, "frequencies": int(self.omega.size)}
+
+    def plot(self, ax=None, **kwargs):
+        """The margin against frequency, with its infimum marked.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        ax = plot_sequence(self.margins, ax, x=self.omega, xlabel="frequency (rad/s)",
+                           ylabel="robust margin", marker=None, **kwargs)
+        ax.plot([self.frequency], [max(self.margin, np.finfo(float).tiny)], "r*", ms=10)
+        ax.set_xscale("log")
+        return ax
 
 
 def _curves(law, G, omega, weight):
@@ -138,7 +177,8 @@ def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> Robust
     t0, b = _curves(law, G, omega, W)
     nominal = float(t0.max())
     if nominal >= 1.0:
-        return RobustMargin(0.0, float(omega[int(np.argmax(t0))]), nominal)
+        return RobustMargin(0.0, float(omega[int(np.argmax(t0))]), nominal, omega,
+                            np.zeros_like(omega))
     with np.errstate(divide="ignore"):
         ratio = np.where(b > 0, (1.0 - t0) / b, np.inf)
     i = int(np.argmin(ratio))
@@ -153,7 +193,7 @@ def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> Robust
                                   options={"xatol": 1e-10 * (hi - lo) + 1e-14})
         if res.fun < best:
             best, w_best = float(res.fun), float(res.x)
-    return RobustMargin(best, w_best, nominal)
+    return RobustMargin(best, w_best, nominal, omega, ratio)
 
 
 def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None,),
@@ -208,9 +248,13 @@ def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None
     return rows
 
 
-@dataclass(frozen=True)
-class WorstCase:
+@dataclass(frozen=True, repr=False)
+class WorstCase(Result):
     """Result of :func:`parametric_worst_case`.
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_bounds`, ``value ** k``, the worst factor per trial over the box;
+    ``plot()`` sets the optimised worst value beside the sampled one and 1.
 
     Attributes
     ----------
@@ -235,6 +279,38 @@ class WorstCase:
     sampled_value: float
     starts: np.ndarray
     evaluations: int
+
+    performance_name = "error_bounds"
+    count_in_repr = False
+
+    @property
+    def error_bounds(self) -> np.ndarray:
+        """``value ** k`` for trials ``k = 0 .. 100`` (the worst case over the box, per trial)."""
+        return geometric_bounds(self.value)
+
+    def _headline(self) -> str:
+        return f"worst value {self.value:.4g} ({'below' if self.value < 1 else 'not below'} 1)"
+
+    def _numbers(self) -> dict:
+        return {"value": self.value, "sampled_value": self.sampled_value,
+                "parameters": tuple(float(p) for p in self.parameters[:6]),
+                "starts": len(self.starts), "evaluations": self.evaluations}
+
+    def plot(self, ax=None):
+        """Bars of the optimised and the sampled worst value, with the line 1.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import axes_or_new
+
+        ax = axes_or_new(ax)
+        ax.bar(["optimised", "sampled"], [self.value, self.sampled_value],
+               color=["C3", "C0"])
+        ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
+        ax.set_ylabel("worst measure over the box")
+        return ax
 
 
 _MEASURES = ("spectral_radius", "monotone_bound", "error_monotone_bound")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ilc._results import Result, deprecated_alias
 from ilc._validate import DivergenceWarning, as_array, as_signal
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
@@ -30,9 +31,14 @@ __all__ = [
 DIVERGENCE_THRESHOLD = 1e10
 
 
-@dataclass(frozen=True)
-class ILCResult:
+@dataclass(frozen=True, repr=False)
+class ILCResult(Result):
     """The trials of one learning run.
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_norms`; ``first_below(1e-3)`` is the first trial whose error norm
+    is at most ``1e-3 ‖e_0‖``; ``plot()`` draws the error norm per trial;
+    ``to_frame()`` has one row per trial.
 
     Attributes
     ----------
@@ -76,17 +82,39 @@ class ILCResult:
         """2-norms of :attr:`true_errors`."""
         return np.linalg.norm(self.true_errors.reshape(len(self.true_errors), -1), axis=1)
 
-    def trials_to(self, tolerance: float, *, relative: bool = True) -> int | None:
-        """First trial whose error norm is at most ``tolerance`` (relative to ``‖e_0‖``).
+    frame_columns = ("error_norms", "true_error_norms")
 
-        Returns ``None`` if no trial of the run gets there.
-        """
-        norms = self.error_norms / (self.error_norms[0] if relative else 1.0)
-        hit = np.flatnonzero(norms <= tolerance)
-        return int(hit[0]) if hit.size else None
+    def _headline(self) -> str:
+        if self.diverged:
+            return "diverged"
+        e0, last = self.error_norms[0], self.error_norms[-1]
+        return f"final error {last / e0:.3g} of the first" if e0 > 0 else "no error"
+
+    def _numbers(self) -> dict:
+        return {
+            "trials": self.trials,
+            "inputs x outputs x samples": (self.inputs.shape[1], self.outputs.shape[1],
+                                           self.reference.shape[-1]),
+            "dt": float(self.dt),
+            "delay": int(self.delay),
+            "first error norm": float(self.error_norms[0]),
+            "final error norm": float(self.error_norms[-1]),
+            "trials to 1e-3": self.first_below(1e-3),
+            "diverged": bool(self.diverged),
+        }
+
+    def trials_to(self, tolerance: float, *, relative: bool = True) -> int | None:
+        """Deprecated alias of :meth:`first_below`."""
+        deprecated_alias("ILCResult.trials_to", "ILCResult.first_below")
+        return self.first_below(tolerance, relative)
 
     def plot(self, ax=None, **kwargs):
-        """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`."""
+        """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
         from ilc._plotting import plot_error_norms
 
         return plot_error_norms(self, ax=ax, **kwargs)

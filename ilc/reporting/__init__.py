@@ -9,6 +9,6 @@
 """
 
 from ilc.reporting import comparison, examples, figures
-from ilc.reporting.comparison import compare
+from ilc.reporting.comparison import ComparisonTable, compare
 
-__all__ = ["compare", "comparison", "examples", "figures"]
+__all__ = ["ComparisonTable", "compare", "comparison", "examples", "figures"]

@@ -34,6 +34,7 @@ __all__ = [
     "CERTIFICATE_COLUMNS",
     "SIMULATION_COLUMNS",
     "TITLES",
+    "ComparisonTable",
     "arimoto_gain",
     "compare",
     "default_laws",
@@ -136,6 +137,62 @@ def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
     return laws
 
 
+class ComparisonTable(pd.DataFrame):
+    """The table of :func:`compare`: a :class:`pandas.DataFrame` with the result protocol.
+
+    One row per law.  ``attrs`` holds ``"error_norms"`` (each law's noise-free run),
+    ``"lifted"`` and ``"laws"``.  Beyond the DataFrame it has
+    :meth:`first_below` (per law, the first trial at or below a tolerance),
+    :meth:`plot_error_norms` (the error norm per trial of every law; ``plot``
+    stays pandas' plotting accessor), :meth:`to_frame` and a ``repr`` that does
+    not wrap the columns (one line per law).  Derived frames (a column
+    selection, a sort) are plain DataFrames.
+    """
+
+    @property
+    def _constructor(self):
+        return pd.DataFrame
+
+    def first_below(self, tolerance: float, relative: bool = True) -> pd.Series:
+        """Per law, the first trial whose error norm is at most ``tolerance`` (× ``‖e_0‖``).
+
+        See :func:`ilc._results.first_below`; ``None`` where a law never gets there.
+        """
+        from ilc._results import first_below
+
+        return pd.Series({name: first_below(norms, tolerance, relative)
+                          for name, norms in self.attrs["error_norms"].items()},
+                         name="first_below", dtype=object)
+
+    def plot_error_norms(self, ax=None, *, relative: bool = True):
+        """The error norm per trial of every law (relative to ``‖e_0‖`` by default).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        from ilc._plotting import axes_or_new, plot_error_norms
+
+        norms = self.attrs["error_norms"]
+        ax = axes_or_new(ax)
+        ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, max(len(norms), 1))))
+        for name, seq in norms.items():
+            plot_error_norms(seq, ax=ax, label=name, relative=relative)
+        ax.legend(fontsize=6, ncol=2)
+        return ax
+
+    def to_frame(self) -> pd.DataFrame:
+        """The table as a plain :class:`pandas.DataFrame`."""
+        return pd.DataFrame(self)
+
+    def __repr__(self) -> str:
+        with pd.option_context("display.expand_frame_repr", False, "display.max_rows", 30,
+                               "display.max_colwidth", 40):
+            return pd.DataFrame.__repr__(self)
+
+
 def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DivergenceWarning)
@@ -143,10 +200,10 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
         noisy = simulate(G, law, reference, trials, noise=noise, seed=seed)
     e0 = res.error_norms[0]
     if res.diverged:
-        final, worst, hit = math.inf, math.inf, res.trials_to(tolerance)
+        final, worst, hit = math.inf, math.inf, res.first_below(tolerance)
     else:
         final, worst, hit = res.error_norms[-1] / e0, res.error_norms.max() / e0, \
-            res.trials_to(tolerance)
+            res.first_below(tolerance)
     if noisy.diverged or noise <= 0:
         gain = math.inf if noisy.diverged else math.nan
     else:
@@ -160,7 +217,7 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
 
 def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
             trials: int = 30, tolerance: float = 1e-3, noise: float = 1e-4, seed=0,
-            progress=None) -> pd.DataFrame:
+            progress=None) -> ComparisonTable:
     """Compare learning laws on one plant: certificates and simulations, one row per law.
 
     Parameters
@@ -190,8 +247,8 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
 
     Returns
     -------
-    pandas.DataFrame
-        Indexed by law; columns :data:`CERTIFICATE_COLUMNS` (from
+    ComparisonTable
+        A :class:`pandas.DataFrame` indexed by law; columns :data:`CERTIFICATE_COLUMNS` (from
         :func:`ilc.convergence`), :data:`SIMULATION_COLUMNS` and ``diverged`` (from
         :func:`ilc.core.simulation`): ``trials_to_tolerance`` (``None`` if not reached),
         ``final_error`` and ``worst_error`` relative to the first trial's error
@@ -237,7 +294,7 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
         rows[name] = {**row, **sim}
         if progress is not None:
             progress(i + 1, len(laws), name)
-    df = pd.DataFrame.from_dict(rows, orient="index")
+    df = ComparisonTable(pd.DataFrame.from_dict(rows, orient="index"))
     df.index.name = "law"
     df.attrs["error_norms"] = runs
     df.attrs["lifted"] = G

@@ -342,8 +342,8 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
         "(eqs. 16–17): aim lower when hitting high, the model deciding by how much.\n\n"
         f"- First throw: {100 * fixed.errors[0]:+.1f} cm above the target.\n"
         f"- With the fixed model the ball lands within its radius "
-        f"({100 * fixed.hit_radius:.0f} cm) of the target on throw {fixed.throws_to_hit}; "
-        f"refining the model during practice gets there on throw {refined.throws_to_hit}."
+        f"({100 * fixed.hit_radius:.0f} cm) of the target on throw {fixed.first_hit}; "
+        f"refining the model during practice gets there on throw {refined.first_hit}."
     )
     return Section("Throwing at a target", text, {"figure4_throwing.png": fig},
                    {"fixed": fixed, "refined": refined})
@@ -484,8 +484,8 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
     for form in ("input", "output"):
         a, b = (positioning(form, attempts=10, refine_model=r) for r in (False, True))
         rows.append(f"| positioning, {form} form | default | 1 µm | "
-                    f"{count(a.attempts_to(1e-6), ' attempts')} | "
-                    f"{count(b.attempts_to(1e-6), ' attempts')} |")
+                    f"{count(a.first_below(1e-6, relative=False), ' attempts')} | "
+                    f"{count(b.first_below(1e-6, relative=False), ' attempts')} |")
     cam = default_camera()
     bad_cam = Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
     start = positioning_rate("output", model_camera=bad_cam).fixed_point + np.array([0.005,
@@ -493,20 +493,20 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
     a, b = (positioning("output", attempts=10, model_camera=bad_cam, q_start=start,
                         refine_model=r) for r in (False, True))
     rows.append(f"| positioning, output form | camera 75° off | 1 mm | "
-                f"{count(a.attempts_to(1e-3), ' attempts')} | "
-                f"{count(b.attempts_to(1e-3), ' attempts')} |")
+                f"{count(a.first_below(1e-3, relative=False), ' attempts')} | "
+                f"{count(b.first_below(1e-3, relative=False), ' attempts')} |")
     progress.step("refinement: positioning")
     movements = 4 if quick else 6
     fixed, refined = (trajectory_learning("model", movements=movements, seed=seed,
                                           refine_model=r) for r in (False, True))
     for tol in (0.01, 0.005):
         rows.append(f"| trajectory learning | inertial errors, friction | {tol:g} rad/s | "
-                    f"{count(fixed.movements_to(tol), ' practice movements')} | "
-                    f"{count(refined.movements_to(tol), ' practice movements')} |")
+                    f"{count(fixed.first_below(tol, relative=False), ' practice movements')} | "
+                    f"{count(refined.first_below(tol, relative=False), ' practice movements')} |")
     progress.step("refinement: trajectory")
     t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
     rows.append(f"| throwing | gravity only | ball radius | "
-                f"{_throw(t_fixed.throws_to_hit)} | {_throw(t_refined.throws_to_hit)} |")
+                f"{_throw(t_fixed.first_hit)} | {_throw(t_refined.first_hit)} |")
     err = np.abs(refined.parameters[-1] / refined.true_parameters - 1)
     prior, true = refined.prior_parameters, refined.true_parameters
     true_inertial = np.abs(prior) > 0

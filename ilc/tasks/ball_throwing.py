@@ -91,6 +91,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from ilc._results import Result, deprecated_alias
 from ilc._validate import as_array
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
@@ -493,9 +494,15 @@ def calibrate_ball_offset(first_error=FIRST_THROW_ERROR, **task_options) -> floa
     return float(brentq(miss, 0.0, 0.3, xtol=1e-9))
 
 
-@dataclass(frozen=True)
-class ThrowingResult:
+@dataclass(frozen=True, repr=False)
+class ThrowingResult(Result):
     """A throwing run; throw ``k`` (numbered from 1) is entry ``k - 1``.
+
+    A :class:`~ilc._results.Result`: its performance sequence is :attr:`error_norms`
+    (miss distance, m), one entry per throw; ``first_below(hit_radius,
+    relative=False)`` is the index of the first hit (:attr:`first_hit` is that plus
+    1, the throw's number); ``plot()`` draws the heights against the plate;
+    ``to_frame()`` has one row per throw.
 
     Attributes
     ----------
@@ -510,9 +517,6 @@ class ThrowingResult:
         The output offset ``Δ_i`` aimed at (model height minus target) per throw.
     target_height, plate_distance, hit_radius : float
         The plate (m) and the hit tolerance, the ball's radius (m).
-    throws_to_hit : int or None
-        Number of the first throw within ``hit_radius`` of the target (1 = the
-        first throw), or None.
     refine_model : bool
         Whether the model was refined during practice.
     """
@@ -527,8 +531,52 @@ class ThrowingResult:
     target_height: float
     plate_distance: float
     hit_radius: float
-    throws_to_hit: int | None
     refine_model: bool
+
+    index_name = "throw"
+    frame_columns = ("commands", "heights", "predicted_heights", "errors", "offsets")
+
+    @property
+    def first_hit(self) -> int | None:
+        """Number of the first throw within ``hit_radius`` of the target (1 = the first), or None."""
+        k = self.first_below(self.hit_radius, relative=False)
+        return None if k is None else k + 1
+
+    @property
+    def throws_to_hit(self) -> int | None:
+        """Deprecated alias of :attr:`first_hit`."""
+        deprecated_alias("ThrowingResult.throws_to_hit", "ThrowingResult.first_hit")
+        return self.first_hit
+
+    def _headline(self) -> str:
+        hit = self.first_hit
+        return (f"{'refined' if self.refine_model else 'fixed'} model, "
+                + (f"hit on throw {hit}" if hit else "no hit"))
+
+    def _numbers(self) -> dict:
+        return {"throws": len(self.errors), "first_hit": self.first_hit,
+                "first miss (m)": float(self.errors[0]) if len(self.errors) else None,
+                "final miss (m)": float(self.errors[-1]) if len(self.errors) else None,
+                "target_height": self.target_height, "plate_distance": self.plate_distance,
+                "hit_radius": self.hit_radius, "refine_model": self.refine_model}
+
+    def plot(self, ax=None, **kwargs):
+        """Height at the plate per throw, the target and the hit band.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        n = np.arange(1, len(self.heights) + 1)
+        ax = plot_sequence(self.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
+                           log=False, label="height", **kwargs)
+        ax.axhspan(self.target_height - self.hit_radius, self.target_height + self.hit_radius,
+                   color="C2", alpha=0.2, label="hit")
+        ax.axhline(self.target_height, color="C2", lw=0.8)
+        ax.legend(fontsize=8)
+        return ax
 
 
 def _refined_duration(task: ThrowingTask, commands, heights) -> float:
@@ -586,7 +634,7 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     Examples
     --------
     >>> res = throwing(10)
-    >>> bool(abs(res.errors[0] - 0.28) < 0.03), res.throws_to_hit
+    >>> bool(abs(res.errors[0] - 0.28) < 0.03), res.first_hit
     (True, 8)
     """
     throws = _integer(throws, "throws")
@@ -612,11 +660,10 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
         offsets.append(offset)
     commands, heights = np.array(commands), np.array(heights)
     errors = heights - task.target_height
-    hits = np.flatnonzero(np.abs(errors) <= task.ball.radius)
     return ThrowingResult(
         commands=commands, heights=heights,
         predicted_heights=np.array([task.model_height(T) for T in commands]),
         errors=errors, error_norms=np.abs(errors), release_angles=np.array(angles),
         offsets=np.array(offsets), target_height=task.target_height,
         plate_distance=task.plate_distance, hit_radius=task.ball.radius,
-        throws_to_hit=int(hits[0]) + 1 if hits.size else None, refine_model=bool(refine_model))
+        refine_model=bool(refine_model))

@@ -98,6 +98,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ilc._results import Result, deprecated_alias, geometric_bounds
 from ilc._validate import as_array
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
@@ -431,7 +432,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     >>> bool(abs(res.observed_rate - res.predicted_rate) < 0.02)
     True
     >>> refined = positioning("input", attempts=6, refine_model=True)
-    >>> res.attempts_to(1e-6), refined.attempts_to(1e-6)
+    >>> res.first_below(1e-6, relative=False), refined.first_below(1e-6, relative=False)
     (5, 4)
     """
     form = _form(form)
@@ -529,9 +530,13 @@ def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_c
 RATE_FLOOR = 1e-9
 
 
-@dataclass(frozen=True)
-class PositioningRate:
+@dataclass(frozen=True, repr=False)
+class PositioningRate(Result):
     """The linearised learning iteration at the fixed point (eq. 15).
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_bounds`, ``spectral_radius ** k``, the predicted error ratio after
+    ``k`` attempts; ``plot()`` draws the eigenvalues against the unit circle.
 
     Attributes
     ----------
@@ -561,10 +566,47 @@ class PositioningRate:
     true_jacobian: np.ndarray
     model_jacobian: np.ndarray
 
+    performance_name = "error_bounds"
+    count_in_repr = False
+    index_name = "attempt"
 
-@dataclass(frozen=True)
-class PositioningResult:
+    @property
+    def error_bounds(self) -> np.ndarray:
+        """``spectral_radius ** k`` for attempts ``k = 0 .. 100`` (the predicted error ratio)."""
+        return geometric_bounds(self.spectral_radius)
+
+    def _headline(self) -> str:
+        return (f"{self.form} form, predicted rate {self.spectral_radius:.4g} "
+                f"({'converges' if self.spectral_radius < 1 else 'does not converge'})")
+
+    def _numbers(self) -> dict:
+        return {"form": self.form, "spectral_radius": self.spectral_radius,
+                "eigenvalues": tuple(complex(round(complex(v).real, 6), round(complex(v).imag, 6))
+                                     for v in self.eigenvalues),
+                "fixed_point": tuple(float(v) for v in self.fixed_point)}
+
+    def plot(self, ax=None, **kwargs):
+        """The eigenvalues of the linearised step against the unit circle.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_eigenvalue_points
+
+        ax = plot_eigenvalue_points(self.eigenvalues, ax, label=f"{self.form} form", **kwargs)
+        ax.set_title(f"eq. 15 eigenvalues, rate {self.spectral_radius:.3g}")
+        return ax
+
+
+@dataclass(frozen=True, repr=False)
+class PositioningResult(Result):
     """A positioning run: attempt 0 (before learning) first.
+
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`error_norms` (tip distance, m), one entry per attempt;
+    ``first_below(1e-6, relative=False)`` is the first attempt within 1 µm;
+    ``plot()`` draws the tip error per attempt; ``to_frame()`` has one row per attempt.
 
     Attributes
     ----------
@@ -630,21 +672,41 @@ class PositioningResult:
     certificates: np.ndarray | None = None
     predicted_rates: np.ndarray | None = None
 
+    index_name = "attempt"
+    frame_columns = ("error_norms", "camera_errors", "predicted_rates", "certificates")
+
+    def _headline(self) -> str:
+        return (f"{self.form} form{', refined model' if self.refine_model else ''}, final tip "
+                f"error {self.error_norms[-1]:.3g} m")
+
+    def _numbers(self) -> dict:
+        return {"attempts": len(self.error_norms) - 1, "form": self.form,
+                "first error (m)": float(self.error_norms[0]),
+                "final error (m)": float(self.error_norms[-1]),
+                "predicted_rate": self.predicted_rate, "observed_rate": self.observed_rate,
+                "attempts to 1 µm": self.first_below(1e-6, relative=False),
+                "refine_model": self.refine_model}
+
     def attempts_to(self, tolerance) -> int | None:
-        """First attempt ``i`` (after ``i`` learning updates) with tip error ≤ ``tolerance`` (m).
+        """Deprecated: ``first_below(tolerance, relative=False)``.
 
-        Returns ``None`` if no attempt gets there.
-
-        Raises
-        ------
-        ValueError
-            If ``tolerance`` is not positive.
+        First attempt ``i`` (after ``i`` learning updates) with tip error ≤ ``tolerance`` (m).
         """
-        tol = float(as_array(tolerance, "tolerance", shape=()))
-        if not tol > 0:
-            raise ValueError(f"tolerance must be positive, got {tol}")
-        hit = np.flatnonzero(self.error_norms <= tol)
-        return int(hit[0]) if hit.size else None
+        deprecated_alias("PositioningResult.attempts_to",
+                         "PositioningResult.first_below(tolerance, relative=False)")
+        return self.first_below(tolerance, relative=False)
+
+    def plot(self, ax=None, **kwargs):
+        """Tip distance from the target per attempt (log scale).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        return plot_sequence(self.error_norms, ax, xlabel="attempt", ylabel="tip error (m)",
+                             **kwargs)
 
 
 def observed_rate(error_norms, last: int = 3, floor: float = RATE_FLOOR) -> float:

@@ -15,6 +15,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ilc._results import Result, deprecated_alias
 from ilc._validate import DimensionError, DivergenceWarning, as_array, as_signal, frozen, per_joint
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import TABLE1
@@ -286,9 +287,13 @@ def arimoto_condition(trial, operator, u) -> tuple[float, float]:
     return float(np.max(np.abs(1.0 - mu))), limit
 
 
-@dataclass(frozen=True, eq=False)
-class ArimotoGains:
+@dataclass(frozen=True, eq=False, repr=False)
+class ArimotoGains(Result):
     """Gains of P-, D- or PD-type learning and how they were chosen (:func:`arimoto_gains`).
+
+    A :class:`~ilc._results.Result`: its performance sequence is :attr:`scan_errors`,
+    one entry per scanned scale; ``plot()`` draws the scan with the chosen scale and
+    the limit ``g_max``; ``to_frame()`` has one row per scanned scale.
 
     Attributes
     ----------
@@ -324,6 +329,39 @@ class ArimotoGains:
     scales: np.ndarray
     scan_errors: np.ndarray
     scan_movements: int
+
+    performance_name = "scan_errors"
+    index_name = "scale"
+    frame_columns = ("scales", "scan_errors")
+
+    def _headline(self) -> str:
+        return f"{self.family.upper()}-type, scale {self.scale:.4g} (limit {self.limit:.4g})"
+
+    def _numbers(self) -> dict:
+        return {"family": self.family, "scale": self.scale, "limit": self.limit,
+                "spectral_radius": self.spectral_radius, "gain shape": self.kp.shape,
+                "scanned scales": int(np.size(self.scales)),
+                "scan_movements": self.scan_movements}
+
+    def plot(self, ax=None, **kwargs):
+        """The scan: RMS velocity error reached against the scale, the choice and ``g_max``.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        ax = plot_sequence(np.where(np.isfinite(self.scan_errors), self.scan_errors, np.nan),
+                           ax, x=self.scales, xlabel="scale g",
+                           ylabel=f"RMS error at movement {self.scan_movements} (rad/s)",
+                           label="scan", **kwargs)
+        if np.isfinite(self.scale):
+            ax.axvline(self.scale, color="C2", lw=1, label=f"chosen {self.scale:.3g}")
+        if np.isfinite(self.limit):
+            ax.axvline(self.limit, color="C3", ls="--", lw=1, label=f"g_max {self.limit:.3g}")
+        ax.legend(fontsize=8)
+        return ax
 
     def operator(self):
         """The learning operator: ``PType(kp)``, ``DType(kd)`` or ``PDType(kp, kd)``."""
@@ -463,9 +501,14 @@ def _given_gains(family: str, gains, task: _Task) -> ArimotoGains:
 OPERATORS = ("model", "p", "d", "pd")
 
 
-@dataclass(frozen=True, eq=False)
-class TrajectoryResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class TrajectoryResult(Result):
     """The movements of one trajectory-learning run (:func:`trajectory_learning`).
+
+    A :class:`~ilc._results.Result`: its performance sequence is :attr:`error_norms`
+    (RMS velocity error, rad/s), one entry per movement;
+    ``first_below(0.005, relative=False)`` is the first movement below 0.005 rad/s;
+    ``plot()`` draws the error per movement; ``to_frame()`` has one row per movement.
 
     Movement 0 is the first, with the model's feedforward (eq. 19); ``M`` movements.
     Figure 6 of the paper sets ``feedforward[-1]`` (learned) beside ``model_feedforward``,
@@ -557,13 +600,43 @@ class TrajectoryResult:
         """``error_norms[0] / error_norms[movement]``: how much practice reduced the error."""
         return float(self.error_norms[0] / self.error_norms[movement])
 
-    def movements_to(self, target_rms) -> int | None:
-        """First movement ``k`` (after ``k`` practice movements) with RMS error ≤ target.
+    index_name = "movement"
+    frame_columns = ("error_norms", "true_error_norms", "predicted_errors")
 
-        Returns ``None`` if no recorded movement gets there.
+    def _headline(self) -> str:
+        state = "diverged" if self.diverged else f"reduced {self.reduction():.3g}x"
+        return f"{self.operator} operator{', refined model' if self.refine_model else ''}, {state}"
+
+    def _numbers(self) -> dict:
+        return {"movements": self.movements, "operator": self.operator,
+                "joints x samples": self.desired_velocities.shape,
+                "dt": self.dt, "first RMS error (rad/s)": float(self.error_norms[0]),
+                "final RMS error (rad/s)": float(self.error_norms[-1]),
+                "diverged": self.diverged, "refine_model": self.refine_model}
+
+    def movements_to(self, target_rms) -> int | None:
+        """Deprecated: ``first_below(target_rms, relative=False)``.
+
+        First movement ``k`` (after ``k`` practice movements) with RMS error ≤ target.
         """
-        hit = np.flatnonzero(self.error_norms <= _positive(target_rms, "target_rms"))
-        return int(hit[0]) if hit.size else None
+        deprecated_alias("TrajectoryResult.movements_to",
+                         "TrajectoryResult.first_below(target_rms, relative=False)")
+        return self.first_below(_positive(target_rms, "target_rms"), relative=False)
+
+    def plot(self, ax=None, **kwargs):
+        """RMS velocity error per movement, measured and noise-free (log scale).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        ax = plot_sequence(self.error_norms, ax, xlabel="movement",
+                           ylabel="RMS velocity error (rad/s)", label="measured", **kwargs)
+        plot_sequence(self.true_error_norms, ax, xlabel="movement",
+                      ylabel="RMS velocity error (rad/s)", label="noise-free")
+        return ax
 
 
 def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_arm=None,
@@ -636,7 +709,7 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     >>> bool(res.reduction(3) > 10)
     True
     >>> refined = trajectory_learning("model", movements=4, refine_model=True)
-    >>> res.movements_to(0.005), refined.movements_to(0.005)
+    >>> res.first_below(0.005, relative=False), refined.first_below(0.005, relative=False)
     (3, 2)
     """
     operator = _choice(operator, "operator", OPERATORS)
@@ -732,7 +805,7 @@ def movements_to_reach(target_rms, operator, budget=30, **setting) -> int | None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DivergenceWarning)
         res = trajectory_learning(operator, budget + 1, **setting)
-    return res.movements_to(target)
+    return res.first_below(target, relative=False)
 
 
 def linearised_trials(horizon: int | None = None, **setting):
