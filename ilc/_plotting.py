@@ -38,11 +38,11 @@ def plot_sequence(values, ax=None, *, x=None, xlabel="trial", ylabel="error norm
     values = np.asarray(values, dtype=float).ravel()
     x = np.arange(len(values)) if x is None else np.asarray(x, dtype=float).ravel()
     ax = axes_or_new(ax)
+    style = {"marker": "o", "ms": 3, **kwargs}
     if log:
-        ax.semilogy(x, np.maximum(values, np.finfo(float).tiny), marker="o", ms=3, label=label,
-                    **kwargs)
+        ax.semilogy(x, np.maximum(values, np.finfo(float).tiny), label=label, **style)
     else:
-        ax.plot(x, values, marker="o", ms=3, label=label, **kwargs)
+        ax.plot(x, values, label=label, **style)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)

@@ -118,6 +118,8 @@ def _text(value) -> str:
         return "n/a"
     if isinstance(value, bool | np.bool_):
         return "yes" if value else "no"
+    if isinstance(value, complex | np.complexfloating):
+        return f"{value.real:.4g}{value.imag:+.4g}j"
     if isinstance(value, float | np.floating):
         return "inf" if math.isinf(value) else f"{value:.4g}"
     if isinstance(value, tuple):

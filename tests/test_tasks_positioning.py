@@ -28,6 +28,12 @@ from ilc.tasks.target_positioning import (
 FORMS = ("input", "output")
 
 
+def _reached(res, tolerance):
+    """First attempt whose error is at or below an absolute tolerance (None if never)."""
+    return res.first_below(tolerance, relative=False)
+
+
+
 @pytest.fixture(scope="module")
 def arm():
     return direct_drive_arm()
@@ -368,7 +374,7 @@ def test_refinement_needs_fewer_attempts_for_the_default_model(runs, refined_run
     assert refined.refine_model and not fixed.refine_model
     # attempt 1 is the paper's step (one attempt gives no secant)
     np.testing.assert_allclose(refined.commands[:2], fixed.commands[:2], atol=1e-15)
-    counts = {tol: (fixed.first_below(tol, relative=False), refined.first_below(tol, relative=False))
+    counts = {tol: (_reached(fixed, tol), _reached(refined, tol))
               for tol in (1e-3, 1e-5, 1e-6, 1e-9)}
     assert counts[1e-3][0] == counts[1e-3][1] == 2  # 56 mm -> 4 mm -> 0.2-0.5 mm either way
     for tol in (1e-5, 1e-6, 1e-9):
@@ -432,14 +438,14 @@ def test_refinement_rescues_the_75_degree_camera_model():
     common = {"model_camera": model_camera, "q_start": start, "attempts": 10}
     fixed = positioning("output", **common)
     refined = positioning("output", refine_model=True, **common)
-    assert fixed.first_below(1e-3, relative=False) is None and fixed.error_norms[-1] > 5 * fixed.error_norms[0]
+    assert _reached(fixed, 1e-3) is None and fixed.error_norms[-1] > 5 * fixed.error_norms[0]
     # the first secant alone cannot be certified (one direction) and overshoots once;
     # with the second the refined step contracts and converges superlinearly
     assert refined.error_norms[2] > refined.error_norms[0]
-    assert refined.first_below(1e-3, relative=False) == 4 and refined.first_below(1e-9, relative=False) <= 8
+    assert _reached(refined, 1e-3) == 4 and _reached(refined, 1e-9) <= 8
     assert refined.predicted_rates[0] > 1.15 and refined.predicted_rates[3] < 0.2
-    print(f"\n75° camera, output form: attempts to 1 mm fixed {fixed.first_below(1e-3, relative=False)}, "
-          f"refined {refined.first_below(1e-3, relative=False)} (1 nm: {refined.first_below(1e-9, relative=False)})")
+    print(f"\n75° camera, output form: attempts to 1 mm fixed {_reached(fixed, 1e-3)}, "
+          f"refined {_reached(refined, 1e-3)} (1 nm: {_reached(refined, 1e-9)})")
 
 
 def test_refinement_rescues_the_half_scale_camera_model(arm):
@@ -449,8 +455,8 @@ def test_refinement_rescues_the_half_scale_camera_model(arm):
               "q_start": rate.fixed_point + np.array([0.002, -0.002])}
     fixed = positioning("input", **common)
     refined = positioning("input", refine_model=True, **common)
-    assert np.all(np.diff(fixed.error_norms) > 0) and fixed.first_below(1e-4, relative=False) is None
-    assert refined.first_below(1e-4, relative=False) == 2 and refined.first_below(1e-9, relative=False) <= 5
+    assert np.all(np.diff(fixed.error_norms) > 0) and _reached(fixed, 1e-4) is None
+    assert _reached(refined, 1e-4) == 2 and _reached(refined, 1e-9) <= 5
     assert refined.predicted_rates[0] > 1.5 and refined.predicted_rates[2] < 0.1
 
 
@@ -489,11 +495,11 @@ def test_the_safeguard_keeps_noisy_secants_from_wrecking_the_learning():
 
 def test_attempts_to():
     res = positioning("output", attempts=4)
-    assert res.first_below(1.0, relative=False) == 0
-    assert res.first_below(res.error_norms[3], relative=False) == 3
-    assert res.first_below(1e-12, relative=False) is None
+    assert _reached(res, 1.0) == 0
+    assert _reached(res, res.error_norms[3]) == 3
+    assert _reached(res, 1e-12) is None
     with pytest.raises(ValueError, match="tolerance must be positive, got 0.0"):
-        res.first_below(0.0, relative=False)
+        _reached(res, 0.0)
 
 
 @pytest.mark.parametrize(("kwargs", "error", "match"), [

@@ -22,6 +22,12 @@ FAMILIES = ("p", "d", "pd")
 BUDGET = 20  # practice movements the P-, D- and PD-type operators get in these tests
 
 
+def _reached(res, tolerance):
+    """First movement whose error is at or below an absolute tolerance (None if never)."""
+    return res.first_below(tolerance, relative=False)
+
+
+
 def _documented_true_arm():
     """The default true arm rebuilt from the documented parameter errors."""
     p, e = DIRECT_DRIVE_PARAMETERS, TRUE_ARM_ERRORS
@@ -70,7 +76,7 @@ def test_arimoto_operators_need_more_practice_than_the_model_based_one(model_run
         run = arimoto_runs[family]
         assert not run.diverged and run.movements == BUDGET + 1
         k = movements_to_reach(target, family, budget=BUDGET)
-        assert k == run.first_below(target, relative=False)
+        assert k == _reached(run, target)
         if k is not None:
             assert run.error_norms[k] <= target < run.error_norms[:k].min()
         else:
@@ -334,7 +340,7 @@ def test_refined_model_needs_fewer_movements(model_run, refined_run):
     assert refined_run.error_norms[0] == fixed.error_norms[0]  # the same first movement
     # one correction with the refined model leaves less than half the fixed model's error
     assert refined_run.error_norms[1] < 0.5 * fixed.error_norms[1]
-    counts = {tol: (fixed.first_below(tol, relative=False), refined_run.first_below(tol, relative=False))
+    counts = {tol: (_reached(fixed, tol), _reached(refined_run, tol))
               for tol in (0.01, 0.005, float(fixed.error_norms[3]))}
     assert counts[0.01] == (2, 1) and counts[0.005] == (3, 2)
     # the fixed model's fourth-movement error: reached on the same movement (both then sit
@@ -377,8 +383,8 @@ def test_refinement_rescues_a_model_with_twice_the_masses():
     fixed = trajectory_learning("model", **common)
     refined = trajectory_learning("model", refine_model=True, **common)
     # the fixed heavy model over-corrects: after a few movements its error grows again
-    assert fixed.error_norms[-1] > 1.5 * fixed.error_norms[3] and fixed.first_below(0.05, relative=False) is None
-    assert refined.first_below(0.05, relative=False) == 1 and refined.first_below(0.01, relative=False) <= 4
+    assert fixed.error_norms[-1] > 1.5 * fixed.error_norms[3] and _reached(fixed, 0.05) is None
+    assert _reached(refined, 0.05) == 1 and _reached(refined, 0.01) <= 4
     assert refined.error_norms[-1] < 0.03 * fixed.error_norms[-1]
     print(f"\ntwice the masses: RMS after 11 practice movements fixed "
           f"{fixed.error_norms[-1]:.3g}, refined {refined.error_norms[-1]:.3g} rad/s")

@@ -67,7 +67,7 @@ class GainInterval(Result):
 
     @property
     def error_bounds(self) -> np.ndarray:
-        """``best_bound ** k`` for trials ``k = 0 .. 100``: the certified factor at the best gain."""
+        """``best_bound ** k``, trials ``k = 0 .. 100``: the certified factor at the best gain."""
         return geometric_bounds(self.best_bound)
 
     def _headline(self) -> str:

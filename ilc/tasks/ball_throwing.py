@@ -538,7 +538,7 @@ class ThrowingResult(Result):
 
     @property
     def first_hit(self) -> int | None:
-        """Number of the first throw within ``hit_radius`` of the target (1 = the first), or None."""
+        """Number of the first throw within ``hit_radius`` of the target (1 = the first) or None."""
         k = self.first_below(self.hit_radius, relative=False)
         return None if k is None else k + 1
 

@@ -581,8 +581,7 @@ class PositioningRate(Result):
 
     def _numbers(self) -> dict:
         return {"form": self.form, "spectral_radius": self.spectral_radius,
-                "eigenvalues": tuple(complex(round(complex(v).real, 6), round(complex(v).imag, 6))
-                                     for v in self.eigenvalues),
+                "eigenvalues": tuple(complex(v) for v in self.eigenvalues),
                 "fixed_point": tuple(float(v) for v in self.fixed_point)}
 
     def plot(self, ax=None, **kwargs):
