@@ -67,3 +67,122 @@ def test_console_script_entry_point_runs():
                          capture_output=True,
                          text=True, check=True)
     assert out.stdout.startswith("ilc ")
+
+
+def test_report_md_symlink_is_replaced_not_followed(tmp_path):
+    from ilc.reporting.report import write_atomic
+
+    out = prepare_directory(tmp_path / "rep")
+    victim = tmp_path / "outside.txt"
+    victim.write_text("keep me")
+    (out / "report.md").symlink_to(victim)
+    write_atomic(out / "report.md", "# new\n")
+    assert victim.read_text() == "keep me"
+    assert not (out / "report.md").is_symlink() and (out / "report.md").read_text() == "# new\n"
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "report.md"]  # no temporary left
+
+
+def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
+    from ilc.reporting.report import write_atomic
+
+    class Figure:
+        def savefig(self, fh, **kwargs):
+            fh.write(b"\x89PNG partial")
+            raise KeyboardInterrupt
+
+    out = prepare_directory(tmp_path / "rep")
+    write_atomic(out / "a.png", b"old")
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(out / "a.png", figure=Figure())
+    assert (out / "a.png").read_bytes() == b"old"
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "a.png"]
+
+
+@pytest.mark.parametrize("where", ["file_parent", "proc", "unwritable"])
+def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, where):
+    import os
+
+    from ilc.reporting.report import EXIT_OUTPUT
+
+    if where == "file_parent":
+        (tmp_path / "afile").write_text("x")
+        out = tmp_path / "afile" / "sub"
+    elif where == "proc":
+        out = "/proc/ilc-report-x"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes into a read-only directory")
+        out = tmp_path / "ro"
+        out.mkdir()
+        out.chmod(0o555)
+    assert main(["report", "--quick", "--out", str(out)]) == EXIT_OUTPUT == 3
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ilc report: error: cannot write the report to") and "\n" not in err
+    assert "Traceback" not in err
+
+
+def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path, capsys,
+                                                                         monkeypatch):
+    from ilc.reporting import report, study
+
+    def interrupted(quick, seed, progress):
+        progress("servo: first row")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study, "linear_study", interrupted)
+    out = tmp_path / "rep"
+    assert main(["report", "--quick", "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert prepare_directory(out) == out  # the rerun accepts it
+    assert sorted(p.name for p in out.iterdir()) == [MARKER]
+    assert report.EXIT_REFUSED == 2
+
+
+def test_an_exception_in_the_worst_case_callback_stops_the_solve_and_is_raised_once(capfd):
+    import control as ct
+
+    import ilc
+
+    calls = []
+
+    def plant(p):
+        calls.append(p)
+        if len(calls) > 3:
+            raise KeyboardInterrupt
+        return ct.ss(p[0], 1.0, 1.0, 0.0, 0.1)
+
+    with pytest.raises(KeyboardInterrupt):
+        ilc.parametric_worst_case(plant, ilc.UpdateLaw(ilc.PType(0.5)), [0.3], [0.6], N=8)
+    assert len(calls) == 4  # nothing is evaluated after the interrupt
+    calls.clear()
+
+    def failing(p):
+        calls.append(p)
+        if len(calls) > 2:
+            raise ValueError("plant_fn failed")
+        return ct.ss(p[0], 1.0, 1.0, 0.0, 0.1)
+
+    with pytest.raises(ValueError, match="plant_fn failed"):
+        ilc.parametric_worst_case(failing, ilc.UpdateLaw(ilc.PType(0.5)), [0.3], [0.6], N=8)
+    assert len(calls) == 3
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_sigint_stops_ilc_report_with_exit_code_130(tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "rep"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen([sys.executable, "-m", "ilc.reporting.cli", "report", "--quick",
+                             "--out", str(out)], stderr=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + 60
+    while not (out / MARKER).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted" in err and b"Traceback" not in err
+    assert prepare_directory(out) == out

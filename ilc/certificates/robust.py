@@ -394,16 +394,31 @@ def _casadi_maximise(fun, n, start, max_iter):
             return ca.Sparsity.dense(1, 1)
 
         def eval(self, arg):
-            return [-fun(np.array(arg[0]).ravel())]
+            # CasADi reports an exception raised here and lets IPOPT go on (a traceback
+            # per evaluation, a Ctrl-C swallowed): keep the first one, answer NaN from
+            # then on without evaluating (IPOPT stops on it), and re-raise it below.
+            if self.error is None:
+                try:
+                    return [-fun(np.array(arg[0]).ravel())]
+                except BaseException as exc:  # KeyboardInterrupt included
+                    self.error = exc
+            return [np.nan]
 
     obj = Objective()
+    obj.error = None
     x = ca.MX.sym("s", n)
     solver = ca.nlpsol("worst_case", "ipopt", {"x": x, "f": obj(x)}, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
         "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6,
     })
-    sol = solver(x0=start, lbx=np.zeros(n), ubx=np.ones(n))
+    try:
+        sol = solver(x0=start, lbx=np.zeros(n), ubx=np.ones(n))
+    except Exception:
+        if obj.error is None:
+            raise
+    if obj.error is not None:
+        raise obj.error
     return np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
 
 

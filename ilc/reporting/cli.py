@@ -3,6 +3,11 @@
 ``ilc report`` runs the default study — operator comparison tables on a
 flexible servo and on the planar arm, and the seed paper's three experiments —
 and writes ``report.md`` with its figures into a directory.
+
+Exit status: 0 on success; 2 for bad arguments or a refused directory (not
+empty and not written by ``ilc report``); 3 when the output path cannot be
+created or written; 130 when interrupted (Ctrl-C), after which a rerun into the
+same directory is accepted.
 """
 
 from __future__ import annotations
@@ -13,9 +18,13 @@ import sys
 from ilc._version import __version__
 
 __all__ = [
+    "EXIT_INTERRUPTED",
     "build_parser",
     "main",
 ]
+
+#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
 
 
 def _report(args) -> int:
@@ -25,7 +34,11 @@ def _report(args) -> int:
         path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force)
     except ReportError as exc:
         print(f"ilc report: error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("\nilc report: interrupted; the directory can be written again by a rerun",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(f"wrote {path}")
     return 0
 

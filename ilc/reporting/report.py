@@ -1,15 +1,22 @@
-"""The default study behind ``ilc report``: comparison tables, the paper's experiments, figures.
+"""Writing ``ilc report``: markdown and figures from the study's data.
 
-:func:`write_report` runs every section, writes ``report.md`` (tables, figure
-links and one paragraph per finding) and PNG figures into a directory, and
-returns what it wrote.  Every number in the report is computed in the run;
-every sentence that states a finding is generated from the numbers it states.
+:func:`write_report` runs the study (:func:`ilc.reporting.study.run_study`), renders
+each section's data as markdown (tables, figure links and one paragraph per
+finding) and PNG figures, writes them into a directory and returns what it wrote.
+Every number in the report is computed in the run; every sentence that states a
+finding is generated from the numbers it states.
+
+Files are written atomically (a temporary file in the directory, then
+:func:`os.replace`), so an interrupted run leaves whole files only, and never
+through a symbolic link: replacing a link replaces the link itself.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,8 +24,22 @@ from pathlib import Path
 import numpy as np
 
 from ilc.reporting.comparison import _fmt
+from ilc.reporting.study import (
+    ArmStudy,
+    LinearStudy,
+    PositioningStudy,
+    RefinementStudy,
+    RobustnessStudy,
+    Study,
+    ThrowingStudy,
+    TrajectoryStudy,
+    run_study,
+    study_steps,
+)
 
 __all__ = [
+    "EXIT_OUTPUT",
+    "EXIT_REFUSED",
     "MARKER",
     "ReportError",
     "Section",
@@ -27,9 +48,11 @@ __all__ = [
     "positioning_section",
     "prepare_directory",
     "refinement_section",
+    "render_study",
     "robustness_section",
     "throwing_section",
     "trajectory_section",
+    "write_atomic",
     "write_report",
 ]
 
@@ -37,8 +60,63 @@ __all__ = [
 MARKER = ".ilc-report"
 
 
+#: Exit status of ``ilc report`` when the output directory is refused (not ours).
+EXIT_REFUSED = 2
+
+#: Exit status of ``ilc report`` when the output path cannot be created or written.
+EXIT_OUTPUT = 3
+
+
 class ReportError(RuntimeError):
-    """The report cannot be written (for example, the output directory is not ours)."""
+    """The report cannot be written (for example, the output directory is not ours).
+
+    ``exit_code`` is the command's exit status: :data:`EXIT_REFUSED` or
+    :data:`EXIT_OUTPUT`.
+    """
+
+    def __init__(self, message: str, exit_code: int = EXIT_REFUSED):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def _os_error(exc: OSError, out) -> ReportError:
+    reason = exc.strerror or type(exc).__name__
+    where = exc.filename if exc.filename is not None else out
+    return ReportError(f"cannot write the report to {out}: {reason}: {where}", EXIT_OUTPUT)
+
+
+def write_atomic(path, data: bytes | str | None = None, *, figure=None) -> Path:
+    """Write ``data`` (or a matplotlib ``figure`` as PNG) to ``path`` atomically.
+
+    The content goes to a temporary file in the same directory, which then replaces
+    ``path`` by :func:`os.replace`: a reader sees the old file or the new one, never
+    a part, and a symbolic link at ``path`` is replaced, not followed.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if figure is not None:
+                figure.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+            else:
+                fh.write(data.encode() if isinstance(data, str) else (data or b""))
+        os.replace(tmp, path)
+    except BaseException:
+        _unlink_quietly(tmp)
+        raise
+    return path
+
+
+def _unlink_quietly(path) -> None:
+    """Remove ``path`` if it exists (a temporary file left by an interrupted write)."""
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass
 
 
 @dataclass
@@ -80,43 +158,43 @@ def prepare_directory(out, *, force: bool = False) -> Path:
     Raises
     ------
     ReportError
-        If ``out`` is a file, or a non-empty directory not written by ``ilc report``.
+        If ``out`` is a file, a non-empty directory not written by ``ilc report``
+        (exit code :data:`EXIT_REFUSED`), or cannot be created or written
+        (:data:`EXIT_OUTPUT`).
     """
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ReportError(f"output path {out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
-        raise ReportError(
-            f"output directory {out} is not empty and was not written by ilc report; "
-            "choose another --out or pass --force"
-        )
-    out.mkdir(parents=True, exist_ok=True)
-    (out / MARKER).write_text("written by ilc report\n")
+    try:
+        if out.exists() and not out.is_dir():
+            raise ReportError(f"output path {out} exists and is not a directory", EXIT_OUTPUT)
+        if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
+            raise ReportError(
+                f"output directory {out} is not empty and was not written by ilc report; "
+                "choose another --out or pass --force"
+            )
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise ReportError(f"cannot write the report to {out}: permission denied",
+                              EXIT_OUTPUT)
+        write_atomic(out / MARKER, "written by ilc report\n")
+    except OSError as exc:
+        raise _os_error(exc, out) from None
     return out
 
 
-def linear_section(quick: bool, seed: int, progress) -> Section:
+def linear_section(data: LinearStudy) -> Section:
     """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %)."""
-    from ilc._plotting import plot_error_norms
-    from ilc.reporting.comparison import compare, frequency_curves, to_markdown
-    from ilc.reporting.figures import plot_frequency_curves
-
-    N, trials = (120, 15) if quick else (300, 30)
-    table = compare(N=N, trials=trials, seed=seed,
-                    progress=lambda i, n, label: progress.step(f"servo: {label}"))
-    G, laws = table.attrs["lifted"], table.attrs["laws"]
     import matplotlib.pyplot as plt
 
+    from ilc.reporting.comparison import to_markdown
+    from ilc.reporting.figures import plot_frequency_curves
+
+    table, trials = data.table, data.trials
+    G = table.attrs["lifted"]
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, len(laws))))
-    for name, norms in table.attrs["error_norms"].items():
-        plot_error_norms(norms, ax=ax, label=name, relative=True)
+    table.plot_error_norms(ax=ax)
     ax.set_title("Flexible servo: error norm per trial")
-    ax.legend(fontsize=6, ncol=2)
-    omega = np.geomspace(2 * np.pi * 0.1, np.pi / G.dt, 600)
-    curves = frequency_curves(G, laws, omega)
     fig2, ax2 = plt.subplots(figsize=(7, 4))
-    plot_frequency_curves(omega, curves, ax=ax2)
+    plot_frequency_curves(data.omega, data.curves, ax=ax2)
     ax2.set_title(r"$\sigma_{max}(Q(I - L z^r G))$ per operator")
 
     best = table[~table["diverged"].astype(bool)]
@@ -163,39 +241,17 @@ def linear_section(quick: bool, seed: int, progress) -> Section:
                    {"table": table})
 
 
-def arm_section(quick: bool, seed: int, progress) -> Section:
+def arm_section(data: ArmStudy) -> Section:
     """Certificates on the arm's trial map, linearised along the Table 1 trajectory."""
-    import pandas as pd
-
-    from ilc.certificates.bounds import convergence
-    from ilc.core.laws.update import UpdateLaw
-    from ilc.core.operators.model import ModelInverse
     from ilc.reporting.comparison import to_markdown
-    from ilc.tasks.trajectory import arimoto_gains, linearised_trials
 
-    horizon = 60 if quick else 150
-    true, model = linearised_trials(horizon, seed=seed)
-    laws = {}
-    for family in ("p", "d", "pd"):
-        g = arimoto_gains(family, seed=seed)
-        laws[f"{family.upper()}-type (g = {g.scale:.3g})"] = UpdateLaw(g.operator())
-    laws["model inverse (model arm)"] = UpdateLaw(ModelInverse(model))
-    laws["model inverse (true arm)"] = UpdateLaw(ModelInverse(true))
-    rows = {}
-    for name, law in laws.items():
-        rep = convergence(true, law, max_power=30)
-        rows[name] = {k: rep.as_dict()[k] for k in ("verdict", "spectral_radius",
-                                                    "monotone_bound", "error_monotone_bound",
-                                                    "transient_growth")}
-        progress.step(f"arm: {name}")
-    table = pd.DataFrame.from_dict(rows, orient="index")
-    table.index.name = "law"
+    table, horizon = data.table, data.horizon
     model_row = table.loc["model inverse (model arm)"]
     text = (
         f"The closed-loop trial map of the true arm (PD feedback, feedforward torques → "
         f"measured joint angles and velocities) linearised by CasADi along the first "
         f"{horizon} samples of Table 1, at the model's feedforward (eq. 19): a lifted, "
-        f"time-varying {true.shape[0]} × {true.shape[1]} system.  Arimoto gains as chosen by "
+        f"time-varying {data.shape[0]} × {data.shape[1]} system.  Arimoto gains as chosen by "
         "`ilc.tasks.trajectory.arimoto_gains` (their stability condition, then a scan); "
         "transient growth searched over 30 trials.\n\n" + to_markdown(table) + "\n\n"
         f"- The inverse of the *model* arm's linearisation has spectral radius "
@@ -206,24 +262,15 @@ def arm_section(quick: bool, seed: int, progress) -> Section:
     return Section("The arm, linearised along the trajectory", text, {}, {"table": table})
 
 
-def trajectory_section(quick: bool, seed: int, progress) -> Section:
+def trajectory_section(data: TrajectoryStudy) -> Section:
     """The paper's trajectory learning (eqs. 18–22), model-based and Arimoto-style."""
     import matplotlib.pyplot as plt
 
     from ilc._plotting import plot_error_norms
     from ilc.reporting.figures import plot_feedforward, plot_velocity_errors
-    from ilc.tasks.trajectory import movements_to_reach, trajectory_learning
 
-    runs = {}
-    for op in ("model", "p", "d", "pd"):
-        runs[op] = trajectory_learning(op, movements=4, seed=seed)
-        progress.step(f"trajectory learning: {op}")
-    target = float(runs["model"].error_norms[3])
-    budget = 12 if quick else 30
-    needed = {}
-    for op in ("p", "d", "pd"):
-        needed[op] = movements_to_reach(target, op, budget=budget, seed=seed)
-        progress.step(f"movements to reach: {op}")
+    runs, needed, target, budget, seed = (data.runs, data.needed, data.target, data.budget,
+                                          data.seed)
     rows = ["| operator | RMS velocity error per movement (rad/s) | reduction by movement 4 "
             f"| practice movements to reach {target:.3g} rad/s (budget {budget}) |",
             "|---|---|---|---|"]
@@ -267,27 +314,14 @@ def trajectory_section(quick: bool, seed: int, progress) -> Section:
                     "figure7_velocity_errors.png": fig7}, {"runs": runs, "needed": needed})
 
 
-def positioning_section(quick: bool, seed: int, progress) -> Section:
+def positioning_section(data: PositioningStudy) -> Section:
     """Positioning at a visual target: predicted (eq. 15) against observed rates."""
-
     import matplotlib.pyplot as plt
 
     from ilc._plotting import plot_error_norms
     from ilc.reporting.figures import plot_eigenvalues
-    from ilc.tasks.camera import Camera, default_camera
-    from ilc.tasks.target_positioning import positioning, positioning_rate
 
-    cam = default_camera()
-    bad_camera = Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
-    bad_rate = positioning_rate("output", model_camera=bad_camera)
-    cases = {
-        "input form, default model": positioning("input", attempts=10),
-        "output form, default model": positioning("output", attempts=10),
-        "output form, camera 75° off": positioning(
-            "output", attempts=10, model_camera=bad_camera,
-            q_start=bad_rate.fixed_point + np.array([0.005, -0.005])),
-    }
-    progress.step("positioning")
+    cases = data.cases
     rows = ["| case | eigenvalues of I − Ĵ⁻¹J | predicted rate | observed rate | first error (m) "
             "| last error (m) |", "|---|---|---|---|---|---|"]
     for name, r in cases.items():
@@ -303,15 +337,14 @@ def positioning_section(quick: bool, seed: int, progress) -> Section:
     ax2.set_xlabel("attempt")
     ax2.set_ylabel("tip distance from target (m)")
     bad = cases["output form, camera 75° off"]
-    mismatch = max(abs(r.observed_rate / r.predicted_rate - 1) for r in cases.values())
     text = (
         "A camera measures the tip; the model has wrong link lengths (+8 %, −6 %) and a wrong "
         "camera calibration (angle +3°, scale +4 %, offset a few cm).  Input-disturbance "
         "learning (eqs. 7–10) and output-disturbance learning (eqs. 16–17); the rate is "
         "predicted by the spectral radius of I − Ĵ⁻¹J at the fixed point (eq. 15, CasADi "
         "Jacobians) and observed as the ratio of successive errors.\n\n" + "\n".join(rows)
-        + f"\n\n- Predicted and observed rates agree within {100 * mismatch:.2g} %; with the "
-        "camera model 75° off an "
+        + f"\n\n- Predicted and observed rates agree within {100 * data.rate_mismatch:.2g} %; "
+        "with the camera model 75° off an "
         f"eigenvalue leaves the unit circle (rate {bad.predicted_rate:.3g}) and practice makes "
         f"performance worse: the error grows from {bad.error_norms[0]:.3g} m to "
         f"{bad.error_norms[-1]:.3g} m in 10 attempts."
@@ -320,16 +353,13 @@ def positioning_section(quick: bool, seed: int, progress) -> Section:
                    {"cases": cases})
 
 
-def throwing_section(quick: bool, seed: int, progress) -> Section:
+def throwing_section(data: ThrowingStudy) -> Section:
     """Throwing a ball at a target with a gravity-only model (Figure 4)."""
     import matplotlib.pyplot as plt
 
     from ilc.reporting.figures import plot_throws
-    from ilc.tasks.ball_throwing import throwing
 
-    fixed = throwing(12)
-    refined = throwing(12, refine_model=True)
-    progress.step("throwing")
+    fixed, refined = data.fixed, data.refined
     fig, ax = plt.subplots(figsize=(6, 3.5))
     plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
     ax.set_title("Figure 4: throws at a target 5 m away")
@@ -349,33 +379,12 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
                    {"fixed": fixed, "refined": refined})
 
 
-def robustness_section(quick: bool, seed: int, progress) -> Section:
+def robustness_section(data: RobustnessStudy) -> Section:
     """Robust margins, the gain/bandwidth trade-off, parametric worst cases, noise."""
-    from dataclasses import replace
-
-    import control as ct
     import matplotlib.pyplot as plt
 
-    from ilc.certificates.noise import converged_error_covariance, monte_carlo
-    from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
-    from ilc.core.laws.norm_optimal import NormOptimal
-    from ilc.core.laws.update import UpdateLaw
-    from ilc.core.lifted import LiftedSystem
-    from ilc.core.operators.arimoto import DType
-    from ilc.core.operators.filters import ZeroPhaseLowPass
-    from ilc.core.operators.model import ModelInverse
-    from ilc.core.signals import smooth_step
-    from ilc.reporting.comparison import arimoto_gain
-    from ilc.reporting.examples import ServoParameters, flexible_servo
-
-    dt = 1e-3
-    model = flexible_servo(dt)
-    # model error of 10 % at low frequency, growing past 100 % above about 15 Hz
-    weight = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), dt)
-    cutoffs = (None, 40.0, 20.0, 8.0)
-    rows = robustness_tradeoff(model, gains=(1.0, 0.5, 0.25), cutoffs_hz=cutoffs,
-                               weight=weight, N=100 if quick else 200)
-    progress.step("robustness trade-off")
+    rows, cutoffs, worst = data.tradeoff, data.cutoffs, data.worst
+    starts, samples, noise = data.starts, data.samples, data.noise
     fig, ax = plt.subplots(figsize=(6, 3.8))
     for c in cutoffs:
         pts = [r for r in rows if r["cutoff_hz"] == c]
@@ -393,21 +402,6 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
         band = "none" if r["cutoff_hz"] is None else f"{r['cutoff_hz']:g} Hz"
         trade.append(f"| {r['gain']:g} | {band} | {r['margin']:.3g} | {r['rate']:.3g} | "
                      f"{r['residual']:.3g} |")
-
-    def plant(p):
-        return flexible_servo(dt, replace(ServoParameters(), J_load=p[0], stiffness=p[1]))
-
-    lower, upper = [0.01, 25.0], [0.03, 75.0]
-    N, starts, samples = (60, 1, 3) if quick else (100, 2, 5)
-    worst = {}
-    for label, law in (("model inverse, gain 0.5", UpdateLaw(ModelInverse(model, gain=0.5))),
-                       ("model inverse, gain 0.5, Q at 8 Hz",
-                        UpdateLaw(ModelInverse(model, gain=0.5), ZeroPhaseLowPass(8.0)))):
-        worst[label] = {m: parametric_worst_case(plant, law, lower, upper, N=N, measure=m,
-                                                 starts=starts, samples_per_axis=samples,
-                                                 seed=seed, max_iter=15)
-                        for m in ("spectral_radius", "monotone_bound")}
-    progress.step("parametric worst case")
     wc_rows = ["| law | worst ρ | at (J_load, stiffness) | grid's worst ρ | worst ‖T‖₂ | "
                "at (J_load, stiffness) |", "|---|---|---|---|---|---|"]
     for label, w in worst.items():
@@ -415,36 +409,16 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
         wc_rows.append(f"| {label} | {r.value:.3g} | ({r.parameters[0]:.3g}, "
                        f"{r.parameters[1]:.3g}) | {r.sampled_value:.3g} | {m.value:.3g} | "
                        f"({m.parameters[0]:.3g}, {m.parameters[1]:.3g}) |")
-
-    Nn = 60 if quick else 100
-    G = LiftedSystem(flexible_servo(dt), Nn)
-    hr = G.markov[0, 0, 0]
-    noise = 1e-3
-    gd = arimoto_gain(G, "d")
-    laws = {"model inverse, gain 1": UpdateLaw(ModelInverse(model)),
-            "model inverse, gain 0.3": UpdateLaw(ModelInverse(model, gain=0.3)),
-            f"D-type, Γ = {gd:.3g} (best monotone)": UpdateLaw(DType(gd)),
-            "D-type, Γ = 0.3 dt/h_r": UpdateLaw(DType(0.3 * dt / hr)),
-            "norm-optimal": NormOptimal(model, change_weight=1e-8)}
-    ref = smooth_step(Nn, dt)
     noise_rows = ["| law | ρ | predicted RMS error | Monte Carlo RMS error (trials) | noise gain |",
                   "|---|---|---|---|---|"]
-    gains = {}
-    for label, law in laws.items():
-        from ilc.certificates.bounds import convergence
-
-        rep = convergence(G, law, max_power=1)
-        if rep.spectral_radius >= 1:
-            noise_rows.append(f"| {label} | {rep.spectral_radius:.3g} | unstable | – | – |")
+    for r in data.noise_rows:
+        if not r["stable"]:
+            noise_rows.append(f"| {r['law']} | {r['spectral_radius']:.3g} | unstable | – | – |")
             continue
-        cov = converged_error_covariance(G, law, noise=noise)
-        trials = int(min(60, np.ceil(np.log(1e-6) / np.log(max(rep.spectral_radius, 1e-3)))))
-        mc = monte_carlo(G, law, ref, trials=max(trials, 3), runs=40 if quick else 120,
-                         noise=noise, seed=seed, n_jobs=2)
-        gains[label] = cov.noise_gain
-        noise_rows.append(f"| {label} | {rep.spectral_radius:.4g} | {cov.error_rms:.3g} | "
-                          f"{mc.error_rms:.3g} ({max(trials, 3)}) | {cov.noise_gain:.3g} |")
-    progress.step("noise")
+        noise_rows.append(f"| {r['law']} | {r['spectral_radius']:.4g} | "
+                          f"{r['predicted_rms']:.3g} | {r['monte_carlo_rms']:.3g} "
+                          f"({r['trials']}) | {r['noise_gain']:.3g} |")
+    gains = data.noise_gains
     most = max(gains, key=gains.get)
     text = (
         "**Trade-off.**  Model error of 10 % at low frequency growing past 100 % above about "
@@ -467,46 +441,20 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
                    {"tradeoff": rows, "worst": worst, "noise_gains": gains})
 
 
-def refinement_section(quick: bool, seed: int, progress) -> Section:
+def refinement_section(data: RefinementStudy) -> Section:
     """Learning the model during practice: counts with and without refinement."""
-
-    from ilc.tasks.ball_throwing import throwing
-    from ilc.tasks.camera import Camera, default_camera
-    from ilc.tasks.target_positioning import positioning, positioning_rate
-    from ilc.tasks.trajectory import trajectory_learning
-
     rows = ["| task | model | tolerance | fixed model | refined during practice |",
             "|---|---|---|---|---|"]
 
-    def count(v, unit=""):
-        return "not reached" if v is None else f"{v}{unit}"
+    def count(v, unit):
+        if v is None:
+            return "not reached"
+        return f"throw {v}" if unit == "throw" else f"{v} {unit}"
 
-    for form in ("input", "output"):
-        a, b = (positioning(form, attempts=10, refine_model=r) for r in (False, True))
-        rows.append(f"| positioning, {form} form | default | 1 µm | "
-                    f"{count(a.first_below(1e-6, relative=False), ' attempts')} | "
-                    f"{count(b.first_below(1e-6, relative=False), ' attempts')} |")
-    cam = default_camera()
-    bad_cam = Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
-    start = positioning_rate("output", model_camera=bad_cam).fixed_point + np.array([0.005,
-                                                                                     -0.005])
-    a, b = (positioning("output", attempts=10, model_camera=bad_cam, q_start=start,
-                        refine_model=r) for r in (False, True))
-    rows.append(f"| positioning, output form | camera 75° off | 1 mm | "
-                f"{count(a.first_below(1e-3, relative=False), ' attempts')} | "
-                f"{count(b.first_below(1e-3, relative=False), ' attempts')} |")
-    progress.step("refinement: positioning")
-    movements = 4 if quick else 6
-    fixed, refined = (trajectory_learning("model", movements=movements, seed=seed,
-                                          refine_model=r) for r in (False, True))
-    for tol in (0.01, 0.005):
-        rows.append(f"| trajectory learning | inertial errors, friction | {tol:g} rad/s | "
-                    f"{count(fixed.first_below(tol, relative=False), ' practice movements')} | "
-                    f"{count(refined.first_below(tol, relative=False), ' practice movements')} |")
-    progress.step("refinement: trajectory")
-    t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
-    rows.append(f"| throwing | gravity only | ball radius | "
-                f"{_throw(t_fixed.first_hit)} | {_throw(t_refined.first_hit)} |")
+    for task, model, tol, fixed, refined_count, unit in data.rows:
+        rows.append(f"| {task} | {model} | {tol} | {count(fixed, unit)} | "
+                    f"{count(refined_count, unit)} |")
+    refined, movements = data.trajectory, data.movements
     err = np.abs(refined.parameters[-1] / refined.true_parameters - 1)
     prior, true = refined.prior_parameters, refined.true_parameters
     true_inertial = np.abs(prior) > 0
@@ -527,8 +475,12 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
     return Section("Learning the model during practice", text, {}, {"trajectory": refined})
 
 
-def _throw(k) -> str:
-    return "not reached" if k is None else f"throw {k}"
+def render_study(study: Study) -> list[Section]:
+    """Every section of the report, rendered from the study's data."""
+    return [linear_section(study.linear), arm_section(study.arm),
+            trajectory_section(study.trajectory), positioning_section(study.positioning),
+            throwing_section(study.throwing), robustness_section(study.robustness),
+            refinement_section(study.refinement)]
 
 
 def _tradeoff_finding(rows) -> str:
@@ -577,6 +529,14 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
     -------
     Path
         The report file.
+
+    Raises
+    ------
+    ReportError
+        If the directory is refused or cannot be written (see :func:`prepare_directory`).
+    KeyboardInterrupt
+        On Ctrl-C, from any step; the directory then holds whole files only and a rerun
+        accepts it.
     """
     import matplotlib
 
@@ -584,22 +544,19 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
     import matplotlib.pyplot as plt
 
     out = prepare_directory(out, force=force)
-    builders = [linear_section, arm_section, trajectory_section, positioning_section,
-                throwing_section, robustness_section, refinement_section]
-    progress = _Progress(total=_steps(quick), stream=stream)
-    sections = [build(quick, seed, progress) for build in builders]
+    progress = _Progress(total=study_steps(quick), stream=stream)
+    sections = render_study(run_study(quick, seed, progress.step))
     lines = ["# ilc report", "",
              f"Generated by `ilc report{' --quick' if quick else ''} --seed {seed}`.", ""]
-    for sec in sections:
-        lines += [f"## {sec.title}", "", sec.text, ""]
-        for name, fig in sec.figures.items():
-            fig.savefig(out / name, dpi=110, bbox_inches="tight")
-            plt.close(fig)
-            lines += [f"![{name}]({name})", ""]
-    path = out / "report.md"
-    path.write_text("\n".join(lines))
-    return path
-
-
-def _steps(quick: bool) -> int:
-    return 11 + 5 + 7 + 1 + 1 + 3 + 2
+    try:
+        for sec in sections:
+            lines += [f"## {sec.title}", "", sec.text, ""]
+            for name, fig in sec.figures.items():
+                write_atomic(out / name, figure=fig)
+                plt.close(fig)
+                lines += [f"![{name}]({name})", ""]
+        return write_atomic(out / "report.md", "\n".join(lines))
+    except OSError as exc:
+        raise _os_error(exc, out) from None
+    finally:
+        plt.close("all")

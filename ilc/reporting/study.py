@@ -1,0 +1,387 @@
+"""The default study behind ``ilc report``, as data.
+
+:func:`run_study` runs every part of the study and returns a :class:`Study`: one
+plain, frozen data object per section holding its tables, numbers and the
+results its figures are drawn from.  Nothing here writes a file or draws;
+:mod:`ilc.reporting.report` turns a :class:`Study` into ``report.md`` and figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "ArmStudy",
+    "LinearStudy",
+    "PositioningStudy",
+    "RefinementStudy",
+    "RobustnessStudy",
+    "Study",
+    "ThrowingStudy",
+    "TrajectoryStudy",
+    "arm_study",
+    "linear_study",
+    "positioning_study",
+    "refinement_study",
+    "robustness_study",
+    "run_study",
+    "study_steps",
+    "throwing_study",
+    "trajectory_study",
+]
+
+#: ``progress(label)``: called after each step of the study.
+Progress = Callable[[str], None]
+
+
+def _silent(label: str) -> None:
+    return None
+
+
+@dataclass(frozen=True)
+class LinearStudy:
+    """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %).
+
+    ``table`` is :func:`ilc.compare`'s; ``omega`` (rad/s) and ``curves`` (law ->
+    ``σ_max(T(e^{jω}))``) the frequency-domain figure; ``trials`` simulated per law.
+    """
+
+    table: Any
+    omega: np.ndarray
+    curves: dict
+    trials: int
+
+
+@dataclass(frozen=True)
+class ArmStudy:
+    """Certificates on the arm's trial map, linearised along the Table 1 trajectory."""
+
+    table: Any
+    horizon: int
+    shape: tuple
+
+
+@dataclass(frozen=True)
+class TrajectoryStudy:
+    """The paper's trajectory learning (eqs. 18–22), model-based and Arimoto-style.
+
+    ``runs`` (operator -> :class:`~ilc.tasks.trajectory.TrajectoryResult`, four
+    movements each); ``needed`` (operator -> practice movements to reach ``target``,
+    the model-based run's fourth-movement error, within ``budget``).
+    """
+
+    runs: dict
+    needed: dict
+    target: float
+    budget: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class PositioningStudy:
+    """Positioning at a visual target: ``cases`` (label -> PositioningResult)."""
+
+    cases: dict
+
+    @property
+    def rate_mismatch(self) -> float:
+        """Largest relative difference between observed and predicted rates."""
+        return max(abs(r.observed_rate / r.predicted_rate - 1) for r in self.cases.values())
+
+
+@dataclass(frozen=True)
+class ThrowingStudy:
+    """Throwing with a gravity-only model (Figure 4): ``fixed`` and ``refined`` runs."""
+
+    fixed: Any
+    refined: Any
+
+
+@dataclass(frozen=True)
+class RobustnessStudy:
+    """Robust margins, the gain/bandwidth trade-off, parametric worst cases, noise.
+
+    ``tradeoff``: the rows of :func:`ilc.robustness_tradeoff` over ``cutoffs``;
+    ``worst``: law -> measure -> :class:`~ilc.WorstCase` (``starts`` optimiser starts,
+    ``samples`` grid points per axis); ``noise_rows``: per law, its spectral radius and,
+    when stable, the predicted and Monte Carlo RMS errors, the Monte Carlo trials and
+    the noise gain; ``noise``: the measurement noise.
+    """
+
+    tradeoff: list
+    cutoffs: tuple
+    worst: dict
+    starts: int
+    samples: int
+    noise: float
+    noise_rows: list
+
+    @property
+    def noise_gains(self) -> dict:
+        """Law -> noise gain, for the stable laws."""
+        return {r["law"]: r["noise_gain"] for r in self.noise_rows if r["stable"]}
+
+
+@dataclass(frozen=True)
+class RefinementStudy:
+    """Learning the model during practice: counts with and without refinement.
+
+    ``rows``: (task, model, tolerance, fixed count, refined count, unit) with counts
+    ``None`` when not reached; ``trajectory``: the refined trajectory run (its
+    parameter estimates); ``movements`` of the trajectory runs.
+    """
+
+    rows: list
+    trajectory: Any
+    movements: int
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every section's data, in the report's order."""
+
+    quick: bool
+    seed: int
+    linear: LinearStudy
+    arm: ArmStudy
+    trajectory: TrajectoryStudy
+    positioning: PositioningStudy
+    throwing: ThrowingStudy
+    robustness: RobustnessStudy
+    refinement: RefinementStudy
+    extra: dict = field(default_factory=dict)
+
+
+def linear_study(quick: bool, seed: int, progress: Progress = _silent) -> LinearStudy:
+    """Compare every operator on the flexible servo (:func:`ilc.compare`)."""
+    from ilc.reporting.comparison import compare, frequency_curves
+
+    N, trials = (120, 15) if quick else (300, 30)
+    table = compare(N=N, trials=trials, seed=seed,
+                    progress=lambda i, n, label: progress(f"servo: {label}"))
+    G, laws = table.attrs["lifted"], table.attrs["laws"]
+    omega = np.geomspace(2 * np.pi * 0.1, np.pi / G.dt, 600)
+    return LinearStudy(table, omega, frequency_curves(G, laws, omega), trials)
+
+
+def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
+    """Certify every operator on the arm's linearised trial map."""
+    import pandas as pd
+
+    from ilc.certificates.bounds import convergence
+    from ilc.core.laws.update import UpdateLaw
+    from ilc.core.operators.model import ModelInverse
+    from ilc.tasks.trajectory import arimoto_gains, linearised_trials
+
+    horizon = 60 if quick else 150
+    true, model = linearised_trials(horizon, seed=seed)
+    laws = {}
+    for family in ("p", "d", "pd"):
+        g = arimoto_gains(family, seed=seed)
+        laws[f"{family.upper()}-type (g = {g.scale:.3g})"] = UpdateLaw(g.operator())
+    laws["model inverse (model arm)"] = UpdateLaw(ModelInverse(model))
+    laws["model inverse (true arm)"] = UpdateLaw(ModelInverse(true))
+    rows = {}
+    for name, law in laws.items():
+        rep = convergence(true, law, max_power=30)
+        rows[name] = {k: rep.as_dict()[k] for k in ("verdict", "spectral_radius",
+                                                    "monotone_bound", "error_monotone_bound",
+                                                    "transient_growth")}
+        progress(f"arm: {name}")
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.index.name = "law"
+    return ArmStudy(table, horizon, tuple(true.shape))
+
+
+def trajectory_study(quick: bool, seed: int, progress: Progress = _silent) -> TrajectoryStudy:
+    """Trajectory learning with every operator, and the practice each needs."""
+    from ilc.tasks.trajectory import movements_to_reach, trajectory_learning
+
+    runs = {}
+    for op in ("model", "p", "d", "pd"):
+        runs[op] = trajectory_learning(op, movements=4, seed=seed)
+        progress(f"trajectory learning: {op}")
+    target = float(runs["model"].error_norms[3])
+    budget = 12 if quick else 30
+    needed = {}
+    for op in ("p", "d", "pd"):
+        needed[op] = movements_to_reach(target, op, budget=budget, seed=seed)
+        progress(f"movements to reach: {op}")
+    return TrajectoryStudy(runs, needed, target, budget, seed)
+
+
+def _bad_camera():
+    from ilc.tasks.camera import Camera, default_camera
+
+    cam = default_camera()
+    return Camera(cam.angle + math.radians(75.0), cam.scale, cam.offset)
+
+
+def positioning_study(quick: bool, seed: int, progress: Progress = _silent) -> PositioningStudy:
+    """Positioning in both forms, and with a camera model 75° off."""
+    from ilc.tasks.target_positioning import positioning, positioning_rate
+
+    bad_camera = _bad_camera()
+    bad_rate = positioning_rate("output", model_camera=bad_camera)
+    cases = {
+        "input form, default model": positioning("input", attempts=10),
+        "output form, default model": positioning("output", attempts=10),
+        "output form, camera 75° off": positioning(
+            "output", attempts=10, model_camera=bad_camera,
+            q_start=bad_rate.fixed_point + np.array([0.005, -0.005])),
+    }
+    progress("positioning")
+    return PositioningStudy(cases)
+
+
+def throwing_study(quick: bool, seed: int, progress: Progress = _silent) -> ThrowingStudy:
+    """Twelve throws with the fixed and with the refined model."""
+    from ilc.tasks.ball_throwing import throwing
+
+    fixed = throwing(12)
+    refined = throwing(12, refine_model=True)
+    progress("throwing")
+    return ThrowingStudy(fixed, refined)
+
+
+def robustness_study(quick: bool, seed: int, progress: Progress = _silent) -> RobustnessStudy:
+    """The trade-off, the parametric worst cases and the noise of the servo's laws."""
+    from dataclasses import replace
+
+    import control as ct
+
+    from ilc.certificates.bounds import convergence
+    from ilc.certificates.noise import converged_error_covariance, monte_carlo
+    from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
+    from ilc.core.laws.norm_optimal import NormOptimal
+    from ilc.core.laws.update import UpdateLaw
+    from ilc.core.lifted import LiftedSystem
+    from ilc.core.operators.arimoto import DType
+    from ilc.core.operators.filters import ZeroPhaseLowPass
+    from ilc.core.operators.model import ModelInverse
+    from ilc.core.signals import smooth_step
+    from ilc.reporting.comparison import arimoto_gain
+    from ilc.reporting.examples import ServoParameters, flexible_servo
+
+    dt = 1e-3
+    model = flexible_servo(dt)
+    # model error of 10 % at low frequency, growing past 100 % above about 15 Hz
+    weight = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), dt)
+    cutoffs = (None, 40.0, 20.0, 8.0)
+    rows = robustness_tradeoff(model, gains=(1.0, 0.5, 0.25), cutoffs_hz=cutoffs,
+                               weight=weight, N=100 if quick else 200)
+    progress("robustness trade-off")
+
+    def plant(p):
+        return flexible_servo(dt, replace(ServoParameters(), J_load=p[0], stiffness=p[1]))
+
+    lower, upper = [0.01, 25.0], [0.03, 75.0]
+    N, starts, samples = (60, 1, 3) if quick else (100, 2, 5)
+    worst = {}
+    for label, law in (("model inverse, gain 0.5", UpdateLaw(ModelInverse(model, gain=0.5))),
+                       ("model inverse, gain 0.5, Q at 8 Hz",
+                        UpdateLaw(ModelInverse(model, gain=0.5), ZeroPhaseLowPass(8.0)))):
+        worst[label] = {m: parametric_worst_case(plant, law, lower, upper, N=N, measure=m,
+                                                 starts=starts, samples_per_axis=samples,
+                                                 seed=seed, max_iter=15)
+                        for m in ("spectral_radius", "monotone_bound")}
+    progress("parametric worst case")
+
+    Nn = 60 if quick else 100
+    G = LiftedSystem(flexible_servo(dt), Nn)
+    hr = G.markov[0, 0, 0]
+    noise = 1e-3
+    gd = arimoto_gain(G, "d")
+    laws = {"model inverse, gain 1": UpdateLaw(ModelInverse(model)),
+            "model inverse, gain 0.3": UpdateLaw(ModelInverse(model, gain=0.3)),
+            f"D-type, Γ = {gd:.3g} (best monotone)": UpdateLaw(DType(gd)),
+            "D-type, Γ = 0.3 dt/h_r": UpdateLaw(DType(0.3 * dt / hr)),
+            "norm-optimal": NormOptimal(model, change_weight=1e-8)}
+    ref = smooth_step(Nn, dt)
+    noise_rows = []
+    for label, law in laws.items():
+        rep = convergence(G, law, max_power=1)
+        if rep.spectral_radius >= 1:
+            noise_rows.append({"law": label, "spectral_radius": rep.spectral_radius,
+                               "stable": False})
+            continue
+        cov = converged_error_covariance(G, law, noise=noise)
+        trials = int(min(60, np.ceil(np.log(1e-6) / np.log(max(rep.spectral_radius, 1e-3)))))
+        trials = max(trials, 3)
+        mc = monte_carlo(G, law, ref, trials=trials, runs=40 if quick else 120,
+                         noise=noise, seed=seed, n_jobs=2)
+        noise_rows.append({"law": label, "spectral_radius": rep.spectral_radius,
+                           "stable": True, "predicted_rms": cov.error_rms,
+                           "monte_carlo_rms": mc.error_rms, "trials": trials,
+                           "noise_gain": cov.noise_gain})
+    progress("noise")
+    return RobustnessStudy(rows, cutoffs, worst, starts, samples, noise, noise_rows)
+
+
+def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> RefinementStudy:
+    """Every task with a fixed model and with the model refined during practice."""
+    from ilc.tasks.ball_throwing import throwing
+    from ilc.tasks.target_positioning import positioning, positioning_rate
+    from ilc.tasks.trajectory import trajectory_learning
+
+    rows = []
+    for form in ("input", "output"):
+        a, b = (positioning(form, attempts=10, refine_model=r) for r in (False, True))
+        rows.append((f"positioning, {form} form", "default", "1 µm",
+                     a.first_below(1e-6, relative=False), b.first_below(1e-6, relative=False),
+                     "attempts"))
+    bad_cam = _bad_camera()
+    start = positioning_rate("output", model_camera=bad_cam).fixed_point + np.array([0.005,
+                                                                                     -0.005])
+    a, b = (positioning("output", attempts=10, model_camera=bad_cam, q_start=start,
+                        refine_model=r) for r in (False, True))
+    rows.append(("positioning, output form", "camera 75° off", "1 mm",
+                 a.first_below(1e-3, relative=False), b.first_below(1e-3, relative=False),
+                 "attempts"))
+    progress("refinement: positioning")
+    movements = 4 if quick else 6
+    fixed, refined = (trajectory_learning("model", movements=movements, seed=seed,
+                                          refine_model=r) for r in (False, True))
+    for tol in (0.01, 0.005):
+        rows.append(("trajectory learning", "inertial errors, friction", f"{tol:g} rad/s",
+                     fixed.first_below(tol, relative=False),
+                     refined.first_below(tol, relative=False), "practice movements"))
+    progress("refinement: trajectory")
+    t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
+    rows.append(("throwing", "gravity only", "ball radius", t_fixed.first_hit,
+                 t_refined.first_hit, "throw"))
+    return RefinementStudy(rows, refined, movements)
+
+
+def study_steps(quick: bool) -> int:
+    """How many times :func:`run_study` calls ``progress``."""
+    return 11 + 5 + 7 + 1 + 1 + 3 + 2
+
+
+def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None) -> Study:
+    """Run the whole default study.
+
+    Parameters
+    ----------
+    quick : bool
+        Shorter trials and fewer repetitions (for a smoke test).
+    seed : int
+        Seed of every noisy simulation.
+    progress : callable, optional
+        Called with a label after each of the :func:`study_steps` steps.
+
+    Returns
+    -------
+    Study
+    """
+    step = _silent if progress is None else progress
+    return Study(quick, seed,
+                 linear_study(quick, seed, step), arm_study(quick, seed, step),
+                 trajectory_study(quick, seed, step), positioning_study(quick, seed, step),
+                 throwing_study(quick, seed, step), robustness_study(quick, seed, step),
+                 refinement_study(quick, seed, step))
