@@ -4,9 +4,14 @@ Lifted systems, the model-based learning operator of Atkeson, Aboaf, McIntyre &
 Reinkensmeyer (1988) beside Arimoto-style P-, D- and PD-type and modern
 operators, update laws, trial simulation and convergence certificates.
 
-The names below are grouped as the README presents them; each lives in one
-subpackage (``ilc.core``, ``ilc.certificates``, ``ilc.arm.model``, ``ilc.tasks``,
-``ilc.reporting``) and is re-exported here.
+The names below are grouped as the README presents them, one group per
+subpackage: the algebra of learning (``ilc.core``: lifted systems, operators and
+Q filters, laws, simulation), what can be proven (``ilc.certificates``:
+convergence, gains, robustness, noise), the planar arm (``ilc.arm``), the
+paper's experiments (``ilc.tasks``, a namespace) and comparison tables
+(``ilc.reporting``); then the package's exceptions and warnings.  Every result
+object follows one protocol: ``first_below``, ``plot``, a short repr,
+``to_dict`` / ``to_frame``.
 
 >>> import control as ct, ilc
 >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
@@ -23,11 +28,7 @@ from ilc._validate import (
     NotDiscreteError,
 )
 from ilc._version import __version__
-
-# the planar arm
 from ilc.arm import TABLE1, ArmRun, ArmTrial, PlanarArm, PointToPoint, direct_drive_arm, quintic
-
-# certificates
 from ilc.certificates import (
     ConvergenceReport,
     GainInterval,
@@ -43,8 +44,6 @@ from ilc.certificates import (
     robust_margin,
     robustness_tradeoff,
 )
-
-# learning operators, Q filters, laws and simulation
 from ilc.core import (
     DType,
     Gradient,
@@ -66,56 +65,66 @@ from ilc.core import (
     smooth_step,
     unlift,
 )
+from ilc.reporting import ComparisonTable, compare
 
-# comparison tables
-from ilc.reporting import compare
-
-__all__ = [
-    "TABLE1",
-    "ArmRun",
-    "ArmTrial",
-    "ConvergenceReport",
-    "DType",
-    "DimensionError",
-    "DivergenceWarning",
-    "GainInterval",
-    "Gradient",
-    "ILCResult",
-    "ILCWarning",
-    "IllConditionedWarning",
-    "LTIFilter",
-    "Law",
+__all__ = [  # noqa: RUF022 -- grouped as the README presents them
+    "__version__",
+    # lifted systems and signals
     "LiftedMatrix",
     "LiftedSystem",
+    "lift",
+    "markov_parameters",
+    "smooth_step",
+    "unlift",
+    # learning operators and Q filters
+    "DType",
+    "Gradient",
+    "LTIFilter",
     "ModelInverse",
-    "MonteCarloResult",
-    "NoiseCovariance",
-    "NormOptimal",
-    "NotDiscreteError",
     "Operator",
     "PDType",
     "PType",
-    "PlanarArm",
-    "PointToPoint",
-    "RobustMargin",
-    "UpdateLaw",
-    "WorstCase",
     "ZeroPhaseLowPass",
-    "__version__",
-    "compare",
-    "converged_error_covariance",
+    # laws
+    "Law",
+    "NormOptimal",
+    "UpdateLaw",
+    # simulation
+    "ILCResult",
+    "simulate",
+    # certificates
+    "ConvergenceReport",
+    "GainInterval",
     "convergence",
-    "direct_drive_arm",
     "gain_interval",
-    "lift",
-    "markov_parameters",
-    "monte_carlo",
+    # robustness
+    "RobustMargin",
+    "WorstCase",
     "parametric_worst_case",
-    "quintic",
     "robust_margin",
     "robustness_tradeoff",
-    "simulate",
-    "smooth_step",
+    # noise
+    "MonteCarloResult",
+    "NoiseCovariance",
+    "converged_error_covariance",
+    "monte_carlo",
+    # the planar arm
+    "TABLE1",
+    "ArmRun",
+    "ArmTrial",
+    "PlanarArm",
+    "PointToPoint",
+    "direct_drive_arm",
+    "quintic",
+    # the paper's experiments
     "tasks",
-    "unlift",
+    # comparison tables
+    "ComparisonTable",
+    "compare",
+    # exceptions and warnings
+    "DimensionError",
+    "DivergenceWarning",
+    "ILCWarning",
+    "IllConditionedWarning",
+    "NotDiscreteError",
 ]

@@ -13,6 +13,7 @@ through a symbolic link: replacing a link replaces the link itself.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -99,6 +100,9 @@ def write_atomic(path, data: bytes | str | None = None, *, figure=None) -> Path:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.fchmod(fd, 0o666 & ~mask)  # the mode open() would give, not mkstemp's 0600
         with os.fdopen(fd, "wb") as fh:
             if figure is not None:
                 figure.savefig(fh, format="png", dpi=110, bbox_inches="tight")
@@ -113,10 +117,8 @@ def write_atomic(path, data: bytes | str | None = None, *, figure=None) -> Path:
 
 def _unlink_quietly(path) -> None:
     """Remove ``path`` if it exists (a temporary file left by an interrupted write)."""
-    try:
+    with contextlib.suppress(FileNotFoundError):
         os.unlink(path)
-    except FileNotFoundError:
-        pass
 
 
 @dataclass

@@ -13,12 +13,20 @@
   learning.
 
 Each returns a frozen result with ``error_norms`` (the task's performance
-measure per attempt, attempt 0 first) and the signals of its figures.
+measure per attempt, attempt 0 first) and the signals of its figures, following
+the package's result protocol (:mod:`ilc._results`): ``first_below``, ``plot``,
+a short repr, ``to_dict`` and ``to_frame``.
 """
 
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
-from ilc.tasks.target_positioning import PositioningResult, positioning, positioning_rate
+from ilc.tasks.target_positioning import (
+    PositioningRate,
+    PositioningResult,
+    positioning,
+    positioning_rate,
+)
 from ilc.tasks.trajectory import (
+    ArimotoGains,
     TrajectoryResult,
     arimoto_gains,
     movements_to_reach,
@@ -26,6 +34,8 @@ from ilc.tasks.trajectory import (
 )
 
 __all__ = [
+    "ArimotoGains",
+    "PositioningRate",
     "PositioningResult",
     "ThrowingResult",
     "TrajectoryResult",
