@@ -22,10 +22,12 @@ Trials of the arm under PD feedback are in :mod:`ilc.arm.trial`
 from __future__ import annotations
 
 from types import MappingProxyType
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ilc._typing import ArrayLike
 from ilc._validate import DimensionError, as_array, frozen, per_joint, real_scalar, shape_text
 
 __all__ = [
@@ -63,7 +65,7 @@ DEFAULT_KP = (400.0, 60.0)
 DEFAULT_KD = (40.0, 5.0)
 
 
-def _to_numpy(out, n_samples: int | None, kind: str) -> np.ndarray:
+def _to_numpy(out, n_samples: int | None, kind: str) -> Any:
     """Convert a (mapped) Function output of ``kind`` "vector", "matrix" or "scalar".
 
     Single evaluations give ``(r,)``, ``(r, c)`` or a float; mapped ones (outputs
@@ -135,8 +137,9 @@ class PlanarArm:
     array([19.62 ,  4.905])
     """
 
-    def __init__(self, lengths, masses, com, inertias, gravity=9.81, viscous=None,
-                 coulomb=None):
+    def __init__(self, lengths: ArrayLike, masses: ArrayLike, com: ArrayLike,
+                 inertias: ArrayLike, gravity: float = 9.81, viscous: ArrayLike | None = None,
+                 coulomb: ArrayLike | None = None):
         lengths = as_array(lengths, "lengths", ndim=1)
         n = lengths.size
         if n < 1:
@@ -234,7 +237,7 @@ class PlanarArm:
             self._mapped[key] = self.functions[fname].map(N)
         return _to_numpy(self._mapped[key].call(arrays)[0], N, kind)
 
-    def forward_kinematics(self, q):
+    def forward_kinematics(self, q: ArrayLike) -> np.ndarray:
         """Tip position.
 
         Parameters
@@ -262,7 +265,7 @@ class PlanarArm:
         """
         return self._evaluate("forward_kinematics", q=q)
 
-    def jacobian(self, q):
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """Tip Jacobian ``dx/dq`` (``casadi.jacobian`` of the tip position).
 
         Parameters
@@ -290,7 +293,7 @@ class PlanarArm:
         """
         return self._evaluate("jacobian", q=q)
 
-    def mass_matrix(self, q):
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space mass matrix ``M(q)`` (symmetric positive definite).
 
         Parameters
@@ -316,7 +319,7 @@ class PlanarArm:
         """
         return self._evaluate("mass_matrix", q=q)
 
-    def inverse_dynamics(self, q, qd, qdd):
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> np.ndarray:
         """Joint torques of eq. 18, ``M(q) qdd + C(q, qd) qd + g(q)``, plus friction.
 
         Parameters
@@ -343,7 +346,7 @@ class PlanarArm:
         """
         return self._evaluate("inverse_dynamics", q=q, qd=qd, qdd=qdd)
 
-    def forward_dynamics(self, q, qd, tau):
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Joint accelerations: ``M(q) qdd = tau - C(q, qd) qd - g(q) - friction``.
 
         Parameters
@@ -370,7 +373,7 @@ class PlanarArm:
         """
         return self._evaluate("forward_dynamics", q=q, qd=qd, tau=tau)
 
-    def energy(self, q, qd):
+    def energy(self, q: ArrayLike, qd: ArrayLike) -> float | np.ndarray:
         """Mechanical energy, kinetic plus potential (potential zero at y = 0).
 
         Parameters
@@ -397,7 +400,7 @@ class PlanarArm:
         """
         return self._evaluate("energy", q=q, qd=qd)
 
-    def inverse_kinematics(self, x, elbow="up"):
+    def inverse_kinematics(self, x: ArrayLike, elbow: str = "up") -> np.ndarray:
         """Joint angles that put the tip at ``x`` (analytic, two links only).
 
         Parameters

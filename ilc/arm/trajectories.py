@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ilc._typing import ArrayLike
 from ilc._validate import DimensionError, as_array, shape_text
 
 __all__ = [
@@ -43,7 +44,8 @@ def _end_point(value, name: str) -> np.ndarray:
     return arr
 
 
-def quintic(q0, qf, duration, t):
+def quintic(q0: ArrayLike, qf: ArrayLike, duration: float, t: ArrayLike
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fifth-order point-to-point trajectory with zero boundary velocity and acceleration.
 
     Parameters
@@ -149,7 +151,7 @@ class PointToPoint:
         return tuple(10 / math.sqrt(3) * (b - a) / self.duration**2
                      for a, b in zip(self.q0, self.qf, strict=True))
 
-    def sample(self, dt=1e-3):
+    def sample(self, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Sample the motion at ``t_k = k dt``, ``k = 0..N`` with ``N = round(duration / dt)``.
 
         The ``N + 1`` samples include both end points.  For an

@@ -13,10 +13,12 @@ from __future__ import annotations
 import numbers
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ilc._typing import ArrayLike, Seed
 from ilc._validate import as_array, as_signal, frozen, per_joint, real_scalar
 from ilc.arm.model import PlanarArm
 
@@ -114,8 +116,10 @@ class ArmTrial:
 
     delay = 1
 
-    def __init__(self, arm, q_ref, qd_ref, *, kp, kd, dt=1e-3, q0=None, qd0=None, noise=None,
-                 seed=None, substeps=1):
+    def __init__(self, arm: PlanarArm, q_ref: ArrayLike, qd_ref: ArrayLike, *, kp: ArrayLike,
+                 kd: ArrayLike, dt: float = 1e-3, q0: ArrayLike | None = None,
+                 qd0: ArrayLike | None = None, noise: ArrayLike | None = None,
+                 seed: Seed = None, substeps: int = 1):
         if not isinstance(arm, PlanarArm):
             raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         n = arm.n
@@ -131,15 +135,17 @@ class ArmTrial:
             raise TypeError(f"substeps must be an integer, got {type(substeps).__name__}")
         if substeps < 1:
             raise ValueError(f"substeps must be at least 1, got {substeps}")
-        self.substeps = int(substeps)
+        self.substeps: int = int(substeps)
         q0 = self._q_ref[:, 0] if q0 is None else as_array(q0, "q0", shape=(n,))
         qd0 = self._qd_ref[:, 0] if qd0 is None else as_array(qd0, "qd0", shape=(n,))
-        self.x0 = frozen(np.concatenate([q0, qd0]))
-        self.noise = None if noise is None else frozen(per_joint(noise, "noise", 2 * n))
-        self._rng = np.random.default_rng(seed)
-        self._no_noise = np.zeros((2 * n, N))
-        self.functions = MappingProxyType(self._build())
-        self._forward = self._reverse = None
+        self.x0: np.ndarray = frozen(np.concatenate([q0, qd0]))
+        self.noise: np.ndarray | None = (None if noise is None
+                                         else frozen(per_joint(noise, "noise", 2 * n)))
+        self._rng: np.random.Generator = np.random.default_rng(seed)
+        self._no_noise: np.ndarray = np.zeros((2 * n, N))
+        self.functions: MappingProxyType[str, Any] = MappingProxyType(self._build())
+        self._forward: Any = None
+        self._reverse: Any = None
 
     @property
     def q_ref(self) -> np.ndarray:
@@ -183,7 +189,7 @@ class ArmTrial:
         return {"step": step, "step_jacobian": step_jac, "trial": trial,
                 "step_jacobian_map": step_jac.map(self.N)}
 
-    def _inputs(self, u):
+    def _inputs(self, u: ArrayLike) -> np.ndarray:
         u, _ = as_signal(u, "u", self.n_inputs, self.N)
         return u
 
@@ -230,7 +236,7 @@ class ArmTrial:
         X, _ = self._simulate(u, w[:, :-1])
         return X + w[:, 1:]
 
-    def run(self, u, noise=True) -> ArmRun:
+    def run(self, u: ArrayLike, noise: bool = True) -> ArmRun:
         """Run a trial and return its full record (states, measurements, torques).
 
         Parameters
@@ -267,7 +273,7 @@ class ArmTrial:
                       q_meas=meas[:n], qd_meas=meas[n:], tau_ff=u.copy(), tau_fb=tau_fb,
                       tau=u + tau_fb)
 
-    def step_jacobians(self, u):
+    def step_jacobians(self, u: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Closed-loop step Jacobians along the noise-free trajectory of ``u``.
 
         Parameters
@@ -311,7 +317,7 @@ class ArmTrial:
         B = np.array(B).reshape(m, N, n).transpose(1, 0, 2)
         return A, B
 
-    def jacobian(self, u) -> np.ndarray:
+    def jacobian(self, u: ArrayLike) -> np.ndarray:
         """Lifted Jacobian of the noise-free output window with respect to ``u``.
 
         Row block ``i`` is output sample ``i+1``, column block ``j`` input sample
@@ -354,7 +360,7 @@ class ArmTrial:
             G[i, :, i, :] = B[i]
         return G.reshape(N * m, N * n)
 
-    def jvp(self, u, v) -> np.ndarray:
+    def jvp(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Jacobian-vector product ``J(u) v`` by CasADi forward mode, no dense matrix.
 
         Parameters
@@ -393,7 +399,7 @@ class ArmTrial:
         seeds = [np.zeros(2 * self.n_inputs), v, 0 * u, 0 * u, self._no_noise]
         return np.array(self._forward(*args, *outputs, *seeds)[0])
 
-    def vjp(self, u, w) -> np.ndarray:
+    def vjp(self, u: ArrayLike, w: ArrayLike) -> np.ndarray:
         """Vector-Jacobian product ``J(u)^T w`` by CasADi reverse mode, no dense matrix.
 
         Parameters

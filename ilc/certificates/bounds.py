@@ -37,16 +37,18 @@ responses, independent of ``N``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
 from ilc._results import Result, geometric_bounds
+from ilc._typing import ArrayLike, Axes
 from ilc._validate import DimensionError, as_array, as_signal
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
 from ilc.core.laws.base import Law, iteration_operator
-from ilc.core.lifted import DENSE_AUTO_MAX
+from ilc.core.lifted import DENSE_AUTO_MAX, Lifted
 from ilc.core.operators.base import check_lifted
 from ilc.core.signals import restore_shape
 
@@ -154,7 +156,7 @@ class ConvergenceReport(Result):
     def _numbers(self) -> dict:
         return {**self.as_dict(), "method": self.method}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """The certified factor per trial (:attr:`error_bounds`, log scale).
 
         Returns
@@ -314,7 +316,7 @@ def _power_norm(matvec, rmatvec, v, tol: float = 1e-10, maxiter: int = 500):
         v = z / zn
         if abs(zn - sigma) <= tol * zn:
             return float(zn), v
-        sigma = zn
+        sigma = float(zn)
     return float(sigma), v
 
 
@@ -397,7 +399,8 @@ class _ToeplitzPowers:
         return 0.0
 
 
-def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int = 2000,
+def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
+                disturbance: ArrayLike | None = None, max_power: int = 2000,
                 n_freq: int = 2048, method: str = "auto") -> ConvergenceReport:
     """Convergence certificate of ``law`` on the lifted plant ``G``.
 
@@ -486,7 +489,7 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         else:
             e2, details["converged_error_method"] = matrix_free.converged_error_matrix_free(
                 G, bound, details["T"], r2)
-        e_inf = None if e2 is None else restore_shape(e2, was_1d)
+        e_inf = None if e2 is None else restore_shape(e2, bool(was_1d))
     details.pop("Be", None)
 
     return ConvergenceReport(

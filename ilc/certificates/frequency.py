@@ -66,7 +66,7 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
     best = float(s[i])
     if hi > lo:
         res = opt.minimize_scalar(
-            lambda w: -iteration_frequency_response(G, law, np.array([w]))[0],
+            lambda w: -iteration_frequency_response(G, law, np.array([w]))[0],  # type: ignore[index]
             bounds=(lo, hi), method="bounded",
             options={"xatol": 1e-10 * (hi - lo) + 1e-14},
         )

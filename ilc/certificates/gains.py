@@ -19,9 +19,10 @@ import scipy.optimize as opt
 import scipy.sparse.linalg as spla
 
 from ilc._results import Result, geometric_bounds
+from ilc._typing import ArrayLike, Axes
 from ilc._validate import DimensionError, as_array
 from ilc.certificates.matrix_free import operator_norm
-from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
+from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
 from ilc.core.operators.base import check_lifted, gain_matrix
 
@@ -80,7 +81,7 @@ class GainInterval(Result):
                 "monotone": self.monotone, "best_gain": self.best_gain,
                 "best_bound": self.best_bound}
 
-    def plot(self, ax=None):
+    def plot(self, ax: Axes | None = None) -> Axes:
         """The asymptotic and monotone intervals on the gain axis, and the best gain.
 
         Returns
@@ -100,7 +101,7 @@ class GainInterval(Result):
         ax.legend(fontsize=8)
         return ax
 
-    def operator(self, gain: float, direction=None):
+    def operator(self, gain: float, direction: ArrayLike | None = None) -> PType | DType:
         """The operator of this family with ``gain`` (times ``direction``)."""
         cls = PType if self.family == "p" else DType
         return cls(gain if direction is None else gain * np.asarray(direction))
@@ -109,7 +110,8 @@ class GainInterval(Result):
 _FAMILIES = {"p": "p", "d": "d", PType: "p", DType: "d"}
 
 
-def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10,
+def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLike | None = None,
+                  tol: float = 1e-10,
                   method: str = "auto") -> GainInterval:
     """Gains of P- or D-type learning (``Q = I``) that converge asymptotically and monotonically.
 

@@ -276,11 +276,11 @@ def error_operator(G, bound, T) -> tuple[spla.LinearOperator | None, str]:
         return None, "none"
     nu = G.n_inputs
 
-    def mv(v):  # G T G⁻¹ v
+    def mv(v):  # type: ignore[no-redef]  # G T G⁻¹ v
         u = inv.apply(sig(v))
         return vec(G._apply2d(T.matvec(vec(u)).reshape(N, nu).T))
 
-    def rmv(w):  # G⁻ᵀ Tᵀ Gᵀ w
+    def rmv(w):  # type: ignore[no-redef]  # G⁻ᵀ Tᵀ Gᵀ w
         z = T.rmatvec(vec(G._adjoint2d(sig(w)))).reshape(N, nu).T
         return vec(inv.adjoint(z))
 

@@ -26,13 +26,16 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
 from ilc._results import Result
+from ilc._typing import ArrayLike, Axes
 from ilc._validate import as_signal
 from ilc.core.laws.base import Law
+from ilc.core.lifted import Lifted
 from ilc.core.operators.base import check_lifted
 
 __all__ = [
@@ -46,6 +49,8 @@ __all__ = [
 class _ErrorStatistics(Result):
     """Shared protocol of the predicted and the sampled converged-error statistics."""
 
+    error_covariance: np.ndarray
+
     performance_name = "error_std"
     index_name = "sample"
     frame_columns = ("error_std",)
@@ -55,7 +60,7 @@ class _ErrorStatistics(Result):
         """Standard deviation of every entry of the lifted error ``(N*ny,)``, time-major."""
         return np.sqrt(np.clip(np.diag(self.error_covariance), 0.0, None))
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """The standard deviation of the converged error at each sample.
 
         Returns
@@ -116,7 +121,7 @@ def _std(value, name):
     return float(value)
 
 
-def converged_error_covariance(G, law: Law, *, noise: float = 0.0,
+def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
                                trial_disturbance: float = 0.0) -> NoiseCovariance:
     """Predicted stationary covariance of the true error of ``law`` on ``G`` under noise.
 
@@ -217,8 +222,9 @@ def _one_run(seed):
     return res.true_errors[-1]
 
 
-def monte_carlo(G, law: Law, reference, *, trials: int, runs: int, noise: float = 0.0,
-                trial_disturbance: float = 0.0, seed=0, n_jobs: int = 1) -> MonteCarloResult:
+def monte_carlo(G: Lifted, law: Law, reference: ArrayLike, *, trials: int, runs: int,
+                noise: float = 0.0, trial_disturbance: float = 0.0, seed: int | None = 0,
+                n_jobs: int = 1) -> MonteCarloResult:
     """Estimate the converged error's covariance by ``runs`` independent noisy simulations.
 
     Each run simulates ``trials`` learning updates with its own noise stream,

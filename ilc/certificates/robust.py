@@ -31,13 +31,16 @@ several starts, and checks the optimum against a dense grid of the box.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import control as ct
 import numpy as np
 import scipy.optimize as opt
 
 from ilc._results import Result, geometric_bounds
+from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc.core.laws.base import Law
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
@@ -96,7 +99,7 @@ class RobustMargin(Result):
         return {"margin": self.margin, "frequency": self.frequency,
                 "nominal_bound": self.nominal_bound, "frequencies": int(self.omega.size)}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """The margin against frequency, with its infimum marked.
 
         Returns
@@ -142,7 +145,8 @@ def _weight(weight, model):
     return w
 
 
-def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> RobustMargin:
+def robust_margin(law: Law, model: LTI | LiftedSystem, weight: LTI | None = None, *,
+                  n_freq: int = 4096) -> RobustMargin:
     """Largest ``γ`` for which monotone convergence holds for all ``G = Ĝ (1 + W Δ)``, ``‖Δ‖∞ ≤ γ``.
 
     Parameters
@@ -196,8 +200,10 @@ def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> Robust
     return RobustMargin(best, w_best, nominal, omega, ratio)
 
 
-def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None,),
-                        weight=None, N: int = 200, reference=None):
+def robustness_tradeoff(model: LTI | LiftedSystem, *,
+                        gains: Sequence[float] = (1.0, 0.75, 0.5, 0.25),
+                        cutoffs_hz: Sequence[float | None] = (None,), weight: LTI | None = None,
+                        N: int = 200, reference: ArrayLike | None = None) -> list[dict]:
     """Robust margin against convergence for the model-based operator.
 
     For every learning gain and Q-filter bandwidth (``None``: no filter), the law
@@ -243,7 +249,7 @@ def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None
             rep = convergence(G, law, reference, max_power=1)  # no transient-growth search
             rows.append({"gain": gain, "cutoff_hz": cutoff, "margin": rm.margin,
                          "rate": rep.spectral_radius,
-                         "residual": rep.converged_error_norm / ref_norm,
+                         "residual": rep.converged_error_norm / ref_norm,  # type: ignore[operator]
                          "frequency_bound": rm.nominal_bound})
     return rows
 
@@ -296,7 +302,7 @@ class WorstCase(Result):
                 "parameters": tuple(float(p) for p in self.parameters[:6]),
                 "starts": len(self.starts), "evaluations": self.evaluations}
 
-    def plot(self, ax=None):
+    def plot(self, ax: Axes | None = None) -> Axes:
         """Bars of the optimised and the sampled worst value, with the line 1.
 
         Returns
@@ -422,9 +428,11 @@ def _casadi_maximise(fun, n, start, max_iter):
     return np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
 
 
-def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = None,
+def parametric_worst_case(plant_fn: Callable[[np.ndarray], Any], law: Law, lower: ArrayLike,
+                          upper: ArrayLike, *, N: int | None = None,
                           measure: str = "monotone_bound", starts: int = 3,
-                          samples_per_axis: int = 7, seed=0, max_iter: int = 25) -> WorstCase:
+                          samples_per_axis: int = 7, seed: Seed = 0,
+                          max_iter: int = 25) -> WorstCase:
     """Worst case over a box of plant parameters of a law's convergence measure.
 
     The measure (``spectral_radius``, ``monotone_bound`` or

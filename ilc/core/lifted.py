@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import functools
 import numbers
+from typing import TypeAlias
 
 import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ilc._typing import LTI, ArrayLike
 from ilc._validate import DimensionError, NotDiscreteError, as_array, as_signal, check_dense
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
 from ilc.core.signals import restore_shape
@@ -40,6 +42,7 @@ from ilc.core.signals import restore_shape
 __all__ = [
     "DELAY_RTOL",
     "DENSE_AUTO_MAX",
+    "Lifted",
     "LiftedMatrix",
     "LiftedSystem",
     "markov_parameters",
@@ -81,7 +84,7 @@ def _sample_time(sys) -> float:
     return 1.0 if sys.dt is True else float(sys.dt)
 
 
-def markov_parameters(plant, count: int) -> np.ndarray:
+def markov_parameters(plant: LTI, count: int) -> np.ndarray:
     """Exact Markov parameters ``h_0 .. h_{count-1}`` of a discrete LTI plant.
 
     ``h_0 = D`` and ``h_j = C A^(j-1) B``, computed from the state-space
@@ -226,19 +229,19 @@ class LiftedSystem(_LiftedBase):
 
     is_lti = True
 
-    def __init__(self, plant, N: int, *, delay: int | None = None):
+    def __init__(self, plant: LTI, N: int, *, delay: int | None = None):
         sys = _discrete_statespace(plant)
         if not isinstance(N, numbers.Integral) or isinstance(N, bool) or N < 1:
             raise ValueError(f"N (samples per trial) must be an integer >= 1, got {N!r}")
-        self.plant = sys
+        self.plant: LTI = sys
         self.N = int(N)
         self.dt = _sample_time(sys)
-        self.n_states = sys.nstates
+        self.n_states: int = sys.nstates
         self.n_outputs, self.n_inputs = sys.noutputs, sys.ninputs
-        self._A = np.asarray(sys.A, dtype=float)
-        self._B = np.asarray(sys.B, dtype=float)
-        self._C = np.asarray(sys.C, dtype=float)
-        self._D = np.asarray(sys.D, dtype=float)
+        self._A: np.ndarray = np.asarray(sys.A, dtype=float)
+        self._B: np.ndarray = np.asarray(sys.B, dtype=float)
+        self._C: np.ndarray = np.asarray(sys.C, dtype=float)
+        self._D: np.ndarray = np.asarray(sys.D, dtype=float)
 
         if delay is None:
             # Cayley-Hamilton: if h_0 .. h_n vanish, every Markov parameter does.
@@ -308,7 +311,7 @@ class LiftedSystem(_LiftedBase):
     def _dual(self):
         return BlockedRecursion(self._A.T, self._C.T, self._B.T, self._D.T)
 
-    def apply(self, u) -> np.ndarray:
+    def apply(self, u: ArrayLike) -> np.ndarray:
         """Output window ``G u`` for an input ``u`` shaped ``(nu, N)``, zero initial state.
 
         O(N) time and memory: a blocked state recursion, no dense matrix.
@@ -322,7 +325,7 @@ class LiftedSystem(_LiftedBase):
         y = self._apply2d(u2)
         return restore_shape(y, was_1d)
 
-    def adjoint(self, e) -> np.ndarray:
+    def adjoint(self, e: ArrayLike) -> np.ndarray:
         """Adjoint ``G^T e`` for a signal ``e`` shaped ``(ny, N)``, in O(N).
 
         Computed by time reversal: ``G^T e = flip(G' flip(e))`` where ``G'`` is the
@@ -331,7 +334,7 @@ class LiftedSystem(_LiftedBase):
         e2, was_1d = self._output(e)
         return restore_shape(self._adjoint2d(e2), was_1d)
 
-    def free_response(self, x0) -> np.ndarray:
+    def free_response(self, x0: ArrayLike) -> np.ndarray:
         """Output window ``y(r..r+N-1)`` of the unforced plant from the initial state ``x0``.
 
         This is the trial-invariant part ``d`` of ``y = G u + d`` that the initial
@@ -355,7 +358,7 @@ class LiftedSystem(_LiftedBase):
             w = np.concatenate([w, np.zeros((self.n_outputs, r))], axis=1)
         return np.ascontiguousarray(self._dual.run(w)[:, r:][:, ::-1])
 
-    def frequency_response(self, omega) -> np.ndarray:
+    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """Frequency response ``e^{j w r} G(e^{j w})`` of the shifted plant.
 
         Parameters
@@ -374,7 +377,7 @@ class LiftedSystem(_LiftedBase):
         H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
         return H * np.exp(1j * omega * self.dt * self.delay)
 
-    def lifted_like(self, plant) -> LiftedSystem:
+    def lifted_like(self, plant: LTI) -> LiftedSystem:
         """Lift another plant (for example a model) on this system's window (same N, delay)."""
         if isinstance(plant, LiftedSystem):
             if plant.N == self.N and plant.delay == self.delay:
@@ -418,7 +421,8 @@ class LiftedMatrix(_LiftedBase):
 
     is_lti = False
 
-    def __init__(self, matrix, n_inputs: int, n_outputs: int, dt: float, *, delay: int = 1):
+    def __init__(self, matrix: ArrayLike, n_inputs: int, n_outputs: int, dt: float, *,
+                 delay: int = 1):
         for label, val in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
             if not isinstance(val, numbers.Integral) or val < 1:
                 raise ValueError(f"{label} must be a positive integer, got {val!r}")
@@ -459,3 +463,6 @@ class LiftedMatrix(_LiftedBase):
         e2, was_1d = self._output(e)
         return restore_shape(self._adjoint2d(e2), was_1d)
 
+
+#: A lifted plant: what the certificates and the dense paths of the laws take.
+Lifted: TypeAlias = "LiftedSystem | LiftedMatrix"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ilc._typing import ArrayLike
 from ilc._validate import DimensionError, as_array
 
 __all__ = [
@@ -27,7 +28,7 @@ def restore_shape(signal: np.ndarray, was_1d: bool) -> np.ndarray:
     return signal[0] if was_1d and signal.shape[0] == 1 else signal
 
 
-def lift(signal) -> np.ndarray:
+def lift(signal: ArrayLike) -> np.ndarray:
     """Stack a signal ``(n, N)`` into its time-major lifted vector ``(N*n,)``.
 
     Examples
@@ -41,7 +42,7 @@ def lift(signal) -> np.ndarray:
     return arr.T.reshape(-1).copy()
 
 
-def unlift(vector, n_signals: int) -> np.ndarray:
+def unlift(vector: ArrayLike, n_signals: int) -> np.ndarray:
     """Unstack a time-major lifted vector ``(N*n,)`` into a signal ``(n, N)``.
 
     Examples

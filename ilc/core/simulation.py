@@ -10,11 +10,14 @@ of a nonlinear arm.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ilc._results import Result, deprecated_alias
+from ilc._typing import ArrayLike, Axes, Seed, Trial
 from ilc._validate import DivergenceWarning, as_array, as_signal
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
@@ -108,7 +111,7 @@ class ILCResult(Result):
         deprecated_alias("ILCResult.trials_to", "ILCResult.first_below")
         return self.first_below(tolerance, relative)
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`.
 
         Returns
@@ -131,8 +134,11 @@ def _noise_std(noise, ny, name):
     return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
 
 
-def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise=None,
-             seed=None, initial_input=None, lifted=None, trial_disturbance=None,
+def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, reference: ArrayLike,
+             trials: int, *, disturbance: ArrayLike | None = None,
+             noise: ArrayLike | None = None, seed: Seed = None,
+             initial_input: ArrayLike | None = None, lifted: Trial | None = None,
+             trial_disturbance: ArrayLike | None = None,
              divergence_threshold: float = DIVERGENCE_THRESHOLD) -> ILCResult:
     """Run ``trials`` learning updates of ``law`` on ``plant``.
 
@@ -202,7 +208,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
                     f"{', '.join(TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
                     "tells the law the trial's length, sample time and window"
                 )
-            lifted = plant
+            lifted = plant  # type: ignore[assignment]
         G = check_trial(lifted, "lifted")
         run = plant
     else:

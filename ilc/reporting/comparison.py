@@ -13,15 +13,18 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 
 import control as ct
 import numpy as np
 import pandas as pd
 
+from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import DivergenceWarning, as_signal
 from ilc.certificates.bounds import convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
+from ilc.core.laws.base import Law
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
@@ -121,7 +124,7 @@ def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
         cutoff_hz = q_cutoff(G, worst, fraction=0.5) or 0.25 / G.dt
     Q = ZeroPhaseLowPass(cutoff_hz)
     gp, gd = arimoto_gain(G, "p"), arimoto_gain(G, "d")
-    laws = {
+    laws: dict[str, Law] = {
         f"P-type Γ={gp:.3g}": UpdateLaw(PType(gp)),
         f"P-type Γ={gp:.3g} + Q": UpdateLaw(PType(gp), Q),
         f"D-type Γ={gd:.3g}": UpdateLaw(DType(gd)),
@@ -164,7 +167,7 @@ class ComparisonTable(pd.DataFrame):
                           for name, norms in self.attrs["error_norms"].items()},
                          name="first_below", dtype=object)
 
-    def plot_error_norms(self, ax=None, *, relative: bool = True):
+    def plot_error_norms(self, ax: Axes | None = None, *, relative: bool = True) -> Axes:
         """The error norm per trial of every law (relative to ``‖e_0‖`` by default).
 
         Returns
@@ -215,9 +218,11 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
             res.error_norms)
 
 
-def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
-            trials: int = 30, tolerance: float = 1e-3, noise: float = 1e-4, seed=0,
-            progress=None) -> ComparisonTable:
+def compare(plant: LTI | LiftedSystem | None = None,
+            model: LTI | dict[str, LTI] | None = None, laws: dict[str, Law] | None = None, *,
+            N: int = 300, reference: ArrayLike | None = None, trials: int = 30,
+            tolerance: float = 1e-3, noise: float = 1e-4, seed: Seed = 0,
+            progress: Callable[[int, int, str], None] | None = None) -> ComparisonTable:
     """Compare learning laws on one plant: certificates and simulations, one row per law.
 
     Parameters

@@ -421,7 +421,7 @@ def robustness_section(data: RobustnessStudy) -> Section:
                           f"{r['predicted_rms']:.3g} | {r['monte_carlo_rms']:.3g} "
                           f"({r['trials']}) | {r['noise_gain']:.3g} |")
     gains = data.noise_gains
-    most = max(gains, key=gains.get)
+    most = max(gains, key=lambda law: gains[law])
     text = (
         "**Trade-off.**  Model error of 10 % at low frequency growing past 100 % above about "
         "15 Hz (a weight W); the robust margin γ* certifies monotone convergence for every "

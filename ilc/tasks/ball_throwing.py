@@ -643,7 +643,7 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     task = ThrowingTask(**task_options)
     rng = np.random.default_rng(seed)
     offset = 0.0
-    commands, heights, angles, offsets = [], [], [], []
+    commands, heights, angles, offsets = [], [], [], []  # type: ignore[var-annotated]
     for i in range(throws):
         if i and refine_model:
             T = _refined_duration(task, commands, heights)

@@ -208,8 +208,8 @@ class SecantCorrection:
     def __init__(self, dim: int, floor: float = 0.0, safeguard: bool = True):
         self._H = np.eye(dim)
         self.floor, self.safeguard = float(floor), bool(safeguard)
-        self._last = None  # (state, signal, measured) of the previous attempt
-        self._secant = None  # (δs, δg) of the previous usable secant
+        self._last: tuple | None = None  # (state, signal, measured) of the previous attempt
+        self._secant: tuple | None = None  # (δs, δg) of the previous usable secant
 
     @property
     def matrix(self) -> np.ndarray:

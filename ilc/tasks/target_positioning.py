@@ -139,7 +139,7 @@ def default_model(arm: PlanarArm | None = None) -> PlanarArm:
 def _typed(value, name: str, kind: type):
     if not isinstance(value, kind):
         raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
-    if kind is PlanarArm and value.n != 2:
+    if kind is PlanarArm and isinstance(value, PlanarArm) and value.n != 2:
         raise ValueError(f"{name} must have two links for the analytic inverse kinematics, "
                          f"got {value.n}")
     return value
@@ -454,7 +454,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     theta = task.first_command(q_start)
     branch = _elbow(theta)
     state = task.initial_state(form, theta)
-    commands, measurements = [], []
+    commands, measurements = [], []  # type: ignore[var-annotated]
     for i in range(attempts + 1):
         if i:
             try:

@@ -188,7 +188,7 @@ class _Task:
         ``observe(k, run, rms)``, if given, sees each recorded movement before ``step``.
         """
         trial, u = self.trial(), self.u0
-        rec = {k: [] for k in ("ff", "fb", "q", "qd", "qd_true")}
+        rec: dict[str, list] = {k: [] for k in ("ff", "fb", "q", "qd", "qd_true")}
         diverged, first = False, None
         with np.errstate(over="ignore", invalid="ignore"):
             for k in range(movements):

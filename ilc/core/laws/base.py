@@ -21,7 +21,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ilc._typing import ArrayLike, Trial
 from ilc._validate import as_signal
+from ilc.core.lifted import Lifted
 from ilc.core.operators.base import _Bindable, check_lifted
 from ilc.core.signals import restore_shape
 
@@ -42,7 +44,7 @@ class Law(_Bindable):
     ``diagonal_blocks()`` (``None`` unless causal).
     """
 
-    def update(self, G, u, e) -> np.ndarray:
+    def update(self, G: Trial, u: ArrayLike, e: ArrayLike) -> np.ndarray:
         """One learning update: the next trial's input.
 
         Parameters
@@ -66,16 +68,16 @@ class Law(_Bindable):
         e2, _ = as_signal(e, "e", G.n_outputs, G.N)
         return restore_shape(b.update(u2, e2), was_1d)
 
-    def affine(self, G) -> tuple[np.ndarray, np.ndarray]:
+    def affine(self, G: Lifted) -> tuple[np.ndarray, np.ndarray]:
         """Dense ``(A_u, B_e)`` of ``u_{k+1} = A_u u_k + B_e e_k`` (time-major)."""
         return self.bind(G).affine()
 
-    def iteration_matrix(self, G) -> np.ndarray:
+    def iteration_matrix(self, G: Lifted) -> np.ndarray:
         """Dense ``T = A_u − B_e G`` of the input iteration with the plant ``G``."""
         Au, Be = self.affine(G)
         return Au - Be @ G.matrix
 
-    def iteration_operator(self, G) -> spla.LinearOperator:
+    def iteration_operator(self, G: Lifted) -> spla.LinearOperator:
         """``T = A_u − B_e G`` as a :class:`scipy.sparse.linalg.LinearOperator`, matrix-free.
 
         ``T v = A_u v − B_e (G v)`` and ``Tᵀ w = A_uᵀ w − Gᵀ (B_eᵀ w)`` on time-major

@@ -27,11 +27,11 @@ from __future__ import annotations
 import functools
 import numbers
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
+from ilc._typing import LTI, ArrayLike
 from ilc._validate import as_array
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
@@ -99,10 +99,10 @@ class NormOptimal(Law):
         At binding, if ``M`` is singular (no unique minimiser).
     """
 
-    model: Any
-    error_weight: Any = 1.0
-    input_weight: Any = 0.0
-    change_weight: Any = 1.0
+    model: LTI | LiftedSystem
+    error_weight: ArrayLike = 1.0
+    input_weight: ArrayLike = 0.0
+    change_weight: ArrayLike = 1.0
     method: str = "auto"
 
     def __post_init__(self):

@@ -9,10 +9,10 @@ stability with ``Q = I`` (Arimoto's condition ``|1 − Γ h_r| < 1``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from ilc._typing import ArrayLike
 from ilc._validate import check_dense
 from ilc.core.operators.base import Operator, _Bound, _gain_value, gain_matrix
 
@@ -77,7 +77,7 @@ class PType(Operator):
     array([0.5, 1. , 2. ])
     """
 
-    gain: Any = 1.0
+    gain: ArrayLike = 1.0
 
     def __post_init__(self):
         object.__setattr__(self, "gain", _gain_value(self.gain, "gain"))
@@ -104,7 +104,7 @@ class DType(Operator):
         ``Γ``: a scalar (square plants) or an ``(nu, ny)`` matrix.
     """
 
-    gain: Any = 1.0
+    gain: ArrayLike = 1.0
 
     def __post_init__(self):
         object.__setattr__(self, "gain", _gain_value(self.gain, "gain"))
@@ -127,8 +127,8 @@ class PDType(Operator):
         Scalars (square plants) or ``(nu, ny)`` matrices.
     """
 
-    kp: Any = 1.0
-    kd: Any = 0.0
+    kp: ArrayLike = 1.0
+    kd: ArrayLike = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "kp", _gain_value(self.kp, "kp"))

@@ -27,6 +27,7 @@ import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ilc._typing import ArrayLike, Trial
 from ilc._validate import DimensionError, as_array, as_signal, check_dense
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.signals import restore_shape
@@ -203,7 +204,7 @@ class Operator(_Bindable):
     docstring).  The methods below take the trial ``G`` and validate signals.
     """
 
-    def apply(self, G, x, *, name: str = "x") -> np.ndarray:
+    def apply(self, G: Trial, x: ArrayLike, *, name: str = "x") -> np.ndarray:
         """Apply the operator to a signal ``x`` shaped ``(n_in, N)`` of the trial ``G``.
 
         A 1-D ``x`` (one signal) gives a 1-D result when the output is one signal.
@@ -212,7 +213,7 @@ class Operator(_Bindable):
         x2, was_1d = as_signal(x, name, b.n_in, G.N)
         return restore_shape(b.apply(x2), was_1d)
 
-    def apply_adjoint(self, G, y, *, name: str = "y") -> np.ndarray:
+    def apply_adjoint(self, G: Trial, y: ArrayLike, *, name: str = "y") -> np.ndarray:
         """Apply the transpose of the lifted operator to ``y`` shaped ``(n_out, N)``.
 
         Matrix-free where the operator allows it (every operator of the package
@@ -222,7 +223,7 @@ class Operator(_Bindable):
         y2, was_1d = as_signal(y, name, b.n_out, G.N)
         return restore_shape(b.apply_adjoint(y2), was_1d)
 
-    def matrix(self, G) -> np.ndarray:
+    def matrix(self, G: Trial) -> np.ndarray:
         """Dense lifted matrix ``(N*n_out, N*n_in)``, time-major.
 
         Raises
@@ -232,12 +233,12 @@ class Operator(_Bindable):
         """
         return self.bind(G).matrix()
 
-    def frequency_response(self, G, omega) -> np.ndarray | None:
+    def frequency_response(self, G: Trial, omega: ArrayLike) -> np.ndarray | None:
         """Frequency response ``(n_out, n_in, len(omega))``, or ``None`` if not LTI."""
         omega = as_array(omega, "omega", ndim=1)
         return self.bind(G).frequency_response(omega)
 
-    def linear_operator(self, G) -> spla.LinearOperator:
+    def linear_operator(self, G: Trial) -> spla.LinearOperator:
         """The bound operator as a :class:`scipy.sparse.linalg.LinearOperator` on lifted vectors.
 
         ``matvec`` is :meth:`apply`, ``rmatvec`` :meth:`apply_adjoint`, both on
@@ -261,9 +262,9 @@ def _linear_operator(b) -> spla.LinearOperator:
 def _gain_value(gain, name: str):
     """Validate a gain at construction: a finite scalar or a finite 2-D matrix."""
     if isinstance(gain, numbers.Number) and not isinstance(gain, bool):
-        if isinstance(gain, complex) or not np.isfinite(gain):
+        if isinstance(gain, complex) or not np.isfinite(gain):  # type: ignore[call-overload]
             raise ValueError(f"{name} must be a finite real number or matrix, got {gain!r}")
-        return float(gain)
+        return float(gain)  # type: ignore[arg-type]
     arr = as_array(gain, name, ndim=(0, 2))
     return float(arr) if arr.ndim == 0 else arr
 

@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
-from typing import Any
 
 import control as ct
 import numpy as np
 import scipy.signal as sig
 
+from ilc._typing import LTI, ArrayLike
 from ilc._validate import DimensionError, as_array, check_dense
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import Operator, _Bound, _gain_scalar, lti_frequency_response
@@ -83,13 +83,13 @@ class ZeroPhaseLowPass(Operator):
         default = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
         return min(default, N - 1)
 
-    def filter(self, x, dt: float) -> np.ndarray:
+    def filter(self, x: ArrayLike, dt: float) -> np.ndarray:
         """Filter the rows of ``x`` ``(n, N)`` (or a 1-D signal) sampled at ``dt``."""
         x = as_array(x, "x", ndim=(1, 2))
         sos = self.sos(dt)
         return sig.sosfiltfilt(sos, x, axis=-1, padlen=self._padlen(sos, x.shape[-1]))
 
-    def filter_adjoint(self, w, dt: float) -> np.ndarray:
+    def filter_adjoint(self, w: ArrayLike, dt: float) -> np.ndarray:
         """The transpose of :meth:`filter` applied to the rows of ``w`` ``(n, N)``, in O(N)."""
         w = as_array(w, "w", ndim=(1, 2))
         sos = self.sos(dt)
@@ -195,7 +195,7 @@ class LTIFilter(Operator):
     recursions.
     """
 
-    system: Any
+    system: LTI
     zero_phase: bool = False
 
     def __post_init__(self):

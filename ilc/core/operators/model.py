@@ -37,11 +37,11 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
+from ilc._typing import LTI
 from ilc._validate import IllConditionedWarning, user_stacklevel
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.base import Operator, _FunctionBound, _gain_scalar, check_model, lift_model
@@ -133,7 +133,7 @@ class ModelInverse(Operator):
     model it is estimated from the frequency response.
     """
 
-    model: Any
+    model: LTI | LiftedSystem
     gain: float = 1.0
     regularization: float = 0.0
     method: str = "auto"
@@ -297,7 +297,7 @@ class Gradient(Operator):
         Step size.
     """
 
-    model: Any
+    model: LTI | LiftedSystem
     step: float = 1.0
 
     def __post_init__(self):
