@@ -99,9 +99,10 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
 
 
 @pytest.mark.parametrize("where", ["file_parent", "proc", "unwritable"])
-def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, where):
+def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkeypatch, where):
     import os
 
+    from ilc.reporting import report
     from ilc.reporting.report import EXIT_OUTPUT
 
     if where == "file_parent":
@@ -110,11 +111,11 @@ def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, where)
     elif where == "proc":
         out = "/proc/ilc-report-x"
     else:
-        if os.geteuid() == 0:
-            pytest.skip("root writes into a read-only directory")
         out = tmp_path / "ro"
         out.mkdir()
         out.chmod(0o555)
+        if os.geteuid() == 0:  # root writes anywhere: make the permission check see 0o555
+            monkeypatch.setattr(report.os, "access", lambda path, mode: False)
     assert main(["report", "--quick", "--out", str(out)]) == EXIT_OUTPUT == 3
     err = capsys.readouterr().err.strip()
     assert err.startswith("ilc report: error: cannot write the report to") and "\n" not in err

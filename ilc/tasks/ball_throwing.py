@@ -86,12 +86,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from ilc._results import Result, deprecated_alias
+from ilc._typing import Axes
 from ilc._validate import as_array
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
@@ -560,7 +562,7 @@ class ThrowingResult(Result):
                 "target_height": self.target_height, "plate_distance": self.plate_distance,
                 "hit_radius": self.hit_radius, "refine_model": self.refine_model}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """Height at the plate per throw, the target and the hit band.
 
         Returns

@@ -94,11 +94,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ilc._results import Result, deprecated_alias, geometric_bounds
+from ilc._typing import Axes
 from ilc._validate import as_array
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
@@ -584,7 +586,7 @@ class PositioningRate(Result):
                 "eigenvalues": tuple(complex(v) for v in self.eigenvalues),
                 "fixed_point": tuple(float(v) for v in self.fixed_point)}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """The eigenvalues of the linearised step against the unit circle.
 
         Returns
@@ -695,7 +697,7 @@ class PositioningResult(Result):
                          "PositioningResult.first_below(tolerance, relative=False)")
         return self.first_below(tolerance, relative=False)
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """Tip distance from the target per attempt (log scale).
 
         Returns

@@ -12,10 +12,12 @@ import numbers
 import warnings
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
 from ilc._results import Result, deprecated_alias
+from ilc._typing import Axes
 from ilc._validate import DimensionError, DivergenceWarning, as_array, as_signal, frozen, per_joint
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import TABLE1
@@ -343,7 +345,7 @@ class ArimotoGains(Result):
                 "scanned scales": int(np.size(self.scales)),
                 "scan_movements": self.scan_movements}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """The scan: RMS velocity error reached against the scale, the choice and ``g_max``.
 
         Returns
@@ -623,7 +625,7 @@ class TrajectoryResult(Result):
                          "TrajectoryResult.first_below(target_rms, relative=False)")
         return self.first_below(_positive(target_rms, "target_rms"), relative=False)
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """RMS velocity error per movement, measured and noise-free (log scale).
 
         Returns
