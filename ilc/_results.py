@@ -32,6 +32,7 @@ from ilc._validate import as_array
 
 __all__ = [
     "BOUND_TRIALS",
+    "RateResult",
     "Result",
     "deprecated_alias",
     "first_below",
@@ -222,3 +223,20 @@ class Result:
                         for k, v in self.to_dict().items())
         title = html.escape(f"{type(self).__name__} {self._headline()}".rstrip())
         return f"<p><b>{title}</b></p><table>{cells}</table>"
+
+
+class RateResult(Result):
+    """A result summed up by one per-trial rate: its sequence is ``rate ** k``.
+
+    A subclass names the attribute holding the rate in ``rate_name``;
+    :attr:`error_bounds` is then ``rate ** k`` for ``k = 0 ..`` :data:`BOUND_TRIALS`.
+    """
+
+    rate_name: ClassVar[str]
+    performance_name = "error_bounds"
+    count_in_repr = False
+
+    @property
+    def error_bounds(self) -> np.ndarray:
+        """``rate ** k`` for ``k = 0 .. 100`` (the rate named by ``rate_name``)."""
+        return geometric_bounds(getattr(self, self.rate_name))

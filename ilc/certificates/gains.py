@@ -18,7 +18,7 @@ import numpy as np
 import scipy.optimize as opt
 import scipy.sparse.linalg as spla
 
-from ilc._results import Result, geometric_bounds
+from ilc._results import RateResult
 from ilc._typing import ArrayLike, Axes
 from ilc._validate import DimensionError, as_array
 from ilc.certificates.matrix_free import operator_norm
@@ -33,7 +33,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, repr=False)
-class GainInterval(Result):
+class GainInterval(RateResult):
     """Learning gains ``g`` (operator ``family(g * direction)``) that make learning converge.
 
     A :class:`~ilc._results.Result`: its performance sequence is
@@ -63,13 +63,7 @@ class GainInterval(Result):
     best_gain: float
     best_bound: float
 
-    performance_name = "error_bounds"
-    count_in_repr = False
-
-    @property
-    def error_bounds(self) -> np.ndarray:
-        """``best_bound ** k``, trials ``k = 0 .. 100``: the certified factor at the best gain."""
-        return geometric_bounds(self.best_bound)
+    rate_name = "best_bound"
 
     def _headline(self) -> str:
         return (f"{self.family.upper()}-type, monotone for g in {self.monotone[0]:.4g} .. "

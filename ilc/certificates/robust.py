@@ -39,7 +39,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
-from ilc._results import Result, geometric_bounds
+from ilc._results import RateResult, Result
 from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc.core.laws.base import Law
 from ilc.core.laws.update import UpdateLaw
@@ -255,7 +255,7 @@ def robustness_tradeoff(model: LTI | LiftedSystem, *,
 
 
 @dataclass(frozen=True, repr=False)
-class WorstCase(Result):
+class WorstCase(RateResult):
     """Result of :func:`parametric_worst_case`.
 
     A :class:`~ilc._results.Result`: its performance sequence is
@@ -286,13 +286,7 @@ class WorstCase(Result):
     starts: np.ndarray
     evaluations: int
 
-    performance_name = "error_bounds"
-    count_in_repr = False
-
-    @property
-    def error_bounds(self) -> np.ndarray:
-        """``value ** k`` for trials ``k = 0 .. 100`` (the worst case over the box, per trial)."""
-        return geometric_bounds(self.value)
+    rate_name = "value"
 
     def _headline(self) -> str:
         return f"worst value {self.value:.4g} ({'below' if self.value < 1 else 'not below'} 1)"

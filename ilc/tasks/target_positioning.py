@@ -99,7 +99,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ilc._results import Result, deprecated_alias, geometric_bounds
+from ilc._results import RateResult, Result, deprecated_alias
 from ilc._typing import Axes
 from ilc._validate import as_array
 from ilc.arm.model import PlanarArm, direct_drive_arm
@@ -533,7 +533,7 @@ RATE_FLOOR = 1e-9
 
 
 @dataclass(frozen=True, repr=False)
-class PositioningRate(Result):
+class PositioningRate(RateResult):
     """The linearised learning iteration at the fixed point (eq. 15).
 
     A :class:`~ilc._results.Result`: its performance sequence is
@@ -568,14 +568,8 @@ class PositioningRate(Result):
     true_jacobian: np.ndarray
     model_jacobian: np.ndarray
 
-    performance_name = "error_bounds"
-    count_in_repr = False
+    rate_name = "spectral_radius"
     index_name = "attempt"
-
-    @property
-    def error_bounds(self) -> np.ndarray:
-        """``spectral_radius ** k`` for attempts ``k = 0 .. 100`` (the predicted error ratio)."""
-        return geometric_bounds(self.spectral_radius)
 
     def _headline(self) -> str:
         return (f"{self.form} form, predicted rate {self.spectral_radius:.4g} "
