@@ -187,3 +187,27 @@ def test_sigint_stops_ilc_report_with_exit_code_130(tmp_path):
     assert proc.returncode == 130, err.decode()
     assert b"interrupted" in err and b"Traceback" not in err
     assert prepare_directory(out) == out
+
+
+def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
+    import dataclasses
+
+    import matplotlib.pyplot as plt
+
+    from ilc.reporting import report, study
+
+    monkeypatch.chdir(tmp_path)
+    steps = []
+    data = study.throwing_study(True, 0, steps.append)
+    pos = study.positioning_study(True, 0, steps.append)
+    assert steps == ["throwing", "positioning"]
+    assert dataclasses.is_dataclass(data) and list(tmp_path.iterdir()) == []  # nothing written
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        data.fixed = None
+    sec = report.throwing_section(data)
+    assert f"on throw {data.fixed.first_hit}" in sec.text
+    assert f"on throw {data.refined.first_hit}" in sec.text
+    text = report.positioning_section(pos).text
+    assert f"agree within {100 * pos.rate_mismatch:.2g} %" in text
+    assert list(tmp_path.iterdir()) == []
+    plt.close("all")

@@ -1,9 +1,12 @@
 """Comparison tables, the report, figures, example plants and the ``ilc`` command.
 
 * :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
-  as a pandas ``DataFrame``;
+  as a :class:`ComparisonTable` (a pandas ``DataFrame`` with ``first_below`` and
+  ``plot_error_norms``);
 * :mod:`~ilc.reporting.examples`: the flexible servo and its models;
-* :mod:`~ilc.reporting.report`: ``ilc report``;
+* :mod:`~ilc.reporting.study`: the default study as data, section by section;
+* :mod:`~ilc.reporting.report`: ``ilc report``, markdown and figures written from
+  that data;
 * :mod:`~ilc.reporting.figures`: the report's figures;
 * :mod:`~ilc.reporting.cli`: the command line.
 """
