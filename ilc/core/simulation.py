@@ -95,7 +95,7 @@ class ILCResult(Result):
 
     def _numbers(self) -> dict:
         return {
-            "trials": self.trials,
+            "learning updates": self.trials,
             "inputs x outputs x samples": (self.inputs.shape[1], self.outputs.shape[1],
                                            self.reference.shape[-1]),
             "dt": float(self.dt),
