@@ -1,14 +1,45 @@
-"""Signal conventions, lifting, input validation and the package's exceptions.
+"""Argument checks and the package's exceptions: one checker per kind of argument.
+
+This module is internal (its name starts with an underscore) but its functions
+are the package's shared validation API: every public entry point of every
+subpackage checks its arguments here, so that the same mistake gets the same
+exception type and the same wording everywhere, with the argument's name in
+the message.  The conventions:
+
+- a value of the wrong *type* (a string where a number is expected, a float
+  where an integer count is expected, a bool where a number is expected, a
+  number where a bool is expected) raises :class:`TypeError`;
+- a value of the right type but outside its range (a negative gain, a NaN, a
+  count below its minimum, an unknown choice) raises :class:`ValueError`;
+- a wrong shape raises :class:`DimensionError` (a ``ValueError``), a
+  continuous-time system where a sampled one is needed
+  :class:`NotDiscreteError` (a ``ValueError``).
+
+No checker coerces silently: ``"1"`` is not the number 1, ``True`` is not the
+number 1 and ``"no"`` is not ``True``.
+
+The checkers, by kind:
+
+==========================  ==================================================
+:func:`real_scalar`         a finite real number
+:func:`positive`            a finite number ``> 0`` (``allow_inf`` for ``inf``)
+:func:`non_negative`        a finite number ``>= 0``
+:func:`count`               an integer ``>= minimum`` (not a float, not a bool)
+:func:`choice`              one of a few strings
+:func:`boolean`             ``True`` or ``False`` (``numpy.bool_`` too)
+:func:`seed`                ``None``, an integer ``>= 0`` or a ``numpy.random.Generator``
+:func:`discrete_system`     a discrete python-control LTI system (optionally of a given ``dt``)
+:func:`as_array`            an array of real numbers of a given shape
+:func:`as_signal`           a signal shaped ``(n_signals, N)``
+:func:`per_joint`           a scalar or per-joint non-negative coefficient
+:func:`finite_result`       a computed array: raise :class:`DivergenceError` if not finite
+==========================  ==================================================
 
 Signals are arrays shaped ``(n_signals, N)``: rows are signals, columns are
 samples, as in python-control.  A 1-D array is accepted for a single signal.
 Lifted (super-)vectors are stacked *time-major*::
 
     v = [s(0); s(1); ...; s(N-1)]      # each s(t) has n_signals entries
-
-Every public function of the package validates its array arguments with the
-helpers of this module, so that a wrong shape or a NaN is reported with the
-argument's name and the expected shape instead of surfacing deep inside numpy.
 """
 
 from __future__ import annotations
@@ -22,18 +53,30 @@ import numpy as np
 __all__ = [
     "MAX_DENSE_ELEMENTS",
     "DimensionError",
+    "DivergenceError",
     "DivergenceWarning",
     "ILCWarning",
     "IllConditionedWarning",
     "NotDiscreteError",
     "as_array",
     "as_signal",
+    "boolean",
     "check_dense",
+    "choice",
+    "count",
+    "discrete_system",
+    "finite_result",
+    "freeze_fields",
     "frozen",
+    "non_negative",
     "per_joint",
+    "positive",
     "real_scalar",
+    "sample_time",
+    "seed",
     "shape_text",
     "user_stacklevel",
+    "weight_matrix",
 ]
 
 
@@ -57,9 +100,37 @@ class DivergenceWarning(ILCWarning):
     """A learning simulation was stopped because its error diverged."""
 
 
+class DivergenceError(FloatingPointError):
+    """A computation overflowed or produced NaN; the message names the cause.
+
+    Raised, for example, when an unstable plant's response over the trial
+    exceeds the floating-point range, when the arm's integrator blows up
+    (step too large) or when a mass matrix is singular.  It subclasses
+    :class:`FloatingPointError` (an :class:`ArithmeticError`).
+    """
+
+
 def shape_text(shape) -> str:
     parts = [str(s) for s in shape]
     return "(" + parts[0] + ",)" if len(parts) == 1 else "(" + ", ".join(parts) + ")"
+
+
+def _kind(value, name: str, what: str = "a real number or an array of real numbers"):
+    """Raise TypeError for strings, booleans and complex numbers (never converted)."""
+    if isinstance(value, str | bytes | bool | np.bool_) or np.iscomplexobj(value):
+        got = "complex values" if np.iscomplexobj(value) else (
+            f"{type(value).__name__} {value!r}")
+        raise TypeError(f"{name} must be {what}, got {got}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        return  # ragged or exotic: the float conversion reports it
+    if arr.dtype.kind in "USb":
+        raise TypeError(f"{name} must be {what}, got an array of {arr.dtype.name} values")
+    if arr.dtype.kind == "O":
+        for item in arr.flat:
+            if isinstance(item, str | bytes | bool | np.bool_ | complex):
+                raise TypeError(f"{name} must be {what}, got an entry {item!r}")
 
 
 def as_array(value, name: str, *, shape=None, ndim=None, finite: bool = True) -> np.ndarray:
@@ -86,14 +157,14 @@ def as_array(value, name: str, *, shape=None, ndim=None, finite: bool = True) ->
     Raises
     ------
     TypeError
-        If ``value`` cannot be read as an array of real numbers.
+        If ``value`` cannot be read as an array of real numbers (strings,
+        booleans and complex numbers are refused, not converted).
     DimensionError
         If the shape or number of dimensions is not the expected one.
     ValueError
         If ``finite`` and the array holds NaN or infinite entries.
     """
-    if np.iscomplexobj(value):
-        raise TypeError(f"{name} must be real, got complex values")
+    _kind(value, name)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -179,8 +250,6 @@ def user_stacklevel() -> int:
     return level
 
 
-def real_scalar(value, name: str) -> float:
-    return float(as_array(value, name, shape=()))
 
 
 def per_joint(value, name: str, n: int, *, default: float | None = None) -> np.ndarray:
@@ -199,10 +268,40 @@ def per_joint(value, name: str, n: int, *, default: float | None = None) -> np.n
 
 
 def frozen(arr: np.ndarray) -> np.ndarray:
-    """A read-only copy (never freezes the caller's array)."""
+    """A read-only float copy (never freezes the caller's array)."""
     arr = np.array(arr, dtype=float)
     arr.setflags(write=False)
     return arr
+
+
+def freeze_fields(obj) -> None:
+    """Replace every array field of the dataclass ``obj`` by a read-only copy.
+
+    Call it in ``__post_init__`` of a result object: the result then never
+    shares memory with the caller's arrays (nor with the arrays it was built
+    from), and cannot be changed in place.  Arrays inside tuples, lists and
+    dicts of a field are frozen too; the dtype is kept.
+    """
+    import dataclasses
+
+    def freeze(value):
+        if isinstance(value, np.ndarray):
+            value = np.array(value, copy=True)
+            value.setflags(write=False)
+            return value
+        if isinstance(value, tuple) and not hasattr(value, "_fields"):
+            return tuple(freeze(v) for v in value)
+        if isinstance(value, list):
+            return [freeze(v) for v in value]
+        if isinstance(value, dict):
+            return {k: freeze(v) for k, v in value.items()}
+        return value
+
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        new = freeze(value)
+        if new is not value:
+            object.__setattr__(obj, f.name, new)
 
 
 #: Largest number of entries a dense lifted matrix may have (8 bytes each):
@@ -247,3 +346,344 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
         )
 
 
+
+
+# --------------------------------------------------------------------- scalars
+
+def real_scalar(value, name: str, *, finite: bool = True) -> float:
+    """A real number (a Python or numpy scalar, or a 0-d array).
+
+    Parameters
+    ----------
+    value : float
+        The argument to check.
+    name : str
+        The argument's name, used in error messages.
+    finite : bool, default True
+        Reject NaN and infinite values.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number (strings, booleans and complex
+        numbers are refused).
+    DimensionError
+        If ``value`` is an array that is not 0-dimensional.
+    ValueError
+        If ``finite`` and ``value`` is NaN or infinite.
+
+    Examples
+    --------
+    >>> real_scalar(2, "gain")
+    2.0
+    >>> real_scalar("2", "gain")
+    Traceback (most recent call last):
+    ...
+    TypeError: gain must be a real number, got str '2'
+    """
+    _kind(value, name, "a real number")
+    arr = as_array(value, name, shape=(), finite=False)
+    v = float(arr)
+    if finite and not np.isfinite(v):
+        raise ValueError(f"{name} must be a finite real number, got {v!r}")
+    return v
+
+
+def positive(value, name: str, *, allow_inf: bool = False) -> float:
+    """A real number ``> 0`` (finite unless ``allow_inf``).
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number.
+    ValueError
+        If it is not positive, or is NaN, or is infinite and ``allow_inf`` is false.
+
+    Examples
+    --------
+    >>> positive(0.5, "dt")
+    0.5
+    >>> positive(0, "dt")
+    Traceback (most recent call last):
+    ...
+    ValueError: dt must be a finite positive number, got 0.0
+    """
+    v = real_scalar(value, name, finite=False)
+    if not (v > 0 and (allow_inf or np.isfinite(v))):
+        what = "a positive number" if allow_inf else "a finite positive number"
+        raise ValueError(f"{name} must be {what}, got {v!r}")
+    return v
+
+
+def non_negative(value, name: str) -> float:
+    """A finite real number ``>= 0``.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number.
+    ValueError
+        If it is negative, NaN or infinite.
+
+    Examples
+    --------
+    >>> non_negative(0, "noise")
+    0.0
+    >>> non_negative(float("nan"), "noise")
+    Traceback (most recent call last):
+    ...
+    ValueError: noise must be a finite non-negative number, got nan
+    """
+    v = real_scalar(value, name, finite=False)
+    if not (v >= 0 and np.isfinite(v)):
+        raise ValueError(f"{name} must be a finite non-negative number, got {v!r}")
+    return v
+
+
+def count(value, name: str, minimum: int = 0) -> int:
+    """An integer count ``>= minimum``: a Python or numpy integer, never a float or a bool.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not an integer (``2.0`` and ``True`` are refused).
+    ValueError
+        If it is below ``minimum``.
+
+    Examples
+    --------
+    >>> count(3, "trials")
+    3
+    >>> count(2.5, "trials")
+    Traceback (most recent call last):
+    ...
+    TypeError: trials must be an integer >= 0, got float 2.5
+    >>> count(0, "N", minimum=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: N must be an integer >= 1, got 0
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer >= {minimum}, got "
+                        f"{type(value).__name__} {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {int(value)}")
+    return int(value)
+
+
+def choice(value, name: str, allowed, *, fold_case: bool = False):
+    """One of ``allowed`` (strings, and ``None`` if it is listed).
+
+    Parameters
+    ----------
+    value : str or None
+        The argument to check.
+    name : str
+        The argument's name.
+    allowed : sequence of str (or None)
+        The accepted values.
+    fold_case : bool, default False
+        Compare case-insensitively and return the lower-case value.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a string (nor an allowed ``None``).
+    ValueError
+        If it is not one of ``allowed``.
+
+    Examples
+    --------
+    >>> choice("input", "form", ("input", "output"))
+    'input'
+    >>> choice("in", "form", ("input", "output"))
+    Traceback (most recent call last):
+    ...
+    ValueError: form must be one of 'input', 'output', got 'in'
+    """
+    allowed = tuple(allowed)
+    text = ", ".join(map(repr, allowed))
+    if value is None and None in allowed:
+        return None
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be one of {text}, got {type(value).__name__} {value!r}")
+    key = value.lower() if fold_case else value
+    if key not in allowed:
+        raise ValueError(f"{name} must be one of {text}, got {value!r}")
+    return key
+
+
+def boolean(value, name: str) -> bool:
+    """``True`` or ``False`` (a Python or numpy bool); nothing else is read as a bool.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a bool (``"no"``, ``0`` and ``None`` are refused).
+
+    Examples
+    --------
+    >>> boolean(False, "zero_phase")
+    False
+    >>> boolean("no", "zero_phase")
+    Traceback (most recent call last):
+    ...
+    TypeError: zero_phase must be True or False, got str 'no'
+    """
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
+
+
+def seed(value, name: str = "seed"):
+    """A random seed: ``None``, an integer ``>= 0`` or a :class:`numpy.random.Generator`.
+
+    Returns the value itself (integers as ``int``), ready for
+    :func:`numpy.random.default_rng`.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is of another type (a float, a string, a bool).
+    ValueError
+        If it is a negative integer.
+
+    Examples
+    --------
+    >>> seed(3)
+    3
+    >>> seed(-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: seed must be None, an integer >= 0 or a numpy.random.Generator, got -1
+    """
+    if value is None or isinstance(value, np.random.Generator):
+        return value
+    want = "None, an integer >= 0 or a numpy.random.Generator"
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be {want}, got {type(value).__name__} {value!r}")
+    if value < 0:
+        raise ValueError(f"{name} must be {want}, got {int(value)}")
+    return int(value)
+
+
+def weight_matrix(value, name: str, n: int | None) -> np.ndarray:
+    """A per-sample weight: a finite non-negative scalar or a symmetric PSD ``(n, n)`` matrix.
+
+    Parameters
+    ----------
+    value : float or array_like
+        The weight.
+    name : str
+        The argument's name.
+    n : int or None
+        The size of the matrix; ``None`` accepts any square size.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n)``: a scalar ``w`` becomes ``w I``.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not real.
+    DimensionError
+        If a matrix is not ``(n, n)``.
+    ValueError
+        If a scalar is negative or not finite, or a matrix is not symmetric PSD.
+    """
+    if np.ndim(value) == 0:
+        return non_negative(value, name) * np.eye(1 if n is None else n)
+    W = as_array(value, name, shape=(n, n))
+    if (W.shape[0] != W.shape[1] or not np.allclose(W, W.T)
+            or np.linalg.eigvalsh(0.5 * (W + W.T)).min() < -1e-12):
+        raise ValueError(f"{name} must be symmetric positive semi-definite")
+    return W
+
+
+# --------------------------------------------------------------------- systems
+
+def sample_time(sys) -> float:
+    """The sample time of a discrete system; ``dt=True`` (unspecified) counts as 1."""
+    return 1.0 if sys.dt is True else float(sys.dt)
+
+
+def discrete_system(plant, name: str = "plant", *, dt=None, dt_of: str = "the plant"):
+    """A discrete-time python-control system as a ``StateSpace``, optionally of sample time ``dt``.
+
+    Parameters
+    ----------
+    plant : control.LTI
+        The system to check.
+    name : str
+        The argument's name.
+    dt : float or True, optional
+        The sample time it must have (``True``, unspecified, matches any).
+    dt_of : str
+        What ``dt`` belongs to, for the message.
+
+    Returns
+    -------
+    control.StateSpace
+
+    Raises
+    ------
+    TypeError
+        If ``plant`` is not a python-control LTI system.
+    NotDiscreteError
+        If it is continuous-time.
+    ValueError
+        If its matrices hold NaN or infinite entries, or its sample time is not ``dt``.
+    """
+    import control as ct
+
+    if not isinstance(plant, ct.LTI):
+        raise TypeError(
+            f"{name} must be a discrete python-control LTI system (StateSpace or "
+            f"TransferFunction), got {type(plant).__name__}"
+        )
+    sys = ct.ss(plant)
+    if not ct.isdtime(sys, strict=True):
+        raise NotDiscreteError(
+            f"{name} is a continuous-time system; ILC works on sampled trials: discretise it "
+            "first, for example with control.c2d(plant, dt, method='zoh')"
+        )
+    for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
+        if np.iscomplexobj(mat) or not np.all(np.isfinite(mat)):
+            raise ValueError(f"{name} has non-finite or complex entries in its {label} matrix")
+    if (dt is not None and dt is not True and sys.dt is not True
+            and not np.isclose(float(sys.dt), float(dt), rtol=1e-9, atol=0.0)):
+        raise ValueError(f"{name} has sample time dt = {float(sys.dt):g}, but {dt_of} has "
+                         f"dt = {float(dt):g}; both must be sampled alike")
+    return sys
+
+
+# --------------------------------------------------------------------- results
+
+def finite_result(arr, what: str, cause: str):
+    """Return ``arr`` if every entry is finite, else raise :class:`DivergenceError`.
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        A computed array.
+    what : str
+        What was computed (``"G.apply(u)"``), for the message.
+    cause : str
+        The likely cause, for the message.
+
+    Raises
+    ------
+    DivergenceError
+        If ``arr`` holds NaN or infinite entries.
+    """
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
+        raise DivergenceError(f"{what} is not finite ({bad} of {np.size(arr)} entries are "
+                              f"NaN or infinite): {cause}")
+    return arr

@@ -120,7 +120,7 @@ def test_lifted_matrix_wraps_any_lifted_map(rng):
     assert G.frequency_response(np.ones(2)) is None
     with pytest.raises(DimensionError, match=r"matrix must have shape \(N\*2, N\*3\)"):
         LiftedMatrix(M, n_inputs=3, n_outputs=2, dt=0.1)
-    with pytest.raises(ValueError, match="dt must be a positive sample time"):
+    with pytest.raises(ValueError, match="dt must be a finite positive number"):
         LiftedMatrix(M, n_inputs=2, n_outputs=2, dt=0.0)
     with pytest.raises(ValueError, match="n_inputs must be a positive integer"):
         LiftedMatrix(M, n_inputs=0, n_outputs=2, dt=0.1)

@@ -152,7 +152,7 @@ def test_operator_errors():
         PType(np.inf)
     with pytest.raises(ValueError, match="gain contains NaN"):
         DType([[np.nan]])
-    with pytest.raises(ValueError, match="regularization must be >= 0"):
+    with pytest.raises(ValueError, match="regularization must be a finite non-negative number"):
         ModelInverse(ct.ss(0.5, 1, 1, 0, 0.01), regularization=-1.0)
     with pytest.raises(ValueError, match="step must be a finite real number"):
         Gradient(ct.ss(0.5, 1, 1, 0, 0.01), step="big")

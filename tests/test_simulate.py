@@ -123,7 +123,7 @@ def test_result_helpers_and_plot():
 def test_simulate_errors(rng):
     G = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 10)
     law = UpdateLaw(PType(0.5))
-    with pytest.raises(ValueError, match="trials must be a non-negative integer"):
+    with pytest.raises(ValueError, match="trials must be an integer >= 0"):
         ilc.simulate(G, law, np.ones(10), -1)
     with pytest.raises(TypeError, match="plant must be a LiftedSystem, a LiftedMatrix or a"):
         ilc.simulate("plant", law, np.ones(10), 1)
@@ -143,7 +143,7 @@ def test_simulate_errors(rng):
         ilc.simulate(G, law, np.ones(10), 1, trial_disturbance=np.ones(2))
     with pytest.raises(ValueError, match=r"plant returned an output of shape \(3,\)"):
         ilc.simulate(lambda u: np.ones(3), law, np.ones(10), 1, lifted=G)
-    with pytest.raises(ValueError, match="divergence_threshold must be positive"):
+    with pytest.raises(ValueError, match="divergence_threshold must be a finite positive number"):
         ilc.simulate(G, law, np.ones(10), 1, divergence_threshold=0)
     with pytest.raises(ValueError, match=r"lifted has shape \(20, 20\), the plant \(10, 10\)"):
         ilc.simulate(G, law, np.ones(10), 1, lifted=LiftedSystem(G.plant, 20))

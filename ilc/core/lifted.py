@@ -27,13 +27,24 @@ lifted dimension of :data:`DENSE_AUTO_MAX`.
 from __future__ import annotations
 
 import functools
-import numbers
 
 import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, NotDiscreteError, as_array, as_signal, check_dense
+from ilc import _validate
+from ilc._validate import (
+    DimensionError,
+    DivergenceError,
+    as_array,
+    as_signal,
+    check_dense,
+    count,
+    discrete_system,
+    frozen,
+    positive,
+    sample_time,
+)
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
 from ilc.core.signals import restore_shape
 
@@ -55,30 +66,6 @@ DENSE_AUTO_MAX = 1500
 #: Relative size below which a Markov parameter counts as zero when the delay
 #: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
 DELAY_RTOL = 1e-10
-
-
-def _discrete_statespace(plant, name: str = "plant") -> ct.StateSpace:
-    """Convert ``plant`` to a discrete-time python-control StateSpace, or raise."""
-    if not isinstance(plant, ct.LTI):
-        raise TypeError(
-            f"{name} must be a discrete python-control LTI system (StateSpace or "
-            f"TransferFunction), got {type(plant).__name__}"
-        )
-    sys = ct.ss(plant)
-    if not ct.isdtime(sys, strict=True):
-        raise NotDiscreteError(
-            f"{name} is a continuous-time system; ILC works on sampled trials: discretise it "
-            "first, for example with control.c2d(plant, dt, method='zoh')"
-        )
-    for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
-        if not np.all(np.isfinite(mat)):
-            raise ValueError(f"{name} has non-finite entries in its {label} matrix")
-    return sys
-
-
-def _sample_time(sys) -> float:
-    """The sample time of a discrete system; ``dt=True`` (unspecified) counts as 1."""
-    return 1.0 if sys.dt is True else float(sys.dt)
 
 
 def markov_parameters(plant, count: int) -> np.ndarray:
@@ -105,9 +92,8 @@ def markov_parameters(plant, count: int) -> np.ndarray:
     >>> markov_parameters(ct.ss(0.5, 1, 1, 0, 1), 4)[:, 0, 0]
     array([0.  , 1.  , 0.5 , 0.25])
     """
-    sys = _discrete_statespace(plant)
-    if not isinstance(count, numbers.Integral) or count < 1:
-        raise ValueError(f"count must be a positive integer, got {count!r}")
+    sys = discrete_system(plant)
+    count = _validate.count(count, "count", minimum=1)
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     h = np.empty((count, C.shape[0], B.shape[1]))
     h[0] = D
@@ -227,12 +213,10 @@ class LiftedSystem(_LiftedBase):
     is_lti = True
 
     def __init__(self, plant, N: int, *, delay: int | None = None):
-        sys = _discrete_statespace(plant)
-        if not isinstance(N, numbers.Integral) or isinstance(N, bool) or N < 1:
-            raise ValueError(f"N (samples per trial) must be an integer >= 1, got {N!r}")
+        sys = discrete_system(plant)
+        self.N = count(N, "N", minimum=1)
         self.plant = sys
-        self.N = int(N)
-        self.dt = _sample_time(sys)
+        self.dt = sample_time(sys)
         self.n_states = sys.nstates
         self.n_outputs, self.n_inputs = sys.noutputs, sys.ninputs
         self._A = np.asarray(sys.A, dtype=float)
@@ -253,9 +237,7 @@ class LiftedSystem(_LiftedBase):
                 )
             self.delay = int(np.flatnonzero(norms > DELAY_RTOL * scale)[0])
         else:
-            if not isinstance(delay, numbers.Integral) or delay < 0:
-                raise ValueError(f"delay must be a non-negative integer, got {delay!r}")
-            self.delay = int(delay)
+            self.delay = count(delay, "delay")
 
     @functools.cached_property
     def markov(self) -> np.ndarray:
@@ -339,13 +321,33 @@ class LiftedSystem(_LiftedBase):
         """
         x0 = as_array(x0, "x0", shape=(self.n_states,))
         zeros = np.zeros((self.n_inputs, self.N + self.delay))
-        return self._blocked.run(zeros, x0)[:, self.delay :]
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = self._blocked.run(zeros, x0)[:, self.delay :]
+        return self._finite(d, "G.free_response(x0)")
+
+    @functools.cached_property
+    def spectral_radius(self) -> float:
+        """Spectral radius of ``A``: above 1 the plant is unstable and its response grows."""
+        return float(np.max(np.abs(np.linalg.eigvals(self._A)), initial=0.0))
+
+    def _finite(self, out: np.ndarray, what: str) -> np.ndarray:
+        """Raise :class:`DivergenceError` naming the cause if ``out`` overflowed."""
+        if np.all(np.isfinite(out)):
+            return out
+        rho = self.spectral_radius
+        cause = (f"the plant is unstable (spectral radius of A = {rho:.6g} > 1) and its "
+                 f"response over the {self.N}-sample trial exceeds the floating-point range; "
+                 "shorten the trial or stabilise the plant first (learn in closed loop)"
+                 if rho > 1 else "the signal is too large for floating-point arithmetic")
+        raise DivergenceError(f"{what} overflowed: {cause}")
 
     def _apply2d(self, u2: np.ndarray) -> np.ndarray:
         r = self.delay
         if r:
             u2 = np.concatenate([u2, np.zeros((self.n_inputs, r))], axis=1)
-        return self._blocked.run(u2)[:, r:]
+        with np.errstate(over="ignore", invalid="ignore"):
+            y = self._blocked.run(u2)[:, r:]
+        return self._finite(y, "G.apply(u)")
 
     def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
         # G'[i, j] = h_{r+i-j}^T: the dual system on the same shifted window.
@@ -353,7 +355,9 @@ class LiftedSystem(_LiftedBase):
         w = e2[:, ::-1]
         if r:
             w = np.concatenate([w, np.zeros((self.n_outputs, r))], axis=1)
-        return np.ascontiguousarray(self._dual.run(w)[:, r:][:, ::-1])
+        with np.errstate(over="ignore", invalid="ignore"):
+            v = self._dual.run(w)[:, r:][:, ::-1]
+        return np.ascontiguousarray(self._finite(v, "G.adjoint(e)"))
 
     def frequency_response(self, omega) -> np.ndarray:
         """Frequency response ``e^{j w r} G(e^{j w})`` of the shifted plant.
@@ -419,9 +423,8 @@ class LiftedMatrix(_LiftedBase):
     is_lti = False
 
     def __init__(self, matrix, n_inputs: int, n_outputs: int, dt: float, *, delay: int = 1):
-        for label, val in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
-            if not isinstance(val, numbers.Integral) or val < 1:
-                raise ValueError(f"{label} must be a positive integer, got {val!r}")
+        n_inputs = count(n_inputs, "n_inputs", minimum=1)
+        n_outputs = count(n_outputs, "n_outputs", minimum=1)
         M = as_array(matrix, "matrix", ndim=2)
         if M.shape[0] % n_outputs or M.shape[1] % n_inputs or (
             M.shape[0] // n_outputs != M.shape[1] // n_inputs
@@ -429,13 +432,14 @@ class LiftedMatrix(_LiftedBase):
             raise DimensionError(
                 f"matrix must have shape (N*{n_outputs}, N*{n_inputs}) for some N, got {M.shape}"
             )
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive sample time, got {dt!r}")
-        self.matrix = M
+        if M.size == 0:
+            raise DimensionError("matrix must have shape (N*ny, N*nu) with N >= 1, got an "
+                                 f"empty matrix of shape {M.shape}")
+        self.matrix = frozen(M)
         self.N = M.shape[1] // n_inputs
-        self.n_inputs, self.n_outputs = int(n_inputs), int(n_outputs)
-        self.dt = float(dt)
-        self.delay = int(delay)
+        self.n_inputs, self.n_outputs = n_inputs, n_outputs
+        self.dt = positive(dt, "dt")
+        self.delay = count(delay, "delay")
 
     def __repr__(self) -> str:
         return (

@@ -14,7 +14,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ilc._validate import DivergenceWarning, as_array, as_signal
+from ilc._validate import (
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    as_array,
+    as_signal,
+    boolean,
+    count,
+    freeze_fields,
+    non_negative,
+    positive,
+    user_stacklevel,
+)
+from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
@@ -66,10 +79,13 @@ class ILCResult:
     delay: int
     diverged: bool
 
+    def __post_init__(self):
+        freeze_fields(self)
+
     @property
     def trials(self) -> int:
-        """Number of learning updates that were run (``len(error_norms) - 1``)."""
-        return len(self.error_norms) - 1
+        """Number of learning updates that were run (``len(error_norms) - 1``; 0 if none)."""
+        return max(len(self.error_norms) - 1, 0)
 
     @property
     def true_error_norms(self) -> np.ndarray:
@@ -77,12 +93,23 @@ class ILCResult:
         return np.linalg.norm(self.true_errors.reshape(len(self.true_errors), -1), axis=1)
 
     def trials_to(self, tolerance: float, *, relative: bool = True) -> int | None:
-        """First trial whose error norm is at most ``tolerance`` (relative to ``‖e_0‖``).
+        """First trial whose error norm is at most ``tolerance`` (times ``‖e_0‖`` if ``relative``).
 
-        Returns ``None`` if no trial of the run gets there.
+        Returns ``None`` if no trial of the run gets there (an ``e_0 = 0`` is
+        reached at trial 0).
+
+        Raises
+        ------
+        TypeError, ValueError
+            If ``tolerance`` is not a finite non-negative number or ``relative``
+            not a bool.
         """
-        norms = self.error_norms / (self.error_norms[0] if relative else 1.0)
-        hit = np.flatnonzero(norms <= tolerance)
+        tolerance = non_negative(tolerance, "tolerance")
+        if not boolean(relative, "relative") or not len(self.error_norms):
+            scale = 1.0
+        else:
+            scale = float(self.error_norms[0])
+        hit = np.flatnonzero(self.error_norms <= tolerance * scale)
         return int(hit[0]) if hit.size else None
 
     def plot(self, ax=None, **kwargs):
@@ -97,9 +124,9 @@ def _noise_std(noise, ny, name):
         return None
     std = as_array(noise, name, ndim=(0, 1))
     if std.ndim == 1 and std.shape != (ny,):
-        raise ValueError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
+        raise DimensionError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
     if np.any(std < 0):
-        raise ValueError(f"{name} (a standard deviation) must be non-negative")
+        raise ValueError(f"{name} (a standard deviation) must be non-negative, got {std}")
     return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
 
 
@@ -146,8 +173,9 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     divergence_threshold : float, default :data:`DIVERGENCE_THRESHOLD`
         The run stops with a :class:`~ilc._validate.DivergenceWarning` and
         ``diverged=True`` when an error norm exceeds this factor times the larger of
-        ``‖e_0‖`` and ``‖y_d − d‖`` or is not finite; the result then holds the
-        trials up to the last finite one.
+        ``‖e_0‖`` and ``‖y_d − d‖`` or is not finite (or the plant raises
+        :class:`~ilc.DivergenceError`); the result then holds the trials up to
+        the last finite one, none if the first trial is not finite.
 
     Returns
     -------
@@ -182,8 +210,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
                         f"{type(plant).__name__}")
     if not isinstance(law, Law):
         raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")
-    if isinstance(trials, bool) or not isinstance(trials, int | np.integer) or trials < 0:
-        raise ValueError(f"trials must be a non-negative integer, got {trials!r}")
+    trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
     r, _ = as_signal(reference, "reference", ny, N)
     d = np.zeros((ny, N)) if disturbance is None else as_signal(disturbance, "disturbance",
@@ -192,22 +219,26 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
                                                                    "initial_input", nu, N)[0]
     std = _noise_std(noise, ny, "noise")
     wstd = _noise_std(trial_disturbance, ny, "trial_disturbance")
-    rng = np.random.default_rng(seed)
-    if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
-        raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
+    rng = np.random.default_rng(check_seed(seed))
+    divergence_threshold = positive(divergence_threshold, "divergence_threshold")
 
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
     diverged = False
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(trials + 1):
-            y_true = np.asarray(run(u), dtype=float)
+            try:
+                y_true = as_array(run(u), "the plant's output", finite=False)
+            except DivergenceError as exc:  # the plant itself reports the overflow
+                cause = str(exc)
+                diverged = True
+                break
             if y_true.shape != (ny, N):
                 if y_true.shape == (N,) and ny == 1:
                     y_true = y_true[np.newaxis]
                 else:
-                    raise ValueError(f"plant returned an output of shape {y_true.shape}, "
-                                     f"expected ({ny}, {N})")
+                    raise DimensionError(f"plant returned an output of shape {y_true.shape}, "
+                                         f"expected ({ny}, {N})")
             y_true = y_true + d
             if wstd is not None:
                 y_true = y_true + wstd * rng.standard_normal((ny, N))
@@ -217,6 +248,10 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
             if limit is None:
                 limit = divergence_threshold * max(norm, float(np.linalg.norm(r - d)), 1e-300)
             if not np.isfinite(norm) or not np.all(np.isfinite(y)) or norm > limit:
+                cause = ("the plant's output is not finite" if not np.all(np.isfinite(y_true))
+                         else "the error norm is not finite" if not np.isfinite(norm)
+                         else f"the error norm {norm:.3g} passed {divergence_threshold:g} times "
+                              "its scale")
                 diverged = True
                 break
             inputs.append(u)
@@ -224,25 +259,33 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
             errors.append(e)
             true_errors.append(r - y_true)
             if k < trials:
-                u = law.bind(G).update(u, e)
+                try:
+                    u = law.bind(G).update(u, e)
+                except DivergenceError as exc:
+                    cause, diverged = str(exc), True
+                    break
                 if not np.all(np.isfinite(u)):
+                    cause = "the law's next input is not finite"
                     diverged = True
                     break
     if diverged:
         warnings.warn(
-            f"the learning error diverged: the run was stopped after {len(errors)} trial(s), "
-            f"when the error norm passed {divergence_threshold:g} times its scale or became "
-            "non-finite",
+            f"the learning error diverged: the run was stopped after {len(errors)} finite "
+            f"trial(s): {cause}",
             DivergenceWarning,
-            stacklevel=2,
+            stacklevel=user_stacklevel(),
         )
-    errs = np.array(errors).reshape(len(errors), ny, N)
+
+    def stack(rows, n):
+        return np.array(rows, dtype=float).reshape(len(rows), n, N)
+
+    errs = stack(errors, ny)
     return ILCResult(
-        inputs=np.array(inputs).reshape(len(inputs), nu, N),
-        outputs=np.array(outputs).reshape(len(outputs), ny, N),
+        inputs=stack(inputs, nu),
+        outputs=stack(outputs, ny),
         errors=errs,
-        true_errors=np.array(true_errors).reshape(len(true_errors), ny, N),
-        error_norms=np.linalg.norm(errs.reshape(len(errs), -1), axis=1),
+        true_errors=stack(true_errors, ny),
+        error_norms=np.linalg.norm(errs.reshape(len(errs), ny * N), axis=1),
         reference=r,
         dt=G.dt,
         delay=G.delay,

@@ -25,14 +25,13 @@ also gives the diagonal blocks of ``A_u`` and ``B_e`` (``diagonal_blocks()``).
 from __future__ import annotations
 
 import functools
-import numbers
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import as_array
+from ilc._validate import choice, weight_matrix
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
@@ -45,18 +44,6 @@ __all__ = [
 
 #: The solvers of :class:`NormOptimal`.
 NORM_OPTIMAL_METHODS = ("auto", "riccati", "dense")
-
-
-def _weight(value, name, n):
-    """A per-sample weight: a non-negative scalar or a symmetric PSD ``(n, n)`` matrix."""
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        if not np.isfinite(value) or value < 0:
-            raise ValueError(f"{name} must be a finite non-negative number or matrix, got {value}")
-        return float(value) * np.eye(n)
-    W = as_array(value, name, shape=(n, n))
-    if not np.allclose(W, W.T) or np.linalg.eigvalsh(0.5 * (W + W.T)).min() < -1e-12:
-        raise ValueError(f"{name} must be symmetric positive semi-definite")
-    return W
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,18 +96,14 @@ class NormOptimal(Law):
         check_model(self.model)
         for name in ("error_weight", "input_weight", "change_weight"):
             v = getattr(self, name)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                _weight(v, name, 1)
-            else:
-                as_array(v, name, ndim=2)
-        if self.method not in NORM_OPTIMAL_METHODS:
-            raise ValueError(f"method must be 'auto', 'riccati' or 'dense', got {self.method!r}")
+            weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
+        choice(self.method, "method", NORM_OPTIMAL_METHODS)
 
     def _bind(self, G):
         nu, ny = G.n_inputs, G.n_outputs
-        We = _weight(self.error_weight, "error_weight", ny)
-        Wu = _weight(self.input_weight, "input_weight", nu)
-        Wd = _weight(self.change_weight, "change_weight", nu)
+        We = weight_matrix(self.error_weight, "error_weight", ny)
+        Wu = weight_matrix(self.input_weight, "input_weight", nu)
+        Wd = weight_matrix(self.change_weight, "change_weight", nu)
         Gh = lift_model(self.model, G)
         lti = isinstance(Gh, LiftedSystem)
         method = self.method

@@ -20,14 +20,13 @@ which re-exports the public names.
 
 from __future__ import annotations
 
-import numbers
 import weakref
 
 import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, as_array, as_signal, check_dense
+from ilc._validate import DimensionError, as_array, as_signal, check_dense, frozen, real_scalar
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.signals import restore_shape
 
@@ -259,13 +258,10 @@ def _linear_operator(b) -> spla.LinearOperator:
 
 
 def _gain_value(gain, name: str):
-    """Validate a gain at construction: a finite scalar or a finite 2-D matrix."""
-    if isinstance(gain, numbers.Number) and not isinstance(gain, bool):
-        if isinstance(gain, complex) or not np.isfinite(gain):
-            raise ValueError(f"{name} must be a finite real number or matrix, got {gain!r}")
-        return float(gain)
-    arr = as_array(gain, name, ndim=(0, 2))
-    return float(arr) if arr.ndim == 0 else arr
+    """Validate a gain at construction: a finite real scalar or a finite real 2-D matrix."""
+    if np.ndim(gain) == 0:
+        return real_scalar(gain, name)
+    return frozen(as_array(gain, name, ndim=2))
 
 
 def gain_matrix(gain, name: str, n_out: int, n_in: int) -> np.ndarray:
@@ -286,12 +282,6 @@ def gain_matrix(gain, name: str, n_out: int, n_in: int) -> np.ndarray:
     return gain
 
 
-def _gain_scalar(value, name):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return float(value)
-
-
 def lift_model(model, G, name="model"):
     """The model lifted on the window of ``G`` (same N and delay)."""
     if isinstance(model, LiftedMatrix):
@@ -301,11 +291,21 @@ def lift_model(model, G, name="model"):
             )
         return model
     if isinstance(G, LiftedSystem):
-        return G.lifted_like(model)
-    lifted = model if isinstance(model, LiftedSystem) else LiftedSystem(model, G.N, delay=G.delay)
-    if lifted.shape != _trial_shape(G):
-        raise DimensionError(
-            f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
+        lifted = G.lifted_like(model)
+    else:
+        lifted = (model if isinstance(model, LiftedSystem)
+                  else LiftedSystem(model, G.N, delay=G.delay))
+        if lifted.shape != _trial_shape(G):
+            raise DimensionError(
+                f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
+            )
+    own = LiftedSystem(lifted.plant, 1).delay  # the model's own delay, detected
+    if own >= lifted.delay + lifted.N:
+        raise ValueError(
+            f"{name} has delay {own}: no input reaches its output within the trial window "
+            f"(samples {lifted.delay} .. {lifted.delay + lifted.N - 1}), so its lifted matrix "
+            f"is zero and predicts no effect of any command; use a longer trial (N > "
+            f"{own - lifted.delay}) or a model with the plant's delay"
         )
     return lifted
 

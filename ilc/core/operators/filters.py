@@ -17,17 +17,23 @@ Both names are re-exported by :mod:`ilc.core.operators`.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import Any
 
-import control as ct
 import numpy as np
 import scipy.signal as sig
 
-from ilc._validate import DimensionError, as_array, check_dense
+from ilc._validate import (
+    DimensionError,
+    as_array,
+    boolean,
+    check_dense,
+    count,
+    discrete_system,
+    positive,
+)
 from ilc.core.lifted import LiftedSystem
-from ilc.core.operators.base import Operator, _Bound, _gain_scalar, lti_frequency_response
+from ilc.core.operators.base import Operator, _Bound, lti_frequency_response
 
 __all__ = [
     "LTIFilter",
@@ -61,15 +67,12 @@ class ZeroPhaseLowPass(Operator):
     order: int = 2
 
     def __post_init__(self):
-        c = _gain_scalar(self.cutoff_hz, "cutoff_hz")
-        if c <= 0:
-            raise ValueError(f"cutoff_hz must be positive, got {c!r}")
-        object.__setattr__(self, "cutoff_hz", c)
-        if not isinstance(self.order, numbers.Integral) or self.order < 1:
-            raise ValueError(f"order must be a positive integer, got {self.order!r}")
+        object.__setattr__(self, "cutoff_hz", positive(self.cutoff_hz, "cutoff_hz"))
+        object.__setattr__(self, "order", count(self.order, "order", minimum=1))
 
     def sos(self, dt: float) -> np.ndarray:
         """Second-order sections of one pass for sample time ``dt``."""
+        dt = positive(dt, "dt")
         nyquist = 0.5 / dt
         if self.cutoff_hz >= nyquist:
             raise ValueError(
@@ -199,15 +202,8 @@ class LTIFilter(Operator):
     zero_phase: bool = False
 
     def __post_init__(self):
-        if not isinstance(self.system, ct.LTI):
-            raise TypeError(f"system must be a python-control LTI system, got "
-                            f"{type(self.system).__name__}")
-        sys = ct.ss(self.system)
-        if not ct.isdtime(sys, strict=True):
-            raise ValueError(
-                "system must be a discrete-time LTI filter; discretise it first, for example "
-                "with control.c2d(system, dt)"
-            )
+        sys = discrete_system(self.system, "system")
+        object.__setattr__(self, "zero_phase", boolean(self.zero_phase, "zero_phase"))
         if self.zero_phase and sys.ninputs != sys.noutputs:
             raise DimensionError(
                 f"a zero-phase LTIFilter needs a square system, got {sys.noutputs} outputs and "
@@ -215,9 +211,7 @@ class LTIFilter(Operator):
             )
 
     def _bind(self, G):
-        dt = getattr(self.system, "dt", True)
-        if dt is not True and not np.isclose(float(dt), G.dt, rtol=1e-9, atol=0):
-            raise ValueError(f"system sample time {float(dt):g} differs from the trial's {G.dt:g}")
+        discrete_system(self.system, "system", dt=G.dt, dt_of="the trial")
         F = LiftedSystem(self.system, G.N, delay=0)
         zp = self.zero_phase
 

@@ -42,9 +42,15 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import IllConditionedWarning, user_stacklevel
+from ilc._validate import (
+    IllConditionedWarning,
+    choice,
+    non_negative,
+    real_scalar,
+    user_stacklevel,
+)
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
-from ilc.core.operators.base import Operator, _FunctionBound, _gain_scalar, check_model, lift_model
+from ilc.core.operators.base import Operator, _FunctionBound, check_model, lift_model
 from ilc.core.operators.inversion import (
     LsqrInverse,
     StableInverse,
@@ -140,13 +146,10 @@ class ModelInverse(Operator):
 
     def __post_init__(self):
         check_model(self.model)
-        object.__setattr__(self, "gain", _gain_scalar(self.gain, "gain"))
-        lam = _gain_scalar(self.regularization, "regularization")
-        if lam < 0:
-            raise ValueError(f"regularization must be >= 0, got {lam!r}")
-        object.__setattr__(self, "regularization", lam)
-        if self.method not in _INVERSE_METHODS:
-            raise ValueError(f"method must be 'auto', 'lifted' or 'stable', got {self.method!r}")
+        object.__setattr__(self, "gain", real_scalar(self.gain, "gain"))
+        object.__setattr__(self, "regularization",
+                           non_negative(self.regularization, "regularization"))
+        choice(self.method, "method", _INVERSE_METHODS)
 
     def _bind(self, G):
         Gh = lift_model(self.model, G)
@@ -302,7 +305,7 @@ class Gradient(Operator):
 
     def __post_init__(self):
         check_model(self.model)
-        object.__setattr__(self, "step", _gain_scalar(self.step, "step"))
+        object.__setattr__(self, "step", real_scalar(self.step, "step"))
 
     def _bind(self, G):
         Gh = lift_model(self.model, G)
