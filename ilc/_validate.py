@@ -75,6 +75,7 @@ __all__ = [
     "sample_time",
     "seed",
     "shape_text",
+    "spawn_seeds",
     "user_stacklevel",
     "weight_matrix",
 ]
@@ -410,11 +411,11 @@ def positive(value, name: str, *, allow_inf: bool = False) -> float:
     >>> positive(0, "dt")
     Traceback (most recent call last):
     ...
-    ValueError: dt must be a finite positive number, got 0.0
+    ValueError: dt must be positive and finite, got 0.0
     """
     v = real_scalar(value, name, finite=False)
     if not (v > 0 and (allow_inf or np.isfinite(v))):
-        what = "a positive number" if allow_inf else "a finite positive number"
+        what = "positive" if allow_inf else "positive and finite"
         raise ValueError(f"{name} must be {what}, got {v!r}")
     return v
 
@@ -436,11 +437,11 @@ def non_negative(value, name: str) -> float:
     >>> non_negative(float("nan"), "noise")
     Traceback (most recent call last):
     ...
-    ValueError: noise must be a finite non-negative number, got nan
+    ValueError: noise must be non-negative and finite, got nan
     """
     v = real_scalar(value, name, finite=False)
     if not (v >= 0 and np.isfinite(v)):
-        raise ValueError(f"{name} must be a finite non-negative number, got {v!r}")
+        raise ValueError(f"{name} must be non-negative and finite, got {v!r}")
     return v
 
 
@@ -461,15 +462,14 @@ def count(value, name: str, minimum: int = 0) -> int:
     >>> count(2.5, "trials")
     Traceback (most recent call last):
     ...
-    TypeError: trials must be an integer >= 0, got float 2.5
+    TypeError: trials must be an integer, got float 2.5
     >>> count(0, "N", minimum=1)
     Traceback (most recent call last):
     ...
     ValueError: N must be an integer >= 1, got 0
     """
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer >= {minimum}, got "
-                        f"{type(value).__name__} {value!r}")
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
     if value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {int(value)}")
     return int(value)
@@ -532,18 +532,18 @@ def boolean(value, name: str) -> bool:
     >>> boolean("no", "zero_phase")
     Traceback (most recent call last):
     ...
-    TypeError: zero_phase must be True or False, got str 'no'
+    TypeError: zero_phase must be a bool, got str 'no'
     """
     if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+        raise TypeError(f"{name} must be a bool, got {type(value).__name__} {value!r}")
     return bool(value)
 
 
 def seed(value, name: str = "seed"):
     """A random seed: ``None``, an integer ``>= 0`` or a :class:`numpy.random.Generator`.
 
-    Returns the value itself (integers as ``int``), ready for
-    :func:`numpy.random.default_rng`.
+    A :class:`numpy.random.SeedSequence` is accepted too.  Returns the value
+    itself (integers as ``int``), ready for :func:`numpy.random.default_rng`.
 
     Raises
     ------
@@ -561,7 +561,7 @@ def seed(value, name: str = "seed"):
     ...
     ValueError: seed must be None, an integer >= 0 or a numpy.random.Generator, got -1
     """
-    if value is None or isinstance(value, np.random.Generator):
+    if value is None or isinstance(value, np.random.Generator | np.random.SeedSequence):
         return value
     want = "None, an integer >= 0 or a numpy.random.Generator"
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
@@ -604,6 +604,18 @@ def weight_matrix(value, name: str, n: int | None) -> np.ndarray:
             or np.linalg.eigvalsh(0.5 * (W + W.T)).min() < -1e-12):
         raise ValueError(f"{name} must be symmetric positive semi-definite")
     return W
+
+
+def spawn_seeds(value, n: int, name: str = "seed") -> list:
+    """``n`` independent :class:`numpy.random.SeedSequence` streams from a :func:`seed`.
+
+    The same ``value`` gives the same streams; a ``Generator`` is advanced by one draw.
+    """
+    value = seed(value, name)
+    if isinstance(value, np.random.Generator):
+        value = int(value.integers(2**63))
+    root = value if isinstance(value, np.random.SeedSequence) else np.random.SeedSequence(value)
+    return root.spawn(int(n))
 
 
 # --------------------------------------------------------------------- systems

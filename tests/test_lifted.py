@@ -120,18 +120,18 @@ def test_lifted_matrix_wraps_any_lifted_map(rng):
     assert G.frequency_response(np.ones(2)) is None
     with pytest.raises(DimensionError, match=r"matrix must have shape \(N\*2, N\*3\)"):
         LiftedMatrix(M, n_inputs=3, n_outputs=2, dt=0.1)
-    with pytest.raises(ValueError, match="dt must be a finite positive number"):
+    with pytest.raises(ValueError, match="dt must be positive and finite"):
         LiftedMatrix(M, n_inputs=2, n_outputs=2, dt=0.0)
-    with pytest.raises(ValueError, match="n_inputs must be a positive integer"):
+    with pytest.raises(ValueError, match="n_inputs must be an integer >= 1"):
         LiftedMatrix(M, n_inputs=0, n_outputs=2, dt=0.1)
 
 
 def test_errors_name_the_problem():
     with pytest.raises(NotDiscreteError, match=r"continuous-time.*control\.c2d"):
         LiftedSystem(ct.tf([1], [1, 1]), 10)
-    with pytest.raises(ValueError, match=r"N \(samples per trial\) must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"N must be an integer >= 1"):
         LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 0)
-    with pytest.raises(ValueError, match="must be an integer"):
+    with pytest.raises(TypeError, match="N must be an integer"):
         LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 2.5)
     with pytest.raises(ValueError, match="no input reaches the output"):
         LiftedSystem(ct.ss(0.5, 1, 0, 0, 0.1), 10)
@@ -139,7 +139,7 @@ def test_errors_name_the_problem():
         LiftedSystem(ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]], 0.1), 10)
     with pytest.raises(TypeError, match="plant must be a discrete python-control LTI system"):
         LiftedSystem("plant", 10)
-    with pytest.raises(ValueError, match="delay must be a non-negative integer"):
+    with pytest.raises(ValueError, match="delay must be an integer >= 0"):
         LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 10, delay=-1)
     G = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 5)
     with pytest.raises(DimensionError, match=r"u must have shape \(1, 5\), got \(1, 4\)"):
@@ -150,7 +150,7 @@ def test_errors_name_the_problem():
         G.adjoint(np.zeros((2, 5)))
     with pytest.raises(DimensionError, match=r"x0 must have shape \(1,\)"):
         G.free_response([1.0, 2.0])
-    with pytest.raises(ValueError, match="count must be a positive integer"):
+    with pytest.raises(ValueError, match="count must be an integer >= 1"):
         markov_parameters(ct.ss(0.5, 1, 1, 0, 0.1), 0)
     model = ct.ss(0.5, 1, 1, 0, 0.2)
     with pytest.raises(ValueError, match="model sample time 0.2 differs"):

@@ -152,9 +152,9 @@ def test_operator_errors():
         PType(np.inf)
     with pytest.raises(ValueError, match="gain contains NaN"):
         DType([[np.nan]])
-    with pytest.raises(ValueError, match="regularization must be a finite non-negative number"):
+    with pytest.raises(ValueError, match="regularization must be non-negative and finite"):
         ModelInverse(ct.ss(0.5, 1, 1, 0, 0.01), regularization=-1.0)
-    with pytest.raises(ValueError, match="step must be a finite real number"):
+    with pytest.raises(TypeError, match="step must be a real number, got str 'big'"):
         Gradient(ct.ss(0.5, 1, 1, 0, 0.01), step="big")
     with pytest.raises(TypeError, match="model must be a python-control LTI system"):
         ModelInverse("model")
@@ -165,7 +165,7 @@ def test_operator_errors():
         ZeroPhaseLowPass(60.0).bind(G1)
     with pytest.raises(ValueError, match="cutoff_hz must be positive"):
         ZeroPhaseLowPass(-1.0)
-    with pytest.raises(ValueError, match="order must be a positive integer"):
+    with pytest.raises(ValueError, match="order must be an integer >= 1"):
         ZeroPhaseLowPass(5.0, order=0)
     with pytest.raises(ValueError, match="system must be a discrete-time LTI filter"):
         LTIFilter(ct.tf([1], [1, 1]))

@@ -57,9 +57,9 @@ def test_robust_margin_closed_form_and_errors():
         assert rm.margin == pytest.approx((1 - abs(1 - g)) / g, rel=1e-9)
     bad = robust_margin(ilc.UpdateLaw(ilc.ModelInverse(model, gain=2.5)), model)
     assert bad.margin == 0 and bad.nominal_bound > 1
-    with pytest.raises(TypeError, match="weight must be a python-control LTI system"):
+    with pytest.raises(TypeError, match="weight must be a discrete python-control LTI system"):
         robust_margin(ilc.UpdateLaw(ilc.PType(1.0)), model, weight=2.0)
-    with pytest.raises(ValueError, match="weight must be discrete-time"):
+    with pytest.raises(ValueError, match="weight is a continuous-time system"):
         robust_margin(ilc.UpdateLaw(ilc.PType(1.0)), model, weight=ct.tf([1], [1, 1]))
     nmp = ct.tf([1.0, -3.0], [1.0, -0.5, 0.06], 0.1)
     with pytest.raises(ValueError, match="needs a law whose operators are LTI"):
@@ -137,7 +137,7 @@ def test_monte_carlo_is_reproducible_whatever_n_jobs(rng):
     assert not np.array_equal(a.final_errors, c.final_errors)
     with pytest.raises(ValueError, match="runs must be an integer >= 2"):
         monte_carlo(G, law, np.ones(20), trials=5, runs=1)
-    with pytest.raises(ValueError, match="n_jobs must be a positive integer"):
+    with pytest.raises(ValueError, match="n_jobs must be an integer >= 1"):
         monte_carlo(G, law, np.ones(20), trials=5, runs=3, n_jobs=0)
 
 
@@ -188,7 +188,7 @@ def test_parametric_worst_case_errors():
         parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2])
     with pytest.raises(ilc.DimensionError, match=r"upper must have shape \(2,\)"):
         parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8], N=10)
-    with pytest.raises(ValueError, match="starts must be a positive integer"):
+    with pytest.raises(ValueError, match="starts must be an integer >= 1"):
         parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], N=10, starts=0)
     filtered = ilc.UpdateLaw(ilc.PType(0.9), ilc.ZeroPhaseLowPass(1.0))
     with pytest.raises(ValueError, match="needs a law without a Q filter"):

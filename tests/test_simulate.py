@@ -143,7 +143,7 @@ def test_simulate_errors(rng):
         ilc.simulate(G, law, np.ones(10), 1, trial_disturbance=np.ones(2))
     with pytest.raises(ValueError, match=r"plant returned an output of shape \(3,\)"):
         ilc.simulate(lambda u: np.ones(3), law, np.ones(10), 1, lifted=G)
-    with pytest.raises(ValueError, match="divergence_threshold must be a finite positive number"):
+    with pytest.raises(ValueError, match="divergence_threshold must be positive and finite"):
         ilc.simulate(G, law, np.ones(10), 1, divergence_threshold=0)
     with pytest.raises(ValueError, match=r"lifted has shape \(20, 20\), the plant \(10, 10\)"):
         ilc.simulate(G, law, np.ones(10), 1, lifted=LiftedSystem(G.plant, 20))

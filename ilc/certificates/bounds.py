@@ -41,10 +41,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import DimensionError, as_array, as_signal
+from ilc._validate import DimensionError, as_array, as_signal, choice, count
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
-from ilc.core.laws.base import Law, iteration_operator
+from ilc.core.laws.base import Law, check_law, iteration_operator
 from ilc.core.lifted import DENSE_AUTO_MAX
 from ilc.core.operators.base import check_lifted
 from ilc.core.signals import restore_shape
@@ -409,11 +409,10 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     (True, False)
     """
     check_lifted(G)
-    if not isinstance(law, Law):
-        raise TypeError(f"law must be an ilc update law (UpdateLaw, NormOptimal), got "
-                        f"{type(law).__name__}")
-    if method not in CONVERGENCE_METHODS:
-        raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
+    check_law(law)
+    method = choice(method, "method", CONVERGENCE_METHODS)
+    max_power = count(max_power, "max_power", minimum=1)
+    n_freq = count(n_freq, "n_freq", minimum=2)
     if method == "auto":
         method = "dense" if G.lifted_dimension <= DENSE_AUTO_MAX else "iterative"
     r2 = was_1d = None

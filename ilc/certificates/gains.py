@@ -18,7 +18,7 @@ import numpy as np
 import scipy.optimize as opt
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, as_array
+from ilc._validate import DimensionError, as_array, choice, positive
 from ilc.certificates.matrix_free import operator_norm
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
@@ -105,8 +105,8 @@ def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10,
         raise ValueError(
             f"operator_family must be 'p', 'd', ilc.PType or ilc.DType, got {operator_family!r}"
         ) from None
-    if method not in ("auto", "dense", "iterative"):
-        raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
+    method = choice(method, "method", ("auto", "dense", "iterative"))
+    tol = positive(tol, "tol")
     nu, ny = G.n_inputs, G.n_outputs
     G0 = gain_matrix(1.0 if direction is None else as_array(direction, "direction", ndim=2),
                       "direction", nu, ny)

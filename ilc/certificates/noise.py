@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import as_signal
-from ilc.core.laws.base import Law
+from ilc._validate import as_signal, count, non_negative, spawn_seeds
+from ilc.core.laws.base import Law, check_law
 from ilc.core.operators.base import check_lifted
 
 __all__ = [
@@ -72,12 +72,6 @@ class NoiseCovariance:
         return self.error_rms / float(np.hypot(self.noise_std, self.disturbance_std))
 
 
-def _std(value, name):
-    if not (np.isscalar(value) and np.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite non-negative standard deviation, got {value!r}")
-    return float(value)
-
-
 def converged_error_covariance(G, law: Law, *, noise: float = 0.0,
                                trial_disturbance: float = 0.0) -> NoiseCovariance:
     """Predicted stationary covariance of the true error of ``law`` on ``G`` under noise.
@@ -116,7 +110,8 @@ def converged_error_covariance(G, law: Law, *, noise: float = 0.0,
     1.0
     """
     check_lifted(G)
-    sn, sw = _std(noise, "noise"), _std(trial_disturbance, "trial_disturbance")
+    check_law(law)
+    sn, sw = non_negative(noise, "noise"), non_negative(trial_disturbance, "trial_disturbance")
     Au, Be = law.affine(G)
     Gm = G.matrix
     T = Au - Be @ Gm
@@ -197,13 +192,13 @@ def monte_carlo(G, law: Law, reference, *, trials: int, runs: int, noise: float 
     MonteCarloResult
     """
     check_lifted(G)
+    check_law(law)
     ref, _ = as_signal(reference, "reference", G.n_outputs, G.N)
-    sn, sw = _std(noise, "noise"), _std(trial_disturbance, "trial_disturbance")
-    if not isinstance(runs, int | np.integer) or runs < 2:
-        raise ValueError(f"runs must be an integer >= 2, got {runs!r}")
-    if not isinstance(n_jobs, int | np.integer) or n_jobs < 1:
-        raise ValueError(f"n_jobs must be a positive integer, got {n_jobs!r}")
-    seeds = np.random.SeedSequence(seed).spawn(int(runs))
+    sn, sw = non_negative(noise, "noise"), non_negative(trial_disturbance, "trial_disturbance")
+    trials = count(trials, "trials")
+    runs = count(runs, "runs", minimum=2)
+    n_jobs = count(n_jobs, "n_jobs", minimum=1)
+    seeds = spawn_seeds(seed, runs)
     global _EXPERIMENT
     _EXPERIMENT = (G, law, ref, trials, sn, sw)
     try:

@@ -37,7 +37,9 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
-from ilc.core.laws.base import Law
+from ilc._validate import DimensionError, as_array, choice, count, discrete_system
+from ilc._validate import seed as check_seed
+from ilc.core.laws.base import Law, check_law
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import lti_frequency_response
@@ -91,15 +93,10 @@ def _curves(law, G, omega, weight):
 def _weight(weight, model):
     if weight is None:
         return ct.ss([], [], [], np.eye(model.n_inputs), model.plant.dt)
-    if not isinstance(weight, ct.LTI):
-        raise TypeError(f"weight must be a python-control LTI system or None, got "
-                        f"{type(weight).__name__}")
-    w = ct.ss(weight)
+    w = discrete_system(weight, "weight", dt=model.dt, dt_of="the model")
     if w.ninputs != model.n_inputs or w.noutputs != model.n_inputs:
-        raise ValueError(f"weight must be {model.n_inputs} x {model.n_inputs} (input "
-                         f"multiplicative), got {w.noutputs} x {w.ninputs}")
-    if ct.isctime(w, strict=True):
-        raise ValueError("weight must be discrete-time, with the model's sample time")
+        raise DimensionError(f"weight must be {model.n_inputs} x {model.n_inputs} (input "
+                             f"multiplicative), got {w.noutputs} x {w.ninputs}")
     return w
 
 
@@ -132,6 +129,8 @@ def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> Robust
     >>> round(robust_margin(law, model).margin, 9)
     1.0
     """
+    check_law(law)
+    n_freq = count(n_freq, "n_freq", minimum=2)
     G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, 2)
     W = _weight(weight, G)
     omega = np.linspace(0.0, np.pi / G.dt, n_freq)[1:]
@@ -371,19 +370,25 @@ def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = N
     -------
     WorstCase
     """
-    from ilc._validate import as_array
-
+    if not callable(plant_fn):
+        raise TypeError(f"plant_fn must be a callable params -> plant, got "
+                        f"{type(plant_fn).__name__}")
+    check_law(law)
     lo = as_array(lower, "lower", ndim=1)
     hi = as_array(upper, "upper", shape=lo.shape)
+    if lo.size == 0:
+        raise DimensionError("lower must hold at least one parameter, got an empty array")
     if np.any(hi < lo):
         raise ValueError("upper must be >= lower in every parameter")
-    if measure not in _MEASURES:
-        raise ValueError(f"measure must be one of {_MEASURES}, got {measure!r}")
-    if not isinstance(starts, int) or starts < 1:
-        raise ValueError(f"starts must be a positive integer, got {starts!r}")
+    measure = choice(measure, "measure", _MEASURES)
+    starts = count(starts, "starts", minimum=1)
+    samples_per_axis = count(samples_per_axis, "samples_per_axis", minimum=2)
+    max_iter = count(max_iter, "max_iter", minimum=1)
+    if N is not None:
+        N = count(N, "N", minimum=1)
+    rng = np.random.default_rng(check_seed(seed))
     fun = _Measure(plant_fn, law, lo, hi, N, measure)
     n = lo.size
-    rng = np.random.default_rng(seed)
     x0 = np.vstack([np.full(n, 0.5), rng.uniform(size=(starts - 1, n))])
     best_s, best_v = None, -np.inf
     for start in x0:

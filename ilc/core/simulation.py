@@ -28,7 +28,7 @@ from ilc._validate import (
     user_stacklevel,
 )
 from ilc._validate import seed as check_seed
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
 
@@ -208,8 +208,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     else:
         raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
                         f"{type(plant).__name__}")
-    if not isinstance(law, Law):
-        raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")
+    check_law(law)
     trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
     r, _ = as_signal(reference, "reference", ny, N)

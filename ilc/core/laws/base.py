@@ -27,8 +27,17 @@ from ilc.core.signals import restore_shape
 
 __all__ = [
     "Law",
+    "check_law",
     "iteration_operator",
 ]
+
+
+def check_law(law, name: str = "law"):
+    """``law`` must be an update law (:class:`Law`); raise :class:`TypeError` otherwise."""
+    if not isinstance(law, Law):
+        raise TypeError(f"{name} must be an ilc update law (UpdateLaw, NormOptimal), got "
+                        f"{type(law).__name__}; wrap an operator as UpdateLaw(operator)")
+    return law
 
 
 class Law(_Bindable):
