@@ -26,19 +26,32 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, frozen, per_joint, real_scalar, shape_text
+from ilc._validate import (
+    DimensionError,
+    DivergenceError,
+    as_array,
+    frozen,
+    per_joint,
+    real_scalar,
+    shape_text,
+)
 
 __all__ = [
     "COULOMB_SMOOTHING",
     "DEFAULT_KD",
     "DEFAULT_KP",
     "DIRECT_DRIVE_PARAMETERS",
+    "MASS_RTOL",
     "PlanarArm",
     "direct_drive_arm",
 ]
 
 #: Velocity scale (rad/s) of the smooth Coulomb friction ``coulomb * tanh(qd / eps)``.
 COULOMB_SMOOTHING = 1e-2
+
+#: A mass matrix whose smallest eigenvalue is below ``MASS_RTOL`` times its largest
+#: (at the configurations :class:`PlanarArm` checks) is singular: the arm is refused.
+MASS_RTOL = 1e-12
 
 
 #: Representative (not measured) parameters of a two-link direct-drive arm of the
@@ -158,6 +171,18 @@ class PlanarArm:
             frozen(a) for a in (lengths, masses, com, inertias, viscous, coulomb))
         self.functions = MappingProxyType(self._build())
         self._mapped: dict[tuple[str, int], ca.Function] = {}
+        self._check_mass_matrix()
+
+    def _check_mass_matrix(self) -> None:
+        """Refuse an arm whose mass matrix is singular (a joint that moves nothing)."""
+        for q in (np.zeros(self.n), np.linspace(0.3, 1.1, self.n)):
+            M = np.array(self.functions["mass_matrix"](q))
+            eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+            if not eig[0] > MASS_RTOL * max(eig[-1], 1e-300):
+                raise ValueError(
+                    f"the mass matrix is singular (eigenvalues {eig[0]:.3g} .. {eig[-1]:.3g} at "
+                    f"q = {q.round(3).tolist()}): some joint moves no mass or inertia; every link "
+                    "needs a positive inertia or a centre of mass away from its joint (com > 0)")
 
     def __repr__(self) -> str:
         return (f"PlanarArm(lengths={self.lengths.tolist()}, masses={self.masses.tolist()}, "
@@ -368,7 +393,11 @@ class PlanarArm:
         >>> arm.forward_dynamics([0.0], [0.0], [10.6]).round(12)
         array([1.])
         """
-        return self._evaluate("forward_dynamics", q=q, qd=qd, tau=tau)
+        qdd = self._evaluate("forward_dynamics", q=q, qd=qd, tau=tau)
+        if not np.all(np.isfinite(qdd)):
+            raise DivergenceError("forward_dynamics is not finite: the mass matrix M(q) is "
+                                  "singular at the given q (or the torques are too large)")
+        return qdd
 
     def energy(self, q, qd):
         """Mechanical energy, kinetic plus potential (potential zero at y = 0).

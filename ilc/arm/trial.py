@@ -10,20 +10,36 @@ automatic differentiation.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import casadi as ca
 import numpy as np
 
-from ilc._validate import as_array, as_signal, frozen, per_joint, real_scalar
+from ilc._validate import (
+    DivergenceError,
+    as_array,
+    as_signal,
+    boolean,
+    count,
+    freeze_fields,
+    frozen,
+    per_joint,
+    positive,
+)
+from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm
 
 __all__ = [
+    "STATE_LIMIT",
     "ArmRun",
     "ArmTrial",
 ]
+
+#: A trial whose joint angles or velocities (rad, rad/s) leave ``[-STATE_LIMIT,
+#: STATE_LIMIT]`` (or become NaN) has diverged: the integrator's step was too
+#: large for the dynamics, and :class:`ArmTrial` raises :class:`~ilc.DivergenceError`.
+STATE_LIMIT = 1e8
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +69,9 @@ class ArmRun:
     tau_fb: np.ndarray
     tau: np.ndarray
 
+    def __post_init__(self):
+        freeze_fields(self)
+
 
 class ArmTrial:
     """One trial of the arm under digital PD feedback: feedforward torques -> joint states.
@@ -78,7 +97,7 @@ class ArmTrial:
     noise : float or array_like of shape (2n,), optional
         Standard deviation of the measurement noise of each channel (rows
         q_1..q_n, qd_1..qd_n); none when omitted.
-    seed : int or numpy.random.SeedSequence, optional
+    seed : None, int or numpy.random.Generator, optional
         Seed of the trial's ``numpy.random.default_rng``; successive trials draw
         new noise, the same seed gives the same sequence.
     substeps : int, default 1
@@ -123,20 +142,14 @@ class ArmTrial:
         self._q_ref = frozen(as_signal(q_ref, "q_ref", n)[0])
         self.N = N = self._q_ref.shape[1]
         self._qd_ref = frozen(as_signal(qd_ref, "qd_ref", n, N)[0])
-        self.dt = real_scalar(dt, "dt")
-        if self.dt <= 0:
-            raise ValueError(f"dt must be positive, got {self.dt}")
+        self.dt = positive(dt, "dt")
         self.kp, self.kd = frozen(per_joint(kp, "kp", n)), frozen(per_joint(kd, "kd", n))
-        if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral):
-            raise TypeError(f"substeps must be an integer, got {type(substeps).__name__}")
-        if substeps < 1:
-            raise ValueError(f"substeps must be at least 1, got {substeps}")
-        self.substeps = int(substeps)
+        self.substeps = count(substeps, "substeps", minimum=1)
         q0 = self._q_ref[:, 0] if q0 is None else as_array(q0, "q0", shape=(n,))
         qd0 = self._qd_ref[:, 0] if qd0 is None else as_array(qd0, "qd0", shape=(n,))
         self.x0 = frozen(np.concatenate([q0, qd0]))
         self.noise = None if noise is None else frozen(per_joint(noise, "noise", 2 * n))
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
         self._no_noise = np.zeros((2 * n, N))
         self.functions = MappingProxyType(self._build())
         self._forward = self._reverse = None
@@ -188,13 +201,24 @@ class ArmTrial:
         return u
 
     def _draw(self, noise: bool) -> np.ndarray:
-        if not noise or self.noise is None:
+        if not boolean(noise, "noise") or self.noise is None:
             return np.zeros((2 * self.n_inputs, self.N + 1))
         return self.noise[:, None] * self._rng.standard_normal((2 * self.n_inputs, self.N + 1))
 
     def _simulate(self, u, w):
         X, tau_fb = self.functions["trial"](self.x0, u, self._q_ref, self._qd_ref, w)
-        return np.array(X), np.array(tau_fb)
+        X, tau_fb = np.array(X), np.array(tau_fb)
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(X) <= STATE_LIMIT).all(axis=0)
+        if bad.any():
+            k = int(np.argmax(bad)) + 1
+            h = self.dt / self.substeps
+            raise DivergenceError(
+                f"the arm's integration diverged at sample {k} of {self.N} (a joint state "
+                f"beyond {STATE_LIMIT:g} or not finite): the RK4 step h = dt / substeps = {h:g} s "
+                "is too large for the arm's dynamics and the PD gains; use a smaller dt or more "
+                "substeps (or smaller torques)")
+        return X, tau_fb
 
     def __call__(self, u, noise=True):
         """Run a trial and return the measured outputs at samples ``1..N``.

@@ -15,7 +15,15 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ilc._validate import DimensionError, DivergenceWarning, as_array, as_signal, frozen, per_joint
+from ilc._validate import (
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    as_array,
+    as_signal,
+    frozen,
+    per_joint,
+)
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import TABLE1
 from ilc.arm.trial import ArmTrial
@@ -191,7 +199,11 @@ class _Task:
         diverged, first = False, None
         with np.errstate(over="ignore", invalid="ignore"):
             for k in range(movements):
-                run = trial.run(u)
+                try:
+                    run = trial.run(u)
+                except DivergenceError:  # the integration itself blew up
+                    diverged = True
+                    break
                 rms = float(np.sqrt(np.mean((self.qd_d[:, 1:] - run.qd_meas[:, 1:]) ** 2)))
                 first = rms if first is None else first
                 if not np.isfinite(rms) or rms > DIVERGENCE_FACTOR * first:
@@ -207,10 +219,15 @@ class _Task:
                     if not np.all(np.isfinite(u)):
                         diverged = True
                         break
-        return {"diverged": diverged, **{key: np.array(val) for key, val in rec.items()}}
+        n, N = self.n, self.N
+        return {"diverged": diverged,
+                **{key: np.array(val, dtype=float).reshape(len(val), n, N)
+                   for key, val in rec.items()}}
 
 
 def _rms(errors: np.ndarray) -> np.ndarray:
+    if not len(errors):
+        return np.zeros(0)
     return np.sqrt(np.mean(errors.reshape(len(errors), -1) ** 2, axis=1))
 
 
