@@ -514,7 +514,7 @@ def test_trial_validation(arm, table1):
          r"noise must be a scalar or have shape \(4,\)"),
         ((q_ref, qd_ref), {"q0": [0.0]}, DimensionError, r"q0 must have shape \(2,\)"),
         ((q_ref, qd_ref), {"qd0": [0.0, np.inf]}, ValueError, r"qd0 contains NaN"),
-        ((q_ref, qd_ref), {"substeps": 0}, ValueError, r"substeps must be at least 1"),
+        ((q_ref, qd_ref), {"substeps": 0}, ValueError, r"substeps must be an integer >= 1"),
         ((q_ref, qd_ref), {"substeps": 1.5}, TypeError, r"substeps must be an integer"),
     ]
     for args, kwargs, error, message in cases:

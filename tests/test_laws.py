@@ -90,7 +90,7 @@ def test_law_errors():
         law.update(G, np.zeros(10), np.zeros((2, 10)))
     with pytest.raises(ValueError, match="e contains NaN"):
         law.update(G, np.zeros(10), np.full(10, np.nan))
-    with pytest.raises(ValueError, match="input_weight must be a finite non-negative"):
+    with pytest.raises(ValueError, match="input_weight must be non-negative and finite"):
         NormOptimal(ct.ss(0.5, 1, 1, 0, 0.01), input_weight=-1.0)
     with pytest.raises(ValueError, match="error_weight must be symmetric positive semi-definite"):
         NormOptimal(ct.ss(0.5, 1, 1, 0, 0.01), error_weight=[[1.0, 2.0], [0.0, 1.0]]).bind(G2)

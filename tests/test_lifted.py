@@ -135,7 +135,7 @@ def test_errors_name_the_problem():
         LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.1), 2.5)
     with pytest.raises(ValueError, match="no input reaches the output"):
         LiftedSystem(ct.ss(0.5, 1, 0, 0, 0.1), 10)
-    with pytest.raises(ValueError, match="non-finite entries in its A matrix"):
+    with pytest.raises(ValueError, match="non-finite or complex entries in its A matrix"):
         LiftedSystem(ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]], 0.1), 10)
     with pytest.raises(TypeError, match="plant must be a discrete python-control LTI system"):
         LiftedSystem("plant", 10)

@@ -98,7 +98,7 @@ def test_norm_optimal_riccati_equals_dense(rng, delay, ny, nu):
 
 def test_norm_optimal_method_errors(rng):
     G = LiftedSystem(random_plant(rng), 10)
-    with pytest.raises(ValueError, match="method must be 'auto', 'riccati' or 'dense'"):
+    with pytest.raises(ValueError, match="method must be one of 'auto', 'riccati', 'dense'"):
         NormOptimal(G, method="fast")
     lm = LiftedMatrix(G.matrix, 1, 1, G.dt)
     with pytest.raises(ValueError, match="needs an LTI model"):
@@ -180,7 +180,7 @@ def test_stable_inverse_splits_causal_and_anticausal_parts():
 
 
 def test_model_inverse_method_choice_and_errors(rng):
-    with pytest.raises(ValueError, match="method must be 'auto', 'lifted' or 'stable'"):
+    with pytest.raises(ValueError, match="method must be one of 'auto', 'lifted', 'stable'"):
         ModelInverse(NMP, method="exact")
     G = LiftedSystem(NMP, 25)
     with pytest.warns(ilc.IllConditionedWarning, match="regularization"):
@@ -328,7 +328,7 @@ def test_convergence_method_choice_and_error(rng, monkeypatch):
     rep = ilc.convergence(G2, UpdateLaw(PType(0.1)))
     assert rep.method == "iterative" and "matrix" not in G2.__dict__
     G = LiftedSystem(plant, 10)
-    with pytest.raises(ValueError, match="method must be 'auto', 'dense' or 'iterative'"):
+    with pytest.raises(ValueError, match="method must be one of 'auto', 'dense', 'iterative'"):
         ilc.convergence(G, law, method="lanczos")
 
 
@@ -339,7 +339,7 @@ def test_gain_interval_iterative_agrees_with_dense(rng):
     assert it.asymptotic == d.asymptotic
     assert it.monotone == pytest.approx(d.monotone, rel=1e-6)
     assert it.best_bound == pytest.approx(d.best_bound, rel=1e-6)
-    with pytest.raises(ValueError, match="method must be 'auto', 'dense' or 'iterative'"):
+    with pytest.raises(ValueError, match="method must be one of 'auto', 'dense', 'iterative'"):
         ilc.gain_interval(G, "p", method="svd")
 
 

@@ -158,7 +158,7 @@ def test_operator_errors():
         Gradient(ct.ss(0.5, 1, 1, 0, 0.01), step="big")
     with pytest.raises(TypeError, match="model must be a python-control LTI system"):
         ModelInverse("model")
-    with pytest.raises(TypeError, match="system must be a python-control LTI system"):
+    with pytest.raises(TypeError, match="system must be a discrete python-control LTI system"):
         LTIFilter(np.eye(2))
     G1 = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.01), 10)
     with pytest.raises(ValueError, match=r"cutoff_hz = 60 Hz must be below the Nyquist .* 50 Hz"):

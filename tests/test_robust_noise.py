@@ -122,7 +122,7 @@ def test_exact_inverse_passes_noise_once_and_high_gain_p_type_amplifies_it(rng):
     assert gains[0] < gains[1] < gains[2]
     with pytest.raises(ValueError, match="not asymptotically stable"):
         converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(2.5 / hr)), noise=0.01)
-    with pytest.raises(ValueError, match="noise must be a finite non-negative"):
+    with pytest.raises(ValueError, match="noise must be non-negative and finite"):
         converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(0.5)), noise=-1.0)
 
 

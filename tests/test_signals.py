@@ -28,7 +28,7 @@ def test_as_signal_accepts_1d_for_one_signal_and_restores_it():
         (np.zeros((2, 2, 2)), 2, 2, DimensionError, "u must have 1 or 2 dimension"),
         ([[1.0, np.nan]], 1, 2, ValueError, "u contains NaN or infinite"),
         ([[1.0, np.inf]], 1, 2, ValueError, "u contains NaN or infinite"),
-        ("abc", 1, 3, TypeError, "u must be an array of real numbers"),
+        ("abc", 1, 3, TypeError, "u must be a real number or an array of real numbers, got str"),
     ],
 )
 def test_as_signal_errors_name_the_argument(value, n, N, exc, match):
@@ -39,7 +39,7 @@ def test_as_signal_errors_name_the_argument(value, n, N, exc, match):
 def test_as_array_shape_and_complex_errors():
     with pytest.raises(DimensionError, match=r"x0 must have shape \(3,\), got \(2,\)"):
         as_array([1, 2], "x0", shape=(3,))
-    with pytest.raises(TypeError, match="gain must be real"):
+    with pytest.raises(TypeError, match="gain must be a real number or an array of real numbers, got complex"):
         as_array(np.array([1j]), "gain")
     with pytest.raises(DimensionError, match="cannot be split into 2 signals"):
         unlift(np.zeros(3), 2)

@@ -319,9 +319,9 @@ def test_zero_attempts():
     ({"target": (np.nan, 0.2)}, ValueError, "target contains NaN or infinite values"),
     ({"q_start": (0.1,)}, DimensionError, r"q_start must have shape \(2,\), got \(1,\)"),
     ({"q_start": (0.1, np.inf)}, ValueError, "q_start contains NaN or infinite values"),
-    ({"attempts": -1}, ValueError, "attempts must be non-negative, got -1"),
+    ({"attempts": -1}, ValueError, "attempts must be an integer >= 0, got -1"),
     ({"attempts": 2.5}, TypeError, "attempts must be an integer, got float"),
-    ({"form": "both"}, ValueError, "form must be 'input' or 'output', got 'both'"),
+    ({"form": "both"}, ValueError, "form must be one of 'input', 'output', got 'both'"),
     ({"noise": -0.1}, ValueError, "noise must be non-negative"),
     ({"elbow": "left"}, ValueError, "elbow must be 'up' or 'down', got 'left'"),
     ({"arm": "arm"}, TypeError, "arm must be a PlanarArm, got str"),
@@ -336,7 +336,7 @@ def test_bad_input_is_rejected_with_a_clear_message(kwargs, error, match):
 
 
 def test_unknown_form_in_the_rate_helper():
-    with pytest.raises(ValueError, match="form must be 'input' or 'output', got 'in'"):
+    with pytest.raises(ValueError, match="form must be one of 'input', 'output', got 'in'"):
         positioning_rate("in")
 
 
@@ -492,7 +492,7 @@ def test_attempts_to():
     assert res.attempts_to(1.0) == 0
     assert res.attempts_to(res.error_norms[3]) == 3
     assert res.attempts_to(1e-12) is None
-    with pytest.raises(ValueError, match="tolerance must be positive, got 0.0"):
+    with pytest.raises(ValueError, match="tolerance must be positive and finite, got 0.0"):
         res.attempts_to(0.0)
 
 
@@ -502,7 +502,7 @@ def test_attempts_to():
     ({"safeguard": None}, TypeError, "safeguard must be a bool, got NoneType"),
     ({"secant_floor": -1e-3}, ValueError, "secant_floor must be non-negative"),
     ({"secant_floor": [0.1, 0.2]}, DimensionError, r"secant_floor must have shape \(\)"),
-    ({"secant_floor": np.nan}, ValueError, "secant_floor contains NaN"),
+    ({"secant_floor": np.nan}, ValueError, "secant_floor must be non-negative and finite, got nan"),
 ])
 def test_bad_refinement_arguments(kwargs, error, match):
     kwargs = {"form": "input", "attempts": 2, "refine_model": True, **kwargs}

@@ -246,7 +246,7 @@ def test_zero_throws():
 # bad input
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
-    ({"throws": -1}, ValueError, "throws must be non-negative, got -1"),
+    ({"throws": -1}, ValueError, "throws must be an integer >= 0, got -1"),
     ({"throws": 3.0}, TypeError, "throws must be an integer, got float"),
     ({"target_height": 7.0}, ValueError,
      r"no throw duration reaches a height of 7 m at the plate: .* below 6\.08\d* m "

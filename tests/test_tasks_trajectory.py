@@ -250,7 +250,7 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
     ({"operator": "i"}, ValueError, "operator must be one of"),
     ({"movements": 0}, ValueError, "movements must be an integer >= 1"),
-    ({"movements": 2.5}, ValueError, "movements must be an integer"),
+    ({"movements": 2.5}, TypeError, "movements must be an integer, got float 2.5"),
     ({"dt": 0.0}, ValueError, "dt must be positive"),
     ({"dt": -1e-3}, ValueError, "dt must be positive"),
     ({"dt": 0.5}, ValueError, "dt = 0.5 s is too coarse"),
@@ -260,7 +260,7 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
     ({"noise": [1e-4, 1e-3, 1e-3]}, DimensionError, "noise must be a scalar or have shape"),
     ({"noise": -1e-3}, ValueError, "noise must be non-negative"),
     ({"kp": [1.0, 2.0, 3.0]}, DimensionError, "kp must be a scalar or have shape"),
-    ({"seed": "zero"}, TypeError, "seed must be an integer"),
+    ({"seed": "zero"}, TypeError, "seed must be None, an integer >= 0 or a numpy.random.Generator"),
     ({"true_arm": "arm"}, TypeError, "true_arm must be a PlanarArm"),
     ({"model_arm": ilc.PlanarArm([1.0], [1.0], [0.5], [0.1])}, DimensionError,
      "model_arm must have 2 links"),

@@ -19,20 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, shape_text
+from ilc._validate import DimensionError, as_array, positive, shape_text
 
 __all__ = [
     "TABLE1",
     "PointToPoint",
     "quintic",
 ]
-
-
-def _duration(duration) -> float:
-    value = float(as_array(duration, "duration", shape=(), finite=False))
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"duration must be positive and finite, got {value}")
-    return value
 
 
 def _end_point(value, name: str) -> np.ndarray:
@@ -82,7 +75,7 @@ def quintic(q0, qf, duration, t):
     if q0.ndim == 1 and qf.ndim == 1 and q0.shape != qf.shape:
         raise DimensionError(f"q0 and qf must have the same shape, got "
                              f"{shape_text(q0.shape)} and {shape_text(qf.shape)}")
-    T = _duration(duration)
+    T = positive(duration, "duration")
     t = as_array(t, "t", ndim=1)
     scalar = q0.ndim == 0 and qf.ndim == 0
     q0, qf = np.broadcast_arrays(np.atleast_1d(q0), np.atleast_1d(qf))
@@ -130,7 +123,7 @@ class PointToPoint:
         qf = as_array(self.qf, "qf", shape=q0.shape)
         object.__setattr__(self, "q0", tuple(float(v) for v in q0))
         object.__setattr__(self, "qf", tuple(float(v) for v in qf))
-        object.__setattr__(self, "duration", _duration(self.duration))
+        object.__setattr__(self, "duration", positive(self.duration, "duration"))
 
     @property
     def n(self) -> int:

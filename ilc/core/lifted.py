@@ -32,7 +32,6 @@ import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc import _validate
 from ilc._validate import (
     DimensionError,
     DivergenceError,
@@ -45,6 +44,7 @@ from ilc._validate import (
     positive,
     sample_time,
 )
+from ilc._validate import count as check_count  # markov_parameters has an argument "count"
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
 from ilc.core.signals import restore_shape
 
@@ -93,7 +93,7 @@ def markov_parameters(plant, count: int) -> np.ndarray:
     array([0.  , 1.  , 0.5 , 0.25])
     """
     sys = discrete_system(plant)
-    count = _validate.count(count, "count", minimum=1)
+    count = check_count(count, "count", minimum=1)
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     h = np.empty((count, C.shape[0], B.shape[1]))
     h[0] = D

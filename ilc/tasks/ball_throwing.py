@@ -91,7 +91,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ilc._validate import as_array
+from ilc._validate import as_array, boolean, count, non_negative, positive
+from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
 
@@ -119,20 +120,6 @@ BALL_OFFSET = 0.0875
 
 #: The paper's first throw: 28 cm above the target.
 FIRST_THROW_ERROR = 0.28
-
-
-def _positive(value, name: str) -> float:
-    value = float(as_array(value, name, shape=()))
-    if not value > 0:
-        raise ValueError(f"{name} must be positive, got {value}")
-    return value
-
-
-def _non_negative(value, name: str) -> float:
-    value = float(as_array(value, name, shape=()))
-    if value < 0:
-        raise ValueError(f"{name} must be non-negative, got {value}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -165,9 +152,9 @@ class Ball:
 
     def __post_init__(self):
         for name in ("diameter", "mass"):
-            object.__setattr__(self, name, _positive(getattr(self, name), name))
+            object.__setattr__(self, name, positive(getattr(self, name), name))
         for name in ("drag_coefficient", "air_density"):
-            object.__setattr__(self, name, _non_negative(getattr(self, name), name))
+            object.__setattr__(self, name, non_negative(getattr(self, name), name))
 
     @property
     def radius(self) -> float:
@@ -243,11 +230,11 @@ class Catapult:
     def __post_init__(self):
         pivot = as_array(self.pivot, "pivot", shape=(2,))
         object.__setattr__(self, "pivot", (float(pivot[0]), float(pivot[1])))
-        object.__setattr__(self, "radius", _positive(self.radius, "radius"))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
         for name in ("start_angle", "end_angle", "release_angle"):
             object.__setattr__(self, name, float(as_array(getattr(self, name), name, shape=())))
         object.__setattr__(self, "release_delay",
-                           _non_negative(self.release_delay, "release_delay"))
+                           non_negative(self.release_delay, "release_delay"))
         lo, hi = sorted((self.start_angle, self.end_angle))
         if not lo < self.release_angle < hi:
             raise ValueError(f"release_angle {self.release_angle} must lie strictly between "
@@ -268,9 +255,7 @@ class Catapult:
             If ``duration`` is not positive and finite, or the total delay puts
             the release outside the motion ``[0, T)``.
         """
-        T = float(as_array(duration, "duration", shape=(), finite=False))
-        if not (math.isfinite(T) and T > 0):
-            raise ValueError(f"duration must be positive and finite, got {T}")
+        T = positive(duration, "duration")
         t = self._phase * T + self.release_delay + extra_delay
         if not 0 <= t < T:
             raise ValueError(f"the release at t = {t:.4g} s falls outside the throw's motion "
@@ -280,14 +265,6 @@ class Catapult:
         e = np.array([math.cos(phi), math.sin(phi)])
         n = np.array([-math.sin(phi), math.cos(phi)])
         return Release(t, phi, w, np.array(self.pivot) + self.radius * e, self.radius * w * n)
-
-
-def _integer(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
-    if value < 0:
-        raise ValueError(f"{name} must be non-negative, got {value}")
-    return int(value)
 
 
 class ThrowingTask:
@@ -352,7 +329,7 @@ class ThrowingTask:
         length = float(arm.lengths[-1])
         self.model_catapult = Catapult(tuple(pivot), length)
         self.true_catapult = Catapult(tuple(pivot),
-                                      length + _non_negative(ball_offset, "ball_offset"),
+                                      length + non_negative(ball_offset, "ball_offset"),
                                       release_delay=release_delay)
         self._model_release = self.model_catapult.release(1.0)
         p, v = self._model_release.position, self._model_release.velocity
@@ -589,11 +566,12 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     >>> bool(abs(res.errors[0] - 0.28) < 0.03), res.throws_to_hit
     (True, 8)
     """
-    throws = _integer(throws, "throws")
-    gain = _positive(gain, "gain")
-    variability = _non_negative(variability, "variability")
+    throws = count(throws, "throws")
+    gain = positive(gain, "gain")
+    variability = non_negative(variability, "variability")
+    refine_model = boolean(refine_model, "refine_model")
     task = ThrowingTask(**task_options)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     offset = 0.0
     commands, heights, angles, offsets = [], [], [], []
     for i in range(throws):

@@ -98,7 +98,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ilc._validate import as_array
+from ilc._validate import as_array, boolean, choice, count, non_negative, positive
+from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.refinement import SECANT_NOISE_FACTOR, SecantCorrection, SecantUpdate, secant_fields
@@ -145,9 +146,7 @@ def _typed(value, name: str, kind: type):
 
 
 def _form(form) -> str:
-    if form not in _FORMS:
-        raise ValueError(f"form must be 'input' or 'output', got {form!r}")
-    return form
+    return choice(form, "form", _FORMS)
 
 
 def _elbow(theta) -> str:
@@ -352,20 +351,6 @@ class PositioningTask:
                                theta_star, state, J, Jm)
 
 
-def _attempts(attempts) -> int:
-    if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)):
-        raise TypeError(f"attempts must be an integer, got {type(attempts).__name__}")
-    if attempts < 0:
-        raise ValueError(f"attempts must be non-negative, got {attempts}")
-    return int(attempts)
-
-
-def _flag(value, name: str) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be a bool, got {type(value).__name__}")
-    return bool(value)
-
-
 def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
                 model_camera=None, target=None, q_start=None, seed=None, noise=0.0,
                 elbow="up", refine_model=False, secant_floor=None,
@@ -435,21 +420,17 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     (5, 4)
     """
     form = _form(form)
-    attempts = _attempts(attempts)
-    noise = float(as_array(noise, "noise", shape=()))
-    if noise < 0:
-        raise ValueError(f"noise must be non-negative, got {noise}")
-    refine, safeguard = _flag(refine_model, "refine_model"), _flag(safeguard, "safeguard")
+    attempts = count(attempts, "attempts")
+    noise = non_negative(noise, "noise")
+    refine, safeguard = boolean(refine_model, "refine_model"), boolean(safeguard, "safeguard")
     if secant_floor is None:
         floor = max(RATE_FLOOR, SECANT_NOISE_FACTOR * noise)
     else:
-        floor = float(as_array(secant_floor, "secant_floor", shape=()))
-        if floor < 0:
-            raise ValueError(f"secant_floor must be non-negative, got {floor}")
+        floor = non_negative(secant_floor, "secant_floor")
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     secant = SecantCorrection(2, floor, safeguard) if refine else None
     updates, matrices = [], []
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     theta = task.first_command(q_start)
     branch = _elbow(theta)
     state = task.initial_state(form, theta)
@@ -640,9 +621,7 @@ class PositioningResult:
         ValueError
             If ``tolerance`` is not positive.
         """
-        tol = float(as_array(tolerance, "tolerance", shape=()))
-        if not tol > 0:
-            raise ValueError(f"tolerance must be positive, got {tol}")
+        tol = positive(tolerance, "tolerance")
         hit = np.flatnonzero(self.error_norms <= tol)
         return int(hit[0]) if hit.size else None
 

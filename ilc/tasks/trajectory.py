@@ -8,7 +8,6 @@ operators (:mod:`ilc.tasks.trajectory`, :mod:`ilc.tasks.trajectory`,
 
 from __future__ import annotations
 
-import numbers
 import warnings
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -21,9 +20,14 @@ from ilc._validate import (
     DivergenceWarning,
     as_array,
     as_signal,
+    boolean,
+    choice,
+    count,
     frozen,
     per_joint,
+    positive,
 )
+from ilc._validate import seed as check_seed
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import TABLE1
 from ilc.arm.trial import ArmTrial
@@ -80,25 +84,6 @@ def _perturbed(model: PlanarArm) -> PlanarArm:
                      viscous=e["viscous"], coulomb=e["coulomb"])
 
 
-def _positive(value, name: str) -> float:
-    v = float(as_array(value, name, shape=()))
-    if not v > 0:
-        raise ValueError(f"{name} must be positive, got {v!r}")
-    return v
-
-
-def _count(value, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _choice(value, name: str, allowed) -> str:
-    if not isinstance(value, str) or value.lower() not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
-    return value.lower()
-
-
 def _arm(arm, name: str, n: int) -> PlanarArm:
     if not isinstance(arm, PlanarArm):
         raise TypeError(f"{name} must be a PlanarArm, got {type(arm).__name__}")
@@ -119,21 +104,19 @@ class _Task:
                               "model_arm", n)
         self.true_arm = _arm(_perturbed(self.model_arm) if true_arm is None else true_arm,
                              "true_arm", n)
-        self.dt = _positive(dt, "dt")
+        self.dt = positive(dt, "dt")
         if self.dt > TABLE1.duration / 10:
             raise ValueError(f"dt = {self.dt:g} s is too coarse for the {TABLE1.duration} s "
                              "trajectory (at most a tenth of it)")
-        self.cutoff_hz = _positive(cutoff_hz, "cutoff_hz")
+        self.cutoff_hz = positive(cutoff_hz, "cutoff_hz")
         if self.cutoff_hz >= 0.5 / self.dt:
             raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
                              f"frequency {0.5 / self.dt:g} Hz of dt = {self.dt:g} s")
-        self.filter_order = _count(filter_order, "filter_order", 1)
+        self.filter_order = count(filter_order, "filter_order", minimum=1)
         self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order)
-        self.filter_on = _choice(filter_on, "filter_on", _FILTER_ON)
+        self.filter_on = choice(filter_on, "filter_on", _FILTER_ON, fold_case=True)
         self.noise = None if noise is None else per_joint(noise, "noise", 2 * n)
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
-            raise TypeError(f"seed must be an integer or None, got {type(seed).__name__}")
-        self.seed = seed
+        self.seed = check_seed(seed)
         self.kp, self.kd = per_joint(kp, "kp", n), per_joint(kd, "kd", n)
         _, q, qd, qdd = TABLE1.sample(self.dt)
         self.q_d, self.qd_d, self.qdd_d = q, qd, qdd  # samples 0..N
@@ -437,13 +420,13 @@ def arimoto_gains(family, *, fractions=DEFAULT_FRACTIONS, scan_movements=3,
         On an unknown family, fractions outside ``(0, 1)``, ``scan_movements < 1``,
         no stable gain, or an invalid setting (see :func:`trajectory_learning`).
     """
-    family = _choice(family, "family", ("p", "d", "pd"))
+    family = choice(family, "family", ("p", "d", "pd"), fold_case=True)
     task = _Task(**setting)
     fr = as_array(fractions, "fractions", ndim=1)
     if fr.size == 0 or np.any((fr <= 0) | (fr >= 1)):
         raise ValueError(f"fractions must be a non-empty sequence in (0, 1), got {fr}")
-    scan_movements = _count(scan_movements, "scan_movements", 1)
-    if task.seed is None:
+    scan_movements = count(scan_movements, "scan_movements", minimum=1)
+    if not isinstance(task.seed, int):  # None or a Generator: a new draw, not cached
         return _scan(task, family, fr, scan_movements)
     key = (family, task.key(), tuple(fr), scan_movements)
     if key not in _GAIN_CACHE:
@@ -579,7 +562,7 @@ class TrajectoryResult:
 
         Returns ``None`` if no recorded movement gets there.
         """
-        hit = np.flatnonzero(self.error_norms <= _positive(target_rms, "target_rms"))
+        hit = np.flatnonzero(self.error_norms <= positive(target_rms, "target_rms"))
         return int(hit[0]) if hit.size else None
 
 
@@ -656,10 +639,9 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     >>> res.movements_to(0.005), refined.movements_to(0.005)
     (3, 2)
     """
-    operator = _choice(operator, "operator", OPERATORS)
-    movements = _count(movements, "movements", 1)
-    if not isinstance(refine_model, bool):
-        raise TypeError(f"refine_model must be a bool, got {type(refine_model).__name__}")
+    operator = choice(operator, "operator", OPERATORS, fold_case=True)
+    movements = count(movements, "movements", minimum=1)
+    boolean(refine_model, "refine_model")
     if refine_model and operator != "model":
         raise ValueError(f"refine_model applies to the 'model' operator only, not {operator!r}: "
                          "the P-, D- and PD-type operators have no model to refine")
@@ -742,8 +724,8 @@ def movements_to_reach(target_rms, operator, budget=30, **setting) -> int | None
         If ``target_rms`` is not positive or ``budget`` negative (and as
         :func:`trajectory_learning`); a TypeError if ``movements`` is given.
     """
-    target = _positive(target_rms, "target_rms")
-    budget = _count(budget, "budget", 0)
+    target = positive(target_rms, "target_rms")
+    budget = count(budget, "budget", minimum=0)
     if "movements" in setting:
         raise TypeError("movements_to_reach runs budget + 1 movements; do not pass movements")
     with warnings.catch_warnings():
@@ -777,7 +759,7 @@ def linearised_trials(horizon: int | None = None, **setting):
     from ilc.core.lifted import LiftedMatrix
 
     task = _Task(**setting)
-    N = task.N if horizon is None else _count(horizon, "horizon", 2)
+    N = task.N if horizon is None else count(horizon, "horizon", minimum=2)
     if N > task.N:
         raise ValueError(f"horizon must be at most the trajectory's {task.N} samples, got {N}")
     lifted = []
