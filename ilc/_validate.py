@@ -26,6 +26,7 @@ The checkers, by kind:
 :func:`non_negative`        a finite number ``>= 0``
 :func:`count`               an integer ``>= minimum`` (not a float, not a bool)
 :func:`choice`              one of a few strings
+:func:`instance`            an instance of a given type
 :func:`boolean`             ``True`` or ``False`` (``numpy.bool_`` too)
 :func:`seed`                ``None``, an integer ``>= 0`` or a ``numpy.random.Generator``
 :func:`discrete_system`     a discrete python-control LTI system (optionally of a given ``dt``)
@@ -68,6 +69,7 @@ __all__ = [
     "finite_result",
     "freeze_fields",
     "frozen",
+    "instance",
     "non_negative",
     "per_joint",
     "positive",
@@ -254,7 +256,20 @@ def user_stacklevel() -> int:
 
 
 def per_joint(value, name: str, n: int, *, default: float | None = None) -> np.ndarray:
-    """A non-negative scalar or ``(n,)`` per-joint coefficient, as an ``(n,)`` array."""
+    """A finite non-negative scalar or ``(n,)`` coefficient per joint or channel, as ``(n,)``.
+
+    Used for gains, friction and standard deviations given once for all
+    channels or one per channel.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not real.
+    DimensionError
+        If it is neither a scalar nor ``(n,)``.
+    ValueError
+        If an entry is negative, NaN or infinite.
+    """
     if value is None and default is not None:
         return np.full(n, default)
     arr = as_array(value, name, ndim=(0, 1))
@@ -350,6 +365,30 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
 
 
 # --------------------------------------------------------------------- scalars
+
+def instance(value, name: str, kind, what: str | None = None):
+    """``value`` must be an instance of ``kind`` (a type or a tuple of types).
+
+    Raises
+    ------
+    TypeError
+        Naming the argument, what was expected (``what``, default the type's
+        name) and the type that was given.
+
+    Examples
+    --------
+    >>> instance(2.0, "arm", str, "a PlanarArm")
+    Traceback (most recent call last):
+    ...
+    TypeError: arm must be a PlanarArm, got float
+    """
+    if not isinstance(value, kind):
+        if what is None:
+            kinds = kind if isinstance(kind, tuple) else (kind,)
+            what = "a " + " or a ".join(k.__name__ for k in kinds)
+        raise TypeError(f"{name} must be {what}, got {type(value).__name__}")
+    return value
+
 
 def real_scalar(value, name: str, *, finite: bool = True) -> float:
     """A real number (a Python or numpy scalar, or a 0-d array).
@@ -663,7 +702,7 @@ def discrete_system(plant, name: str = "plant", *, dt=None, dt_of: str = "the pl
     if not ct.isdtime(sys, strict=True):
         raise NotDiscreteError(
             f"{name} is a continuous-time system; ILC works on sampled trials: discretise it "
-            "first, for example with control.c2d(plant, dt, method='zoh')"
+            f"first, for example with control.c2d({name}, dt, method='zoh')"
         )
     for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
         if np.iscomplexobj(mat) or not np.all(np.isfinite(mat)):

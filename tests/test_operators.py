@@ -167,11 +167,11 @@ def test_operator_errors():
         ZeroPhaseLowPass(-1.0)
     with pytest.raises(ValueError, match="order must be an integer >= 1"):
         ZeroPhaseLowPass(5.0, order=0)
-    with pytest.raises(ValueError, match="system must be a discrete-time LTI filter"):
+    with pytest.raises(ValueError, match="system is a continuous-time system"):
         LTIFilter(ct.tf([1], [1, 1]))
     with pytest.raises(DimensionError, match="zero-phase LTIFilter needs a square system"):
         LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase=True)
-    with pytest.raises(ValueError, match="system sample time 0.1 differs from the trial's 0.01"):
+    with pytest.raises(ValueError, match="system has sample time dt = 0.1, but the trial has dt = 0.01"):
         LTIFilter(ct.ss(0.5, 1, 1, 0, 0.1)).bind(G1)
     with pytest.raises(TypeError, match="G must be an ilc.LiftedSystem"):
         PType(1.0).bind("G")

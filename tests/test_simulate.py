@@ -137,7 +137,7 @@ def test_simulate_errors(rng):
         ilc.simulate(G, law, np.ones(10), 1, disturbance=np.ones(3))
     with pytest.raises(ValueError, match=r"noise must be a scalar or have shape \(1,\)"):
         ilc.simulate(G, law, np.ones(10), 1, noise=[0.1, 0.2])
-    with pytest.raises(ValueError, match="noise .* must be non-negative"):
+    with pytest.raises(ValueError, match="noise must be non-negative"):
         ilc.simulate(G, law, np.ones(10), 1, noise=-0.1)
     with pytest.raises(ValueError, match=r"trial_disturbance must be a scalar or have shape"):
         ilc.simulate(G, law, np.ones(10), 1, trial_disturbance=np.ones(2))

@@ -24,6 +24,7 @@ from ilc._validate import (
     count,
     freeze_fields,
     frozen,
+    instance,
     per_joint,
     positive,
 )
@@ -135,8 +136,7 @@ class ArmTrial:
 
     def __init__(self, arm, q_ref, qd_ref, *, kp, kd, dt=1e-3, q0=None, qd0=None, noise=None,
                  seed=None, substeps=1):
-        if not isinstance(arm, PlanarArm):
-            raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        instance(arm, "arm", PlanarArm)
         n = arm.n
         self.arm, self.n_inputs, self.n_outputs = arm, n, 2 * n
         self._q_ref = frozen(as_signal(q_ref, "q_ref", n)[0])

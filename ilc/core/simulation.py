@@ -24,6 +24,7 @@ from ilc._validate import (
     count,
     freeze_fields,
     non_negative,
+    per_joint,
     positive,
     user_stacklevel,
 )
@@ -120,14 +121,8 @@ class ILCResult:
 
 
 def _noise_std(noise, ny, name):
-    if noise is None:
-        return None
-    std = as_array(noise, name, ndim=(0, 1))
-    if std.ndim == 1 and std.shape != (ny,):
-        raise DimensionError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
-    if np.any(std < 0):
-        raise ValueError(f"{name} (a standard deviation) must be non-negative, got {std}")
-    return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
+    """A standard deviation per output, as a ``(ny, 1)`` column (None for none)."""
+    return None if noise is None else per_joint(noise, name, ny)[:, None]
 
 
 def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise=None,

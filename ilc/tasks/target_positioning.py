@@ -98,7 +98,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ilc._validate import as_array, boolean, choice, count, non_negative, positive
+from ilc._validate import as_array, boolean, choice, count, instance, non_negative, positive
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
@@ -137,16 +137,11 @@ def default_model(arm: PlanarArm | None = None) -> PlanarArm:
 
 
 def _typed(value, name: str, kind: type):
-    if not isinstance(value, kind):
-        raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+    instance(value, name, kind)
     if kind is PlanarArm and value.n != 2:
         raise ValueError(f"{name} must have two links for the analytic inverse kinematics, "
                          f"got {value.n}")
     return value
-
-
-def _form(form) -> str:
-    return choice(form, "form", _FORMS)
 
 
 def _elbow(theta) -> str:
@@ -295,13 +290,13 @@ class PositioningTask:
     def initial_state(self, form: str, command) -> np.ndarray:
         """Learning state of the first command: ``θ_0`` or ``Δ_0 = F̂(θ_0) - x_d``."""
         command = as_array(command, "command", shape=(2,))
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             return command
         return self.model_output(command) - self.target_camera
 
     def command(self, form: str, state, elbow: str) -> np.ndarray:
         """The command of a learning state: ``θ`` itself or ``F̂⁻¹(x_d + Δ)``."""
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             return np.asarray(state, dtype=float)
         return self.model_inverse(self.target_camera + state, elbow)
 
@@ -311,7 +306,7 @@ class PositioningTask:
         Input form: ``θ - (F̂⁻¹(x_i) - F̂⁻¹(x_d))`` (angle differences wrapped to
         (−π, π]); output form: ``Δ - (x_i - x_d)``.
         """
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             delta = (self.model_inverse(measured, elbow)
                      - self.model_inverse(self.target_camera, elbow))
             return state - _wrap(delta)
@@ -325,13 +320,13 @@ class PositioningTask:
         """
         state = as_array(state, "state", shape=(2,))
         if elbow is None:
-            elbow = _elbow(state) if _form(form) == "input" else self.elbow
+            elbow = _elbow(state) if choice(form, "form", _FORMS) == "input" else self.elbow
         theta = self.command(form, state, elbow)
         return self.update(form, state, self.true_system(theta), elbow)
 
     def rate(self, form: str, q_start=None) -> PositioningRate:
         """The linearised iteration (eq. 15) at the fixed point; see the module docstring."""
-        form = _form(form)
+        form = choice(form, "form", _FORMS)
         first = self.first_command(q_start)
         theta_star = self.fixed_point(first)
         J = self.true_jacobian(theta_star)
@@ -419,7 +414,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     >>> res.attempts_to(1e-6), refined.attempts_to(1e-6)
     (5, 4)
     """
-    form = _form(form)
+    form = choice(form, "form", _FORMS)
     attempts = count(attempts, "attempts")
     noise = non_negative(noise, "noise")
     refine, safeguard = boolean(refine_model, "refine_model"), boolean(safeguard, "safeguard")

@@ -24,6 +24,7 @@ from ilc._validate import (
     choice,
     count,
     frozen,
+    instance,
     per_joint,
     positive,
 )
@@ -85,8 +86,7 @@ def _perturbed(model: PlanarArm) -> PlanarArm:
 
 
 def _arm(arm, name: str, n: int) -> PlanarArm:
-    if not isinstance(arm, PlanarArm):
-        raise TypeError(f"{name} must be a PlanarArm, got {type(arm).__name__}")
+    instance(arm, name, PlanarArm)
     if arm.n != n:
         raise DimensionError(f"{name} must have {n} links for the Table 1 trajectory, "
                              f"got {arm.n}")
