@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import DimensionError, as_array, as_signal, choice, count
+from ilc._validate import DimensionError, as_array, as_signal, choice, count, freeze_fields
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
 from ilc.core.laws.base import Law, check_law, iteration_operator
@@ -125,6 +125,9 @@ class ConvergenceReport:
     converged_error: np.ndarray | None
     verdict: str
     _details: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def method(self) -> str:

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.optimize as opt
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, as_array, choice, positive
+from ilc._validate import DimensionError, as_array, choice, freeze_fields, positive
 from ilc.certificates.matrix_free import operator_norm
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
@@ -56,6 +56,9 @@ class GainInterval:
     monotone: tuple[float, float] | None
     best_gain: float
     best_bound: float
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     def operator(self, gain: float, direction=None):
         """The operator of this family with ``gain`` (times ``direction``)."""

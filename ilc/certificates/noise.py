@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import as_signal, count, non_negative, spawn_seeds
+from ilc._validate import as_signal, count, freeze_fields, non_negative, spawn_seeds
 from ilc.core.laws.base import Law, check_law
 from ilc.core.operators.base import check_lifted
 
@@ -60,6 +60,9 @@ class NoiseCovariance:
     input_covariance: np.ndarray
     noise_std: float
     disturbance_std: float
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def error_rms(self) -> float:
@@ -142,6 +145,9 @@ class MonteCarloResult:
     final_errors: np.ndarray
     error_covariance: np.ndarray
     mean_error: np.ndarray
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def error_rms(self) -> float:

@@ -37,7 +37,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
-from ilc._validate import DimensionError, as_array, choice, count, discrete_system
+from ilc._validate import DimensionError, as_array, choice, count, discrete_system, freeze_fields
 from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law, check_law
 from ilc.core.laws.update import UpdateLaw
@@ -73,6 +73,9 @@ class RobustMargin:
     margin: float
     frequency: float
     nominal_bound: float
+
+    def __post_init__(self):
+        freeze_fields(self)
 
 
 def _curves(law, G, omega, weight):
@@ -234,6 +237,9 @@ class WorstCase:
     sampled_value: float
     starts: np.ndarray
     evaluations: int
+
+    def __post_init__(self):
+        freeze_fields(self)
 
 
 _MEASURES = ("spectral_radius", "monotone_bound", "error_monotone_bound")

@@ -91,7 +91,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ilc._validate import as_array, boolean, count, non_negative, positive
+from ilc._validate import as_array, boolean, count, freeze_fields, non_negative, positive
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
@@ -186,6 +186,9 @@ class Release:
     rate: float
     position: np.ndarray
     velocity: np.ndarray
+
+    def __post_init__(self):
+        freeze_fields(self)
 
 
 @dataclass(frozen=True)
@@ -506,6 +509,9 @@ class ThrowingResult:
     hit_radius: float
     throws_to_hit: int | None
     refine_model: bool
+
+    def __post_init__(self):
+        freeze_fields(self)
 
 
 def _refined_duration(task: ThrowingTask, commands, heights) -> float:

@@ -100,6 +100,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ilc._validate import freeze_fields
 from ilc.arm.model import COULOMB_SMOOTHING
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
 from ilc.arm.trial import ArmTrial
@@ -174,6 +175,9 @@ class SecantUpdate:
     status: str
     certificate: float
     condition: float
+
+    def __post_init__(self):
+        freeze_fields(self)
 
 
 class SecantCorrection:

@@ -98,7 +98,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ilc._validate import as_array, boolean, choice, count, instance, non_negative, positive
+from ilc._validate import (
+    as_array,
+    boolean,
+    choice,
+    count,
+    freeze_fields,
+    instance,
+    non_negative,
+    positive,
+)
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
@@ -537,6 +546,9 @@ class PositioningRate:
     true_jacobian: np.ndarray
     model_jacobian: np.ndarray
 
+    def __post_init__(self):
+        freeze_fields(self)
+
 
 @dataclass(frozen=True)
 class PositioningResult:
@@ -605,6 +617,9 @@ class PositioningResult:
     refinement_status: tuple = ()
     certificates: np.ndarray | None = None
     predicted_rates: np.ndarray | None = None
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     def attempts_to(self, tolerance) -> int | None:
         """First attempt ``i`` (after ``i`` learning updates) with tip error ≤ ``tolerance`` (m).

@@ -23,6 +23,7 @@ from ilc._validate import (
     boolean,
     choice,
     count,
+    freeze_fields,
     frozen,
     instance,
     per_joint,
@@ -325,6 +326,9 @@ class ArimotoGains:
     scan_errors: np.ndarray
     scan_movements: int
 
+    def __post_init__(self):
+        freeze_fields(self)
+
     def operator(self):
         """The learning operator: ``PType(kp)``, ``DType(kd)`` or ``PDType(kp, kd)``."""
         return _make_operator(self.family, self.kp, self.kd)
@@ -547,6 +551,9 @@ class TrajectoryResult:
     refinements_adopted: np.ndarray | None = None
     refinement_status: tuple = ()
     predicted_errors: np.ndarray | None = None
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def movements(self) -> int:
