@@ -17,6 +17,7 @@ subpackage (``ilc.core``, ``ilc.certificates``, ``ilc.arm.model``, ``ilc.tasks``
 from ilc import tasks
 from ilc._validate import (
     DimensionError,
+    DivergenceError,
     DivergenceWarning,
     ILCWarning,
     IllConditionedWarning,
@@ -77,6 +78,7 @@ __all__ = [
     "ConvergenceReport",
     "DType",
     "DimensionError",
+    "DivergenceError",
     "DivergenceWarning",
     "GainInterval",
     "Gradient",

@@ -120,7 +120,7 @@ def shape_text(shape) -> str:
 
 def _kind(value, name: str, what: str = "a real number or an array of real numbers"):
     """Raise TypeError for strings, booleans and complex numbers (never converted)."""
-    if isinstance(value, str | bytes | bool | np.bool_) or np.iscomplexobj(value):
+    if value is None or isinstance(value, str | bytes | bool | np.bool_) or np.iscomplexobj(value):
         got = "complex values" if np.iscomplexobj(value) else (
             f"{type(value).__name__} {value!r}")
         raise TypeError(f"{name} must be {what}, got {got}")
@@ -132,7 +132,7 @@ def _kind(value, name: str, what: str = "a real number or an array of real numbe
         raise TypeError(f"{name} must be {what}, got an array of {arr.dtype.name} values")
     if arr.dtype.kind == "O":
         for item in arr.flat:
-            if isinstance(item, str | bytes | bool | np.bool_ | complex):
+            if item is None or isinstance(item, str | bytes | bool | np.bool_ | complex):
                 raise TypeError(f"{name} must be {what}, got an entry {item!r}")
 
 

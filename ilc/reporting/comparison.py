@@ -18,7 +18,8 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from ilc._validate import DivergenceWarning, as_signal
+from ilc._validate import DivergenceWarning, as_signal, count, non_negative, positive
+from ilc._validate import seed as check_seed
 from ilc.certificates.bounds import convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
@@ -211,6 +212,9 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
     from ilc.core.signals import smooth_step
     from ilc.reporting.examples import flexible_servo, model_parameters
 
+    N, trials = count(N, "N", minimum=1), count(trials, "trials")
+    tolerance, noise = positive(tolerance, "tolerance"), non_negative(noise, "noise")
+    check_seed(seed)
     if plant is None:
         plant = flexible_servo()
         if model is None:

@@ -576,8 +576,8 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     gain = positive(gain, "gain")
     variability = non_negative(variability, "variability")
     refine_model = boolean(refine_model, "refine_model")
-    task = ThrowingTask(**task_options)
     rng = np.random.default_rng(check_seed(seed))
+    task = ThrowingTask(**task_options)
     offset = 0.0
     commands, heights, angles, offsets = [], [], [], []
     for i in range(throws):

@@ -431,10 +431,10 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
         floor = max(RATE_FLOOR, SECANT_NOISE_FACTOR * noise)
     else:
         floor = non_negative(secant_floor, "secant_floor")
+    rng = np.random.default_rng(check_seed(seed))
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     secant = SecantCorrection(2, floor, safeguard) if refine else None
     updates, matrices = [], []
-    rng = np.random.default_rng(check_seed(seed))
     theta = task.first_command(q_start)
     branch = _elbow(theta)
     state = task.initial_state(form, theta)
@@ -506,6 +506,7 @@ def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_c
     >>> bool(np.allclose(np.linalg.eigvals(rate.command_matrix).prod(), rate.eigenvalues.prod()))
     True
     """
+    rng = np.random.default_rng(check_seed(seed))
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     return task.rate(form, q_start)
 
