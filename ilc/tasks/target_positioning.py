@@ -506,7 +506,6 @@ def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_c
     >>> bool(np.allclose(np.linalg.eigvals(rate.command_matrix).prod(), rate.eigenvalues.prod()))
     True
     """
-    rng = np.random.default_rng(check_seed(seed))
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     return task.rate(form, q_start)
 
