@@ -171,7 +171,8 @@ def test_operator_errors():
         LTIFilter(ct.tf([1], [1, 1]))
     with pytest.raises(DimensionError, match="zero-phase LTIFilter needs a square system"):
         LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase=True)
-    with pytest.raises(ValueError, match="system has sample time dt = 0.1, but the trial has dt = 0.01"):
+    with pytest.raises(ValueError,
+                       match="system has sample time dt = 0.1, but the trial has dt = 0.01"):
         LTIFilter(ct.ss(0.5, 1, 1, 0, 0.1)).bind(G1)
     with pytest.raises(TypeError, match="G must be an ilc.LiftedSystem"):
         PType(1.0).bind("G")

@@ -39,7 +39,8 @@ def test_as_signal_errors_name_the_argument(value, n, N, exc, match):
 def test_as_array_shape_and_complex_errors():
     with pytest.raises(DimensionError, match=r"x0 must have shape \(3,\), got \(2,\)"):
         as_array([1, 2], "x0", shape=(3,))
-    with pytest.raises(TypeError, match="gain must be a real number or an array of real numbers, got complex"):
+    with pytest.raises(TypeError,
+                       match="gain must be a real number or an array of real numbers, got complex"):
         as_array(np.array([1j]), "gain")
     with pytest.raises(DimensionError, match="cannot be split into 2 signals"):
         unlift(np.zeros(3), 2)

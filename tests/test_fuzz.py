@@ -1,0 +1,38 @@
+"""The fuzz harness: every bad or edge input gives a clear error or a correct result.
+
+The fixed cases (every canonical bad value of every argument kind at every entry
+point, and the plant scenarios) run in full; the hypothesis property draws
+further values of each kind (``HYPOTHESIS_PROFILE=explore`` searches wider).
+See ``tests/fuzz_harness.py``; ``python analysis/fuzz_figures.py`` writes the figures.
+"""
+
+import pytest
+from fuzz_harness import Case, Correct, Error, case_strategy, fixed_cases, outcome
+from hypothesis import given
+
+CASES = fixed_cases()
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.entry}:{c.label}" for c in CASES])
+def test_fixed_case_is_clear_or_correct(case):
+    verdict, detail = outcome(case)
+    expected = "clear" if isinstance(case.expect, Error) else "correct"
+    assert verdict == expected, detail
+
+
+@given(case=case_strategy())
+def test_drawn_case_is_clear_or_correct(case):
+    verdict, detail = outcome(case)
+    assert verdict != "other", f"{case.entry}({case.label}): {detail}"
+
+
+def test_the_harness_tells_a_silent_wrong_result_and_a_confusing_error_apart():
+    """The classifier itself: a wrong result and an error without the argument's name fail."""
+    wrong = Case("x", "wrong", lambda: 1.0, Correct(lambda r: r == 2.0))
+    unnamed = Case("x", "unnamed", lambda: int("x"), Error((ValueError,), "gain"))
+    other_type = Case("x", "type", lambda: [][1], Error((ValueError,), "list"))
+    silent = Case("x", "silent", lambda: 1.0, Error((ValueError,), "gain"))
+    assert [outcome(c)[0] for c in (wrong, unnamed, other_type, silent)] == ["other"] * 4
+    assert outcome(Case("x", "ok", lambda: 2.0, Correct(lambda r: r == 2.0)))[0] == "correct"
+    named = Case("x", "named", lambda: float("gain"), Error((ValueError,), "gain"))
+    assert outcome(named)[0] == "clear"
