@@ -240,6 +240,12 @@ _ZERO = _sim(reference=np.zeros(N), trials=2)
 ARM_TRIAL_Q = np.zeros((1, 4))
 
 
+def _delayed_markov(G_, d):
+    """``G_`` lifts the plant on the window of delay ``d``: ``h_d .. h_{d+3}``."""
+    h = markov_parameters(PLANT, d + 4)[d:, 0, 0]
+    return G_.delay == d and _close(G_.markov[:, 0, 0], h)
+
+
 def _ends(v):
     """Sample times ``[0, T]`` of a quintic of duration ``v`` (``[0, 1]`` if ``v`` is no number)."""
     ok = isinstance(v, int | float | np.floating) and not isinstance(v, bool)
@@ -255,9 +261,7 @@ SPECS: list[Spec] = [
          lambda G_, v: v == G_.N and _close(G_.apply(np.ones(v)), _dense(v) @ np.ones(v)),
          minimum=1),
     Spec("LiftedSystem", "delay", "count", lambda v: ilc.LiftedSystem(PLANT, 4, delay=v),
-         lambda G_, v: G_.delay == v and _close(G_.markov[:, 0, 0],
-                                                [markov_parameters(PLANT, v + 4)[v + i, 0, 0]
-                                                 for i in range(4)]), optional=True),
+         lambda G_, v: _delayed_markov(G_, 1 if v is None else v), optional=True),
     Spec("LiftedMatrix", "dt", "positive",
          lambda v: ilc.LiftedMatrix(np.eye(3), 1, 1, v), lambda G_, v: G_.dt == float(v)),
     Spec("LiftedMatrix", "n_inputs", "count",

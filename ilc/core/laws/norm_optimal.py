@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import choice, weight_matrix
+from ilc._validate import choice, frozen, weight_matrix
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
@@ -97,6 +97,8 @@ class NormOptimal(Law):
         for name in ("error_weight", "input_weight", "change_weight"):
             v = getattr(self, name)
             weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
+            if np.ndim(v):  # a matrix: keep a read-only copy, not the caller's array
+                object.__setattr__(self, name, frozen(v))
         choice(self.method, "method", NORM_OPTIMAL_METHODS)
 
     def _bind(self, G):

@@ -1,0 +1,144 @@
+"""The shared argument checkers of ``ilc._validate`` and the read-only, unaliased results."""
+
+import dataclasses
+
+import control as ct
+import numpy as np
+import pytest
+
+import ilc
+from ilc import _validate as v
+from ilc import tasks
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(("call", "error", "message"), [
+    (lambda: v.real_scalar("2", "gain"), TypeError, "gain must be a real number, got str '2'"),
+    (lambda: v.real_scalar(True, "gain"), TypeError, "gain must be a real number, got bool"),
+    (lambda: v.real_scalar(None, "gain"), TypeError, "gain must be a real number, got NoneType"),
+    (lambda: v.real_scalar(1j, "gain"), TypeError, "gain must be a real number, got complex"),
+    (lambda: v.real_scalar(NAN, "gain"), ValueError, "gain must be a finite real number, got nan"),
+    (lambda: v.real_scalar([1, 2], "gain"), ilc.DimensionError, r"gain must have shape \(\)"),
+    (lambda: v.positive(0, "dt"), ValueError, "dt must be positive and finite, got 0.0"),
+    (lambda: v.positive(np.inf, "dt"), ValueError, "dt must be positive and finite, got inf"),
+    (lambda: v.positive(NAN, "dt", allow_inf=True), ValueError, "dt must be positive, got nan"),
+    (lambda: v.non_negative(-1, "noise"), ValueError,
+     "noise must be non-negative and finite, got -1.0"),
+    (lambda: v.count(2.5, "trials"), TypeError, "trials must be an integer, got float 2.5"),
+    (lambda: v.count(3.0, "throws"), TypeError, "throws must be an integer, got float 3.0"),
+    (lambda: v.count(True, "N", 1), TypeError, "N must be an integer, got bool True"),
+    (lambda: v.count(0, "N", 1), ValueError, "N must be an integer >= 1, got 0"),
+    (lambda: v.choice("x", "form", ("input", "output")), ValueError,
+     "form must be one of 'input', 'output', got 'x'"),
+    (lambda: v.choice(1, "form", ("input",)), TypeError, "form must be one of 'input', got int"),
+    (lambda: v.boolean("no", "zero_phase"), TypeError, "zero_phase must be a bool, got str 'no'"),
+    (lambda: v.boolean(1, "flag"), TypeError, "flag must be a bool, got int 1"),
+    (lambda: v.seed(-1), ValueError,
+     "seed must be None, an integer >= 0 or a numpy.random.Generator, got -1"),
+    (lambda: v.seed("a"), TypeError, "seed must be None, an integer >= 0 or a numpy.random"),
+    (lambda: v.seed(2.0, "random_state"), TypeError, "random_state must be None, an integer"),
+    (lambda: v.instance(1, "arm", ilc.PlanarArm), TypeError, "arm must be a PlanarArm, got int"),
+    (lambda: v.weight_matrix(-1.0, "error_weight", 2), ValueError,
+     "error_weight must be non-negative and finite"),
+    (lambda: v.weight_matrix([[1, 2], [0, 1]], "error_weight", 2), ValueError,
+     "error_weight must be symmetric positive semi-definite"),
+    (lambda: v.discrete_system(ct.tf(1, [1, 1]), "model"), ilc.NotDiscreteError,
+     r"model is a continuous-time system.*control.c2d\(model"),
+    (lambda: v.discrete_system(ct.ss(0.5, 1, 1, 0, 0.02), "weight", dt=0.01,
+                               dt_of="the model"), ValueError,
+     "weight has sample time dt = 0.02, but the model has dt = 0.01"),
+    (lambda: v.discrete_system("G", "plant"), TypeError, "plant must be a discrete python"),
+    (lambda: v.as_array(["1", "2"], "u"), TypeError, "u must be a real number or an array of "
+     "real numbers, got an array of str"),
+    (lambda: v.as_array([1, None], "u"), TypeError, "got an entry None"),
+    (lambda: v.finite_result(np.array([1.0, np.inf]), "G.apply(u)", "unstable"),
+     ilc.DivergenceError, r"G.apply\(u\) is not finite \(1 of 2 entries"),
+])
+def test_checker_messages(call, error, message):
+    with pytest.raises(error, match=message):
+        call()
+
+
+def test_checkers_return_clean_values():
+    assert v.count(np.int64(3), "n") == 3 and type(v.count(np.int64(3), "n")) is int
+    assert v.boolean(np.bool_(False), "flag") is False
+    assert v.choice("PD", "family", ("p", "pd"), fold_case=True) == "pd"
+    assert v.choice(None, "cutoff", (None, "a")) is None
+    rng = np.random.default_rng(0)
+    assert v.seed(rng) is rng and v.seed(None) is None and v.seed(np.int32(4)) == 4
+    assert v.positive(np.inf, "t", allow_inf=True) == np.inf
+    np.testing.assert_array_equal(v.weight_matrix(2, "w", 3), 2 * np.eye(3))
+    a, b = v.spawn_seeds(5, 2), v.spawn_seeds(5, 2)
+    assert [s.entropy for s in a] == [s.entropy for s in b]
+    assert v.sample_time(ct.ss(1, 1, 1, 0, True)) == 1.0
+
+
+def test_the_same_mistake_gets_the_same_error_everywhere():
+    """A float count is a TypeError at every entry point, with the same wording."""
+    G = ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.01), 5)
+    law = ilc.UpdateLaw(ilc.PType(0.5))
+    calls = {
+        "throws": lambda: tasks.throwing(3.0),
+        "movements": lambda: tasks.trajectory_learning(movements=2.5),
+        "attempts": lambda: tasks.positioning(attempts=2.0),
+        "trials": lambda: ilc.simulate(G, law, np.ones(5), 2.0),
+        "N": lambda: ilc.LiftedSystem(G.plant, 5.0),
+        "runs": lambda: ilc.monte_carlo(G, law, np.ones(5), trials=1, runs=3.0),
+    }
+    for name, call in calls.items():
+        with pytest.raises(TypeError, match=f"^{name} must be an integer, got float"):
+            call()
+
+
+def _arrays(obj):
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)
+            if isinstance(getattr(obj, f.name), np.ndarray)}
+
+
+@pytest.fixture(scope="module")
+def results():
+    G = ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.01), 6)
+    law = ilc.UpdateLaw(ilc.PType(0.5))
+    ref = np.ones(6)
+    arm = ilc.PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+    u = np.full((1, 3), 0.25)
+    return {
+        "ILCResult": (ilc.simulate(G, law, ref, 2), ref),
+        "ConvergenceReport": (ilc.convergence(G, law, ref), ref),
+        "GainInterval": (ilc.gain_interval(G, "p"), None),
+        "RobustMargin": (ilc.robust_margin(law, G.plant), None),
+        "NoiseCovariance": (ilc.converged_error_covariance(G, law, noise=0.1), None),
+        "MonteCarloResult": (ilc.monte_carlo(G, law, ref, trials=2, runs=2, noise=0.1), ref),
+        "WorstCase": (ilc.parametric_worst_case(lambda p: ct.ss(p[0], 1, 1, 0, 0.01), law,
+                                                [0.1], [0.3], N=4, starts=1,
+                                                samples_per_axis=2, max_iter=2), None),
+        "ArmRun": (ilc.ArmTrial(arm, np.zeros((1, 3)), np.zeros((1, 3)), kp=0.0, kd=0.0)
+                   .run(u), u),
+        "PositioningResult": (tasks.positioning(attempts=2), None),
+        "ThrowingResult": (tasks.throwing(2), None),
+        "TrajectoryResult": (tasks.trajectory_learning(movements=2), None),
+    }
+
+
+@pytest.mark.parametrize("kind", ["ILCResult", "ConvergenceReport", "GainInterval",
+                                  "RobustMargin", "NoiseCovariance", "MonteCarloResult",
+                                  "WorstCase", "ArmRun", "PositioningResult", "ThrowingResult",
+                                  "TrajectoryResult"])
+def test_results_are_read_only_and_do_not_alias_the_callers_arrays(results, kind):
+    res, given = results[kind]
+    assert type(res).__name__ == kind
+    for name, arr in _arrays(res).items():
+        assert not arr.flags.writeable, f"{kind}.{name} is writeable"
+        if given is not None:
+            assert not np.shares_memory(arr, given), f"{kind}.{name} aliases the caller's array"
+
+
+def test_lifted_matrix_and_gains_copy_the_callers_arrays():
+    M = np.eye(4)
+    G = ilc.LiftedMatrix(M, 1, 1, 0.1)
+    K = np.ones((1, 1))
+    op = ilc.PType(K)
+    M[0, 0] = K[0, 0] = 5.0
+    assert G.matrix[0, 0] == 1.0 and op.gain[0, 0] == 1.0
+    assert not G.matrix.flags.writeable and not op.gain.flags.writeable
