@@ -22,6 +22,7 @@ object follows one protocol: ``first_below``, ``plot``, a short repr,
 from ilc import tasks
 from ilc._validate import (
     DimensionError,
+    DivergenceError,
     DivergenceWarning,
     ILCWarning,
     IllConditionedWarning,
@@ -123,6 +124,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "compare",
     # exceptions and warnings
     "DimensionError",
+    "DivergenceError",
     "DivergenceWarning",
     "ILCWarning",
     "IllConditionedWarning",

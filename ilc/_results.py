@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ilc._validate import as_array
+from ilc._validate import boolean, positive
 
 __all__ = [
     "BOUND_TRIALS",
@@ -78,11 +78,8 @@ def first_below(sequence, tolerance, relative: bool = True) -> int | None:
     >>> first_below([0.0, 1.0], 1e-9)
     0
     """
-    tol = float(as_array(tolerance, "tolerance", shape=()))
-    if not tol > 0:
-        raise ValueError(f"tolerance must be positive, got {tol}")
-    if not isinstance(relative, bool | np.bool_):
-        raise TypeError(f"relative must be a bool, got {type(relative).__name__}")
+    tol = positive(tolerance, "tolerance")
+    relative = boolean(relative, "relative")
     seq = np.asarray(sequence, dtype=float).ravel()
     if seq.size == 0:
         return None

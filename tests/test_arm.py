@@ -266,7 +266,7 @@ def test_arm_parameter_validation():
         ({"inertias": [0.1, -0.1, 0.1]}, ValueError, r"inertias must be non-negative"),
         ({"inertias": [0.1, 0.1]}, DimensionError, r"inertias must have shape \(3,\)"),
         ({"gravity": [9.81, 0.0]}, DimensionError, r"gravity must have shape \(\)"),
-        ({"gravity": np.inf}, ValueError, r"gravity contains NaN or infinite"),
+        ({"gravity": np.inf}, ValueError, r"gravity must be a finite real number"),
         ({"viscous": [0.1, 0.1]}, DimensionError,
          r"viscous must be a scalar or have shape \(3,\), got \(2,\)"),
         ({"coulomb": -1.0}, ValueError, r"coulomb must be non-negative"),
@@ -503,7 +503,7 @@ def test_trial_validation(arm, table1):
          r"q_ref must have shape \(2, N\), got \(20, 2\)"),
         ((q_ref, qd[:, :21]), {}, DimensionError,
          r"qd_ref must have shape \(2, 20\), got \(2, 21\)"),
-        ((q_ref, qd_ref), {"dt": 0.0}, ValueError, r"dt must be positive, got 0.0"),
+        ((q_ref, qd_ref), {"dt": 0.0}, ValueError, r"dt must be positive and finite, got 0.0"),
         ((q_ref, qd_ref), {"dt": -1e-3}, ValueError, r"dt must be positive"),
         ((q_ref, qd_ref), {"kp": -1.0}, ValueError, r"kp must be non-negative"),
         ((q_ref, qd_ref), {"kd": [1.0, -1.0]}, ValueError, r"kd must be non-negative"),
@@ -514,7 +514,7 @@ def test_trial_validation(arm, table1):
          r"noise must be a scalar or have shape \(4,\)"),
         ((q_ref, qd_ref), {"q0": [0.0]}, DimensionError, r"q0 must have shape \(2,\)"),
         ((q_ref, qd_ref), {"qd0": [0.0, np.inf]}, ValueError, r"qd0 contains NaN"),
-        ((q_ref, qd_ref), {"substeps": 0}, ValueError, r"substeps must be at least 1"),
+        ((q_ref, qd_ref), {"substeps": 0}, ValueError, r"substeps must be an integer >= 1"),
         ((q_ref, qd_ref), {"substeps": 1.5}, TypeError, r"substeps must be an integer"),
     ]
     for args, kwargs, error, message in cases:

@@ -152,26 +152,27 @@ def test_operator_errors():
         PType(np.inf)
     with pytest.raises(ValueError, match="gain contains NaN"):
         DType([[np.nan]])
-    with pytest.raises(ValueError, match="regularization must be >= 0"):
+    with pytest.raises(ValueError, match="regularization must be non-negative and finite"):
         ModelInverse(ct.ss(0.5, 1, 1, 0, 0.01), regularization=-1.0)
-    with pytest.raises(ValueError, match="step must be a finite real number"):
+    with pytest.raises(TypeError, match="step must be a real number, got str 'big'"):
         Gradient(ct.ss(0.5, 1, 1, 0, 0.01), step="big")
     with pytest.raises(TypeError, match="model must be a python-control LTI system"):
         ModelInverse("model")
-    with pytest.raises(TypeError, match="system must be a python-control LTI system"):
+    with pytest.raises(TypeError, match="system must be a discrete python-control LTI system"):
         LTIFilter(np.eye(2))
     G1 = LiftedSystem(ct.ss(0.5, 1, 1, 0, 0.01), 10)
     with pytest.raises(ValueError, match=r"cutoff_hz = 60 Hz must be below the Nyquist .* 50 Hz"):
         ZeroPhaseLowPass(60.0).bind(G1)
     with pytest.raises(ValueError, match="cutoff_hz must be positive"):
         ZeroPhaseLowPass(-1.0)
-    with pytest.raises(ValueError, match="order must be a positive integer"):
+    with pytest.raises(ValueError, match="order must be an integer >= 1"):
         ZeroPhaseLowPass(5.0, order=0)
-    with pytest.raises(ValueError, match="system must be a discrete-time LTI filter"):
+    with pytest.raises(ValueError, match="system is a continuous-time system"):
         LTIFilter(ct.tf([1], [1, 1]))
     with pytest.raises(DimensionError, match="zero-phase LTIFilter needs a square system"):
         LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase=True)
-    with pytest.raises(ValueError, match="system sample time 0.1 differs from the trial's 0.01"):
+    with pytest.raises(ValueError,
+                       match="system has sample time dt = 0.1, but the trial has dt = 0.01"):
         LTIFilter(ct.ss(0.5, 1, 1, 0, 0.1)).bind(G1)
     with pytest.raises(TypeError, match="G must be an ilc.LiftedSystem"):
         PType(1.0).bind("G")

@@ -44,10 +44,10 @@ import scipy.linalg as sla
 
 from ilc._results import Result, geometric_bounds
 from ilc._typing import ArrayLike, Axes
-from ilc._validate import DimensionError, as_array, as_signal
+from ilc._validate import DimensionError, as_array, as_signal, choice, count, freeze_fields
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
-from ilc.core.laws.base import Law, iteration_operator
+from ilc.core.laws.base import Law, check_law, iteration_operator
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted
 from ilc.core.operators.base import check_lifted
 from ilc.core.signals import restore_shape
@@ -169,6 +169,9 @@ class ConvergenceReport(Result):
         ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
         ax.set_title(self.verdict)
         return ax
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def method(self) -> str:
@@ -454,11 +457,10 @@ def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
     (True, False)
     """
     check_lifted(G)
-    if not isinstance(law, Law):
-        raise TypeError(f"law must be an ilc update law (UpdateLaw, NormOptimal), got "
-                        f"{type(law).__name__}")
-    if method not in CONVERGENCE_METHODS:
-        raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
+    check_law(law)
+    method = choice(method, "method", CONVERGENCE_METHODS)
+    max_power = count(max_power, "max_power", minimum=1)
+    n_freq = count(n_freq, "n_freq", minimum=2)
     if method == "auto":
         method = "dense" if G.lifted_dimension <= DENSE_AUTO_MAX else "iterative"
     r2 = was_1d = None

@@ -20,7 +20,7 @@ import scipy.sparse.linalg as spla
 
 from ilc._results import RateResult
 from ilc._typing import ArrayLike, Axes
-from ilc._validate import DimensionError, as_array
+from ilc._validate import DimensionError, as_array, choice, freeze_fields, positive
 from ilc.certificates.matrix_free import operator_norm
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
@@ -95,6 +95,9 @@ class GainInterval(RateResult):
         ax.legend(fontsize=8)
         return ax
 
+    def __post_init__(self):
+        freeze_fields(self)
+
     def operator(self, gain: float, direction: ArrayLike | None = None) -> PType | DType:
         """The operator of this family with ``gain`` (times ``direction``)."""
         cls = PType if self.family == "p" else DType
@@ -144,8 +147,8 @@ def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLik
         raise ValueError(
             f"operator_family must be 'p', 'd', ilc.PType or ilc.DType, got {operator_family!r}"
         ) from None
-    if method not in ("auto", "dense", "iterative"):
-        raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
+    method = choice(method, "method", ("auto", "dense", "iterative"))
+    tol = positive(tol, "tol")
     nu, ny = G.n_inputs, G.n_outputs
     G0 = gain_matrix(1.0 if direction is None else as_array(direction, "direction", ndim=2),
                       "direction", nu, ny)

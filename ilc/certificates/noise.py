@@ -33,8 +33,8 @@ import scipy.linalg as sla
 
 from ilc._results import Result
 from ilc._typing import ArrayLike, Axes
-from ilc._validate import as_signal
-from ilc.core.laws.base import Law
+from ilc._validate import as_signal, count, freeze_fields, non_negative, spawn_seeds
+from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import Lifted
 from ilc.core.operators.base import check_lifted
 
@@ -96,6 +96,9 @@ class NoiseCovariance(_ErrorStatistics):
     noise_std: float
     disturbance_std: float
 
+    def __post_init__(self):
+        freeze_fields(self)
+
     @property
     def error_rms(self) -> float:
         """``sqrt(trace Σ_e / (N ny))``: the RMS of the true error at convergence."""
@@ -113,12 +116,6 @@ class NoiseCovariance(_ErrorStatistics):
         return {"samples": len(self.error_covariance), "noise_std": self.noise_std,
                 "disturbance_std": self.disturbance_std, "error_rms": self.error_rms,
                 "noise_gain": self.noise_gain}
-
-
-def _std(value, name):
-    if not (np.isscalar(value) and np.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite non-negative standard deviation, got {value!r}")
-    return float(value)
 
 
 def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
@@ -159,7 +156,8 @@ def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
     1.0
     """
     check_lifted(G)
-    sn, sw = _std(noise, "noise"), _std(trial_disturbance, "trial_disturbance")
+    check_law(law)
+    sn, sw = non_negative(noise, "noise"), non_negative(trial_disturbance, "trial_disturbance")
     Au, Be = law.affine(G)
     Gm = G.matrix
     T = Au - Be @ Gm
@@ -193,6 +191,9 @@ class MonteCarloResult(_ErrorStatistics):
     final_errors: np.ndarray
     error_covariance: np.ndarray
     mean_error: np.ndarray
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     @property
     def error_rms(self) -> float:
@@ -252,13 +253,13 @@ def monte_carlo(G: Lifted, law: Law, reference: ArrayLike, *, trials: int, runs:
     MonteCarloResult
     """
     check_lifted(G)
+    check_law(law)
     ref, _ = as_signal(reference, "reference", G.n_outputs, G.N)
-    sn, sw = _std(noise, "noise"), _std(trial_disturbance, "trial_disturbance")
-    if not isinstance(runs, int | np.integer) or runs < 2:
-        raise ValueError(f"runs must be an integer >= 2, got {runs!r}")
-    if not isinstance(n_jobs, int | np.integer) or n_jobs < 1:
-        raise ValueError(f"n_jobs must be a positive integer, got {n_jobs!r}")
-    seeds = np.random.SeedSequence(seed).spawn(int(runs))
+    sn, sw = non_negative(noise, "noise"), non_negative(trial_disturbance, "trial_disturbance")
+    trials = count(trials, "trials")
+    runs = count(runs, "runs", minimum=2)
+    n_jobs = count(n_jobs, "n_jobs", minimum=1)
+    seeds = spawn_seeds(seed, runs)
     global _EXPERIMENT
     _EXPERIMENT = (G, law, ref, trials, sn, sw)
     try:

@@ -18,8 +18,20 @@ import numpy as np
 
 from ilc._results import Result, deprecated_alias
 from ilc._typing import ArrayLike, Axes, Seed, Trial
-from ilc._validate import DivergenceWarning, as_array, as_signal
-from ilc.core.laws.base import Law
+from ilc._validate import (
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    as_array,
+    as_signal,
+    count,
+    freeze_fields,
+    per_joint,
+    positive,
+    user_stacklevel,
+)
+from ilc._validate import seed as check_seed
+from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
 
@@ -75,10 +87,13 @@ class ILCResult(Result):
     delay: int
     diverged: bool
 
+    def __post_init__(self):
+        freeze_fields(self)
+
     @property
     def trials(self) -> int:
-        """Number of learning updates that were run (``len(error_norms) - 1``)."""
-        return len(self.error_norms) - 1
+        """Number of learning updates that were run (``len(error_norms) - 1``; 0 if none)."""
+        return max(len(self.error_norms) - 1, 0)
 
     @property
     def true_error_norms(self) -> np.ndarray:
@@ -124,14 +139,8 @@ class ILCResult(Result):
 
 
 def _noise_std(noise, ny, name):
-    if noise is None:
-        return None
-    std = as_array(noise, name, ndim=(0, 1))
-    if std.ndim == 1 and std.shape != (ny,):
-        raise ValueError(f"{name} must be a scalar or have shape ({ny},), got {std.shape}")
-    if np.any(std < 0):
-        raise ValueError(f"{name} (a standard deviation) must be non-negative")
-    return np.broadcast_to(std.reshape(-1, 1) if std.ndim else std, (ny, 1))
+    """A standard deviation per output, as a ``(ny, 1)`` column (None for none)."""
+    return None if noise is None else per_joint(noise, name, ny)[:, None]
 
 
 def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, reference: ArrayLike,
@@ -180,8 +189,9 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     divergence_threshold : float, default :data:`DIVERGENCE_THRESHOLD`
         The run stops with a :class:`~ilc._validate.DivergenceWarning` and
         ``diverged=True`` when an error norm exceeds this factor times the larger of
-        ``‖e_0‖`` and ``‖y_d − d‖`` or is not finite; the result then holds the
-        trials up to the last finite one.
+        ``‖e_0‖`` and ``‖y_d − d‖`` or is not finite (or the plant raises
+        :class:`~ilc.DivergenceError`); the result then holds the trials up to
+        the last finite one, none if the first trial is not finite.
 
     Returns
     -------
@@ -214,10 +224,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     else:
         raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
                         f"{type(plant).__name__}")
-    if not isinstance(law, Law):
-        raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")
-    if isinstance(trials, bool) or not isinstance(trials, int | np.integer) or trials < 0:
-        raise ValueError(f"trials must be a non-negative integer, got {trials!r}")
+    check_law(law)
+    trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
     r, _ = as_signal(reference, "reference", ny, N)
     d = np.zeros((ny, N)) if disturbance is None else as_signal(disturbance, "disturbance",
@@ -226,22 +234,26 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
                                                                    "initial_input", nu, N)[0]
     std = _noise_std(noise, ny, "noise")
     wstd = _noise_std(trial_disturbance, ny, "trial_disturbance")
-    rng = np.random.default_rng(seed)
-    if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
-        raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
+    rng = np.random.default_rng(check_seed(seed))
+    divergence_threshold = positive(divergence_threshold, "divergence_threshold")
 
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
     diverged = False
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(trials + 1):
-            y_true = np.asarray(run(u), dtype=float)
+            try:
+                y_true = as_array(run(u), "the plant's output", finite=False)
+            except DivergenceError as exc:  # the plant itself reports the overflow
+                cause = str(exc)
+                diverged = True
+                break
             if y_true.shape != (ny, N):
                 if y_true.shape == (N,) and ny == 1:
                     y_true = y_true[np.newaxis]
                 else:
-                    raise ValueError(f"plant returned an output of shape {y_true.shape}, "
-                                     f"expected ({ny}, {N})")
+                    raise DimensionError(f"plant returned an output of shape {y_true.shape}, "
+                                         f"expected ({ny}, {N})")
             y_true = y_true + d
             if wstd is not None:
                 y_true = y_true + wstd * rng.standard_normal((ny, N))
@@ -251,6 +263,10 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
             if limit is None:
                 limit = divergence_threshold * max(norm, float(np.linalg.norm(r - d)), 1e-300)
             if not np.isfinite(norm) or not np.all(np.isfinite(y)) or norm > limit:
+                cause = ("the plant's output is not finite" if not np.all(np.isfinite(y_true))
+                         else "the error norm is not finite" if not np.isfinite(norm)
+                         else f"the error norm {norm:.3g} passed {divergence_threshold:g} times "
+                              "its scale")
                 diverged = True
                 break
             inputs.append(u)
@@ -258,25 +274,33 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
             errors.append(e)
             true_errors.append(r - y_true)
             if k < trials:
-                u = law.bind(G).update(u, e)
+                try:
+                    u = law.bind(G).update(u, e)
+                except DivergenceError as exc:
+                    cause, diverged = str(exc), True
+                    break
                 if not np.all(np.isfinite(u)):
+                    cause = "the law's next input is not finite"
                     diverged = True
                     break
     if diverged:
         warnings.warn(
-            f"the learning error diverged: the run was stopped after {len(errors)} trial(s), "
-            f"when the error norm passed {divergence_threshold:g} times its scale or became "
-            "non-finite",
+            f"the learning error diverged: the run was stopped after {len(errors)} finite "
+            f"trial(s): {cause}",
             DivergenceWarning,
-            stacklevel=2,
+            stacklevel=user_stacklevel(),
         )
-    errs = np.array(errors).reshape(len(errors), ny, N)
+
+    def stack(rows, n):
+        return np.array(rows, dtype=float).reshape(len(rows), n, N)
+
+    errs = stack(errors, ny)
     return ILCResult(
-        inputs=np.array(inputs).reshape(len(inputs), nu, N),
-        outputs=np.array(outputs).reshape(len(outputs), ny, N),
+        inputs=stack(inputs, nu),
+        outputs=stack(outputs, ny),
         errors=errs,
-        true_errors=np.array(true_errors).reshape(len(true_errors), ny, N),
-        error_norms=np.linalg.norm(errs.reshape(len(errs), -1), axis=1),
+        true_errors=stack(true_errors, ny),
+        error_norms=np.linalg.norm(errs.reshape(len(errs), ny * N), axis=1),
         reference=r,
         dt=G.dt,
         delay=G.delay,

@@ -101,7 +101,16 @@ import numpy as np
 
 from ilc._results import RateResult, Result, deprecated_alias
 from ilc._typing import Axes
-from ilc._validate import as_array
+from ilc._validate import (
+    as_array,
+    boolean,
+    choice,
+    count,
+    freeze_fields,
+    instance,
+    non_negative,
+)
+from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.refinement import SECANT_NOISE_FACTOR, SecantCorrection, SecantUpdate, secant_fields
@@ -139,18 +148,11 @@ def default_model(arm: PlanarArm | None = None) -> PlanarArm:
 
 
 def _typed(value, name: str, kind: type):
-    if not isinstance(value, kind):
-        raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
-    if kind is PlanarArm and isinstance(value, PlanarArm) and value.n != 2:
+    instance(value, name, kind)
+    if kind is PlanarArm and value.n != 2:
         raise ValueError(f"{name} must have two links for the analytic inverse kinematics, "
                          f"got {value.n}")
     return value
-
-
-def _form(form) -> str:
-    if form not in _FORMS:
-        raise ValueError(f"form must be 'input' or 'output', got {form!r}")
-    return form
 
 
 def _elbow(theta) -> str:
@@ -299,13 +301,13 @@ class PositioningTask:
     def initial_state(self, form: str, command) -> np.ndarray:
         """Learning state of the first command: ``θ_0`` or ``Δ_0 = F̂(θ_0) - x_d``."""
         command = as_array(command, "command", shape=(2,))
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             return command
         return self.model_output(command) - self.target_camera
 
     def command(self, form: str, state, elbow: str) -> np.ndarray:
         """The command of a learning state: ``θ`` itself or ``F̂⁻¹(x_d + Δ)``."""
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             return np.asarray(state, dtype=float)
         return self.model_inverse(self.target_camera + state, elbow)
 
@@ -315,7 +317,7 @@ class PositioningTask:
         Input form: ``θ - (F̂⁻¹(x_i) - F̂⁻¹(x_d))`` (angle differences wrapped to
         (−π, π]); output form: ``Δ - (x_i - x_d)``.
         """
-        if _form(form) == "input":
+        if choice(form, "form", _FORMS) == "input":
             delta = (self.model_inverse(measured, elbow)
                      - self.model_inverse(self.target_camera, elbow))
             return state - _wrap(delta)
@@ -329,13 +331,13 @@ class PositioningTask:
         """
         state = as_array(state, "state", shape=(2,))
         if elbow is None:
-            elbow = _elbow(state) if _form(form) == "input" else self.elbow
+            elbow = _elbow(state) if choice(form, "form", _FORMS) == "input" else self.elbow
         theta = self.command(form, state, elbow)
         return self.update(form, state, self.true_system(theta), elbow)
 
     def rate(self, form: str, q_start=None) -> PositioningRate:
         """The linearised iteration (eq. 15) at the fixed point; see the module docstring."""
-        form = _form(form)
+        form = choice(form, "form", _FORMS)
         first = self.first_command(q_start)
         theta_star = self.fixed_point(first)
         J = self.true_jacobian(theta_star)
@@ -353,20 +355,6 @@ class PositioningTask:
         eig = np.linalg.eigvals(matrix).astype(complex)
         return PositioningRate(form, matrix, command_matrix, eig, float(np.max(np.abs(eig))),
                                theta_star, state, J, Jm)
-
-
-def _attempts(attempts) -> int:
-    if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)):
-        raise TypeError(f"attempts must be an integer, got {type(attempts).__name__}")
-    if attempts < 0:
-        raise ValueError(f"attempts must be non-negative, got {attempts}")
-    return int(attempts)
-
-
-def _flag(value, name: str) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be a bool, got {type(value).__name__}")
-    return bool(value)
 
 
 def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
@@ -437,22 +425,18 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     >>> res.first_below(1e-6, relative=False), refined.first_below(1e-6, relative=False)
     (5, 4)
     """
-    form = _form(form)
-    attempts = _attempts(attempts)
-    noise = float(as_array(noise, "noise", shape=()))
-    if noise < 0:
-        raise ValueError(f"noise must be non-negative, got {noise}")
-    refine, safeguard = _flag(refine_model, "refine_model"), _flag(safeguard, "safeguard")
+    form = choice(form, "form", _FORMS)
+    attempts = count(attempts, "attempts")
+    noise = non_negative(noise, "noise")
+    refine, safeguard = boolean(refine_model, "refine_model"), boolean(safeguard, "safeguard")
     if secant_floor is None:
         floor = max(RATE_FLOOR, SECANT_NOISE_FACTOR * noise)
     else:
-        floor = float(as_array(secant_floor, "secant_floor", shape=()))
-        if floor < 0:
-            raise ValueError(f"secant_floor must be non-negative, got {floor}")
+        floor = non_negative(secant_floor, "secant_floor")
+    rng = np.random.default_rng(check_seed(seed))
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     secant = SecantCorrection(2, floor, safeguard) if refine else None
     updates, matrices = [], []
-    rng = np.random.default_rng(seed)
     theta = task.first_command(q_start)
     branch = _elbow(theta)
     state = task.initial_state(form, theta)
@@ -571,6 +555,10 @@ class PositioningRate(RateResult):
     rate_name = "spectral_radius"
     index_name = "attempt"
 
+    def __post_init__(self):
+        freeze_fields(self)
+
+
     def _headline(self) -> str:
         return (f"{self.form} form, predicted rate {self.spectral_radius:.4g} "
                 f"({'converges' if self.spectral_radius < 1 else 'does not converge'})")
@@ -681,6 +669,9 @@ class PositioningResult(Result):
                 "predicted_rate": self.predicted_rate, "observed_rate": self.observed_rate,
                 "attempts to 1 µm": self.first_below(1e-6, relative=False),
                 "refine_model": self.refine_model}
+
+    def __post_init__(self):
+        freeze_fields(self)
 
     def attempts_to(self, tolerance) -> int | None:
         """Deprecated: ``first_below(tolerance, relative=False)``.
