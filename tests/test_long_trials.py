@@ -12,6 +12,7 @@ import ilc
 import ilc.certificates.matrix_free
 import ilc.core.operators.inversion
 from ilc._validate import MAX_DENSE_ELEMENTS, check_dense
+from ilc.certificates.bounds import NOT_CERTIFIED
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedMatrix, LiftedSystem
@@ -194,11 +195,33 @@ def test_model_inverse_method_choice_and_errors(rng):
     assert _rel(G2.apply(ModelInverse(plant, method="stable").apply(G2, e)), e) < 1e-9
 
 
-def test_model_inverse_warns_on_an_ill_conditioned_long_model():
-    near = ct.tf([1.0, -(1 - 1e-11)], [1.0, -0.5], 0.01)  # a zero 1e-11 inside the circle
-    G = LiftedSystem(near, DENSE_AUTO_MAX + 10)
-    with pytest.warns(ilc.IllConditionedWarning, match="estimated from the frequency response"):
+def test_model_inverse_warns_on_an_ill_conditioned_long_model(monkeypatch):
+    import re
+    import warnings
+
+    import ilc.core.operators.model as model_mod
+
+    monkeypatch.setattr(model_mod, "DENSE_AUTO_MAX", 100)  # the long-trial branch at N = 300
+    # a zero 1e-11 inside the circle: huge max|G|/min|G| on the circle, yet the lifted
+    # matrix over 300 samples is well conditioned: no false alarm
+    near = ct.tf([1.0, -(1 - 1e-11)], [1.0, -0.5], 0.01)
+    G = LiftedSystem(near, 300)
+    assert model_mod.condition_estimate(G) == pytest.approx(np.linalg.cond(G.matrix), rel=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ilc.IllConditionedWarning)
         ModelInverse(near).bind(G)
+    # six zeros at 0.999 (a cascade, so they are exact): truly ill-conditioned, and the
+    # warning's number is cond(G)
+    section = ct.ss(ct.tf([1.0, -0.999], [1.0, -0.5], 0.01))
+    bad = section
+    for _ in range(5):
+        bad = ct.series(bad, section)
+    G = LiftedSystem(bad, 300)
+    with pytest.warns(ilc.IllConditionedWarning, match="condition number") as rec:
+        ModelInverse(bad).bind(G)
+    assert len(rec) == 1
+    reported = float(re.search(r"condition number ([0-9.e+]+)", str(rec[0].message)).group(1))
+    assert reported == pytest.approx(np.linalg.cond(G.matrix), rel=0.1)
 
 
 def test_lsqr_pseudo_inverse_matches_pinv(rng, monkeypatch):
@@ -309,14 +332,26 @@ def test_iterative_mimo_certificate_with_a_q_filter(rng):
     assert it.verdict == d.verdict
 
 
-def test_error_iteration_is_skipped_for_a_non_minimum_phase_plant_with_a_q_filter():
+def test_error_iteration_of_a_non_minimum_phase_plant_with_a_q_filter_agrees_on_both_paths():
+    # zeros far outside the circle: cond(G) ≈ 1e22 at N = 60, so E = G T G⁻¹ cannot be
+    # formed on either path (the dense LU would return noise): not certified on both
     G = LiftedSystem(flexible_servo(1e-3, output="load"), 60)
     law = UpdateLaw(PType(1.0), Q=ZeroPhaseLowPass(20.0))
     it = ilc.convergence(G, law, method="iterative", max_power=50)
-    assert it.error_monotone_bound is None and it._details["error_iteration"] == "none"
     dense = ilc.convergence(G, law, method="dense", max_power=50)
-    assert dense.error_monotone_bound is not None  # the dense path solves with G instead
+    for rep in (it, dense):
+        assert rep.error_monotone_bound is None and rep.verdict == NOT_CERTIFIED
+        assert "ill-conditioned" in rep.reason
     assert it.monotone_bound == pytest.approx(dense.monotone_bound, rel=1e-6)
+    # a zero just outside the circle: the inverse run forward is accurate, E agrees
+    mild = ct.tf([1.0, -1.05], [1.0, -0.5, 0.06], 0.01)
+    G = LiftedSystem(mild, 80)
+    law = UpdateLaw(ModelInverse(mild, 0.5), Q=ZeroPhaseLowPass(10.0))
+    it = ilc.convergence(G, law, method="iterative", max_power=50)
+    dense = ilc.convergence(G, law, method="dense", max_power=50)
+    assert it._details["error_iteration"] == "G T G^-1"  # the inverse run forward
+    assert it.error_monotone_bound == pytest.approx(dense.error_monotone_bound, rel=1e-6)
+    assert it.verdict == dense.verdict
 
 
 def test_convergence_method_choice_and_error(rng, monkeypatch):
@@ -417,13 +452,19 @@ def test_dense_norm_optimal_reports_a_singular_cost():
 
 
 def test_lifted_inverse_of_a_long_non_minimum_phase_model_warns_of_its_growth():
+    import warnings
+
     mild = ct.tf([1.0, -1.01], [1.0, -0.5, 0.06], 0.01)  # zero at 1.01: 1.01^N stays finite
     G = LiftedSystem(mild, DENSE_AUTO_MAX + 1)
-    with pytest.warns(ilc.IllConditionedWarning, match="grows exponentially with N"):
+    with warnings.catch_warnings():  # cond(G) ≈ 1.01^N ≈ 3e6: well conditioned, no alarm
+        warnings.simplefilter("error", ilc.IllConditionedWarning)
         b = ModelInverse(mild, method="lifted").bind(G)
     assert b.causal
     e = np.sin(np.arange(G.N) * 0.01)
     assert _rel(G.apply(b.apply(e[None])[0]), e) < 1e-6  # the exact lifted inverse
+    steep = ct.tf([1.0, -1.02], [1.0, -0.5, 0.06], 0.01)  # 1.02^N ≈ 8e12: ill-conditioned
+    with pytest.warns(ilc.IllConditionedWarning, match="grows exponentially with N"):
+        ModelInverse(steep, method="lifted").bind(G)
 
 
 def test_singular_first_markov_parameter_warns_and_uses_the_pseudo_inverse(rng):

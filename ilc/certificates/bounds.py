@@ -16,7 +16,34 @@ obeys ``u_{k+1} = T u_k + B_e (y_d − d)`` with ``T = A_u − B_e G``
 * ``transient_growth`` ``max_k ‖E^k‖₂``: the largest factor by which the error can
   grow before it decays (Bristow, Tharayil & Alleyne 2006);
 * ``converged_error`` ``e_∞ = [I − G (I − T)⁻¹ B_e] (y_d − d)``;
-* ``verdict``: ``"monotone"``, ``"asymptotic with transient growth"`` or ``"divergent"``.
+* ``verdict``: ``"monotone"``, ``"asymptotic with transient growth"``,
+  ``"marginal: bounded, converges to a non-zero error"``, ``"divergent"`` or
+  ``"not certified"``.
+
+**Tolerances.**  Every comparison with 1 has an explicit tolerance derived from
+the conditioning of the computation (:func:`certificate_tolerances`; the values
+are in ``report.tolerances``).  Forming ``T = A_u − B_e G`` in floating point
+perturbs it by about ``δ = TOL_FACTOR · ε · √n · (‖A_u‖ + ‖B_e‖ ‖G‖)`` (``n`` the
+lifted dimension, ``ε`` the machine epsilon, the norms by Lanczos to 1e-6), so
+
+* ``ρ`` is known to ``tol_ρ = κ δ``, ``κ`` the condition number of its eigenvalue
+  (1 for a SISO causal iteration, from the left and right eigenvectors
+  otherwise); for a causal iteration, whose ``ρ`` comes from its diagonal
+  blocks, ``δ = TOL_FACTOR · ε · nu · max (‖A_u,ii‖ + ‖B_e,ii‖ ‖h_r‖)``; when
+  Arnoldi does not converge, :data:`POWER_RADIUS_TOL`;
+* ``‖E‖`` is known to ``tol_E = NORM_RTOL + TOL_FACTOR · ε · √n · (1 + ‖G‖ ‖B_e‖)``
+  when ``A_u = I``, and with the extra factor ``cond(G)`` for ``E = G T G⁻¹``
+  (which applies ``G⁻¹``; ``E`` is not formed when that tolerance exceeds
+  :data:`E_TOL_MAX`).
+
+The verdict is :data:`DIVERGENT` if ``ρ > 1 + tol_ρ``; :data:`NOT_CERTIFIED` if the
+error bound is needed and could not be computed (the reason in ``report.reason``);
+:data:`MARGINAL` if ``|ρ − 1| ≤ tol_ρ`` and ``‖E‖ ≤ 1 + tol_E`` (the error is bounded
+and non-increasing but need not converge to zero: the regularised inverse of a
+long non-minimum-phase trial, say); :data:`NOT_CERTIFIED` if ``|ρ − 1| ≤ tol_ρ`` and
+``E`` is expansive; :data:`MONOTONE` if ``ρ < 1 − tol_ρ`` and ``‖E‖ < 1 − tol_E``;
+else :data:`ASYMPTOTIC`.  Both paths use the same norms for the tolerances, so
+the verdict does not depend on the path or on round-off (BLAS threads).
 
 Two paths compute them (``method=`` of :func:`convergence`):
 
@@ -27,8 +54,13 @@ Two paths compute them (``method=`` of :func:`convergence`):
   (:mod:`ilc.certificates.matrix_free`): diagonal blocks or Arnoldi for ``ρ``, Lanczos for the
   norms (tolerance :data:`~ilc.certificates.matrix_free.NORM_RTOL`), a lower estimate of the
   transient growth (``transient_exact = False``), GMRES for ``e_∞``;
-* ``"auto"`` (default): dense while ``N * max(nu, ny) <=``
-  :data:`~ilc.core.lifted.DENSE_AUTO_MAX` (1500), iterative beyond.
+* ``"auto"`` (default): the cheaper by :func:`estimated_cost` (flops, and the
+  memory of the dense matrices, at most :data:`DENSE_MEMORY_MAX`); dense whenever
+  it costs at most :data:`DENSE_FLOPS_FLOOR` (about a second), never beyond a
+  lifted dimension of :data:`~ilc.core.lifted.DENSE_AUTO_MAX`.
+
+A certificate that runs longer than :data:`PROGRESS_AFTER` seconds shows a
+:mod:`tqdm` progress bar on a terminal (none when stderr is not a TTY).
 
 The frequency bound is the same on both paths (python-control frequency
 responses, independent of ``N``).
@@ -36,26 +68,49 @@ responses, independent of ``N``).
 
 from __future__ import annotations
 
+import sys
+import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, as_array, as_signal
+from ilc._validate import (
+    DimensionError,
+    IllConditionedWarning,
+    as_array,
+    as_signal,
+    user_stacklevel,
+)
 from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
 from ilc.core.laws.base import Law, iteration_operator
-from ilc.core.lifted import DENSE_AUTO_MAX
+from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.base import check_lifted
+from ilc.core.operators.model import condition_estimate
 from ilc.core.signals import restore_shape
 
 __all__ = [
     "ASYMPTOTIC",
     "CONVERGENCE_METHODS",
+    "DENSE_FLOPS_FLOOR",
+    "DENSE_MEMORY_MAX",
     "DIVERGENT",
+    "E_TOL_MAX",
+    "MARGINAL",
     "MONOTONE",
+    "NOT_CERTIFIED",
+    "POWER_RADIUS_TOL",
+    "PROGRESS_AFTER",
+    "RHO_WARN",
+    "TOL_FACTOR",
+    "VERDICTS",
     "ConvergenceReport",
+    "certificate_tolerances",
     "convergence",
+    "estimated_cost",
     "spectral_radius",
     "transient_growth",
 ]
@@ -71,6 +126,47 @@ ASYMPTOTIC = "asymptotic with transient growth"
 
 
 DIVERGENT = "divergent"
+
+
+MARGINAL = "marginal: bounded, converges to a non-zero error"
+
+
+NOT_CERTIFIED = "not certified"
+
+
+#: Every verdict of :func:`convergence`.
+VERDICTS = (MONOTONE, ASYMPTOTIC, MARGINAL, DIVERGENT, NOT_CERTIFIED)
+
+
+#: Safety factor of the round-off tolerances over ``ε n ‖·‖`` (see the module notes).
+TOL_FACTOR = 10.0
+
+
+#: Largest tolerance of ``‖E‖`` for which ``E = G T G⁻¹`` is still formed.
+E_TOL_MAX = 1e-3
+
+
+#: Tolerance of ``ρ`` above which an :class:`~ilc._validate.IllConditionedWarning`
+#: says that the spectral radius is ill-conditioned (paths may then disagree).
+RHO_WARN = 1e-6
+
+
+#: With ``method="auto"`` the dense path is used whenever it costs at most this many flops.
+DENSE_FLOPS_FLOOR = 2e9
+
+
+#: With ``method="auto"`` the dense path is used only while its matrices fit in this (bytes).
+DENSE_MEMORY_MAX = 2 * 1024**3
+
+
+#: Tolerance of ``ρ`` when Arnoldi did not converge and the power-iteration growth rate
+#: ``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` (``K = 400``) stands in: accurate to about
+#: ``ln(c)/200`` for a transient constant ``c ≤ e²``.
+POWER_RADIUS_TOL = 1e-2
+
+
+#: Seconds after which a running certificate shows a progress bar (on a terminal).
+PROGRESS_AFTER = 2.0
 
 
 @dataclass(frozen=True)
@@ -108,9 +204,13 @@ class ConvergenceReport:
         divergent, or on the iterative path when GMRES does not converge).
     verdict : str
         :data:`MONOTONE` (``ρ < 1`` and the error bound ``< 1``), :data:`ASYMPTOTIC`
-        (``ρ < 1``, errors may grow first by up to ``transient_growth``) or
-        :data:`DIVERGENT` (``ρ ≥ 1``: the error does not converge for every
-        initial input).
+        (``ρ < 1``, errors may grow first by up to ``transient_growth``),
+        :data:`MARGINAL` (``ρ = 1`` and a non-expansive error iteration: bounded,
+        non-increasing errors that need not reach zero), :data:`DIVERGENT`
+        (``ρ > 1``: the error does not converge for every initial input) or
+        :data:`NOT_CERTIFIED` (a quantity the verdict needs could not be
+        computed, see :attr:`reason`); each comparison with 1 under the
+        tolerances of :attr:`tolerances`.
     method : str
         ``"dense"`` or ``"iterative"``: how the numbers were computed.
     """
@@ -130,6 +230,22 @@ class ConvergenceReport:
     def method(self) -> str:
         """``"dense"`` or ``"iterative"``: the path that computed the report."""
         return self._details.get("method", "dense")
+
+    @property
+    def tolerances(self) -> dict:
+        """``{"spectral_radius": tol_ρ, "error_bound": tol_E, ...}``: the tolerances of
+        the verdict's comparisons with 1 and what they were derived from."""
+        return dict(self._details.get("tolerances", {}))
+
+    @property
+    def reason(self) -> str:
+        """Why the verdict is what it is when it is not a plain comparison (else ``""``)."""
+        return self._details.get("reason", "")
+
+    @property
+    def converged_error_reason(self) -> str:
+        """Why :attr:`converged_error` is ``None`` (``""`` when it is not)."""
+        return self._details.get("converged_error_reason", "")
 
     @property
     def converged_error_norm(self) -> float | None:
@@ -197,8 +313,8 @@ def spectral_radius(T: np.ndarray, block: int = 1) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(T))))
 
 
-def transient_growth(E: np.ndarray, max_power: int = 2000, *, block: int = 1
-                     ) -> tuple[float, int, bool]:
+def transient_growth(E: np.ndarray, max_power: int = 2000, *, block: int = 1,
+                     progress=None) -> tuple[float, int, bool]:
     """``max_{k ≥ 0} ‖E^k‖₂``, the trial where it occurs, and whether it is proven.
 
     Powers are formed one by one.  Once some ``‖E^K‖₂ ≤ 1``, every later power
@@ -222,6 +338,8 @@ def transient_growth(E: np.ndarray, max_power: int = 2000, *, block: int = 1
         Most powers examined.
     block : int, default 1
         Block size of ``E`` (signals per sample).
+    progress : callable, optional
+        Called with no arguments after each power.
 
     Returns
     -------
@@ -239,6 +357,8 @@ def transient_growth(E: np.ndarray, max_power: int = 2000, *, block: int = 1
     v = np.random.default_rng(0).standard_normal(n)
     for k in range(1, max_power + 1):
         ops.step()
+        if progress is not None:
+            progress()
         sigma, v = _power_norm(ops.matvec, ops.rmatvec, v)
         if not np.isfinite(sigma) or sigma == 0.0:
             if sigma == 0.0:  # nilpotent: every later power vanishes
@@ -375,8 +495,8 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         Frequency grid of the frequency bound.
     method : {"auto", "dense", "iterative"}, default "auto"
         ``"dense"``: dense lifted matrices (the reference); ``"iterative"``:
-        matrix-free, O(N) per product (:mod:`ilc.certificates.matrix_free`); ``"auto"``: dense
-        while ``N * max(nu, ny) <=`` :data:`~ilc.core.lifted.DENSE_AUTO_MAX`.
+        matrix-free, O(N) per product (:mod:`ilc.certificates.matrix_free`); ``"auto"``:
+        the cheaper by :func:`estimated_cost` (see the module notes).
 
     Returns
     -------
@@ -386,6 +506,13 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     ------
     ValueError
         If ``method`` is not one of :data:`CONVERGENCE_METHODS`.
+
+    Warns
+    -----
+    IllConditionedWarning
+        Once per call, when the spectral radius is ill-conditioned (its
+        tolerance exceeds :data:`RHO_WARN`: the dense eigenvalue solver and
+        Arnoldi may then disagree by that much).
 
     Examples
     --------
@@ -407,6 +534,15 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     >>> it = ilc.convergence(G, ilc.UpdateLaw(ilc.PType(1.5)), method="iterative")
     >>> round(it.monotone_bound, 6) == round(rep.monotone_bound, 6), it.transient_exact
     (True, False)
+
+    An integrator plant with a model 20 % off and gain 0.8: ``|1 − 0.8 G/Ĝ| = 1/3``
+    at every frequency (the pole at ``z = 1`` cancels):
+
+    >>> P = ct.tf([0.01], [1, -1], 0.01)
+    >>> rep = ilc.convergence(ilc.LiftedSystem(P, 100),
+    ...                       ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8)))
+    >>> rep.verdict, round(rep.frequency_bound, 9)
+    ('monotone', 0.333333333)
     """
     check_lifted(G)
     if not isinstance(law, Law):
@@ -415,37 +551,74 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     if method not in CONVERGENCE_METHODS:
         raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
     if method == "auto":
-        method = "dense" if G.lifted_dimension <= DENSE_AUTO_MAX else "iterative"
+        method = _auto_method(G, max_power)
     r2 = was_1d = None
     if reference is not None:
         r2, was_1d = as_signal(reference, "reference", G.n_outputs, G.N)
         if disturbance is not None:
             d2, _ = as_signal(disturbance, "disturbance", G.n_outputs, G.N)
             r2 = r2 - d2
+    progress = _Progress(f"convergence ({method})")
     bound = law.bind(G)
-    if method == "dense":
-        parts = _dense_parts(G, bound, max_power)
+    progress.step("tolerances")
+    tol = certificate_tolerances(G, bound)
+    progress.step("iteration")
+    paths = _dense_parts if method == "dense" else _iterative_parts
+    parts = paths(G, bound, max_power, tol, progress)
+    rho, monotone, error_bound, (kappa, source), details = parts
+    tol["eigenvalue_condition"] = kappa
+    if source == "power":
+        rho_tol = POWER_RADIUS_TOL
     else:
-        parts = _iterative_parts(G, bound, max_power)
-    rho, monotone, error_bound, growth, peak, exact, details = parts
+        rho_tol = kappa * tol["forming_blocks" if source == "blocks" else "forming"]
+    tol["spectral_radius"] = rho_tol = float(rho_tol)
+    norm_tol = tol["error_bound"]
+    if rho_tol > RHO_WARN:
+        why = ("Arnoldi did not converge and the power-iteration growth rate stands in"
+               if source == "power" else f"eigenvalue condition number {kappa:.3g}")
+        warnings.warn(
+            f"the spectral radius {rho:.6g} is ill-conditioned ({why}): it is known only to "
+            f"±{rho_tol:.2g}, and the dense eigenvalue solver and Arnoldi may disagree by "
+            "that much", IllConditionedWarning, stacklevel=user_stacklevel())
+    need_e = details.pop("e_reason", "")
+    verdict, reason = _verdict(rho, rho_tol, error_bound, norm_tol, need_e)
+    progress.step("transient growth")
+    if verdict == DIVERGENT:
+        growth, peak, exact = np.inf, 0, True
+    elif verdict in (MONOTONE, MARGINAL):
+        growth, peak, exact = 1.0, 0, True
+    elif verdict == NOT_CERTIFIED:
+        growth, peak, exact = np.nan, 0, False
+    else:
+        growth, peak, exact = details.pop("transient")(progress)
+        if error_bound is not None and growth < error_bound:
+            growth, peak = error_bound, 1  # the first power is ‖E‖ itself
+    details.pop("transient", None)
+    progress.step("frequency bound")
     fb = frequency_bound(G, law, n_freq)
 
-    stable = rho < 1.0
-    decisive = error_bound if error_bound is not None else monotone
-    verdict = DIVERGENT if not stable else MONOTONE if decisive < 1.0 else ASYMPTOTIC
-
     e_inf = None
-    if r2 is not None and stable:
+    stable = rho < 1.0 - rho_tol
+    if r2 is not None and not stable:
+        details["converged_error_reason"] = (
+            "the iteration is not asymptotically stable (ρ ≥ 1 within tolerance): "
+            "e_∞ = [I − G (I − T)⁻¹ B_e] (y_d − d) is not defined")
+    elif r2 is not None:
+        progress.step("converged error")
         if method == "dense":
-            T, Be = details["T"], details["Be"]
-            rv = r2.T.reshape(-1)
-            u_inf = np.linalg.solve(np.eye(T.shape[0]) - T, Be @ rv)
-            e2 = (rv - G.matrix @ u_inf).reshape(G.N, G.n_outputs).T
+            e2, why = _dense_converged_error(G, details, r2)
         else:
-            e2, details["converged_error_method"] = matrix_free.converged_error_matrix_free(
-                G, bound, details["T"], r2)
+            e2, why = matrix_free.converged_error_matrix_free(G, bound, details["T"], r2)
+            details["converged_error_method"] = why
+            if e2 is None:
+                details["converged_error_reason"] = why
+        if method == "dense" and e2 is None:
+            details["converged_error_reason"] = why
         e_inf = None if e2 is None else restore_shape(e2, was_1d)
     details.pop("Be", None)
+    details["tolerances"] = tol
+    details["reason"] = reason
+    progress.close()
 
     return ConvergenceReport(
         spectral_radius=rho,
@@ -461,22 +634,160 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     )
 
 
-def _verdict_growth(rho, decisive, transient):
-    """``(growth, peak, exact)``: ``inf`` if divergent, 1 if monotone, else ``transient()``."""
-    if not rho < 1.0:
-        return np.inf, 0, True
-    if decisive < 1.0:
-        return 1.0, 0, True
-    return transient()
+def _verdict(rho, rho_tol, error_bound, norm_tol, missing):
+    """``(verdict, reason)`` from ``ρ``, the error bound and their tolerances."""
+    if rho > 1.0 + rho_tol:
+        return DIVERGENT, ""
+    if error_bound is None or not np.isfinite(error_bound):
+        return NOT_CERTIFIED, (missing or "the error iteration's norm could not be computed")
+    if rho >= 1.0 - rho_tol:
+        if error_bound <= 1.0 + norm_tol:
+            return MARGINAL, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} and "
+                              f"‖E‖ = {error_bound:.16g} ≤ 1 + {norm_tol:.2g}")
+        return NOT_CERTIFIED, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} but "
+                               f"the error iteration is expansive (‖E‖ = {error_bound:.6g})")
+    if error_bound < 1.0 - norm_tol:
+        return MONOTONE, ""
+    return ASYMPTOTIC, ""
 
 
-def _dense_parts(G, bound, max_power):
+def _dense_converged_error(G, details, r2):
+    """``(e_∞ (ny, N), "")``, or ``(None, reason)`` when ``I − T`` is singular to working
+    precision."""
+    T, Be = details["T"], details["Be"]
+    rv = r2.T.reshape(-1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", sla.LinAlgWarning)
+            u_inf = sla.solve(np.eye(T.shape[0]) - T, Be @ rv)
+    except (np.linalg.LinAlgError, sla.LinAlgWarning) as err:
+        return None, f"I − T is singular to working precision ({err})"
+    if not np.all(np.isfinite(u_inf)):
+        return None, "I − T is singular to working precision (non-finite solution)"
+    return (rv - G.matrix @ u_inf).reshape(G.N, G.n_outputs).T, ""
+
+
+class _Progress:
+    """A tqdm bar over the stages of a certificate, shown only after :data:`PROGRESS_AFTER`
+    seconds and only on a terminal."""
+
+    STAGES = 6
+
+    def __init__(self, label):
+        self.label, self.start, self.bar, self.done = label, time.monotonic(), None, 0
+
+    def step(self, stage: str) -> None:
+        self.done += 1
+        self.tick(stage)
+
+    def tick(self, stage: str | None = None) -> None:
+        if self.bar is None:
+            if time.monotonic() - self.start < PROGRESS_AFTER or not sys.stderr.isatty():
+                return
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=self.STAGES, desc=self.label, leave=False)
+        self.bar.n = min(self.done, self.STAGES)
+        if stage is not None:
+            self.bar.set_postfix_str(stage, refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _norm_of(shape, mv, rmv) -> float:
+    """``‖·‖₂`` to 1e-6 by Lanczos (the scale of a tolerance: the same on both paths)."""
+    op = spla.LinearOperator(shape, matvec=mv, rmatvec=rmv, dtype=float)
+    return matrix_free.operator_norm(op, tol=1e-6)
+
+
+def certificate_tolerances(G, bound) -> dict:
+    """The tolerances of :func:`convergence`'s comparisons with 1 (see the module notes).
+
+    Returns a dict with ``"forming"`` (``δ``, the round-off of forming ``T``),
+    ``"error_bound"`` (``tol_E``), the norms they come from (``"norm_G"``,
+    ``"norm_Be"``, ``"norm_Au"``) and ``"cond_G"``
+    (:func:`~ilc.core.operators.model.condition_estimate`,
+    only when ``A_u ≠ I``); :func:`convergence` adds ``"spectral_radius"``
+    (``tol_ρ = κ δ``) and ``"eigenvalue_condition"`` (``κ``).  Computed from
+    matrix-free products, identically on the dense and the iterative path.
+    """
+    N, nu, ny = G.N, G.n_inputs, G.n_outputs
+
+    def wrap(f, rows_in):
+        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows_in).T).T.reshape(-1)
+
+    with np.errstate(all="ignore"):
+        norm_g = _norm_of((N * ny, N * nu), wrap(G._apply2d, nu), wrap(G._adjoint2d, ny))
+        norm_be = _norm_of((N * nu, N * ny), wrap(bound.apply_be, ny),
+                           wrap(bound.apply_be_adjoint, nu))
+        norm_au = 1.0 if bound.input_identity else _norm_of(
+            (N * nu, N * nu), wrap(bound.apply_au, nu), wrap(bound.apply_au_adjoint, nu))
+    eps = np.finfo(float).eps
+    n = G.lifted_dimension
+    forming = TOL_FACTOR * eps * np.sqrt(n) * (norm_au + norm_be * norm_g)
+    tol = {"forming": float(forming), "norm_G": norm_g, "norm_Be": norm_be, "norm_Au": norm_au}
+    blocks = bound.diagonal_blocks()
+    Gd = matrix_free.plant_diagonal(G) if blocks is not None else None
+    if Gd is not None:
+        def top(m):
+            m = np.asarray(m, dtype=float)
+            return float(np.linalg.norm(m.reshape(-1, *m.shape[-2:]), 2, axis=(-2, -1)).max())
+
+        size = top(blocks[0]) + top(blocks[1]) * top(Gd)
+        tol["forming_blocks"] = float(TOL_FACTOR * eps * max(nu, 1) * size)
+    if bound.input_identity:
+        tol["error_bound"] = float(matrix_free.NORM_RTOL + TOL_FACTOR * eps * np.sqrt(n)
+                                   * (1.0 + norm_g * norm_be))
+    else:
+        cond = condition_estimate(G) if nu == ny else np.inf
+        tol["cond_G"] = cond
+        tol["error_bound"] = float(matrix_free.NORM_RTOL + forming * cond)
+    return tol
+
+
+def estimated_cost(G, method: str, max_power: int = 2000) -> tuple[float, float]:
+    """``(flops, bytes)`` that :func:`convergence` is expected to need on ``method``'s path.
+
+    Dense: about ``40 n³`` flops (eigenvalues with eigenvectors, two SVDs, LU
+    solves) and eight ``n × n`` matrices, ``n`` the lifted dimension.
+    Iterative: at most ``1000 + 5 max_power`` operator products (the Lanczos
+    norms, Arnoldi, the transient growth) of ``8 N (n_x + nu + ny)²`` flops each
+    for an LTI plant with ``n_x`` states (``2 n²`` for a dense lifted plant), and a
+    few dozen vectors of length ``n``.
+    """
+    n = G.lifted_dimension
+    if method == "dense":
+        return 40.0 * n**3, 64.0 * n**2
+    if isinstance(G, LiftedSystem):
+        per = 8.0 * G.N * (G.n_states + G.n_inputs + G.n_outputs) ** 2
+    else:
+        per = 2.0 * n**2
+    return (1000 + 5 * max_power) * per, 8.0 * 80 * n
+
+
+def _auto_method(G, max_power) -> str:
+    if G.lifted_dimension > DENSE_AUTO_MAX:
+        return "iterative"
+    flops, memory = estimated_cost(G, "dense", max_power)
+    if memory > DENSE_MEMORY_MAX:
+        return "iterative"
+    if flops <= DENSE_FLOPS_FLOOR:
+        return "dense"
+    return "dense" if flops <= estimated_cost(G, "iterative", max_power)[0] else "iterative"
+
+
+def _dense_parts(G, bound, max_power, tol, progress):
     Au, Be = bound.affine()
     Gm = G.matrix
     T = Au - Be @ Gm
-    rho = spectral_radius(T, G.n_inputs)
+    rho, kappa, source = _spectral_radius_condition(T, G.n_inputs)
+    progress.tick("norms")
     monotone = float(np.linalg.norm(T, 2))
     block = G.n_outputs
+    E, e_reason = None, ""
     if Gm.shape[0] > Gm.shape[1]:
         # More outputs than inputs: e_k − e_∞ = G (u_∞ − u_k) stays in range(G).  With
         # G = U R (reduced QR) the error iteration there is R T R⁻¹ in U's coordinates
@@ -484,41 +795,83 @@ def _dense_parts(G, bound, max_power):
         U, R = np.linalg.qr(Gm)
         if bound.input_identity:
             E = np.eye(R.shape[0]) - R @ Be @ U
-        else:
+        elif np.linalg.cond(R) * tol["forming"] <= E_TOL_MAX:
             E = sla.solve_triangular(R, (R @ T).T, trans="T").T
+        else:
+            e_reason = "E = R T R⁻¹ needs R⁻¹, which is singular to working precision"
         block = 1
     elif bound.input_identity:
         E = np.eye(Gm.shape[0]) - Gm @ Be
     elif Gm.shape[0] == Gm.shape[1]:
-        lu = sla.lu_factor(Gm)
-        E = sla.lu_solve(lu, (Gm @ T).T, trans=1).T  # (G T) G⁻¹
+        e_reason = _e_unavailable(tol)
+        if not e_reason:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                lu = sla.lu_factor(Gm)
+                E = sla.lu_solve(lu, (Gm @ T).T, trans=1).T  # (G T) G⁻¹
     else:
-        E = None
+        e_reason = ("E = G T G⁻¹ is not defined for a plant with more inputs than outputs "
+                    "and A_u ≠ I")
+    if E is not None and not np.all(np.isfinite(E)):
+        E, e_reason = None, "E = G T G⁻¹ is not finite (G is singular to working precision)"
     error_bound = None if E is None else float(np.linalg.norm(E, 2))
-    decisive = error_bound if error_bound is not None else monotone
-    growth, peak, exact = _verdict_growth(
-        rho, decisive,
-        lambda: transient_growth(E if E is not None else T, max_power,
-                                 block=block if E is not None else G.n_inputs))
-    return rho, monotone, error_bound, growth, peak, exact, {
-        "method": "dense", "T": T, "E": E, "Be": Be}
+
+    def transient(progress):
+        return transient_growth(E, max_power, block=block, progress=progress.tick)
+
+    return rho, monotone, error_bound, (kappa, source), {
+        "method": "dense", "T": T, "E": E, "Be": Be, "e_reason": e_reason,
+        "transient": transient}
 
 
-def _iterative_parts(G, bound, max_power):
+def _e_unavailable(tol) -> str:
+    """Why ``E = G T G⁻¹`` is not formed (``""`` when it is)."""
+    cond = tol.get("cond_G", np.inf)
+    if tol["error_bound"] <= E_TOL_MAX:
+        return ""
+    return (f"E = G T G⁻¹ needs G⁻¹, and G is too ill-conditioned (condition number "
+            f"{cond:.3g}: ‖E‖ would be known only to ±{tol['error_bound']:.2g})")
+
+
+def _spectral_radius_condition(T, block):
+    """``(ρ, κ)`` of a dense iteration: from its diagonal blocks when block lower triangular."""
+    n = T.shape[0]
+    N = n // block
+    Tb = T.reshape(N, block, N, block)
+    iu = np.triu_indices(N, 1)
+    if N == 1 or not np.any(Tb[iu[0], :, iu[1], :]):
+        return (*matrix_free.dominant_eigenvalue(Tb[np.arange(N), :, np.arange(N), :]),
+                "blocks")
+    return (*matrix_free.dominant_eigenvalue(T), "full")
+
+
+def _iterative_parts(G, bound, max_power, tol, progress):
     T = iteration_operator(G, bound)
     monotone = matrix_free.operator_norm(T)
-    rho, rho_how = matrix_free.spectral_radius_matrix_free(G, bound, T, monotone)
-    E, e_how = matrix_free.error_operator(G, bound, T)
+    progress.tick("spectral radius")
+    rho, rho_how, kappa = matrix_free.spectral_radius_matrix_free(G, bound, T, monotone)
+    E, e_how, e_reason = None, "none", ""
+    if bound.input_identity:
+        E, e_how = matrix_free.error_operator(G, bound, T)
+    elif G.n_inputs != G.n_outputs:
+        e_reason = ("E on range(G) of a non-square plant with A_u ≠ I is not formed on the "
+                    "iterative path (use method='dense')")
+    else:
+        e_reason = _e_unavailable(tol)
+        if not e_reason:
+            E, e_how = matrix_free.error_operator(G, bound, T)
+            if E is None:
+                e_reason = "E = G T G⁻¹ needs G⁻¹: h_r is singular or the inverse overflows"
+    progress.tick("error iteration")
     error_bound = None if E is None else matrix_free.operator_norm(E)
-    decisive = error_bound if error_bound is not None else monotone
-    X = E if E is not None else T
 
-    def transient():
-        starts = [matrix_free.top_singular_vector(X),
-                  np.random.default_rng(1).standard_normal(X.shape[0])]
-        return matrix_free.transient_growth_matrix_free(X, max_power, starts)
+    def transient(progress):
+        starts = [matrix_free.top_singular_vector(E),
+                  np.random.default_rng(1).standard_normal(E.shape[0])]
+        return matrix_free.transient_growth_matrix_free(E, max_power, starts)
 
-    growth, peak, exact = _verdict_growth(rho, decisive, transient)
-    return rho, monotone, error_bound, growth, peak, exact, {
+    source = ("blocks" if rho_how == "diagonal blocks" else
+              "power" if rho_how.startswith("power") else "full")
+    return rho, monotone, error_bound, (kappa, source), {
         "method": "iterative", "T": T, "E": E, "spectral_radius_method": rho_how,
-        "error_iteration": e_how}
+        "error_iteration": e_how, "e_reason": e_reason, "transient": transient}

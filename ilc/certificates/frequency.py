@@ -2,31 +2,260 @@
 
 For an LTI plant and an LTI law the lifted iteration ``T = A_u − B_e G`` tends,
 as ``N → ∞``, to the transfer function ``A_u(z) − B_e(z) z^r G(z)``; its largest
-singular value on the unit circle bounds ``‖T‖₂`` for every trial length
-(Bristow, Tharayil & Alleyne, 2006).  :func:`iteration_frequency_response` gives
-the curve, :func:`frequency_bound` its supremum over ``[0, π/dt]``.
+singular value on the unit circle bounds ``‖T‖₂`` for every trial length of a
+causal law (Bristow, Tharayil & Alleyne, 2006).  :func:`iteration_frequency_response`
+gives the curve, :func:`frequency_bound` its supremum over ``[0, π/dt]``.
+
+**Poles and zeros on the unit circle.**  Integrators (a pole at ``z = 1``),
+integrating controllers in a closed loop (a zero of ``P/(1+PC)`` at ``z = 1``),
+differentiators and undamped resonances put singular points on the unit
+circle where the factors of ``T`` are infinite or zero even though ``T``
+itself may be finite there: ``1 − 0.8 G/Ĝ`` with an integrator in plant and
+model is ``1 − 0.8·∞/∞`` at ``ω = 0``.  Every pole and (invariant) zero of the
+plant and of every LTI part of the law with ``| |p| − 1 | ≤`` :data:`UNIT_CIRCLE_TOL`
+gives a *singular frequency* ``ω_s = arg(p)/dt`` (a frequency where a
+direct evaluation is not finite counts as one too).  There ``T`` is never
+evaluated; its value is the **limit** ``ω → ω_s``: the symmetric means
+``g(h) = ½(σ(ω_s + h) + σ(ω_s − h))`` at ``h = h₀, h₀/2, h₀/4, h₀/8``
+(``h₀ =`` :data:`LIMIT_STEP` ``/ dt``) are extrapolated to ``h = 0`` by
+Richardson's rule for an even function (``g(h) = g(0) + c h² + O(h⁴)`` when the
+common factor cancels, so the limit is found to ``O(h₀⁴)``); when ``g`` keeps
+growing like ``1/h`` or faster the pole does not cancel and the limit is
+``inf``.  Near a singular frequency (closer than ``h₀/8``) the curve takes that limit.
+
+**Grid and supremum.**  The supremum is taken on a uniform grid of ``n_freq``
+frequencies, with clusters around every pole or zero within
+:data:`NEAR_CIRCLE` of the unit circle at offsets ``δ·{¼, ½, 1, 2, 4, …}/dt``
+(``δ = | |p| − 1 |``, the half-width of a resonance peak, so that a lightly
+damped peak narrower than the grid spacing is sampled across its width),
+plus the limits at the singular frequencies.  Around each of the
+:data:`REFINE_PEAKS` largest local maxima the curve is then maximised by
+bounded Brent search to a relative frequency tolerance of
+:data:`FREQUENCY_RTOL`; the supremum is the largest value found, accurate to
+about ``FREQUENCY_RTOL`` relative on a curve that is smooth near its peak.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import warnings
+
+import control as ct
 import numpy as np
 import scipy.optimize as opt
 
 from ilc.core.laws.base import Law
-from ilc.core.lifted import LiftedSystem
+from ilc.core.lifted import LiftedMatrix, LiftedSystem
 
 __all__ = [
+    "FREQUENCY_RTOL",
+    "LIMIT_STEP",
+    "NEAR_CIRCLE",
+    "REFINE_PEAKS",
+    "UNIT_CIRCLE_TOL",
     "frequency_bound",
     "iteration_frequency_response",
+    "singular_frequencies",
 ]
+
+#: Poles and zeros with ``| |p| − 1 |`` at most this are on the unit circle: their
+#: frequencies are singular points, where the curve is evaluated as a limit.
+UNIT_CIRCLE_TOL = 1e-6
+
+
+#: Poles and zeros within this distance of the unit circle get a cluster of grid points.
+NEAR_CIRCLE = 0.05
+
+
+#: Largest normalised offset ``h₀ dt`` of the limit evaluation at a singular frequency.
+LIMIT_STEP = 1e-3
+
+
+#: Relative frequency tolerance of the Brent refinement of the supremum.
+FREQUENCY_RTOL = 1e-9
+
+
+#: Number of local maxima of the sampled curve refined by Brent search.
+REFINE_PEAKS = 4
+
+
+_POLE_FLOOR = 1e-6  # a limit growing like 1/h past this is a pole (noise stays far below)
 
 
 def _frequency_grid(dt: float, n: int) -> np.ndarray:
     return np.linspace(0.0, np.pi / dt, n)
 
 
-def _sigma_max(M: np.ndarray) -> np.ndarray:
-    return np.linalg.svd(M, compute_uv=False)[..., 0]
+def _lti_parts(obj, seen=None) -> list:
+    """Every python-control LTI system in ``obj`` (a lifted system, a law, an operator)."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return []
+    seen.add(id(obj))
+    if isinstance(obj, ct.LTI):
+        return [obj]
+    if isinstance(obj, LiftedSystem):
+        return [obj.plant]
+    if isinstance(obj, list | tuple):
+        return [s for x in obj for s in _lti_parts(x, seen)]
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return [s for f in dataclasses.fields(obj)
+                for s in _lti_parts(getattr(obj, f.name), seen)]
+    return []
+
+
+def _roots(sys) -> np.ndarray:
+    out = [np.atleast_1d(ct.poles(sys))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with contextlib.suppress(Exception):  # odd systems: their poles still count
+            out.append(np.atleast_1d(ct.zeros(sys)))
+    r = np.concatenate(out).astype(complex)
+    return r[np.isfinite(r)]
+
+
+def singular_frequencies(G, law: Law | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (rad/s, in ``[0, π/dt]``) of poles and zeros on and near the unit circle.
+
+    Parameters
+    ----------
+    G : LiftedSystem
+        The plant.
+    law : Law, optional
+        Its LTI parts (models, filters) count too.
+
+    Returns
+    -------
+    singular : numpy.ndarray
+        Frequencies of poles and zeros with ``| |p| − 1 | ≤`` :data:`UNIT_CIRCLE_TOL`.
+    near : numpy.ndarray
+        ``(2, m)``: frequencies and distances ``| |p| − 1 |`` of those within
+        :data:`NEAR_CIRCLE` (including the singular ones).
+
+    Examples
+    --------
+    >>> import control as ct, ilc
+    >>> from ilc.certificates.frequency import singular_frequencies
+    >>> G = ilc.LiftedSystem(ct.tf([0.01], [1, -1], 0.01), N=10)   # an integrator
+    >>> singular_frequencies(G)[0]
+    array([0.])
+    """
+    roots = [r for s in _lti_parts(G) + _lti_parts(law) for r in _roots(s)]
+    roots = np.asarray(roots, dtype=complex)
+    dist = np.abs(np.abs(roots) - 1.0)
+    wmax = np.pi / G.dt
+    omega = np.clip(np.abs(np.angle(roots)) / G.dt, 0.0, wmax)
+    sing = np.unique(np.round(omega[dist <= UNIT_CIRCLE_TOL], 12))
+    keep = dist <= NEAR_CIRCLE
+    return sing, np.vstack([omega[keep], dist[keep]])
+
+
+class _Curve:
+    """``σ_max(T(e^{jω}))`` with the limits at singular frequencies."""
+
+    def __init__(self, G, law):
+        self.G, self.bound = G, law.bind(G)
+        self.dt, self.wmax = G.dt, np.pi / G.dt
+        self.h0 = LIMIT_STEP / G.dt
+        sing, self.near = singular_frequencies(G, law)
+        self.singular = list(sing)
+        self._limits = {}
+
+    def raw(self, omega) -> np.ndarray | None:
+        """Direct evaluation; non-finite where a factor is infinite or undefined."""
+        omega = np.asarray(omega, dtype=float)
+        # python-control returns responses at sorted frequencies: evaluate sorted
+        order = np.argsort(omega, kind="stable")
+        sorted_values = self._raw_sorted(omega[order])
+        if sorted_values is None:
+            return None
+        out = np.empty(len(omega))
+        out[order] = sorted_values
+        return out
+
+    def _raw_sorted(self, omega):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ab = self.bound.affine_frequency(omega)
+            if ab is None:
+                return None
+            Au, Be = ab
+            H = self.G.frequency_response(omega).transpose(2, 0, 1)
+            M = Au - Be @ H
+        out = np.full(len(omega), np.nan)
+        ok = np.all(np.isfinite(M), axis=(1, 2))
+        if np.any(ok):
+            out[ok] = np.linalg.svd(M[ok], compute_uv=False)[:, 0]
+        return out
+
+    def limit(self, ws: float) -> float:
+        """``lim_{ω → ω_s} σ_max(T(e^{jω}))`` (``inf`` when the singularity does not cancel)."""
+        key = round(float(ws), 12)
+        if key in self._limits:
+            return self._limits[key]
+        hs = self.h0 / 2.0 ** np.arange(4)
+        # at 0 and π/dt the curve of a real system is even: one side is the mean
+        sides = [side for side in (ws + hs, ws - hs) if side.min() >= 0 and side.max() <= self.wmax]
+        vals = self.raw(np.concatenate(sides)).reshape(len(sides), 4)
+        g = vals.mean(axis=0)
+        pole = g[3] > 1.8 * g[2] > 1.8**2 * g[1] and g[3] > _POLE_FLOOR
+        if not np.all(np.isfinite(g)) or pole:
+            value = np.inf
+        else:
+            rich = (4.0 * g[1:] - g[:-1]) / 3.0
+            value = float(max((16.0 * rich[-1] - rich[-2]) / 15.0, 0.0))
+        self._limits[key] = value
+        return value
+
+    def __call__(self, omega) -> np.ndarray | None:
+        omega = np.asarray(omega, dtype=float)
+        out = self.raw(omega)
+        if out is None:
+            return None
+        bad = ~np.isfinite(out)
+        for w in omega[bad]:  # a singular frequency no pole or zero announced
+            if not any(abs(w - s) <= self.h0 / 8 for s in self.singular):
+                self.singular.append(float(w))
+        for s in self.singular:
+            close = np.abs(omega - s) < self.h0 / 8
+            if np.any(close):
+                out[close] = self.limit(s)
+        return out
+
+    def grid(self, n_freq: int) -> np.ndarray:
+        base = _frequency_grid(self.dt, n_freq)
+        spacing = self.wmax / max(n_freq - 1, 1)
+        extra = [base]
+        for w, d in self.near.T:
+            width = max(d, 1e-12) / self.dt
+            k = np.arange(-2, int(np.ceil(np.log2(max(spacing / width, 1.0)))) + 1)
+            offs = width * 2.0 ** k
+            extra.append(np.concatenate([[w], w + offs, w - offs]))
+        extra.append(np.asarray(self.singular, dtype=float))
+        return np.unique(np.clip(np.concatenate(extra), 0.0, self.wmax))
+
+    def supremum(self, n_freq: int) -> float | None:
+        omega = self.grid(n_freq)
+        s = self(omega)
+        if s is None:
+            return None
+        if not np.all(np.isfinite(s)):
+            return np.inf
+        best = float(s.max())
+        n = len(s)
+        peaks = [i for i in range(n) if (i == 0 or s[i] >= s[i - 1])
+                 and (i == n - 1 or s[i] >= s[i + 1])]
+        for i in sorted(peaks, key=lambda i: -s[i])[:REFINE_PEAKS]:
+            lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, n - 1)]
+            if not hi > lo:
+                continue
+            res = opt.minimize_scalar(
+                lambda w: -float(self(np.array([w]))[0]), bounds=(lo, hi), method="bounded",
+                options={"xatol": FREQUENCY_RTOL * self.wmax})
+            if np.isfinite(res.fun):
+                best = max(best, float(-res.fun))
+        return best
 
 
 def iteration_frequency_response(G, law: Law, omega) -> np.ndarray | None:
@@ -34,41 +263,49 @@ def iteration_frequency_response(G, law: Law, omega) -> np.ndarray | None:
 
     ``T(e^{jω}) = A_u(e^{jω}) − B_e(e^{jω}) e^{jωr} G(e^{jω})``, for an
     :class:`~ilc.UpdateLaw` ``Q (I − L z^r G)``: the curve whose supremum is
-    :func:`frequency_bound`.  Returns ``None`` if ``G`` or a part of the law is not LTI.
+    :func:`frequency_bound`.  At (and within ``LIMIT_STEP / (8 dt)`` of) a singular
+    frequency (a pole or zero on the unit circle) the value is the limit there,
+    ``inf`` when the singularity does not cancel (see the module notes).
+    Returns ``None`` if ``G`` or a part of the law is not LTI.
+
+    Examples
+    --------
+    An integrator plant and a model with a 20 % gain error: ``1 − 0.8·G/Ĝ = 1/3``
+    at every frequency, including the limit at ``ω = 0``:
+
+    >>> import control as ct, ilc
+    >>> P = ct.tf([0.01], [1, -1], 0.01)
+    >>> G = ilc.LiftedSystem(P, N=10)
+    >>> law = ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8))
+    >>> ilc.iteration_frequency_response(G, law, [0.0, 100.0]).round(12)
+    array([0.33333333, 0.33333333])
     """
     if not isinstance(G, LiftedSystem):
         return None
-    omega = np.asarray(omega, dtype=float)
-    ab = law.bind(G).affine_frequency(omega)
-    if ab is None:
-        return None
-    Au, Be = ab
-    H = G.frequency_response(omega).transpose(2, 0, 1)
-    return _sigma_max(Au - Be @ H)
+    return _Curve(G, law)(np.atleast_1d(np.asarray(omega, dtype=float)))
 
 
 def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
     """``sup_ω σ_max(A_u(e^{jω}) − B_e(e^{jω}) e^{jωr} G(e^{jω}))`` over ``[0, π/dt]``.
 
-    For :class:`~ilc.UpdateLaw` this is ``sup σ_max(Q (I − L z^r G))``.  The
-    supremum of :func:`iteration_frequency_response` is taken on a grid of
-    ``n_freq`` frequencies and refined around the largest value by bounded scalar
-    maximisation.
+    For :class:`~ilc.UpdateLaw` this is ``sup σ_max(Q (I − L z^r G))``.  Poles and
+    zeros on the unit circle are handled by limits, lightly damped ones by a
+    refined grid, and the peaks by Brent search (see the module notes for the
+    tolerances); ``inf`` when a pole on the unit circle does not cancel.
 
-    Returns ``None`` if ``G`` or a part of the law is not LTI.
+    Returns ``None`` if ``G`` or a part of the law is not LTI (or ``G`` is a
+    :class:`~ilc.LiftedMatrix`).
+
+    Examples
+    --------
+    >>> import control as ct, ilc
+    >>> P = ct.tf([0.01], [1, -1], 0.01)                    # an integrator
+    >>> G = ilc.LiftedSystem(P, N=10)
+    >>> round(ilc.frequency_bound(G, ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8))), 9)
+    0.333333333
+    >>> ilc.frequency_bound(G, ilc.UpdateLaw(ilc.PType(0.5)))   # the integrator is not cancelled
+    inf
     """
-    omega = _frequency_grid(G.dt, n_freq)
-    s = iteration_frequency_response(G, law, omega)
-    if s is None:
+    if isinstance(G, LiftedMatrix) or not isinstance(G, LiftedSystem):
         return None
-    i = int(np.argmax(s))
-    lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, len(omega) - 1)]
-    best = float(s[i])
-    if hi > lo:
-        res = opt.minimize_scalar(
-            lambda w: -iteration_frequency_response(G, law, np.array([w]))[0],
-            bounds=(lo, hi), method="bounded",
-            options={"xatol": 1e-10 * (hi - lo) + 1e-14},
-        )
-        best = max(best, float(-res.fun))
-    return best
+    return _Curve(G, law).supremum(n_freq)

@@ -20,17 +20,23 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
   example), whose eigenvalues are ill-conditioned: a relative perturbation of
   1e-15 can move them by 0.1, so that the dense ``numpy.linalg.eigvals`` and
   Arnoldi only locate the ε-pseudospectrum; ``_details["spectral_radius_method"]``
-  of the report says which method was used.
+  of the report says which method was used, and :func:`spectral_radius_matrix_free`
+  returns the condition number ``κ = ‖x‖‖y‖/|yᴴx|`` of the dominant eigenvalue
+  (right and left eigenvectors from Arnoldi on ``T`` and ``Tᵀ``), from which
+  :func:`ilc.convergence` derives the tolerance of ``ρ``.
 * **2-norms** ``‖T‖₂`` and ``‖E‖₂``: the Lanczos recurrence on ``XᵀX``
   (:func:`operator_norm`), stopped when the largest Ritz value changes by less
   than :data:`NORM_RTOL` (relative, on ``σ²``) over five steps, at most
   :data:`LANCZOS_MAXITER` steps; the value is a lower bound that converges to
   ``‖X‖₂``.
 * **Error iteration.**  ``E = I − G B_e`` when ``A_u = I``.  Otherwise
-  ``E = G T G⁻¹``, with ``G⁻¹`` applied exactly by the plant's causal inverse
-  system when the plant is square and minimum phase with invertible ``h_r``;
-  for other plants ``E`` is not formed (``error_monotone_bound = None`` and the
-  verdict uses ``‖T‖₂``).
+  ``E = G T G⁻¹``, with ``G⁻¹`` applied exactly by the plant's inverse system run
+  forward in time (:class:`~ilc.core.operators.model.ForwardInverse`) when the
+  plant is square with invertible ``h_r``; for a non-minimum-phase plant that
+  inverse grows like ``|z_max|^N``, and :func:`ilc.convergence` accepts ``E`` only
+  while the round-off it implies (the condition number of ``G``, as on the dense
+  path) stays below its tolerance.  For other plants ``E`` is not formed
+  (``error_monotone_bound = None``, verdict "not certified").
 * **Transient growth** ``max_k ‖E^k‖₂``: a lower estimate
   (``transient_exact = False``).  ``x_k = E^k v`` is propagated (normalised,
   the scale tracked in logarithms so growth past 1e308 is reported as ``inf``)
@@ -54,7 +60,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
-from ilc.core.operators.inversion import StableInverse, inverse_system
+from ilc.core.operators.model import ForwardInverse
 
 __all__ = [
     "ARNOLDI_MAXITER",
@@ -64,8 +70,10 @@ __all__ = [
     "NORM_RTOL",
     "TRANSIENT_REFINE",
     "converged_error_matrix_free",
+    "dominant_eigenvalue",
     "error_operator",
     "operator_norm",
+    "plant_diagonal",
     "spectral_radius_matrix_free",
     "top_singular_vector",
     "transient_growth_matrix_free",
@@ -185,7 +193,7 @@ def _lanczos(op, tol, maxiter, replay=False):
     return theta, v / np.linalg.norm(v)
 
 
-def _plant_diagonal(G):
+def plant_diagonal(G):
     """Diagonal blocks of a causal plant (``(ny, nu)`` or ``(N, ny, nu)``), or ``None``."""
     if isinstance(G, LiftedSystem):
         return G.shifted[3]
@@ -200,33 +208,79 @@ def _plant_diagonal(G):
     return None  # pragma: no cover - G is checked to be lifted
 
 
-def spectral_radius_matrix_free(G, bound, T, norm: float | None = None) -> tuple[float, str]:
-    """``ρ(T)`` and how it was found.
+def spectral_radius_matrix_free(G, bound, T, norm: float | None = None
+                                ) -> tuple[float, str, float]:
+    """``ρ(T)``, how it was found, and the condition number ``κ`` of that eigenvalue.
 
-    ``"diagonal blocks"`` (causal: exact), ``"symmetric"`` (``T = Tᵀ`` to 1e-10
-    on a random vector: ``ρ = ‖T‖₂``, given as ``norm`` or computed), ``"arnoldi"``
-    or, if Arnoldi does not converge, ``"power iteration (...)"``.
+    ``"diagonal blocks"`` (causal: exact; ``κ`` of the block's eigenvalue),
+    ``"symmetric"`` (``T = Tᵀ`` to 1e-10 on a random vector: ``ρ = ‖T‖₂``, given as
+    ``norm`` or computed; ``κ = 1``), ``"arnoldi"`` (``κ`` from the left and right
+    Ritz vectors) or, if Arnoldi does not converge, ``"power iteration (...)"``
+    (``κ = inf``: unknown).
     """
     blocks = bound.diagonal_blocks()
-    Gd = _plant_diagonal(G) if blocks is not None else None
+    Gd = plant_diagonal(G) if blocks is not None else None
     if Gd is not None:
         Au, Be = blocks
-        Td = np.asarray(Au - Be @ Gd)
-        ev = np.linalg.eigvals(Td)
-        return float(np.max(np.abs(ev))), "diagonal blocks"
+        rho, kappa = dominant_eigenvalue(np.asarray(Au - Be @ Gd))
+        return rho, "diagonal blocks", kappa
     n = T.shape[0]
     if n < _SMALL:
-        return float(np.max(np.abs(np.linalg.eigvals(_dense(T))))), "dense"
+        rho, kappa = dominant_eigenvalue(_dense(T))
+        return rho, "dense", kappa
     v = _v0(n)
     a, b = T.matvec(v), T.rmatvec(v)
     if np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(a):
-        return (operator_norm(T) if norm is None else norm), "symmetric"
+        return (operator_norm(T) if norm is None else norm), "symmetric", 1.0
     try:
-        ev = spla.eigs(T, k=1, which="LM", tol=ARNOLDI_TOL, v0=_v0(n), ncv=min(n - 1, 40),
-                       maxiter=ARNOLDI_MAXITER, return_eigenvectors=False)
-        return float(np.max(np.abs(ev))), "arnoldi"
+        k = {"k": 1, "which": "LM", "tol": ARNOLDI_TOL, "ncv": min(n - 1, 40),
+             "maxiter": ARNOLDI_MAXITER}
+        ev, x = spla.eigs(T, v0=_v0(n), **k)
+        evl, y = spla.eigs(T.H, v0=_v0(n), **k)
     except spla.ArpackNoConvergence:
-        return _power_radius(T), "power iteration (Arnoldi did not converge)"
+        return _power_radius(T), "power iteration (Arnoldi did not converge)", np.inf
+    x, y = x[:, 0], y[:, 0]
+    overlap = abs(np.vdot(y, x))
+    kappa = np.linalg.norm(x) * np.linalg.norm(y) / overlap if overlap > 0 else np.inf
+    if abs(abs(evl[0]) - abs(ev[0])) > 1e-6 * abs(ev[0]):  # left and right disagree
+        kappa = max(kappa, abs(abs(evl[0]) - abs(ev[0])) / (np.finfo(float).eps * max(
+            abs(ev[0]), 1e-300)))
+    return float(abs(ev[0])), "arnoldi", float(kappa)
+
+
+def dominant_eigenvalue(M: np.ndarray) -> tuple[float, float]:
+    """``(ρ(M), κ)``: the spectral radius of a dense matrix and the condition number of
+    its largest-magnitude eigenvalue ``κ = ‖x‖‖y‖/|yᴴx|`` (1 for a scalar or a normal
+    matrix; the worst over the eigenvalues of that magnitude).
+
+    ``M`` may be one square matrix or a stack ``(N, n, n)`` of diagonal blocks.
+    """
+    import scipy.linalg as sla
+
+    M = np.asarray(M)
+    if M.ndim == 2:
+        M = M[None]
+    if M.shape[-1] == 1:
+        return float(np.max(np.abs(M))), 1.0
+    rho, kappa = 0.0, 1.0
+    for block in _unique_blocks(M):
+        w, vl, vr = sla.eig(block, left=True, right=True)
+        a = np.abs(w)
+        top = a >= a.max() * (1 - 1e-12) if a.max() > 0 else np.ones_like(a, dtype=bool)
+        overlap = np.abs(np.sum(vl[:, top].conj() * vr[:, top], axis=0))
+        k = float(np.max(np.where(overlap > 0, 1.0 / np.maximum(overlap, 1e-300), np.inf)))
+        if a.max() > rho * (1 + 1e-12):
+            rho, kappa = float(a.max()), k
+        elif a.max() >= rho * (1 - 1e-12):
+            kappa = max(kappa, k)
+    return rho, kappa
+
+
+def _unique_blocks(M):
+    """The distinct diagonal blocks (an LTI iteration repeats one block N times)."""
+    if M.shape[0] > 1 and np.all(M[0] == M):
+        return M[:1]
+    return M
 
 
 def _power_radius(T, steps: int = 400) -> float:
@@ -249,8 +303,10 @@ def _power_radius(T, steps: int = 400) -> float:
 def error_operator(G, bound, T) -> tuple[spla.LinearOperator | None, str]:
     """The error iteration ``E`` as a LinearOperator, and how it is formed.
 
-    ``"I - G B_e"`` (``A_u = I``), ``"G T G^-1"`` (square minimum-phase plant with
-    invertible ``h_r``, inverse by the causal inverse system) or ``"none"``.
+    ``"I - G B_e"`` (``A_u = I``), ``"G T G^-1"`` (square plant with invertible
+    ``h_r``, inverse by the inverse system run forward,
+    :class:`~ilc.core.operators.model.ForwardInverse`; the caller checks the
+    conditioning) or ``"none"``.
     """
     ny, N = G.n_outputs, G.N
 
@@ -289,13 +345,15 @@ def error_operator(G, bound, T) -> tuple[spla.LinearOperator | None, str]:
 
 
 def _causal_inverse(G):
-    """The exact lifted inverse of a square minimum-phase LTI plant, as a recursion."""
+    """The exact lifted inverse of a square LTI plant with invertible ``h_r`` (no overflow)."""
     if not isinstance(G, LiftedSystem) or G.n_inputs != G.n_outputs:
         return None
     if np.linalg.cond(G.shifted[3]) > 1e12:
         return None
-    si = StableInverse(inverse_system(G))
-    return si if si.causal else None
+    inv = ForwardInverse(G)
+    if G.N * np.log10(max(inv.max_pole, 1.0)) > 250:
+        return None
+    return inv
 
 
 def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRANSIENT_REFINE

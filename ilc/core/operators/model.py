@@ -51,14 +51,16 @@ from ilc.core.operators.inversion import (
     inverse_system,
     toeplitz_inverse_markov,
 )
-from ilc.core.recursion import block_toeplitz
+from ilc.core.recursion import BlockedRecursion, block_toeplitz
 from ilc.core.riccati import LQSolver
 
 __all__ = [
     "COND_WARN",
     "NMP_GROWTH_MAX",
+    "ForwardInverse",
     "Gradient",
     "ModelInverse",
+    "condition_estimate",
 ]
 
 #: Condition number of a model's lifted matrix above which :class:`ModelInverse`
@@ -263,21 +265,104 @@ def _warn_cond(cond, reason):
 
 
 def _maybe_warn_cond(Gh, reason=""):
-    """Warn when the model is ill-conditioned: dense condition number for short trials,
-    the frequency-response estimate ``max σ_max / min σ_min`` for long ones."""
+    """Warn when the model is ill-conditioned: the dense condition number for short
+    trials, :func:`condition_estimate` (within a few per cent of it) for long ones."""
     if Gh.lifted_dimension <= DENSE_AUTO_MAX:
         cond = np.linalg.cond(Gh.matrix)
-        if cond > COND_WARN:
-            _warn_cond(cond, reason)
-        return
-    if reason:
-        _warn_cond(np.inf, reason + "; its lifted inverse grows exponentially with N")
-        return
-    omega = np.linspace(0.0, np.pi / Gh.dt, 1024)
-    s = np.linalg.svd(Gh.frequency_response(omega).transpose(2, 0, 1), compute_uv=False)
-    cond = float(s[:, 0].max() / max(s[:, -1].min(), 1e-300))
+    else:
+        cond = condition_estimate(Gh)
+        if reason:
+            reason += "; its lifted inverse grows exponentially with N"
     if cond > COND_WARN:
-        _warn_cond(cond, "estimated from the frequency response")
+        _warn_cond(cond, reason)
+
+
+class ForwardInverse:
+    """The exact lifted inverse ``G⁻¹`` of a square LTI plant with invertible ``h_r``, in O(N).
+
+    The inverse system of the shifted plant (poles at the plant's zeros) is run
+    forward in time from a zero state, whatever its stability: that *is* the
+    lifted inverse, growing like ``|z_max|^N`` for a non-minimum-phase plant
+    (the caller decides whether that growth is acceptable); the transpose is the
+    dual system run backward in time.  ``max_pole`` is ``|z_max|`` (0 without states).
+    """
+
+    def __init__(self, G: LiftedSystem):
+        A, B, C, D = inverse_system(G)
+        self.max_pole = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.shape[0] else 0.0
+        self._run = BlockedRecursion(A, B, C, D)
+        self._dual = BlockedRecursion(A.T, C.T, B.T, D.T)
+
+    def apply(self, e: np.ndarray) -> np.ndarray:
+        """``G⁻¹ e`` for a signal ``(n, N)``."""
+        return self._run.run(e)
+
+    def adjoint(self, w: np.ndarray) -> np.ndarray:
+        """``G⁻ᵀ w`` for a signal ``(n, N)``."""
+        return np.ascontiguousarray(self._dual.run(w[:, ::-1])[:, ::-1])
+
+
+def _top_singular(n, mv, rmv, steps: int = 40) -> float:
+    """``σ_max`` by ``steps`` power iterations on ``AᵀA`` (a lower bound, close from below)."""
+    v = np.random.default_rng(0).standard_normal(n)
+    v /= np.linalg.norm(v)
+    sigma = 0.0
+    for _ in range(steps):
+        w = mv(v)
+        s = np.linalg.norm(w)
+        if s == 0.0 or not np.isfinite(s):
+            return float(s)
+        z = rmv(w / s)
+        sigma = float(np.linalg.norm(z))
+        v = z / sigma
+    return sigma
+
+
+def condition_estimate(G) -> float:
+    """``‖G‖₂ ‖G⁻¹‖₂`` of a lifted plant, matrix-free for an LTI plant.
+
+    For a :class:`~ilc.LiftedSystem` both norms come from 40 power iterations
+    on the O(N) applications of ``G`` and of its exact lifted inverse
+    (:class:`ForwardInverse`): a lower bound that agrees with
+    :func:`numpy.linalg.cond` of the dense matrix within a few per cent
+    (the tests require a factor of 10), at any ``N``; ``inf`` for a singular
+    ``h_r``, a non-square plant or an inverse that overflows.  Other lifted
+    plants: :func:`numpy.linalg.cond`.
+
+    Parameters
+    ----------
+    G : LiftedSystem or LiftedMatrix
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, ilc
+    >>> from ilc.core.operators.model import condition_estimate
+    >>> G = ilc.LiftedSystem(ct.tf([0.01], [1, -1], 0.01), N=200)   # an integrator
+    >>> bool(abs(condition_estimate(G) / np.linalg.cond(G.matrix) - 1) < 0.05)
+    True
+    """
+    if not isinstance(G, LiftedSystem):
+        return float(np.linalg.cond(G.matrix))
+    nu, ny, N = G.n_inputs, G.n_outputs, G.N
+    if nu != ny or np.linalg.cond(G.shifted[3]) > 1e12:
+        return np.inf
+    inv = ForwardInverse(G)
+    if N * np.log10(max(inv.max_pole, 1.0)) > 250:
+        return np.inf
+    n = N * nu
+
+    def wrap(f, rows):
+        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows).T).T.reshape(-1)
+
+    with np.errstate(all="ignore"):
+        big = _top_singular(n, wrap(G._apply2d, nu), wrap(G._adjoint2d, ny))
+        inv_norm = _top_singular(n, wrap(inv.apply, ny), wrap(inv.adjoint, nu))
+    value = big * inv_norm
+    return float(value) if np.isfinite(value) else np.inf
 
 
 @dataclass(frozen=True, eq=False)
