@@ -26,24 +26,28 @@ are in ``report.tolerances``).  Forming ``T = A_u − B_e G`` in floating point
 perturbs it by about ``δ = TOL_FACTOR · ε · √n · (‖A_u‖ + ‖B_e‖ ‖G‖)`` (``n`` the
 lifted dimension, ``ε`` the machine epsilon, the norms by Lanczos to 1e-6), so
 
-* ``ρ`` is known to ``tol_ρ = κ δ``, ``κ`` the condition number of its eigenvalue
-  (1 for a SISO causal iteration, from the left and right eigenvectors
-  otherwise); for a causal iteration, whose ``ρ`` comes from its diagonal
-  blocks, ``δ = TOL_FACTOR · ε · nu · max (‖A_u,ii‖ + ‖B_e,ii‖ ‖h_r‖)``; when
-  Arnoldi does not converge, :data:`POWER_RADIUS_TOL`;
-* ``‖E‖`` is known to ``tol_E = NORM_RTOL + TOL_FACTOR · ε · √n · (1 + ‖G‖ ‖B_e‖)``
+* ``ρ`` is known to ``tol_ρ = κ δ + ARNOLDI_TOL``, ``κ`` the condition number of
+  its eigenvalue (from the left and right eigenvectors); for a causal
+  iteration, whose ``ρ`` comes from its diagonal blocks (on both paths),
+  ``tol_ρ = κ · TOL_FACTOR · ε · nu · max (‖A_u,ii‖ + ‖B_e,ii‖ ‖h_r‖)``; for a
+  symmetric ``T`` (``ρ = ‖T‖₂``) ``max(δ, NORM_VERDICT_TOL)``; when Arnoldi does not
+  converge, :data:`POWER_RADIUS_TOL`;
+* ``‖E‖`` is known to ``tol_E = NORM_VERDICT_TOL + TOL_FACTOR · ε · √n · (1 + ‖G‖ ‖B_e‖)``
   when ``A_u = I``, and with the extra factor ``cond(G)`` for ``E = G T G⁻¹``
   (which applies ``G⁻¹``; ``E`` is not formed when that tolerance exceeds
   :data:`E_TOL_MAX`).
 
-The verdict is :data:`DIVERGENT` if ``ρ > 1 + tol_ρ``; :data:`NOT_CERTIFIED` if the
-error bound is needed and could not be computed (the reason in ``report.reason``);
+With ``ρ̄ = min(ρ + tol_ρ, ‖T‖₂ + tol, ‖E‖₂ + tol_E)`` (an upper bound of ``ρ``
+however ill-conditioned its eigenvalue) the verdict is :data:`DIVERGENT` if
+``ρ > 1 + tol_ρ``; :data:`NOT_CERTIFIED` if the error bound could not be computed
+(the reason in ``report.reason``); :data:`MONOTONE` if ``ρ̄ < 1`` and
+``‖E‖ < 1 − tol_E``; :data:`ASYMPTOTIC` if ``ρ̄ < 1`` otherwise;
+:data:`NOT_CERTIFIED` if ``tol_ρ ≥ 0.5`` (the eigenvalue is lost to round-off);
 :data:`MARGINAL` if ``|ρ − 1| ≤ tol_ρ`` and ``‖E‖ ≤ 1 + tol_E`` (the error is bounded
 and non-increasing but need not converge to zero: the regularised inverse of a
-long non-minimum-phase trial, say); :data:`NOT_CERTIFIED` if ``|ρ − 1| ≤ tol_ρ`` and
-``E`` is expansive; :data:`MONOTONE` if ``ρ < 1 − tol_ρ`` and ``‖E‖ < 1 − tol_E``;
-else :data:`ASYMPTOTIC`.  Both paths use the same norms for the tolerances, so
-the verdict does not depend on the path or on round-off (BLAS threads).
+long non-minimum-phase trial, say); else (``E`` expansive) :data:`NOT_CERTIFIED`.
+Both paths use the same norms for the tolerances, so the verdict does not
+depend on the path or on round-off (BLAS threads).
 
 Two paths compute them (``method=`` of :func:`convergence`):
 
@@ -101,6 +105,7 @@ __all__ = [
     "E_TOL_MAX",
     "MARGINAL",
     "MONOTONE",
+    "NORM_VERDICT_TOL",
     "NOT_CERTIFIED",
     "POWER_RADIUS_TOL",
     "PROGRESS_AFTER",
@@ -140,6 +145,11 @@ VERDICTS = (MONOTONE, ASYMPTOTIC, MARGINAL, DIVERGENT, NOT_CERTIFIED)
 
 #: Safety factor of the round-off tolerances over ``ε n ‖·‖`` (see the module notes).
 TOL_FACTOR = 10.0
+
+
+#: Relative tolerance of a 2-norm in a verdict: the Lanczos norms of the iterative path
+#: are lower bounds within about ``10 NORM_RTOL`` in practice; both paths allow this much.
+NORM_VERDICT_TOL = 1e-7
 
 
 #: Largest tolerance of ``‖E‖`` for which ``E = G T G⁻¹`` is still formed.
@@ -569,8 +579,12 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     tol["eigenvalue_condition"] = kappa
     if source == "power":
         rho_tol = POWER_RADIUS_TOL
+    elif source == "blocks":
+        rho_tol = kappa * tol["forming_blocks"]
+    elif source == "symmetric":  # ρ = ‖T‖: known as well as a norm
+        rho_tol = max(kappa * tol["forming"], NORM_VERDICT_TOL)
     else:
-        rho_tol = kappa * tol["forming_blocks" if source == "blocks" else "forming"]
+        rho_tol = kappa * tol["forming"] + matrix_free.ARNOLDI_TOL
     tol["spectral_radius"] = rho_tol = float(rho_tol)
     norm_tol = tol["error_bound"]
     if rho_tol > RHO_WARN:
@@ -581,7 +595,8 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
             f"±{rho_tol:.2g}, and the dense eigenvalue solver and Arnoldi may disagree by "
             "that much", IllConditionedWarning, stacklevel=user_stacklevel())
     need_e = details.pop("e_reason", "")
-    verdict, reason = _verdict(rho, rho_tol, error_bound, norm_tol, need_e)
+    upper = _rho_upper(rho, rho_tol, monotone, error_bound, norm_tol)
+    verdict, reason = _verdict(rho, rho_tol, upper, error_bound, norm_tol, need_e)
     progress.step("transient growth")
     if verdict == DIVERGENT:
         growth, peak, exact = np.inf, 0, True
@@ -598,7 +613,7 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     fb = frequency_bound(G, law, n_freq)
 
     e_inf = None
-    stable = rho < 1.0 - rho_tol
+    stable = upper < 1.0
     if r2 is not None and not stable:
         details["converged_error_reason"] = (
             "the iteration is not asymptotically stable (ρ ≥ 1 within tolerance): "
@@ -634,21 +649,32 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     )
 
 
-def _verdict(rho, rho_tol, error_bound, norm_tol, missing):
-    """``(verdict, reason)`` from ``ρ``, the error bound and their tolerances."""
+def _rho_upper(rho, rho_tol, monotone, error_bound, norm_tol):
+    """An upper bound of ``ρ``: ``ρ + tol_ρ``, and ``ρ ≤ ‖T‖₂``, ``ρ ≤ ‖E‖₂`` (similar on
+    range(G)) with their tolerances, which hold however ill-conditioned the eigenvalue."""
+    upper = min(rho + rho_tol, monotone * (1 + NORM_VERDICT_TOL) + NORM_VERDICT_TOL)
+    if error_bound is not None and np.isfinite(error_bound):
+        upper = min(upper, error_bound + norm_tol)
+    return upper
+
+
+def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing):
+    """``(verdict, reason)`` from ``ρ``, its upper bound, the error bound and the tolerances."""
     if rho > 1.0 + rho_tol:
         return DIVERGENT, ""
     if error_bound is None or not np.isfinite(error_bound):
         return NOT_CERTIFIED, (missing or "the error iteration's norm could not be computed")
-    if rho >= 1.0 - rho_tol:
-        if error_bound <= 1.0 + norm_tol:
-            return MARGINAL, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} and "
-                              f"‖E‖ = {error_bound:.16g} ≤ 1 + {norm_tol:.2g}")
-        return NOT_CERTIFIED, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} but "
-                               f"the error iteration is expansive (‖E‖ = {error_bound:.6g})")
-    if error_bound < 1.0 - norm_tol:
-        return MONOTONE, ""
-    return ASYMPTOTIC, ""
+    if upper < 1.0:
+        return (MONOTONE, "") if error_bound < 1.0 - norm_tol else (ASYMPTOTIC, "")
+    if rho_tol >= 0.5:
+        return NOT_CERTIFIED, (f"the spectral radius cannot be computed to working precision "
+                               f"(ρ = {rho:.6g} ± {rho_tol:.2g}) and ‖E‖ = {error_bound:.6g} "
+                               "does not bound it below 1")
+    if error_bound <= 1.0 + norm_tol:
+        return MARGINAL, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} and "
+                          f"‖E‖ = {error_bound:.16g} ≤ 1 + {norm_tol:.2g}")
+    return NOT_CERTIFIED, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} but "
+                           f"the error iteration is expansive (‖E‖ = {error_bound:.6g})")
 
 
 def _dense_converged_error(G, details, r2):
@@ -739,12 +765,12 @@ def certificate_tolerances(G, bound) -> dict:
         size = top(blocks[0]) + top(blocks[1]) * top(Gd)
         tol["forming_blocks"] = float(TOL_FACTOR * eps * max(nu, 1) * size)
     if bound.input_identity:
-        tol["error_bound"] = float(matrix_free.NORM_RTOL + TOL_FACTOR * eps * np.sqrt(n)
+        tol["error_bound"] = float(NORM_VERDICT_TOL + TOL_FACTOR * eps * np.sqrt(n)
                                    * (1.0 + norm_g * norm_be))
     else:
         cond = condition_estimate(G) if nu == ny else np.inf
         tol["cond_G"] = cond
-        tol["error_bound"] = float(matrix_free.NORM_RTOL + forming * cond)
+        tol["error_bound"] = float(NORM_VERDICT_TOL + forming * cond)
     return tol
 
 
@@ -783,7 +809,8 @@ def _dense_parts(G, bound, max_power, tol, progress):
     Au, Be = bound.affine()
     Gm = G.matrix
     T = Au - Be @ Gm
-    rho, kappa, source = _spectral_radius_condition(T, G.n_inputs)
+    rho, kappa, source = _spectral_radius_condition(T, G.n_inputs,
+                                                    "forming_blocks" in tol)
     progress.tick("norms")
     monotone = float(np.linalg.norm(T, 2))
     block = G.n_outputs
@@ -833,15 +860,20 @@ def _e_unavailable(tol) -> str:
             f"{cond:.3g}: ‖E‖ would be known only to ±{tol['error_bound']:.2g})")
 
 
-def _spectral_radius_condition(T, block):
-    """``(ρ, κ)`` of a dense iteration: from its diagonal blocks when block lower triangular."""
+def _spectral_radius_condition(T, block, causal):
+    """``(ρ, κ, source)`` of a dense iteration: from its diagonal blocks when the law and
+    the plant are causal (as the iterative path), ``ρ = ‖T‖₂`` when ``T`` is symmetric
+    (the iterative path's test), else all eigenvalues."""
     n = T.shape[0]
     N = n // block
-    Tb = T.reshape(N, block, N, block)
-    iu = np.triu_indices(N, 1)
-    if N == 1 or not np.any(Tb[iu[0], :, iu[1], :]):
+    if causal:
+        Tb = T.reshape(N, block, N, block)
         return (*matrix_free.dominant_eigenvalue(Tb[np.arange(N), :, np.arange(N), :]),
                 "blocks")
+    v = np.random.default_rng(0).standard_normal(n)
+    a, b = T @ v, T.T @ v
+    if np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(a):
+        return float(np.linalg.norm(T, 2)), 1.0, "symmetric"
     return (*matrix_free.dominant_eigenvalue(T), "full")
 
 
@@ -870,8 +902,8 @@ def _iterative_parts(G, bound, max_power, tol, progress):
                   np.random.default_rng(1).standard_normal(E.shape[0])]
         return matrix_free.transient_growth_matrix_free(E, max_power, starts)
 
-    source = ("blocks" if rho_how == "diagonal blocks" else
-              "power" if rho_how.startswith("power") else "full")
+    source = {"diagonal blocks": "blocks", "symmetric": "symmetric"}.get(
+        rho_how, "power" if rho_how.startswith("power") else "full")
     return rho, monotone, error_bound, (kappa, source), {
         "method": "iterative", "T": T, "E": E, "spectral_radius_method": rho_how,
         "error_iteration": e_how, "e_reason": e_reason, "transient": transient}

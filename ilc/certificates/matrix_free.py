@@ -240,6 +240,10 @@ def spectral_radius_matrix_free(G, bound, T, norm: float | None = None
     except spla.ArpackNoConvergence:
         return _power_radius(T), "power iteration (Arnoldi did not converge)", np.inf
     x, y = x[:, 0], y[:, 0]
+    # the left eigenvector of λ (yᴴT = λyᴴ) is Tᵀ's eigenvector of conj(λ) for a real T;
+    # Arnoldi on Tᵀ may return the other one of a conjugate pair, whose conjugate it is
+    if abs(evl[0] - np.conj(ev[0])) > abs(evl[0] - ev[0]):
+        y = np.conj(y)
     overlap = abs(np.vdot(y, x))
     kappa = np.linalg.norm(x) * np.linalg.norm(y) / overlap if overlap > 0 else np.inf
     if abs(abs(evl[0]) - abs(ev[0])) > 1e-6 * abs(ev[0]):  # left and right disagree
