@@ -24,7 +24,7 @@ obeys ``u_{k+1} = T u_k + B_e (y_d − d)`` with ``T = A_u − B_e G``
 the conditioning of the computation (:func:`certificate_tolerances`; the values
 are in ``report.tolerances``).  Forming ``T = A_u − B_e G`` in floating point
 perturbs it by about ``δ = TOL_FACTOR · ε · √n · (‖A_u‖ + ‖B_e‖ ‖G‖)`` (``n`` the
-lifted dimension, ``ε`` the machine epsilon, the norms by Lanczos to 1e-6), so
+lifted dimension, ``ε`` the machine epsilon, the norms by 10 Lanczos steps), so
 
 * ``ρ`` is known to ``tol_ρ = κ δ + ARNOLDI_TOL``, ``κ`` the condition number of
   its eigenvalue (from the left and right eigenvectors); for a causal
@@ -724,9 +724,10 @@ class _Progress:
 
 
 def _norm_of(shape, mv, rmv) -> float:
-    """``‖·‖₂`` to 1e-6 by Lanczos (the scale of a tolerance: the same on both paths)."""
+    """``‖·‖₂`` by at most 10 Lanczos steps (a few per cent: the scale of a tolerance,
+    computed the same way on both paths)."""
     op = spla.LinearOperator(shape, matvec=mv, rmatvec=rmv, dtype=float)
-    return matrix_free.operator_norm(op, tol=1e-6)
+    return matrix_free.operator_norm(op, tol=1e-4, maxiter=10)
 
 
 def certificate_tolerances(G, bound) -> dict:

@@ -5,9 +5,9 @@ learning gains ``g`` of ``PType(g Γ₀)`` or ``DType(g Γ₀)`` with ``Q = I`` 
 converge: asymptotically, from ``h_r`` in closed form (Arimoto), and
 monotonically in the 2-norm of the error iteration ``I − g G L₀``, which is
 convex in ``g`` and found by bounded scalar minimisation and root finding.
-Short trials use the dense norm; long ones (lifted dimension above
-:data:`~ilc.core.lifted.DENSE_AUTO_MAX`, or ``method="iterative"``) the matrix-free
-Lanczos norm of :func:`ilc.certificates.matrix_free.operator_norm`.
+Short trials use the dense norm; longer ones (a dense SVD above
+:data:`GAIN_DENSE_FLOPS`, or ``method="iterative"``) the matrix-free Lanczos norm
+of :func:`ilc.certificates.matrix_free.operator_norm`, O(N) per product.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from ilc.core.operators.arimoto import DType, PType
 from ilc.core.operators.base import check_lifted, gain_matrix
 
 __all__ = [
+    "GAIN_DENSE_FLOPS",
     "GainInterval",
     "gain_interval",
 ]
@@ -63,6 +64,12 @@ class GainInterval:
         return cls(gain if direction is None else gain * np.asarray(direction))
 
 
+#: With ``method="auto"`` a norm evaluation of :func:`gain_interval` is a dense SVD only
+#: while that costs at most this many flops (a lifted dimension of about 200); beyond,
+#: the matrix-free Lanczos norm.
+GAIN_DENSE_FLOPS = 1e8
+
+
 _FAMILIES = {"p": "p", "d": "d", PType: "p", DType: "d"}
 
 
@@ -83,7 +90,7 @@ def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10,
     method : {"auto", "dense", "iterative"}, default "auto"
         How the 2-norms are computed: dense SVD, or Lanczos on the matrix-free
         ``I − g G L₀`` (tolerance :data:`~ilc.certificates.matrix_free.NORM_RTOL`); ``"auto"`` is
-        dense up to a lifted dimension of :data:`~ilc.core.lifted.DENSE_AUTO_MAX`.
+        dense while an SVD costs at most :data:`GAIN_DENSE_FLOPS`.
 
     Returns
     -------
@@ -113,7 +120,10 @@ def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10,
     if nu != ny:
         raise DimensionError(f"gain_interval needs a square plant, got {ny} outputs and {nu} "
                              "inputs")
-    dense = method == "dense" or (method == "auto" and G.lifted_dimension <= DENSE_AUTO_MAX)
+    # each norm evaluation is a dense SVD (~10 n³ flops) or a Lanczos run (~100 O(N) products)
+    dense = method == "dense" or (
+        method == "auto" and G.lifted_dimension <= DENSE_AUTO_MAX
+        and 10.0 * G.lifted_dimension**3 <= GAIN_DENSE_FLOPS)
     hr = G.shifted[3] if isinstance(G, LiftedSystem) else G.matrix[:ny, :nu]
     scale = 1.0 if family == "p" else 1.0 / G.dt
     mu = np.linalg.eigvals(G0 @ hr * scale)

@@ -269,12 +269,26 @@ def _maybe_warn_cond(Gh, reason=""):
     trials, :func:`condition_estimate` (within a few per cent of it) for long ones."""
     if Gh.lifted_dimension <= DENSE_AUTO_MAX:
         cond = np.linalg.cond(Gh.matrix)
+    elif not reason and _frequency_condition(Gh) <= COND_WARN:
+        return  # a minimum-phase model: cond(G_N) ≤ sup σ_max / inf σ_min on the circle
     else:
         cond = condition_estimate(Gh)
         if reason:
             reason += "; its lifted inverse grows exponentially with N"
     if cond > COND_WARN:
         _warn_cond(cond, reason)
+
+
+def _frequency_condition(Gh) -> float:
+    """``max σ_max(Ĝ(e^{jω})) / min σ_min(Ĝ(e^{jω}))`` on a grid: for a minimum-phase model
+    an upper bound of the lifted condition number at every ``N`` (the lifted matrix and its
+    inverse are Toeplitz sections of ``Ĝ`` and ``Ĝ⁻¹``), up to the grid's resolution."""
+    omega = np.linspace(0.0, np.pi / Gh.dt, 1024)[1:]
+    with np.errstate(all="ignore"):
+        s = np.linalg.svd(Gh.frequency_response(omega).transpose(2, 0, 1), compute_uv=False)
+    if not np.all(np.isfinite(s)):
+        return np.inf
+    return float(s[:, 0].max() / max(s[:, -1].min(), 1e-300))
 
 
 class ForwardInverse:
