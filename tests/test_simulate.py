@@ -125,7 +125,7 @@ def test_simulate_errors(rng):
     law = UpdateLaw(PType(0.5))
     with pytest.raises(ValueError, match="trials must be a non-negative integer"):
         ilc.simulate(G, law, np.ones(10), -1)
-    with pytest.raises(TypeError, match="plant must be a LiftedSystem, a LiftedMatrix or a"):
+    with pytest.raises(TypeError, match="plant must be a lifted map"):
         ilc.simulate("plant", law, np.ones(10), 1)
     with pytest.raises(TypeError, match="lifted must be given when plant is a callable"):
         ilc.simulate(lambda u: u, law, np.ones(10), 1)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ilc._validate import as_array, as_signal, frozen, per_joint, real_scalar
 from ilc.arm.model import PlanarArm
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "ArmRun",
@@ -353,6 +354,48 @@ class ArmTrial:
             G[i, :, :i, :] = np.einsum("ab,bjc->ajc", A[i], G[i - 1, :, :i, :])
             G[i, :, i, :] = B[i]
         return G.reshape(N * m, N * n)
+
+    def linearised(self, u) -> LTVSystem:
+        """The trial map linearised along the noise-free trajectory of ``u``, as an LTV system.
+
+        The step Jacobians (:meth:`step_jacobians`) with the measured state as
+        output: ``x(t+1) = A_t x(t) + B_t u(t)``, ``y(t) = x(t)`` over ``N + 1``
+        samples, so the window is ``y(1..N)`` (delay 1) and the lifted matrix is
+        :meth:`jacobian`, applied in O(N) without forming it.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques (the linearisation point).
+
+        Returns
+        -------
+        LTVSystem
+            ``N`` samples, ``n`` inputs, ``2n`` outputs, delay 1.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
+        >>> G = trial.linearised(np.zeros((1, 2)))
+        >>> G.N, G.delay, bool(np.allclose(G.matrix, trial.jacobian(np.zeros((1, 2)))))
+        (2, 1, True)
+        """
+        A, B = self.step_jacobians(u)
+        n, m, N = self.n_inputs, self.n_outputs, self.N
+        # the last sample's step does not reach the window y(1..N): identity, no input
+        A = np.concatenate([A, np.eye(m)[None]])
+        B = np.concatenate([B, np.zeros((1, m, n))])
+        C = np.broadcast_to(np.eye(m), (N + 1, m, m))
+        D = np.zeros((N + 1, m, n))
+        return LTVSystem(A, B, C, D, self.dt, delay=1)
 
     def jvp(self, u, v) -> np.ndarray:
         """Jacobian-vector product ``J(u) v`` by CasADi forward mode, no dense matrix.

@@ -23,6 +23,7 @@ from ilc.certificates.matrix_free import operator_norm
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
 from ilc.core.operators.base import check_lifted, gain_matrix
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "GainInterval",
@@ -114,7 +115,12 @@ def gain_interval(G, operator_family, *, direction=None, tol: float = 1e-10,
         raise DimensionError(f"gain_interval needs a square plant, got {ny} outputs and {nu} "
                              "inputs")
     dense = method == "dense" or (method == "auto" and G.lifted_dimension <= DENSE_AUTO_MAX)
-    hr = G.shifted[3] if isinstance(G, LiftedSystem) else G.matrix[:ny, :nu]
+    if isinstance(G, LiftedSystem):
+        hr = G.shifted[3]
+    elif isinstance(G, LTVSystem):
+        hr = G.diagonal[0]
+    else:
+        hr = G.matrix[:ny, :nu]
     scale = 1.0 if family == "p" else 1.0 / G.dt
     mu = np.linalg.eigvals(G0 @ hr * scale)
     lo, hi = -np.inf, np.inf

@@ -55,6 +55,7 @@ import scipy.sparse.linalg as spla
 
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.inversion import StableInverse, inverse_system
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "ARNOLDI_MAXITER",
@@ -189,6 +190,8 @@ def _plant_diagonal(G):
     """Diagonal blocks of a causal plant (``(ny, nu)`` or ``(N, ny, nu)``), or ``None``."""
     if isinstance(G, LiftedSystem):
         return G.shifted[3]
+    if isinstance(G, LTVSystem):
+        return G.diagonal
     if isinstance(G, LiftedMatrix):
         N, ny, nu = G.N, G.n_outputs, G.n_inputs
         M = G.matrix.reshape(N, ny, N, nu)

@@ -43,6 +43,7 @@ from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import lti_frequency_response
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import ModelInverse
+from ilc.core.signals import LiftedBase
 
 __all__ = [
     "RobustMargin",
@@ -264,10 +265,8 @@ class _Measure:
         return self.lower + self.span * np.clip(s, 0.0, 1.0)
 
     def lift(self, p):
-        from ilc.core.lifted import LiftedMatrix
-
         plant = self.plant_fn(p)
-        if not isinstance(plant, LiftedSystem | LiftedMatrix):
+        if not isinstance(plant, LiftedBase):
             if self.N is None:
                 raise ValueError("N must be given when plant_fn returns an LTI system")
             plant = LiftedSystem(plant, self.N)

@@ -16,12 +16,14 @@ from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "DType",
     "Gradient",
     "ILCResult",
     "LTIFilter",
+    "LTVSystem",
     "Law",
     "LiftedMatrix",
     "LiftedSystem",

@@ -31,11 +31,11 @@ import numbers
 
 import control as ct
 import numpy as np
-import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, NotDiscreteError, as_array, as_signal, check_dense
+from ilc._validate import DimensionError, NotDiscreteError, as_array, check_dense
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
-from ilc.core.signals import restore_shape
+from ilc.core.signals import DELAY_RTOL, LiftedBase, restore_shape
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "DELAY_RTOL",
@@ -52,9 +52,6 @@ __all__ = [
 DENSE_AUTO_MAX = 1500
 
 
-#: Relative size below which a Markov parameter counts as zero when the delay
-#: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
-DELAY_RTOL = 1e-10
 
 
 def _discrete_statespace(plant, name: str = "plant") -> ct.StateSpace:
@@ -118,56 +115,7 @@ def markov_parameters(plant, count: int) -> np.ndarray:
     return h
 
 
-class _LiftedBase:
-    """Shared checks and conversions of the lifted maps (not public)."""
-
-    N: int
-    dt: float
-    delay: int
-    n_inputs: int
-    n_outputs: int
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """Shape of the lifted matrix, ``(N*ny, N*nu)``."""
-        return (self.N * self.n_outputs, self.N * self.n_inputs)
-
-    @property
-    def lifted_dimension(self) -> int:
-        """``N * max(nu, ny)``: the size compared with :data:`DENSE_AUTO_MAX`."""
-        return self.N * max(self.n_inputs, self.n_outputs)
-
-    @property
-    def time(self) -> np.ndarray:
-        """Sample times of the output window, ``(r .. r+N-1) * dt``."""
-        return (self.delay + np.arange(self.N)) * self.dt
-
-    def _input(self, u, name="u"):
-        return as_signal(u, name, self.n_inputs, self.N)
-
-    def _output(self, e, name="e"):
-        return as_signal(e, name, self.n_outputs, self.N)
-
-    def as_linear_operator(self) -> spla.LinearOperator:
-        """The lifted map as a :class:`scipy.sparse.linalg.LinearOperator` on lifted vectors."""
-        nu, ny, N = self.n_inputs, self.n_outputs, self.N
-
-        def matvec(v):
-            v = np.asarray(v).reshape(-1)
-            return self.apply(v.reshape(N, nu).T.reshape(nu, N)).reshape(ny, N).T.reshape(-1)
-
-        def rmatvec(w):
-            w = np.asarray(w).reshape(-1)
-            return self.adjoint(w.reshape(N, ny).T.reshape(ny, N)).reshape(nu, N).T.reshape(-1)
-
-        return spla.LinearOperator(self.shape, matvec=matvec, rmatvec=rmatvec, dtype=float)
-
-    def frequency_response(self, omega) -> np.ndarray | None:
-        """Frequency response of the shifted plant; ``None`` when the map is not LTI."""
-        return None
-
-
-class LiftedSystem(_LiftedBase):
+class LiftedSystem(LiftedBase):
     """A discrete LTI plant lifted over a trial of ``N`` samples.
 
     Parameters
@@ -256,6 +204,37 @@ class LiftedSystem(_LiftedBase):
             if not isinstance(delay, numbers.Integral) or delay < 0:
                 raise ValueError(f"delay must be a non-negative integer, got {delay!r}")
             self.delay = int(delay)
+
+    @staticmethod
+    def time_varying(A_t, B_t, C_t, D_t, dt: float, *, x0=None,
+                     delay: int | None = None) -> LTVSystem:
+        """A linear time-varying plant lifted over a trial: :class:`~ilc.LTVSystem`.
+
+        Parameters
+        ----------
+        A_t, B_t, C_t, D_t : array_like
+            ``(T, nx, nx)``, ``(T, nx, nu)``, ``(T, ny, nx)``, ``(T, ny, nu)``.
+        dt : float
+            Sample time.
+        x0 : array_like, optional
+            Initial state of the free response.
+        delay : int, optional
+            Delay of the output window (detected per sample by default).
+
+        Returns
+        -------
+        LTVSystem
+            With ``N = T - delay`` lifted samples.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> G = LiftedSystem.time_varying(np.full((3, 1, 1), 0.5), np.ones((3, 1, 1)),
+        ...                               np.ones((3, 1, 1)), np.zeros((3, 1, 1)), dt=0.1)
+        >>> G.N, G.delay
+        (2, 1)
+        """
+        return LTVSystem(A_t, B_t, C_t, D_t, dt, x0=x0, delay=delay)
 
     @functools.cached_property
     def markov(self) -> np.ndarray:
@@ -393,7 +372,7 @@ class LiftedSystem(_LiftedBase):
         return other
 
 
-class LiftedMatrix(_LiftedBase):
+class LiftedMatrix(LiftedBase):
     """A lifted map given by its matrix (for example a time-varying linearisation).
 
     Parameters

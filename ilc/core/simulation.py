@@ -16,8 +16,8 @@ import numpy as np
 
 from ilc._validate import DivergenceWarning, as_array, as_signal
 from ilc.core.laws.base import Law
-from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
+from ilc.core.signals import LiftedBase
 
 __all__ = [
     "DIVERGENCE_THRESHOLD",
@@ -161,7 +161,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     >>> res.error_norms.round(12)
     array([4.47213595, 0.        , 0.        ])
     """
-    if isinstance(plant, LiftedSystem | LiftedMatrix):
+    if isinstance(plant, LiftedBase):
         G = plant if lifted is None else check_lifted(lifted, "lifted")
         if G.shape != plant.shape:
             raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
@@ -178,7 +178,8 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         G = check_trial(lifted, "lifted")
         run = plant
     else:
-        raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
+        raise TypeError(f"plant must be a lifted map (LiftedSystem, LTVSystem, LiftedMatrix) or "
+                        f"a callable, got "
                         f"{type(plant).__name__}")
     if not isinstance(law, Law):
         raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")

@@ -754,11 +754,9 @@ def linearised_trials(horizon: int | None = None, **setting):
 
     Returns
     -------
-    true, model : LiftedMatrix
+    true, model : LTVSystem
         The true arm's and the model arm's linearised trial maps.
     """
-    from ilc.core.lifted import LiftedMatrix
-
     task = _Task(**setting)
     N = task.N if horizon is None else _count(horizon, "horizon", 2)
     if N > task.N:
@@ -767,6 +765,5 @@ def linearised_trials(horizon: int | None = None, **setting):
     for arm in (task.true_arm, task.model_arm):
         trial = ArmTrial(arm, task.q_d[:, :N], task.qd_d[:, :N], kp=task.kp, kd=task.kd,
                          dt=task.dt)
-        lifted.append(LiftedMatrix(trial.jacobian(task.u0[:, :N]), n_inputs=task.n,
-                                   n_outputs=2 * task.n, dt=task.dt, delay=1))
+        lifted.append(trial.linearised(task.u0[:, :N]))
     return tuple(lifted)

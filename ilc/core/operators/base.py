@@ -28,8 +28,8 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ilc._validate import DimensionError, as_array, as_signal, check_dense
-from ilc.core.lifted import LiftedMatrix, LiftedSystem
-from ilc.core.signals import restore_shape
+from ilc.core.lifted import LiftedSystem
+from ilc.core.signals import LiftedBase, restore_shape
 
 __all__ = [
     "TRIAL_ATTRIBUTES",
@@ -53,10 +53,11 @@ def lti_frequency_response(plant, omega, dt) -> np.ndarray:
 
 
 def check_lifted(G, name: str = "G"):
-    """``G`` must be a lifted map: a LiftedSystem or a LiftedMatrix."""
-    if not isinstance(G, LiftedSystem | LiftedMatrix):
+    """``G`` must be a lifted map: a LiftedSystem, an LTVSystem or a LiftedMatrix."""
+    if not isinstance(G, LiftedBase):
         raise TypeError(
-            f"{name} must be an ilc.LiftedSystem or ilc.LiftedMatrix, got {type(G).__name__}"
+            f"{name} must be an ilc.LiftedSystem, ilc.LTVSystem or ilc.LiftedMatrix, got "
+            f"{type(G).__name__}"
         )
     return G
 
@@ -68,12 +69,13 @@ def check_trial(G, name: str = "G"):
     as :class:`~ilc.arm.trial.ArmTrial`); operators that need no plant matrix bind
     to any of them.
     """
-    if isinstance(G, LiftedSystem | LiftedMatrix):
+    if isinstance(G, LiftedBase):
         return G
     missing = [a for a in TRIAL_ATTRIBUTES if not hasattr(G, a)]
     if missing:
         raise TypeError(
-            f"{name} must be an ilc.LiftedSystem, an ilc.LiftedMatrix or a trial map with the "
+            f"{name} must be an ilc.LiftedSystem, an ilc.LTVSystem, an ilc.LiftedMatrix or a "
+            f"trial map with the "
             f"attributes {', '.join(TRIAL_ATTRIBUTES)}; {type(G).__name__} lacks "
             f"{', '.join(missing)}"
         )
@@ -293,8 +295,14 @@ def _gain_scalar(value, name):
 
 
 def lift_model(model, G, name="model"):
-    """The model lifted on the window of ``G`` (same N and delay)."""
-    if isinstance(model, LiftedMatrix):
+    """The model lifted on the window of ``G`` (same N and delay).
+
+    An LTI model (a python-control system or a :class:`~ilc.LiftedSystem`) is
+    lifted anew on that window; a time-varying or matrix model
+    (:class:`~ilc.LTVSystem`, :class:`~ilc.LiftedMatrix`) must already have the
+    trial's lifted shape.
+    """
+    if isinstance(model, LiftedBase) and not isinstance(model, LiftedSystem):
         if model.shape != _trial_shape(G):
             raise DimensionError(
                 f"{name} has lifted shape {model.shape}, the trial needs {_trial_shape(G)}"
@@ -311,9 +319,9 @@ def lift_model(model, G, name="model"):
 
 
 def check_model(model, name="model"):
-    if not isinstance(model, LiftedSystem | LiftedMatrix | ct.LTI):
+    if not isinstance(model, LiftedBase | ct.LTI):
         raise TypeError(
-            f"{name} must be a python-control LTI system, an ilc.LiftedSystem or an "
-            f"ilc.LiftedMatrix, got {type(model).__name__}"
+            f"{name} must be a python-control LTI system or a lifted map (ilc.LiftedSystem, "
+            f"ilc.LTVSystem, ilc.LiftedMatrix), got {type(model).__name__}"
         )
     return model
