@@ -20,6 +20,7 @@ from ilc._validate import (
     DivergenceWarning,
     ILCWarning,
     IllConditionedWarning,
+    InfeasibleError,
     NotDiscreteError,
 )
 from ilc._version import __version__
@@ -46,6 +47,7 @@ from ilc.certificates import (
 
 # learning operators, Q filters, laws and simulation
 from ilc.core import (
+    ConstrainedNormOptimal,
     DType,
     Gradient,
     ILCResult,
@@ -54,6 +56,7 @@ from ilc.core import (
     LiftedSystem,
     LTIFilter,
     LTVSystem,
+    ModelFree,
     ModelInverse,
     NormOptimal,
     Operator,
@@ -75,6 +78,7 @@ __all__ = [
     "TABLE1",
     "ArmRun",
     "ArmTrial",
+    "ConstrainedNormOptimal",
     "ConvergenceReport",
     "DType",
     "DimensionError",
@@ -84,11 +88,13 @@ __all__ = [
     "ILCResult",
     "ILCWarning",
     "IllConditionedWarning",
+    "InfeasibleError",
     "LTIFilter",
     "LTVSystem",
     "Law",
     "LiftedMatrix",
     "LiftedSystem",
+    "ModelFree",
     "ModelInverse",
     "MonteCarloResult",
     "NoiseCovariance",

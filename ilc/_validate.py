@@ -25,9 +25,11 @@ __all__ = [
     "DivergenceWarning",
     "ILCWarning",
     "IllConditionedWarning",
+    "InfeasibleError",
     "NotDiscreteError",
     "as_array",
     "as_signal",
+    "bound_pair",
     "check_dense",
     "frozen",
     "per_joint",
@@ -43,6 +45,10 @@ class DimensionError(ValueError):
 
 class NotDiscreteError(ValueError):
     """A continuous-time system was given where a discrete-time one is needed."""
+
+
+class InfeasibleError(ValueError):
+    """A constrained learning update has no input that meets every bound."""
 
 
 class ILCWarning(UserWarning):
@@ -162,6 +168,60 @@ def as_signal(value, name: str, n_signals: int, n_samples: int | None = None):
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr, was_1d
+
+
+def bound_pair(value, name: str, n_signals: int, n_samples: int):
+    """Validate per-sample bounds ``(lo, hi)`` of a signal ``(n_signals, N)``.
+
+    Each side is ``None`` (unbounded), a scalar, or an array shaped
+    ``(n_signals, N)`` (``(N,)`` for one signal); ``±inf`` entries are unbounded.
+
+    Returns
+    -------
+    lo, hi : numpy.ndarray
+        ``(n_signals, N)`` each.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a pair.
+    DimensionError
+        If a side has the wrong shape.
+    ValueError
+        On NaN, or where ``lo > hi``.
+
+    Examples
+    --------
+    >>> lo, hi = bound_pair((-1.0, None), "input_bounds", 1, 3)
+    >>> lo, hi
+    (array([[-1., -1., -1.]]), array([[inf, inf, inf]]))
+    """
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise TypeError(f"{name} must be a pair (lo, hi) of scalars or ({n_signals}, N) "
+                        f"arrays, got {value!r}")
+    sides = []
+    for label, side in zip(("lower", "upper"), value, strict=True):
+        fill = -np.inf if label == "lower" else np.inf
+        if side is None:
+            sides.append(np.full((n_signals, n_samples), fill))
+            continue
+        arr = as_array(side, f"{name} ({label} bound)", ndim=(0, 1, 2), finite=False)
+        if np.any(np.isnan(arr)):
+            raise ValueError(f"{name} ({label} bound) contains NaN")
+        if arr.ndim == 0:
+            arr = np.full((n_signals, n_samples), float(arr))
+        else:
+            arr, _ = as_signal(np.nan_to_num(arr, posinf=1e300, neginf=-1e300),
+                               f"{name} ({label} bound)", n_signals, n_samples)
+            arr = np.where(np.abs(arr) >= 1e300, np.sign(arr) * np.inf, arr)
+        sides.append(arr)
+    lo, hi = sides
+    bad = np.argwhere(lo > hi)
+    if bad.size:
+        i, t = bad[0]
+        raise ValueError(f"{name} has lower bound {lo[i, t]:g} above upper bound {hi[i, t]:g} "
+                         f"(signal {i}, sample {t})")
+    return lo, hi
 
 
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))

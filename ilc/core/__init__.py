@@ -7,6 +7,8 @@ simulation (:mod:`~ilc.core.simulation`).
 """
 
 from ilc.core.laws.base import Law
+from ilc.core.laws.constrained import ConstrainedNormOptimal
+from ilc.core.laws.model_free import ModelFree
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedMatrix, LiftedSystem, markov_parameters
@@ -19,6 +21,7 @@ from ilc.core.simulation import ILCResult, simulate
 from ilc.core.time_varying import LTVSystem
 
 __all__ = [
+    "ConstrainedNormOptimal",
     "DType",
     "Gradient",
     "ILCResult",
@@ -27,6 +30,7 @@ __all__ = [
     "Law",
     "LiftedMatrix",
     "LiftedSystem",
+    "ModelFree",
     "ModelInverse",
     "NormOptimal",
     "Operator",

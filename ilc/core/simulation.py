@@ -54,6 +54,10 @@ class ILCResult:
         Delay of the output window (its first sample is plant time ``delay * dt``).
     diverged : bool
         True if the run was stopped early because the error diverged.
+    extra_experiments : int
+        Experiments on the plant besides the trials themselves (those a
+        :class:`~ilc.ModelFree` law runs to measure the adjoint); see
+        :attr:`experiments`.
     """
 
     inputs: np.ndarray
@@ -65,6 +69,12 @@ class ILCResult:
     dt: float
     delay: int
     diverged: bool
+    extra_experiments: int = 0
+
+    @property
+    def experiments(self) -> int:
+        """Experiments run on the plant: the trials plus :attr:`extra_experiments`."""
+        return len(self.error_norms) + self.extra_experiments
 
     @property
     def trials(self) -> int:
@@ -197,22 +207,29 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
         raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
 
+    def experiment(v):
+        y_true = np.asarray(run(v), dtype=float)
+        if y_true.shape != (ny, N):
+            if y_true.shape == (N,) and ny == 1:
+                y_true = y_true[np.newaxis]
+            else:
+                raise ValueError(f"plant returned an output of shape {y_true.shape}, "
+                                 f"expected ({ny}, {N})")
+        y_true = y_true + d
+        if wstd is not None:
+            y_true = y_true + wstd * rng.standard_normal((ny, N))
+        y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+        return y_true, y
+
+    bound = law.bind(G, reference=r) if getattr(law, "uses_reference", False) else law.bind(G)
+    measures = getattr(law, "uses_experiments", False)
+    extra = 0
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
     diverged = False
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(trials + 1):
-            y_true = np.asarray(run(u), dtype=float)
-            if y_true.shape != (ny, N):
-                if y_true.shape == (N,) and ny == 1:
-                    y_true = y_true[np.newaxis]
-                else:
-                    raise ValueError(f"plant returned an output of shape {y_true.shape}, "
-                                     f"expected ({ny}, {N})")
-            y_true = y_true + d
-            if wstd is not None:
-                y_true = y_true + wstd * rng.standard_normal((ny, N))
-            y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+            y_true, y = experiment(u)
             e = r - y
             norm = float(np.linalg.norm(e))
             if limit is None:
@@ -225,7 +242,11 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
             errors.append(e)
             true_errors.append(r - y_true)
             if k < trials:
-                u = law.bind(G).update(u, e)
+                if measures:
+                    u, n_extra = bound.update_measured(u, e, y, lambda v: experiment(v)[1])
+                    extra += n_extra
+                else:
+                    u = bound.update(u, e)
                 if not np.all(np.isfinite(u)):
                     diverged = True
                     break
@@ -248,4 +269,5 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         dt=G.dt,
         delay=G.delay,
         diverged=diverged,
+        extra_experiments=extra,
     )
