@@ -116,7 +116,8 @@ def test_every_siso_adjoint_is_the_dense_transpose(rng, N):
     G = LiftedSystem(plant, N)
     ops = _operators(plant)
     ops["lti"] = LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01))
-    ops["lti-zero-phase"] = LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01), zero_phase=True)
+    ops["lti-zero-phase"] = LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01),
+                                      zero_phase="forward-backward")
     ops["stable-inverse"] = ModelInverse(ct.tf([1.0, -3.0], [1.0, -0.5, 0.06], 0.01),
                                          method="stable")
     y = rng.normal(size=N)

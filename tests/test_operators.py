@@ -24,7 +24,7 @@ def _operators(model):
         "inverse-reg": ModelInverse(model, regularization=1e-3),
         "gradient": Gradient(model, 0.3),
         "lti": LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01)),
-        "lti-zero-phase": LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01), zero_phase=True),
+        "lti-zero-phase": LTIFilter(ct.ss(0.3, 1.0, 0.5, 0.2, 0.01), zero_phase="forward-backward"),
         "lowpass": ZeroPhaseLowPass(8.0),
     }
 
@@ -170,7 +170,7 @@ def test_operator_errors():
     with pytest.raises(ValueError, match="system must be a discrete-time LTI filter"):
         LTIFilter(ct.tf([1], [1, 1]))
     with pytest.raises(DimensionError, match="zero-phase LTIFilter needs a square system"):
-        LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase=True)
+        LTIFilter(ct.ss(0.5, [[1.0, 1.0]], 1.0, [[0.0, 0.0]], 0.01), zero_phase="forward-backward")
     with pytest.raises(ValueError, match="system sample time 0.1 differs from the trial's 0.01"):
         LTIFilter(ct.ss(0.5, 1, 1, 0, 0.1)).bind(G1)
     with pytest.raises(TypeError, match="G must be an ilc.LiftedSystem"):

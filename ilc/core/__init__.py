@@ -16,6 +16,7 @@ from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.base import Operator
 from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.operators.user import UserOperator
 from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
 from ilc.core.time_varying import LTVSystem
@@ -37,6 +38,7 @@ __all__ = [
     "PDType",
     "PType",
     "UpdateLaw",
+    "UserOperator",
     "ZeroPhaseLowPass",
     "lift",
     "markov_parameters",

@@ -86,6 +86,10 @@ class NormOptimal(Law):
         (cached), the reference, O(N³), for trials of a few thousand samples.
         ``"auto"``: Riccati for an LTI model, dense for a
         :class:`~ilc.LiftedMatrix` model (which has no state space).
+    step : float, default 1.0
+        Step ``α > 0`` along the norm-optimal change:
+        ``u_{k+1} = u_k + α M⁻¹ (Ĝᵀ We e_k − Wu u_k)`` (``α = 1`` is the
+        minimiser; ``α < 1`` a relaxed, more cautious update).
 
     Notes
     -----
@@ -104,9 +108,13 @@ class NormOptimal(Law):
     input_weight: Any = 0.0
     change_weight: Any = 1.0
     method: str = "auto"
+    step: float = 1.0
 
     def __post_init__(self):
         check_model(self.model)
+        if (isinstance(self.step, bool) or not isinstance(self.step, numbers.Real)
+                or not (np.isfinite(self.step) and self.step > 0)):
+            raise ValueError(f"step must be a positive finite number, got {self.step!r}")
         for name in ("error_weight", "input_weight", "change_weight"):
             v = getattr(self, name)
             if isinstance(v, numbers.Real) and not isinstance(v, bool):
@@ -137,8 +145,8 @@ class NormOptimal(Law):
                 solver = LQSolver(Gh.shifted, We, Wd + Wu, G.N)
             except _SingularProblem:
                 raise ValueError(_SINGULAR) from None
-            return _NormOptimalRiccati(Gh, We, Wu, Wd, solver)
-        return _NormOptimalDense(Gh, We, Wu, Wd)
+            return _NormOptimalRiccati(Gh, We, Wu, Wd, solver, self.step)
+        return _NormOptimalDense(Gh, We, Wu, Wd, self.step)
 
 
 _SINGULAR = ("the norm-optimal cost has no unique minimiser: Ĝᵀ We Ĝ + Wd + Wu is singular; "
@@ -163,8 +171,8 @@ def _dense_factor(Gh, We, Wu, Wd):
 class _NormOptimalBase:
     causal = False
 
-    def __init__(self, Gh, We, Wu, Wd):
-        self.Gh, self.We, self.Wu, self.Wd = Gh, We, Wu, Wd
+    def __init__(self, Gh, We, Wu, Wd, step=1.0):
+        self.Gh, self.We, self.Wu, self.Wd, self.step = Gh, We, Wu, Wd, float(step)
         self.N, self.nu, self.ny = Gh.N, Gh.n_inputs, Gh.n_outputs
         self.input_identity = not np.any(Wu)
 
@@ -173,19 +181,19 @@ class _NormOptimalBase:
         raise NotImplementedError
 
     def update(self, u, e):
-        return u + self.solve(q=self.We @ e, b=-(self.Wu @ u))
+        return u + self.step * self.solve(q=self.We @ e, b=-(self.Wu @ u))
 
     def apply_au(self, v):
-        return v + self.solve(b=-(self.Wu @ v)) if not self.input_identity else v
+        return v + self.step * self.solve(b=-(self.Wu @ v)) if not self.input_identity else v
 
     def apply_be(self, e):
-        return self.solve(q=self.We @ e)
+        return self.step * self.solve(q=self.We @ e)
 
     def apply_au_adjoint(self, w):
-        return w - self.Wu @ self.solve(b=w) if not self.input_identity else w
+        return w - self.step * (self.Wu @ self.solve(b=w)) if not self.input_identity else w
 
     def apply_be_adjoint(self, w):
-        return self.We @ self.Gh._apply2d(self.solve(b=w))
+        return self.step * (self.We @ self.Gh._apply2d(self.solve(b=w)))
 
     def diagonal_blocks(self):
         return None
@@ -197,8 +205,9 @@ class _NormOptimalBase:
     def affine(self):
         N = self.N
         IN = np.eye(N)
-        Be = sla.cho_solve(self._cho, _weighted(self.Gh, self.We).T)  # We symmetric
-        Au = np.eye(N * self.nu) - sla.cho_solve(self._cho, np.kron(IN, self.Wu))
+        a = self.step
+        Be = a * sla.cho_solve(self._cho, _weighted(self.Gh, self.We).T)  # We symmetric
+        Au = np.eye(N * self.nu) - a * sla.cho_solve(self._cho, np.kron(IN, self.Wu))
         return Au, Be
 
     def affine_frequency(self, omega):
@@ -209,12 +218,13 @@ class _NormOptimalBase:
         M = Hh @ self.We @ H + self.Wd + self.Wu
         Minv = np.linalg.inv(M)
         nu = self.nu
-        return np.eye(nu) - Minv @ self.Wu, Minv @ Hh @ self.We
+        a = self.step
+        return np.eye(nu) - a * (Minv @ self.Wu), a * (Minv @ Hh @ self.We)
 
 
 class _NormOptimalDense(_NormOptimalBase):
-    def __init__(self, Gh, We, Wu, Wd):
-        super().__init__(Gh, We, Wu, Wd)
+    def __init__(self, Gh, We, Wu, Wd, step=1.0):
+        super().__init__(Gh, We, Wu, Wd, step)
         _ = self._cho  # factorise now: a singular M fails at binding
 
     def solve(self, q=None, b=None):
@@ -225,8 +235,8 @@ class _NormOptimalDense(_NormOptimalBase):
 
 
 class _NormOptimalRiccati(_NormOptimalBase):
-    def __init__(self, Gh, We, Wu, Wd, solver):
-        super().__init__(Gh, We, Wu, Wd)
+    def __init__(self, Gh, We, Wu, Wd, solver, step=1.0):
+        super().__init__(Gh, We, Wu, Wd, step)
         self.solver = solver
 
     def solve(self, q=None, b=None):

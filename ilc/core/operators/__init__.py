@@ -14,13 +14,16 @@ operator offers ``apply``, ``apply_adjoint``, ``linear_operator``, ``matrix``
   operator ``L = gain * Ĝ⁻¹``) and :class:`Gradient` (``L = step * Ĝᵀ``);
 * :mod:`~ilc.core.operators.inversion`: stable and least-squares inversion of
   non-minimum-phase and long models;
-* :mod:`~ilc.core.operators.filters`: :class:`ZeroPhaseLowPass` and :class:`LTIFilter`.
+* :mod:`~ilc.core.operators.filters`: :class:`ZeroPhaseLowPass` and :class:`LTIFilter`;
+* :mod:`~ilc.core.operators.user`: :class:`UserOperator`, from a user's matrix,
+  LinearOperator or pair of callables.
 """
 
 from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.base import Operator
 from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.operators.user import UserOperator
 
 __all__ = [
     "DType",
@@ -30,5 +33,6 @@ __all__ = [
     "Operator",
     "PDType",
     "PType",
+    "UserOperator",
     "ZeroPhaseLowPass",
 ]

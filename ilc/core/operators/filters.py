@@ -18,6 +18,7 @@ Both names are re-exported by :mod:`ilc.core.operators`.
 from __future__ import annotations
 
 import numbers
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,9 +31,14 @@ from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import Operator, _Bound, _gain_scalar, lti_frequency_response
 
 __all__ = [
+    "ZERO_PHASE_ORDERS",
     "LTIFilter",
     "ZeroPhaseLowPass",
 ]
+
+
+#: The pass orders of a zero-phase :class:`LTIFilter`.
+ZERO_PHASE_ORDERS = ("forward-backward", "backward-forward")
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,9 +189,15 @@ class LTIFilter(Operator):
     ----------
     system : control.LTI
         Discrete-time, with the trial's sample time (or unspecified, ``dt=True``).
-    zero_phase : bool, default False
-        Filter forward and then backward in time (``J F J F`` with ``J`` the time
-        reversal): zero phase, magnitude ``|F|²``; needs a square system.
+    zero_phase : {None, "forward-backward", "backward-forward"}, default None
+        ``None``: the causal filter ``F``.  ``"forward-backward"``: filter forward,
+        then backward in time (``J F J F`` with ``J`` the time reversal);
+        ``"backward-forward"``: backward first (``F J F J``).  Both have zero
+        phase and magnitude ``|F|²`` and need a square system; they differ at the
+        ends of the trial: with a strictly proper ``F`` forward-backward zeroes
+        the last sample and backward-forward the first one.  The booleans of
+        earlier releases still work for now (``True`` is ``"forward-backward"``,
+        ``False`` is ``None``) with a :class:`DeprecationWarning`.
 
     Notes
     -----
@@ -196,9 +208,18 @@ class LTIFilter(Operator):
     """
 
     system: Any
-    zero_phase: bool = False
+    zero_phase: Any = None
 
     def __post_init__(self):
+        zp = self.zero_phase
+        if isinstance(zp, bool):
+            warnings.warn(
+                "LTIFilter(zero_phase=True/False) is deprecated: use zero_phase='forward-backward' "
+                "(or 'backward-forward') or None", DeprecationWarning, stacklevel=3)
+            object.__setattr__(self, "zero_phase", "forward-backward" if zp else None)
+        elif zp is not None and zp not in ZERO_PHASE_ORDERS:
+            raise ValueError(f"zero_phase must be None, 'forward-backward' or 'backward-forward', "
+                             f"got {zp!r}")
         if not isinstance(self.system, ct.LTI):
             raise TypeError(f"system must be a python-control LTI system, got "
                             f"{type(self.system).__name__}")
@@ -208,7 +229,7 @@ class LTIFilter(Operator):
                 "system must be a discrete-time LTI filter; discretise it first, for example "
                 "with control.c2d(system, dt)"
             )
-        if self.zero_phase and sys.ninputs != sys.noutputs:
+        if self.zero_phase is not None and sys.ninputs != sys.noutputs:
             raise DimensionError(
                 f"a zero-phase LTIFilter needs a square system, got {sys.noutputs} outputs and "
                 f"{sys.ninputs} inputs"
@@ -219,18 +240,23 @@ class LTIFilter(Operator):
         if dt is not True and not np.isclose(float(dt), G.dt, rtol=1e-9, atol=0):
             raise ValueError(f"system sample time {float(dt):g} differs from the trial's {G.dt:g}")
         F = LiftedSystem(self.system, G.N, delay=0)
-        zp = self.zero_phase
+        zp = self.zero_phase is not None
+        first = self.zero_phase == "backward-forward"  # backward pass first
 
         class _B(_Bound):
             n_in, n_out, causal, N = F.n_inputs, F.n_outputs, not zp, F.N
 
             def apply(self, x):
+                if first:  # F J F J x
+                    return F._apply2d(F._apply2d(x[:, ::-1])[:, ::-1])
                 y = F._apply2d(x)
                 return F._apply2d(y[:, ::-1])[:, ::-1] if zp else y
 
             def apply_adjoint(self, y):
                 if not zp:
                     return F._adjoint2d(y)
+                if first:  # (F J F J)ᵀ = J Fᵀ J Fᵀ
+                    return F._adjoint2d(F._adjoint2d(y)[:, ::-1])[:, ::-1]
                 return F._adjoint2d(F._adjoint2d(y[:, ::-1])[:, ::-1])
 
             def matrix(self):
@@ -239,7 +265,7 @@ class LTIFilter(Operator):
                     return M
                 n, N = F.n_inputs, F.N
                 J = np.kron(np.eye(N)[::-1], np.eye(n))
-                return J @ M @ J @ M
+                return M @ J @ M @ J if first else J @ M @ J @ M
 
             def diagonal(self):
                 return None if zp else F.shifted[3]
