@@ -26,6 +26,7 @@ from ilc._validate import (
     DivergenceWarning,
     ILCWarning,
     IllConditionedWarning,
+    InfeasibleError,
     NotDiscreteError,
 )
 from ilc._version import __version__
@@ -46,6 +47,7 @@ from ilc.certificates import (
     robustness_tradeoff,
 )
 from ilc.core import (
+    ConstrainedNormOptimal,
     DType,
     Gradient,
     ILCResult,
@@ -53,12 +55,15 @@ from ilc.core import (
     LiftedMatrix,
     LiftedSystem,
     LTIFilter,
+    LTVSystem,
+    ModelFree,
     ModelInverse,
     NormOptimal,
     Operator,
     PDType,
     PType,
     UpdateLaw,
+    UserOperator,
     ZeroPhaseLowPass,
     lift,
     markov_parameters,
@@ -73,6 +78,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     # lifted systems and signals
     "LiftedMatrix",
     "LiftedSystem",
+    "LTVSystem",
     "lift",
     "markov_parameters",
     "smooth_step",
@@ -85,9 +91,12 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "Operator",
     "PDType",
     "PType",
+    "UserOperator",
     "ZeroPhaseLowPass",
     # laws
+    "ConstrainedNormOptimal",
     "Law",
+    "ModelFree",
     "NormOptimal",
     "UpdateLaw",
     # simulation
@@ -128,5 +137,6 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "DivergenceWarning",
     "ILCWarning",
     "IllConditionedWarning",
+    "InfeasibleError",
     "NotDiscreteError",
 ]

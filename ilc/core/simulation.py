@@ -32,8 +32,8 @@ from ilc._validate import (
 )
 from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law, check_law
-from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
+from ilc.core.signals import LiftedBase
 
 __all__ = [
     "DIVERGENCE_THRESHOLD",
@@ -75,6 +75,10 @@ class ILCResult(Result):
         Delay of the output window (its first sample is plant time ``delay * dt``).
     diverged : bool
         True if the run was stopped early because the error diverged.
+    extra_experiments : int
+        Experiments on the plant besides the trials themselves (those a
+        :class:`~ilc.ModelFree` law runs to measure the adjoint); see
+        :attr:`experiments`.
     """
 
     inputs: np.ndarray
@@ -86,6 +90,12 @@ class ILCResult(Result):
     dt: float
     delay: int
     diverged: bool
+    extra_experiments: int = 0
+
+    @property
+    def experiments(self) -> int:
+        """Experiments run on the plant: the trials plus :attr:`extra_experiments`."""
+        return len(self.error_norms) + self.extra_experiments
 
     def __post_init__(self):
         freeze_fields(self)
@@ -205,7 +215,7 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     >>> res.error_norms.round(12)
     array([4.47213595, 0.        , 0.        ])
     """
-    if isinstance(plant, LiftedSystem | LiftedMatrix):
+    if isinstance(plant, LiftedBase):
         G = plant if lifted is None else check_lifted(lifted, "lifted")
         if G.shape != plant.shape:
             raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
@@ -222,7 +232,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         G = check_trial(lifted, "lifted")
         run = plant
     else:
-        raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
+        raise TypeError(f"plant must be a lifted map (LiftedSystem, LTVSystem, LiftedMatrix) or "
+                        f"a callable, got "
                         f"{type(plant).__name__}")
     check_law(law)
     trials = count(trials, "trials")
@@ -237,27 +248,34 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     rng = np.random.default_rng(check_seed(seed))
     divergence_threshold = positive(divergence_threshold, "divergence_threshold")
 
+    def experiment(v):
+        y_true = as_array(run(v), "the plant's output", finite=False)
+        if y_true.shape != (ny, N):
+            if y_true.shape == (N,) and ny == 1:
+                y_true = y_true[np.newaxis]
+            else:
+                raise DimensionError(f"plant returned an output of shape {y_true.shape}, "
+                                     f"expected ({ny}, {N})")
+        y_true = y_true + d
+        if wstd is not None:
+            y_true = y_true + wstd * rng.standard_normal((ny, N))
+        y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+        return y_true, y
+
+    bound = law.bind(G, reference=r) if getattr(law, "uses_reference", False) else law.bind(G)
+    measures = getattr(law, "uses_experiments", False)
+    extra = 0
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
     diverged = False
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(trials + 1):
             try:
-                y_true = as_array(run(u), "the plant's output", finite=False)
+                y_true, y = experiment(u)
             except DivergenceError as exc:  # the plant itself reports the overflow
                 cause = str(exc)
                 diverged = True
                 break
-            if y_true.shape != (ny, N):
-                if y_true.shape == (N,) and ny == 1:
-                    y_true = y_true[np.newaxis]
-                else:
-                    raise DimensionError(f"plant returned an output of shape {y_true.shape}, "
-                                         f"expected ({ny}, {N})")
-            y_true = y_true + d
-            if wstd is not None:
-                y_true = y_true + wstd * rng.standard_normal((ny, N))
-            y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
             e = r - y
             norm = float(np.linalg.norm(e))
             if limit is None:
@@ -275,7 +293,11 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
             true_errors.append(r - y_true)
             if k < trials:
                 try:
-                    u = law.bind(G).update(u, e)
+                    if measures:
+                        u, n_extra = bound.update_measured(u, e, y, lambda v: experiment(v)[1])
+                        extra += n_extra
+                    else:
+                        u = bound.update(u, e)
                 except DivergenceError as exc:
                     cause, diverged = str(exc), True
                     break
@@ -305,4 +327,5 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         dt=G.dt,
         delay=G.delay,
         diverged=diverged,
+        extra_experiments=extra,
     )

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ilc._typing import LTI, ArrayLike
-from ilc._validate import choice, frozen, weight_matrix
+from ilc._validate import choice, frozen, positive, weight_matrix
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
@@ -73,6 +73,10 @@ class NormOptimal(Law):
         (cached), the reference, O(N³), for trials of a few thousand samples.
         ``"auto"``: Riccati for an LTI model, dense for a
         :class:`~ilc.LiftedMatrix` model (which has no state space).
+    step : float, default 1.0
+        Step ``α > 0`` along the norm-optimal change:
+        ``u_{k+1} = u_k + α M⁻¹ (Ĝᵀ We e_k − Wu u_k)`` (``α = 1`` is the
+        minimiser; ``α < 1`` a relaxed, more cautious update).
 
     Notes
     -----
@@ -91,9 +95,11 @@ class NormOptimal(Law):
     input_weight: ArrayLike = 0.0
     change_weight: ArrayLike = 1.0
     method: str = "auto"
+    step: float = 1.0
 
     def __post_init__(self):
         check_model(self.model)
+        object.__setattr__(self, "step", positive(self.step, "step"))
         for name in ("error_weight", "input_weight", "change_weight"):
             v = getattr(self, name)
             weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
@@ -122,8 +128,8 @@ class NormOptimal(Law):
                 solver = LQSolver(Gh.shifted, We, Wd + Wu, G.N)
             except _SingularProblem:
                 raise ValueError(_SINGULAR) from None
-            return _NormOptimalRiccati(Gh, We, Wu, Wd, solver)
-        return _NormOptimalDense(Gh, We, Wu, Wd)
+            return _NormOptimalRiccati(Gh, We, Wu, Wd, solver, self.step)
+        return _NormOptimalDense(Gh, We, Wu, Wd, self.step)
 
 
 _SINGULAR = ("the norm-optimal cost has no unique minimiser: Ĝᵀ We Ĝ + Wd + Wu is singular; "
@@ -148,8 +154,8 @@ def _dense_factor(Gh, We, Wu, Wd):
 class _NormOptimalBase:
     causal = False
 
-    def __init__(self, Gh, We, Wu, Wd):
-        self.Gh, self.We, self.Wu, self.Wd = Gh, We, Wu, Wd
+    def __init__(self, Gh, We, Wu, Wd, step=1.0):
+        self.Gh, self.We, self.Wu, self.Wd, self.step = Gh, We, Wu, Wd, float(step)
         self.N, self.nu, self.ny = Gh.N, Gh.n_inputs, Gh.n_outputs
         self.input_identity = not np.any(Wu)
 
@@ -158,19 +164,19 @@ class _NormOptimalBase:
         raise NotImplementedError
 
     def update(self, u, e):
-        return u + self.solve(q=self.We @ e, b=-(self.Wu @ u))
+        return u + self.step * self.solve(q=self.We @ e, b=-(self.Wu @ u))
 
     def apply_au(self, v):
-        return v + self.solve(b=-(self.Wu @ v)) if not self.input_identity else v
+        return v + self.step * self.solve(b=-(self.Wu @ v)) if not self.input_identity else v
 
     def apply_be(self, e):
-        return self.solve(q=self.We @ e)
+        return self.step * self.solve(q=self.We @ e)
 
     def apply_au_adjoint(self, w):
-        return w - self.Wu @ self.solve(b=w) if not self.input_identity else w
+        return w - self.step * (self.Wu @ self.solve(b=w)) if not self.input_identity else w
 
     def apply_be_adjoint(self, w):
-        return self.We @ self.Gh._apply2d(self.solve(b=w))
+        return self.step * (self.We @ self.Gh._apply2d(self.solve(b=w)))
 
     def diagonal_blocks(self):
         return None
@@ -182,8 +188,9 @@ class _NormOptimalBase:
     def affine(self):
         N = self.N
         IN = np.eye(N)
-        Be = sla.cho_solve(self._cho, _weighted(self.Gh, self.We).T)  # We symmetric
-        Au = np.eye(N * self.nu) - sla.cho_solve(self._cho, np.kron(IN, self.Wu))
+        a = self.step
+        Be = a * sla.cho_solve(self._cho, _weighted(self.Gh, self.We).T)  # We symmetric
+        Au = np.eye(N * self.nu) - a * sla.cho_solve(self._cho, np.kron(IN, self.Wu))
         return Au, Be
 
     def affine_frequency(self, omega):
@@ -194,12 +201,13 @@ class _NormOptimalBase:
         M = Hh @ self.We @ H + self.Wd + self.Wu
         Minv = np.linalg.inv(M)
         nu = self.nu
-        return np.eye(nu) - Minv @ self.Wu, Minv @ Hh @ self.We
+        a = self.step
+        return np.eye(nu) - a * (Minv @ self.Wu), a * (Minv @ Hh @ self.We)
 
 
 class _NormOptimalDense(_NormOptimalBase):
-    def __init__(self, Gh, We, Wu, Wd):
-        super().__init__(Gh, We, Wu, Wd)
+    def __init__(self, Gh, We, Wu, Wd, step=1.0):
+        super().__init__(Gh, We, Wu, Wd, step)
         _ = self._cho  # factorise now: a singular M fails at binding
 
     def solve(self, q=None, b=None):
@@ -210,8 +218,8 @@ class _NormOptimalDense(_NormOptimalBase):
 
 
 class _NormOptimalRiccati(_NormOptimalBase):
-    def __init__(self, Gh, We, Wu, Wd, solver):
-        super().__init__(Gh, We, Wu, Wd)
+    def __init__(self, Gh, We, Wu, Wd, solver, step=1.0):
+        super().__init__(Gh, We, Wu, Wd, step)
         self.solver = solver
 
     def solve(self, q=None, b=None):
