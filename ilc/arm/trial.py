@@ -19,6 +19,7 @@ import numpy as np
 
 from ilc._validate import as_array, as_signal, frozen, per_joint, real_scalar
 from ilc.arm.model import PlanarArm
+from ilc.nonlinear.trial import NonlinearTrial, integrate
 
 __all__ = [
     "ArmRun",
@@ -54,14 +55,17 @@ class ArmRun:
     tau: np.ndarray
 
 
-class ArmTrial:
+class ArmTrial(NonlinearTrial):
     """One trial of the arm under digital PD feedback: feedforward torques -> joint states.
 
     At sample ``t = 0..N-1`` the controller reads the measured ``q(t)``, ``qd(t)``
     (true state plus optional Gaussian sensor noise) and applies
     ``tau(t) = u(t) + kp (q_ref(t) - q_meas(t)) + kd (qd_ref(t) - qd_meas(t))``,
     held over ``[t dt, (t+1) dt]`` and integrated by ``substeps`` RK4 steps.  The
-    whole trial is one call of a CasADi ``mapaccum`` over a one-sample step.
+    whole trial is one call of a CasADi ``mapaccum`` over a one-sample step: an
+    :class:`~ilc.NonlinearTrial` of the closed loop whose time-varying parameters
+    are the references and the measurement noise (its protocol, ``jvp``, ``vjp``,
+    ``jacobian`` and ``linearize``, applies noise-free).
 
     Parameters
     ----------
@@ -86,8 +90,10 @@ class ArmTrial:
 
     Attributes
     ----------
-    arm, N, dt, n_inputs (= n), n_outputs (= 2n), delay (= 1)
+    arm, N, dt, n_inputs (= n), n_outputs (= 2n), delay (= 1, detected)
     functions : mapping of str to casadi.Function
+        ``closed_loop_step``, ``closed_loop_step_jacobian``, ``closed_loop_trial``:
+        the :class:`~ilc.NonlinearTrial` functions (``p = [q_ref; qd_ref; noise]``);
         ``step`` (x, u, q_ref, qd_ref, noise -> x_next, tau_fb), ``step_jacobian``
         (same inputs -> A = dx_next/dx, B = dx_next/du), ``step_jacobian_map`` (its
         ``map(N)``) and ``trial`` (the step's ``mapaccum(N)``: x = x(0) and the (., N)
@@ -112,34 +118,34 @@ class ArmTrial:
            [0.1  , 0.2  , 0.3  , 0.4  , 0.5  ]])
     """
 
-    delay = 1
-
     def __init__(self, arm, q_ref, qd_ref, *, kp, kd, dt=1e-3, q0=None, qd0=None, noise=None,
                  seed=None, substeps=1):
         if not isinstance(arm, PlanarArm):
             raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         n = arm.n
-        self.arm, self.n_inputs, self.n_outputs = arm, n, 2 * n
+        self.arm = arm
         self._q_ref = frozen(as_signal(q_ref, "q_ref", n)[0])
-        self.N = N = self._q_ref.shape[1]
+        N = self._q_ref.shape[1]
         self._qd_ref = frozen(as_signal(qd_ref, "qd_ref", n, N)[0])
-        self.dt = real_scalar(dt, "dt")
-        if self.dt <= 0:
-            raise ValueError(f"dt must be positive, got {self.dt}")
+        dt = real_scalar(dt, "dt")
+        if dt <= 0:
+            raise ValueError(f"dt must be positive, got {dt}")
         self.kp, self.kd = frozen(per_joint(kp, "kp", n)), frozen(per_joint(kd, "kd", n))
         if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral):
             raise TypeError(f"substeps must be an integer, got {type(substeps).__name__}")
         if substeps < 1:
             raise ValueError(f"substeps must be at least 1, got {substeps}")
-        self.substeps = int(substeps)
         q0 = self._q_ref[:, 0] if q0 is None else as_array(q0, "q0", shape=(n,))
         qd0 = self._qd_ref[:, 0] if qd0 is None else as_array(qd0, "qd0", shape=(n,))
-        self.x0 = frozen(np.concatenate([q0, qd0]))
         self.noise = None if noise is None else frozen(per_joint(noise, "noise", 2 * n))
         self._rng = np.random.default_rng(seed)
         self._no_noise = np.zeros((2 * n, N))
-        self.functions = MappingProxyType(self._build())
-        self._forward = self._reverse = None
+        legacy, closed_loop = self._closed_loop(n, dt, int(substeps), N)
+        super().__init__(closed_loop, None, np.concatenate([q0, qd0]), N, dt,
+                         parameters=np.vstack([self._q_ref, self._qd_ref, self._no_noise]),
+                         substeps=int(substeps))
+        own = {f"closed_loop_{k}": v for k, v in self.functions.items()}
+        self.functions = MappingProxyType({**legacy, **own})
 
     @property
     def q_ref(self) -> np.ndarray:
@@ -156,36 +162,25 @@ class ArmTrial:
                 f"kd={self.kd.tolist()}, substeps={self.substeps}, "
                 f"noise={None if self.noise is None else self.noise.tolist()})")
 
-    def _build(self) -> dict[str, ca.Function]:
-        n, fd = self.n_inputs, self.arm.functions["forward_dynamics"]
+    def _closed_loop(self, n, dt, substeps, N):
+        """The closed-loop step: the arm's functions and the NonlinearTrial's ``f(x, u, p)``."""
+        fd = self.arm.functions["forward_dynamics"]
         x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n)
         qr, qdr, w = ca.SX.sym("q_ref", n), ca.SX.sym("qd_ref", n), ca.SX.sym("noise", 2 * n)
         meas = x + w
         tau_fb = ca.DM(self.kp) * (qr - meas[:n]) + ca.DM(self.kd) * (qdr - meas[n:])
         tau = u + tau_fb
-
-        def rate(state):
-            return ca.vertcat(state[n:], fd(state[:n], state[n:], tau))
-
-        h, xn = self.dt / self.substeps, x
-        for _ in range(self.substeps):
-            k1 = rate(xn)
-            k2 = rate(xn + h / 2 * k1)
-            k3 = rate(xn + h / 2 * k2)
-            k4 = rate(xn + h * k3)
-            xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xn = integrate(lambda s: ca.vertcat(s[n:], fd(s[:n], s[n:], tau)), x, dt, substeps)
         names = ["x", "u", "q_ref", "qd_ref", "noise"]
         step = ca.Function("arm_step", [x, u, qr, qdr, w], [xn, tau_fb], names,
                            ["x_next", "tau_fb"])
         step_jac = ca.Function("arm_step_jacobian", [x, u, qr, qdr, w],
                                [ca.jacobian(xn, x), ca.jacobian(xn, u)], names, ["A", "B"])
-        trial = step.mapaccum("arm_trial", self.N)
-        return {"step": step, "step_jacobian": step_jac, "trial": trial,
-                "step_jacobian_map": step_jac.map(self.N)}
-
-    def _inputs(self, u):
-        u, _ = as_signal(u, "u", self.n_inputs, self.N)
-        return u
+        legacy = {"step": step, "step_jacobian": step_jac, "trial": step.mapaccum("arm_trial", N),
+                  "step_jacobian_map": step_jac.map(N)}
+        f = ca.Function("arm_closed_loop", [x, u, ca.vertcat(qr, qdr, w)], [xn],
+                        ["x", "u", "p"], ["x_next"])
+        return legacy, f
 
     def _draw(self, noise: bool) -> np.ndarray:
         if not noise or self.noise is None:
@@ -193,8 +188,13 @@ class ArmTrial:
         return self.noise[:, None] * self._rng.standard_normal((2 * self.n_inputs, self.N + 1))
 
     def _simulate(self, u, w):
-        X, tau_fb = self.functions["trial"](self.x0, u, self._q_ref, self._qd_ref, w)
-        return np.array(X), np.array(tau_fb)
+        """States at samples ``1..N`` and feedback torques of the noise ``w`` ``(2n, N)``."""
+        n = self.n_inputs
+        _, X = self._evaluate(u, np.vstack([self._q_ref, self._qd_ref, w]))
+        meas = np.hstack([self.x0[:, None], X[:, :-1]]) + w
+        tau_fb = self.kp[:, None] * (self._q_ref - meas[:n]) + self.kd[:, None] * (
+            self._qd_ref - meas[n:])
+        return X, tau_fb
 
     def __call__(self, u, noise=True):
         """Run a trial and return the measured outputs at samples ``1..N``.
@@ -225,11 +225,10 @@ class ArmTrial:
         >>> trial(np.full((1, 3), 0.25)).shape
         (2, 3)
         """
-        u = self._inputs(u)
+        u, _ = self._inputs(u)
         w = self._draw(noise)
         X, _ = self._simulate(u, w[:, :-1])
         return X + w[:, 1:]
-
     def run(self, u, noise=True) -> ArmRun:
         """Run a trial and return its full record (states, measurements, torques).
 
@@ -258,7 +257,7 @@ class ArmTrial:
         >>> trial.run(np.zeros((1, 3))).tau_fb[:, 0]  # kp * (q_ref - q)
         array([2.])
         """
-        u = self._inputs(u)
+        u, _ = self._inputs(u)
         n, w = self.n_inputs, self._draw(noise)
         X, tau_fb = self._simulate(u, w[:, :-1])
         states = np.hstack([self.x0[:, None], X])
@@ -300,131 +299,9 @@ class ArmTrial:
         >>> B[0].round(12)
         array([[0.02],
                [0.4 ]])
+        >>> trial.jacobian(np.zeros((1, 2 + 1)))[:2, :1].round(12)  # the same first block
+        array([[0.02],
+               [0.4 ]])
         """
-        u = self._inputs(u)
-        n, m, N = self.n_inputs, self.n_outputs, self.N
-        X, _ = self._simulate(u, self._no_noise)
-        states = np.hstack([self.x0[:, None], X[:, :-1]])
-        A, B = self.functions["step_jacobian_map"](states, u, self._q_ref, self._qd_ref,
-                                                   self._no_noise)
-        A = np.array(A).reshape(m, N, m).transpose(1, 0, 2)
-        B = np.array(B).reshape(m, N, n).transpose(1, 0, 2)
-        return A, B
-
-    def jacobian(self, u) -> np.ndarray:
-        """Lifted Jacobian of the noise-free output window with respect to ``u``.
-
-        Row block ``i`` is output sample ``i+1``, column block ``j`` input sample
-        ``j`` (time-major); block ``(i, j)`` is ``A_i ... A_{j+1} B_j`` (see
-        :meth:`step_jacobians`) for ``j <= i`` and zero above the diagonal.
-
-        Parameters
-        ----------
-        u : array_like, shape (n, N)
-            Feedforward torques (the linearisation point).
-
-        Returns
-        -------
-        numpy.ndarray, shape (N*2n, N*n)
-            Block lower-triangular matrix.
-
-        Raises
-        ------
-        DimensionError
-            If ``u`` is not shaped ``(n, N)``.
-        ValueError
-            If ``u`` contains NaN or infinite values.
-
-        Examples
-        --------
-        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
-        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
-        >>> trial.jacobian(np.zeros((1, 2))).round(12)
-        array([[0.02, 0.  ],
-               [0.4 , 0.  ],
-               [0.06, 0.02],
-               [0.4 , 0.4 ]])
-        """
-        A, B = self.step_jacobians(u)
-        n, m, N = self.n_inputs, self.n_outputs, self.N
-        G = np.zeros((N, m, N, n))
-        G[0, :, 0, :] = B[0]
-        for i in range(1, N):
-            G[i, :, :i, :] = np.einsum("ab,bjc->ajc", A[i], G[i - 1, :, :i, :])
-            G[i, :, i, :] = B[i]
-        return G.reshape(N * m, N * n)
-
-    def jvp(self, u, v) -> np.ndarray:
-        """Jacobian-vector product ``J(u) v`` by CasADi forward mode, no dense matrix.
-
-        Parameters
-        ----------
-        u : array_like, shape (n, N)
-            Linearisation point.
-        v : array_like, shape (n, N)
-            Input direction.
-
-        Returns
-        -------
-        numpy.ndarray, shape (2n, N)
-            Directional derivative of the noise-free output window.
-
-        Raises
-        ------
-        DimensionError
-            If ``u`` or ``v`` is not shaped ``(n, N)``.
-        ValueError
-            If ``u`` or ``v`` contains NaN or infinite values.
-
-        Examples
-        --------
-        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
-        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
-        >>> trial.jvp(np.zeros((1, 2)), [[1.0, 0.0]]).round(12)
-        array([[0.02, 0.06],
-               [0.4 , 0.4 ]])
-        """
-        u = self._inputs(u)
-        v, _ = as_signal(v, "v", self.n_inputs, self.N)
-        if self._forward is None:
-            self._forward = self.functions["trial"].forward(1)
-        args = [self.x0, u, self._q_ref, self._qd_ref, self._no_noise]
-        outputs = self._simulate(u, self._no_noise)
-        seeds = [np.zeros(2 * self.n_inputs), v, 0 * u, 0 * u, self._no_noise]
-        return np.array(self._forward(*args, *outputs, *seeds)[0])
-
-    def vjp(self, u, w) -> np.ndarray:
-        """Vector-Jacobian product ``J(u)^T w`` by CasADi reverse mode, no dense matrix.
-
-        Parameters
-        ----------
-        u : array_like, shape (n, N)
-            Linearisation point.
-        w : array_like, shape (2n, N)
-            Cotangent of the output window.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n, N)
-
-        Raises
-        ------
-        DimensionError
-            If ``u`` is not shaped ``(n, N)`` or ``w`` not ``(2n, N)``.
-        ValueError
-            If ``u`` or ``w`` contains NaN or infinite values.
-
-        Examples
-        --------
-        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
-        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
-        >>> trial.vjp(np.zeros((1, 2)), [[0.0, 1.0], [0.0, 0.0]]).round(12)
-        array([[0.06, 0.02]])
-        """
-        u = self._inputs(u)
-        w, _ = as_signal(w, "w", self.n_outputs, self.N)
-        if self._reverse is None:
-            self._reverse = self.functions["trial"].reverse(1)
-        args = [self.x0, u, self._q_ref, self._qd_ref, self._no_noise]
-        outputs = self._simulate(u, self._no_noise)
-        return np.array(self._reverse(*args, *outputs, w, 0 * u)[1])
+        A, B, _, _ = super().step_jacobians(u)
+        return A[: self.N], B[: self.N]
