@@ -28,6 +28,7 @@ __all__ = [
     "NotDiscreteError",
     "as_array",
     "as_signal",
+    "box_bounds",
     "check_dense",
     "frozen",
     "per_joint",
@@ -247,3 +248,63 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
         )
 
 
+
+
+def box_bounds(bounds, name: str, n_signals: int, n_samples: int):
+    """Validate box bounds ``(lo, hi)`` on a signal ``(n_signals, N)``.
+
+    Each of ``lo`` and ``hi`` is ``None`` (unbounded), a scalar, a per-signal
+    ``(n_signals,)`` array or a full ``(n_signals, N)`` signal; ``lo <= hi``.
+
+    Parameters
+    ----------
+    bounds : tuple of two array_like or None
+        The bounds; ``None`` is no bound at all.
+    name : str
+        The argument's name, used in error messages.
+    n_signals, n_samples : int
+        The shape of the bounded signal.
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        ``(lo, hi)``, each ``(n_signals, N)`` (``±inf`` where unbounded), or ``None``.
+
+    Raises
+    ------
+    TypeError
+        If ``bounds`` is not a pair.
+    DimensionError
+        If a bound has a shape other than the three accepted.
+    ValueError
+        If a bound holds NaN or ``lo > hi`` somewhere.
+
+    Examples
+    --------
+    >>> lo, hi = box_bounds((-2.0, None), "bounds", 1, 3)
+    >>> lo, hi
+    (array([[-2., -2., -2.]]), array([[inf, inf, inf]]))
+    """
+    if bounds is None:
+        return None
+    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
+        raise TypeError(f"{name} must be a pair (lo, hi), got {type(bounds).__name__}")
+    out = []
+    for value, side, default in zip(bounds, ("lo", "hi"), (-np.inf, np.inf), strict=True):
+        label = f"{name}[{0 if side == 'lo' else 1}] ({side})"
+        if value is None:
+            out.append(np.full((n_signals, n_samples), default))
+            continue
+        arr = as_array(value, label, ndim=(0, 1, 2), finite=False)
+        if np.any(np.isnan(arr)):
+            raise ValueError(f"{label} contains NaN values")
+        if arr.ndim == 1 and arr.shape == (n_signals,):
+            arr = arr[:, None]
+        elif arr.ndim and arr.shape != (n_signals, n_samples):
+            raise DimensionError(
+                f"{label} must be a scalar or have shape {shape_text((n_signals,))} or "
+                f"{shape_text((n_signals, n_samples))}, got {shape_text(arr.shape)}")
+        out.append(np.array(np.broadcast_to(arr, (n_signals, n_samples)), dtype=float))
+    if np.any(out[0] > out[1]):
+        raise ValueError(f"{name}: the lower bound exceeds the upper bound somewhere")
+    return out[0], out[1]

@@ -356,15 +356,22 @@ class _ToeplitzPowers:
 
 
 def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int = 2000,
-                n_freq: int = 2048, method: str = "auto") -> ConvergenceReport:
+                n_freq: int = 2048, method: str = "auto",
+                operating_input=None) -> ConvergenceReport:
     """Convergence certificate of ``law`` on the lifted plant ``G``.
 
     Parameters
     ----------
-    G : LiftedSystem or LiftedMatrix
-        The (true) plant over one trial.
+    G : LiftedSystem, LiftedMatrix or nonlinear trial map
+        The (true) plant over one trial.  A nonlinear trial map (with a
+        ``linearize(u)`` method, such as :class:`~ilc.NonlinearTrial` and
+        :class:`~ilc.ArmTrial`) is linearised along the trial of
+        ``operating_input``: the report is then *local*, the rate of the
+        learning iteration near that input (a learned fixed point).
     law : Law
         The update law (its operators may use a model that differs from ``G``).
+        A nonlinear law (with a ``linearized(trial, u)`` method, such as
+        :class:`~ilc.NewtonILC`) is linearised at ``operating_input`` too.
     reference : array_like, optional
         ``y_d`` on the output window ``(ny, N)``; gives ``converged_error``.
     disturbance : array_like, optional
@@ -377,6 +384,9 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         ``"dense"``: dense lifted matrices (the reference); ``"iterative"``:
         matrix-free, O(N) per product (:mod:`ilc.certificates.matrix_free`); ``"auto"``: dense
         while ``N * max(nu, ny) <=`` :data:`~ilc.core.lifted.DENSE_AUTO_MAX`.
+    operating_input : array_like, optional
+        ``(nu, N)``: the input at which a nonlinear ``G`` (and law) is linearised;
+        required for a nonlinear trial map, refused for a lifted plant.
 
     Returns
     -------
@@ -385,7 +395,9 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     Raises
     ------
     ValueError
-        If ``method`` is not one of :data:`CONVERGENCE_METHODS`.
+        If ``method`` is not one of :data:`CONVERGENCE_METHODS`, or
+        ``operating_input`` is missing for a nonlinear trial map or given for a
+        lifted plant.
 
     Examples
     --------
@@ -408,10 +420,11 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
     >>> round(it.monotone_bound, 6) == round(rep.monotone_bound, 6), it.transient_exact
     (True, False)
     """
-    check_lifted(G)
     if not isinstance(law, Law):
         raise TypeError(f"law must be an ilc update law (UpdateLaw, NormOptimal), got "
                         f"{type(law).__name__}")
+    G, law = _local(G, law, operating_input)
+    check_lifted(G)
     if method not in CONVERGENCE_METHODS:
         raise ValueError(f"method must be 'auto', 'dense' or 'iterative', got {method!r}")
     if method == "auto":
@@ -459,6 +472,21 @@ def convergence(G, law: Law, reference=None, *, disturbance=None, max_power: int
         verdict=verdict,
         _details=details,
     )
+
+
+def _local(G, law, operating_input):
+    """A nonlinear trial map (and law) linearised at ``operating_input``."""
+    nonlinear = callable(getattr(G, "linearize", None))
+    if not nonlinear:
+        if operating_input is not None:
+            raise ValueError("operating_input is only for a nonlinear trial map (with a "
+                             f"linearize method); G is a {type(G).__name__}")
+        return G, law
+    if operating_input is None:
+        raise ValueError(f"operating_input must be given to certify the nonlinear trial map "
+                         f"{type(G).__name__}: the input at which it is linearised")
+    lin = getattr(law, "linearized", None)
+    return G.linearize(operating_input), (law if lin is None else lin(G, operating_input))
 
 
 def _verdict_growth(rho, decisive, transient):

@@ -458,6 +458,45 @@ class NonlinearTrial:
         v2, _ = self._inputs(v, "v")
         return self._jvp(u2, v2)
 
+    def products(self, u):
+        """Matrix-free ``v -> J(u) v`` and ``w -> J(u)ᵀ w`` with the trial of ``u`` run once.
+
+        Parameters
+        ----------
+        u : array_like, shape (nu, N)
+            The linearisation point.
+
+        Returns
+        -------
+        jvp, vjp : callable
+            ``(nu, N) -> (ny, N)`` and ``(ny, N) -> (nu, N)`` on 2-D arrays, unchecked.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(nu, N)``.
+        """
+        u2, _ = self._inputs(u)
+        return self._products(u2)
+
+    def _products(self, u2, P=None):
+        P = self._P if P is None else P
+        if self._forward is None:
+            self._forward = self._trial.forward(1)
+        if self._reverse is None:
+            self._reverse = self._trial.reverse(1)
+        outs = self._trial(self.x0, u2, P)
+        zx, zp, zX = np.zeros(self.n_states), np.zeros(P.shape), np.zeros((self.n_states,
+                                                                             self.N))
+
+        def jvp(v2):
+            return np.array(self._forward(self.x0, u2, P, *outs, zx, v2, zp)[0])
+
+        def vjp(w2):
+            return np.array(self._reverse(self.x0, u2, P, *outs, w2, zX)[1])
+
+        return jvp, vjp
+
     def _jvp(self, u2, v2, P=None):
         P = self._P if P is None else P
         if self._forward is None:
