@@ -20,6 +20,7 @@ from ilc._validate import (
     DivergenceWarning,
     ILCWarning,
     IllConditionedWarning,
+    InfeasibleError,
     NotDiscreteError,
 )
 from ilc._version import __version__
@@ -46,6 +47,7 @@ from ilc.certificates import (
 
 # learning operators, Q filters, laws and simulation
 from ilc.core import (
+    ConstrainedNormOptimal,
     DType,
     Gradient,
     ILCResult,
@@ -53,6 +55,8 @@ from ilc.core import (
     LiftedMatrix,
     LiftedSystem,
     LTIFilter,
+    LTVSystem,
+    ModelFree,
     ModelInverse,
     NormOptimal,
     Operator,
@@ -67,6 +71,9 @@ from ilc.core import (
     unlift,
 )
 
+# learning on nonlinear CasADi dynamics
+from ilc.nonlinear import NewtonILC, NonlinearTrial, pendulum_swing_up
+
 # comparison tables
 from ilc.reporting import compare
 
@@ -74,6 +81,7 @@ __all__ = [
     "TABLE1",
     "ArmRun",
     "ArmTrial",
+    "ConstrainedNormOptimal",
     "ConvergenceReport",
     "DType",
     "DimensionError",
@@ -83,13 +91,18 @@ __all__ = [
     "ILCResult",
     "ILCWarning",
     "IllConditionedWarning",
+    "InfeasibleError",
     "LTIFilter",
+    "LTVSystem",
     "Law",
     "LiftedMatrix",
     "LiftedSystem",
+    "ModelFree",
     "ModelInverse",
     "MonteCarloResult",
+    "NewtonILC",
     "NoiseCovariance",
+    "NonlinearTrial",
     "NormOptimal",
     "NotDiscreteError",
     "Operator",
@@ -111,6 +124,7 @@ __all__ = [
     "markov_parameters",
     "monte_carlo",
     "parametric_worst_case",
+    "pendulum_swing_up",
     "quintic",
     "robust_margin",
     "robustness_tradeoff",

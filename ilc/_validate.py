@@ -25,10 +25,11 @@ __all__ = [
     "DivergenceWarning",
     "ILCWarning",
     "IllConditionedWarning",
+    "InfeasibleError",
     "NotDiscreteError",
     "as_array",
     "as_signal",
-    "box_bounds",
+    "bound_pair",
     "check_dense",
     "frozen",
     "per_joint",
@@ -44,6 +45,10 @@ class DimensionError(ValueError):
 
 class NotDiscreteError(ValueError):
     """A continuous-time system was given where a discrete-time one is needed."""
+
+
+class InfeasibleError(ValueError):
+    """A constrained learning update has no input that meets every bound."""
 
 
 class ILCWarning(UserWarning):
@@ -165,6 +170,60 @@ def as_signal(value, name: str, n_signals: int, n_samples: int | None = None):
     return arr, was_1d
 
 
+def bound_pair(value, name: str, n_signals: int, n_samples: int):
+    """Validate per-sample bounds ``(lo, hi)`` of a signal ``(n_signals, N)``.
+
+    Each side is ``None`` (unbounded), a scalar, or an array shaped
+    ``(n_signals, N)`` (``(N,)`` for one signal); ``±inf`` entries are unbounded.
+
+    Returns
+    -------
+    lo, hi : numpy.ndarray
+        ``(n_signals, N)`` each.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a pair.
+    DimensionError
+        If a side has the wrong shape.
+    ValueError
+        On NaN, or where ``lo > hi``.
+
+    Examples
+    --------
+    >>> lo, hi = bound_pair((-1.0, None), "input_bounds", 1, 3)
+    >>> lo, hi
+    (array([[-1., -1., -1.]]), array([[inf, inf, inf]]))
+    """
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise TypeError(f"{name} must be a pair (lo, hi) of scalars or ({n_signals}, N) "
+                        f"arrays, got {value!r}")
+    sides = []
+    for label, side in zip(("lower", "upper"), value, strict=True):
+        fill = -np.inf if label == "lower" else np.inf
+        if side is None:
+            sides.append(np.full((n_signals, n_samples), fill))
+            continue
+        arr = as_array(side, f"{name} ({label} bound)", ndim=(0, 1, 2), finite=False)
+        if np.any(np.isnan(arr)):
+            raise ValueError(f"{name} ({label} bound) contains NaN")
+        if arr.ndim == 0:
+            arr = np.full((n_signals, n_samples), float(arr))
+        else:
+            arr, _ = as_signal(np.nan_to_num(arr, posinf=1e300, neginf=-1e300),
+                               f"{name} ({label} bound)", n_signals, n_samples)
+            arr = np.where(np.abs(arr) >= 1e300, np.sign(arr) * np.inf, arr)
+        sides.append(arr)
+    lo, hi = sides
+    bad = np.argwhere(lo > hi)
+    if bad.size:
+        i, t = bad[0]
+        raise ValueError(f"{name} has lower bound {lo[i, t]:g} above upper bound {hi[i, t]:g} "
+                         f"(signal {i}, sample {t})")
+    return lo, hi
+
+
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 
 
@@ -249,62 +308,3 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
 
 
 
-
-def box_bounds(bounds, name: str, n_signals: int, n_samples: int):
-    """Validate box bounds ``(lo, hi)`` on a signal ``(n_signals, N)``.
-
-    Each of ``lo`` and ``hi`` is ``None`` (unbounded), a scalar, a per-signal
-    ``(n_signals,)`` array or a full ``(n_signals, N)`` signal; ``lo <= hi``.
-
-    Parameters
-    ----------
-    bounds : tuple of two array_like or None
-        The bounds; ``None`` is no bound at all.
-    name : str
-        The argument's name, used in error messages.
-    n_signals, n_samples : int
-        The shape of the bounded signal.
-
-    Returns
-    -------
-    tuple of numpy.ndarray or None
-        ``(lo, hi)``, each ``(n_signals, N)`` (``±inf`` where unbounded), or ``None``.
-
-    Raises
-    ------
-    TypeError
-        If ``bounds`` is not a pair.
-    DimensionError
-        If a bound has a shape other than the three accepted.
-    ValueError
-        If a bound holds NaN or ``lo > hi`` somewhere.
-
-    Examples
-    --------
-    >>> lo, hi = box_bounds((-2.0, None), "bounds", 1, 3)
-    >>> lo, hi
-    (array([[-2., -2., -2.]]), array([[inf, inf, inf]]))
-    """
-    if bounds is None:
-        return None
-    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
-        raise TypeError(f"{name} must be a pair (lo, hi), got {type(bounds).__name__}")
-    out = []
-    for value, side, default in zip(bounds, ("lo", "hi"), (-np.inf, np.inf), strict=True):
-        label = f"{name}[{0 if side == 'lo' else 1}] ({side})"
-        if value is None:
-            out.append(np.full((n_signals, n_samples), default))
-            continue
-        arr = as_array(value, label, ndim=(0, 1, 2), finite=False)
-        if np.any(np.isnan(arr)):
-            raise ValueError(f"{label} contains NaN values")
-        if arr.ndim == 1 and arr.shape == (n_signals,):
-            arr = arr[:, None]
-        elif arr.ndim and arr.shape != (n_signals, n_samples):
-            raise DimensionError(
-                f"{label} must be a scalar or have shape {shape_text((n_signals,))} or "
-                f"{shape_text((n_signals, n_samples))}, got {shape_text(arr.shape)}")
-        out.append(np.array(np.broadcast_to(arr, (n_signals, n_samples)), dtype=float))
-    if np.any(out[0] > out[1]):
-        raise ValueError(f"{name}: the lower bound exceeds the upper bound somewhere")
-    return out[0], out[1]

@@ -19,6 +19,7 @@ import numpy as np
 
 from ilc._validate import as_array, as_signal, frozen, per_joint, real_scalar
 from ilc.arm.model import PlanarArm
+from ilc.core.time_varying import LTVSystem
 from ilc.nonlinear.trial import NonlinearTrial, integrate
 
 __all__ = [
@@ -305,3 +306,38 @@ class ArmTrial(NonlinearTrial):
         """
         A, B, _, _ = super().step_jacobians(u)
         return A[: self.N], B[: self.N]
+
+    def linearised(self, u) -> LTVSystem:
+        """The trial map linearised along the noise-free trajectory of ``u``, as an LTV system.
+
+        The step Jacobians (:meth:`step_jacobians`) with the measured state as
+        output: ``x(t+1) = A_t x(t) + B_t u(t)``, ``y(t) = x(t)`` over ``N + 1``
+        samples, so the window is ``y(1..N)`` (delay 1) and the lifted matrix is
+        :meth:`jacobian`, applied in O(N) without forming it.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, N)
+            Feedforward torques (the linearisation point).
+
+        Returns
+        -------
+        LTVSystem
+            ``N`` samples, ``n`` inputs, ``2n`` outputs, delay 1.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` is not shaped ``(n, N)``.
+        ValueError
+            If ``u`` contains NaN or infinite values.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
+        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
+        >>> G = trial.linearised(np.zeros((1, 2)))
+        >>> G.N, G.delay, bool(np.allclose(G.matrix, trial.jacobian(np.zeros((1, 2)))))
+        (2, 1, True)
+        """
+        return self.linearize(u)

@@ -7,6 +7,8 @@ simulation (:mod:`~ilc.core.simulation`).
 """
 
 from ilc.core.laws.base import Law
+from ilc.core.laws.constrained import ConstrainedNormOptimal
+from ilc.core.laws.model_free import ModelFree
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedMatrix, LiftedSystem, markov_parameters
@@ -16,15 +18,19 @@ from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
+    "ConstrainedNormOptimal",
     "DType",
     "Gradient",
     "ILCResult",
     "LTIFilter",
+    "LTVSystem",
     "Law",
     "LiftedMatrix",
     "LiftedSystem",
+    "ModelFree",
     "ModelInverse",
     "NormOptimal",
     "Operator",

@@ -16,8 +16,8 @@ import numpy as np
 
 from ilc._validate import DivergenceWarning, as_array, as_signal
 from ilc.core.laws.base import Law
-from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
+from ilc.core.signals import LiftedBase
 
 __all__ = [
     "DIVERGENCE_THRESHOLD",
@@ -54,6 +54,10 @@ class ILCResult:
         Delay of the output window (its first sample is plant time ``delay * dt``).
     diverged : bool
         True if the run was stopped early because the error diverged.
+    extra_experiments : int
+        Experiments on the plant besides the trials themselves (those a
+        :class:`~ilc.ModelFree` law runs to measure the adjoint); see
+        :attr:`experiments`.
     """
 
     inputs: np.ndarray
@@ -65,6 +69,12 @@ class ILCResult:
     dt: float
     delay: int
     diverged: bool
+    extra_experiments: int = 0
+
+    @property
+    def experiments(self) -> int:
+        """Experiments run on the plant: the trials plus :attr:`extra_experiments`."""
+        return len(self.error_norms) + self.extra_experiments
 
     @property
     def trials(self) -> int:
@@ -161,7 +171,7 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     >>> res.error_norms.round(12)
     array([4.47213595, 0.        , 0.        ])
     """
-    if isinstance(plant, LiftedSystem | LiftedMatrix):
+    if isinstance(plant, LiftedBase):
         G = plant if lifted is None else check_lifted(lifted, "lifted")
         if G.shape != plant.shape:
             raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
@@ -178,7 +188,8 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         G = check_trial(lifted, "lifted")
         run = plant
     else:
-        raise TypeError(f"plant must be a LiftedSystem, a LiftedMatrix or a callable, got "
+        raise TypeError(f"plant must be a lifted map (LiftedSystem, LTVSystem, LiftedMatrix) or "
+                        f"a callable, got "
                         f"{type(plant).__name__}")
     if not isinstance(law, Law):
         raise TypeError(f"law must be an ilc update law, got {type(law).__name__}")
@@ -196,22 +207,29 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
     if not (np.isfinite(divergence_threshold) and divergence_threshold > 0):
         raise ValueError(f"divergence_threshold must be positive, got {divergence_threshold!r}")
 
+    def experiment(v):
+        y_true = np.asarray(run(v), dtype=float)
+        if y_true.shape != (ny, N):
+            if y_true.shape == (N,) and ny == 1:
+                y_true = y_true[np.newaxis]
+            else:
+                raise ValueError(f"plant returned an output of shape {y_true.shape}, "
+                                 f"expected ({ny}, {N})")
+        y_true = y_true + d
+        if wstd is not None:
+            y_true = y_true + wstd * rng.standard_normal((ny, N))
+        y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+        return y_true, y
+
+    bound = law.bind(G, reference=r) if getattr(law, "uses_reference", False) else law.bind(G)
+    measures = getattr(law, "uses_experiments", False)
+    extra = 0
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
     diverged = False
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(trials + 1):
-            y_true = np.asarray(run(u), dtype=float)
-            if y_true.shape != (ny, N):
-                if y_true.shape == (N,) and ny == 1:
-                    y_true = y_true[np.newaxis]
-                else:
-                    raise ValueError(f"plant returned an output of shape {y_true.shape}, "
-                                     f"expected ({ny}, {N})")
-            y_true = y_true + d
-            if wstd is not None:
-                y_true = y_true + wstd * rng.standard_normal((ny, N))
-            y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
+            y_true, y = experiment(u)
             e = r - y
             norm = float(np.linalg.norm(e))
             if limit is None:
@@ -224,7 +242,11 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
             errors.append(e)
             true_errors.append(r - y_true)
             if k < trials:
-                u = law.bind(G).update(u, e)
+                if measures:
+                    u, n_extra = bound.update_measured(u, e, y, lambda v: experiment(v)[1])
+                    extra += n_extra
+                else:
+                    u = bound.update(u, e)
                 if not np.all(np.isfinite(u)):
                     diverged = True
                     break
@@ -247,4 +269,5 @@ def simulate(plant, law: Law, reference, trials: int, *, disturbance=None, noise
         dt=G.dt,
         delay=G.delay,
         diverged=diverged,
+        extra_experiments=extra,
     )

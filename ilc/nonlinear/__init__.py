@@ -9,8 +9,16 @@
 * :mod:`~ilc.nonlinear.examples`: the pendulum swing-up.
 """
 
+from ilc.nonlinear.examples import PendulumSwingUp, pendulum_swing_up
+from ilc.nonlinear.linearized import AffineLaw
+from ilc.nonlinear.newton import NewtonILC, UpdateRecord
 from ilc.nonlinear.trial import NonlinearTrial
 
 __all__ = [
+    "AffineLaw",
+    "NewtonILC",
     "NonlinearTrial",
+    "PendulumSwingUp",
+    "UpdateRecord",
+    "pendulum_swing_up",
 ]

@@ -5,7 +5,7 @@ A torque-driven pendulum with gravity and viscous friction,
     m l² θ̈ = τ − b θ̇ − m g l sin θ,      τ = u + k_p (θ_d − θ) + k_d (θ̇_d − θ̇),
 
 integrated by forward Euler at 500 Hz, swings from hanging (0) to upright (π)
-and back in 4 s along ``θ_d(t) = π (1 − cos(2π t / 4)) / 2``.  The learned
+and back in 4 s along ``θ_d(t) = π (1 − cos(2π t / T)) / 2``, ``T = 4`` s.  The learned
 feedforward ``u`` rides on a PD loop: the upright position is unstable, and
 without feedback a 1 % model error makes the open-loop motion fall off the top
 (the learning problem is then ill-posed for any law).  The model's mass is 1 %
@@ -94,9 +94,9 @@ def pendulum_swing_up(duration: float = 4.0, rate: float = 500.0, *, mass_error:
 
     Examples
     --------
-    >>> setting = pendulum_swing_up(duration=0.1)
-    >>> setting.N, setting.plant.delay, round(float(setting.reference.max()), 3)
-    (50, 2, 0.01)
+    >>> setting = pendulum_swing_up()
+    >>> setting.N, setting.dt, setting.plant.delay
+    (2000, 0.002, 2)
     """
     unknown = sorted(set(plant) - set(PENDULUM))
     if unknown:
@@ -105,11 +105,12 @@ def pendulum_swing_up(duration: float = 4.0, rate: float = 500.0, *, mass_error:
     if not (duration > 0 and rate > 0):
         raise ValueError(f"duration and rate must be positive, got {duration}, {rate}")
     P = {**PENDULUM, **plant}
-    dt, N = 1.0 / rate, int(round(duration * rate))
+    dt, N = 1.0 / rate, round(duration * rate)
     t = np.arange(N + 2) * dt
-    theta = np.pi / 2 * (1 - np.cos(2 * np.pi * t / 4.0))
-    omega = np.pi**2 / 4 * np.sin(2 * np.pi * t / 4.0)
+    theta = np.pi / 2 * (1 - np.cos(2 * np.pi * t / duration))
+    omega = np.pi**2 / duration * np.sin(2 * np.pi * t / duration)
     true = _trial(**P, theta_d=theta[:N], omega_d=omega[:N], N=N, dt=dt)
-    M = {**P, "mass": P["mass"] * (1 + mass_error), "friction": P["friction"] * (1 + friction_error)}
+    M = {**P, "mass": P["mass"] * (1 + mass_error),
+         "friction": P["friction"] * (1 + friction_error)}
     model = _trial(**M, theta_d=theta[:N], omega_d=omega[:N], N=N, dt=dt)
     return PendulumSwingUp(plant=true, model=model, reference=theta[2:], t=t[2:], N=N, dt=dt)

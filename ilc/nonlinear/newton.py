@@ -28,7 +28,7 @@ import scipy.linalg as sla
 import scipy.optimize as sopt
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, box_bounds, real_scalar
+from ilc._validate import DimensionError, bound_pair, real_scalar
 from ilc.core.laws.base import Law
 from ilc.nonlinear.trial import check_nonlinear_trial
 
@@ -151,7 +151,8 @@ class NewtonILC(_Logged, Law):
                                  f"got {value}")
             object.__setattr__(self, name, value)
         m = self.model_trial
-        object.__setattr__(self, "bounds", box_bounds(self.bounds, "bounds", m.n_inputs, m.N))
+        if self.bounds is not None:
+            object.__setattr__(self, "bounds", bound_pair(self.bounds, "bounds", m.n_inputs, m.N))
 
     def __repr__(self) -> str:
         return (f"NewtonILC(damping={self.damping:g}, step={self.step:g}, "

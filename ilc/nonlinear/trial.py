@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ilc._validate import DimensionError, as_array, as_signal, check_dense, frozen, real_scalar
-from ilc.core.lifted import LiftedMatrix
+from ilc.core.time_varying import LTVSystem
 
 __all__ = [
     "INTEGRATORS",
@@ -367,11 +367,13 @@ class NonlinearTrial:
         return (A.reshape(nx, M, nx).transpose(1, 0, 2), B.reshape(nx, M, nu).transpose(1, 0, 2),
                 C.reshape(ny, M, nx).transpose(1, 0, 2), D.reshape(ny, M, nu).transpose(1, 0, 2))
 
-    def linearize(self, u) -> LiftedMatrix:
+    def linearize(self, u) -> LTVSystem:
         """The time-varying lifted linearisation along the trial of ``u``.
 
-        Block ``(i, j)`` is ``∂y(r+i)/∂u(j)``: ``C_{r+i} A_{r+i-1} ⋯ A_{j+1} B_j`` for
-        ``r+i > j`` and ``D_i`` on the diagonal when ``r = 0``.
+        The step Jacobians (:meth:`step_jacobians`) over the ``N + r`` samples of
+        the trial: an :class:`~ilc.core.time_varying.LTVSystem` with this trial's
+        delay, whose lifted matrix is :meth:`jacobian` (block ``(i, j)`` is
+        ``∂y(r+i)/∂u(j)``), applied and adjoined in O(N) without forming it.
 
         Parameters
         ----------
@@ -380,18 +382,27 @@ class NonlinearTrial:
 
         Returns
         -------
-        LiftedMatrix
-            ``(N*ny, N*nu)``, block lower triangular, with this trial's ``dt`` and ``delay``.
+        LTVSystem
+            ``N`` samples, ``nu`` inputs, ``ny`` outputs, delay ``r``.
 
         Raises
         ------
         DimensionError
             If ``u`` is not shaped ``(nu, N)``.
-        MemoryError
-            Beyond :data:`~ilc._validate.MAX_DENSE_ELEMENTS` (use :meth:`jvp`, :meth:`vjp`).
+
+        Examples
+        --------
+        >>> import casadi as ca, numpy as np
+        >>> x, u = ca.SX.sym("x"), ca.SX.sym("u")
+        >>> trial = NonlinearTrial(ca.Function("f", [x, u], [x + u**2]), None, [0.0], 3, 0.1)
+        >>> trial.linearize(np.ones(3)).matrix  # ∂x(t+1)/∂u(s) = 2 u(s)
+        array([[2., 0., 0.],
+               [2., 2., 0.],
+               [2., 2., 2.]])
         """
-        return LiftedMatrix(self.jacobian(u), self.n_inputs, self.n_outputs, self.dt,
-                            delay=self.delay)
+        u2, _ = self._inputs(u)
+        A, B, C, D = self._step_jacobians(u2)
+        return LTVSystem(A, B, C, D, self.dt, delay=self.delay)
 
     def jacobian(self, u) -> np.ndarray:
         """Dense lifted Jacobian of the output window with respect to ``u`` (time-major).
