@@ -72,7 +72,7 @@ from ilc.core import (
 )
 
 # learning on nonlinear CasADi dynamics
-from ilc.nonlinear import NewtonILC, NonlinearTrial, pendulum_swing_up
+from ilc.nonlinear import NewtonILC, NonlinearTrial, OptimalNonlinearILC, pendulum_swing_up
 
 # comparison tables
 from ilc.reporting import compare
@@ -103,6 +103,7 @@ __all__ = [
     "NewtonILC",
     "NoiseCovariance",
     "NonlinearTrial",
+    "OptimalNonlinearILC",
     "NormOptimal",
     "NotDiscreteError",
     "Operator",

@@ -12,12 +12,14 @@
 from ilc.nonlinear.examples import PendulumSwingUp, pendulum_swing_up
 from ilc.nonlinear.linearized import AffineLaw
 from ilc.nonlinear.newton import NewtonILC, UpdateRecord
+from ilc.nonlinear.optimal import OptimalNonlinearILC
 from ilc.nonlinear.trial import NonlinearTrial
 
 __all__ = [
     "AffineLaw",
     "NewtonILC",
     "NonlinearTrial",
+    "OptimalNonlinearILC",
     "PendulumSwingUp",
     "UpdateRecord",
     "pendulum_swing_up",
