@@ -71,6 +71,7 @@ from ilc.core import (
     smooth_step,
     unlift,
 )
+from ilc.nonlinear import NewtonILC, NonlinearTrial, OptimalNonlinearILC, pendulum_swing_up
 from ilc.reporting import ComparisonTable, compare
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
@@ -118,6 +119,11 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "NoiseCovariance",
     "converged_error_covariance",
     "monte_carlo",
+    # nonlinear learning
+    "NewtonILC",
+    "NonlinearTrial",
+    "OptimalNonlinearILC",
+    "pendulum_swing_up",
     # the planar arm
     "TABLE1",
     "ArmRun",
@@ -128,7 +134,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "quintic",
     # the paper's experiments
     "tasks",
-    # comparison tables
+    # comparison tables and the design assistant
     "ComparisonTable",
     "compare",
     # exceptions and warnings

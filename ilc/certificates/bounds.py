@@ -537,15 +537,22 @@ class _ToeplitzPowers:
 
 def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
                 disturbance: ArrayLike | None = None, max_power: int = 2000,
-                n_freq: int = 2048, method: str = "auto") -> ConvergenceReport:
+                n_freq: int = 2048, method: str = "auto",
+                operating_input: ArrayLike | None = None) -> ConvergenceReport:
     """Convergence certificate of ``law`` on the lifted plant ``G``.
 
     Parameters
     ----------
-    G : LiftedSystem or LiftedMatrix
-        The (true) plant over one trial.
+    G : LiftedSystem, LiftedMatrix or nonlinear trial map
+        The (true) plant over one trial.  A nonlinear trial map (with a
+        ``linearize(u)`` method, such as :class:`~ilc.NonlinearTrial` and
+        :class:`~ilc.ArmTrial`) is linearised along the trial of
+        ``operating_input``: the report is then *local*, the rate of the
+        learning iteration near that input (a learned fixed point).
     law : Law
         The update law (its operators may use a model that differs from ``G``).
+        A nonlinear law (with a ``linearized(trial, u)`` method, such as
+        :class:`~ilc.NewtonILC`) is linearised at ``operating_input`` too.
     reference : array_like, optional
         ``y_d`` on the output window ``(ny, N)``; gives ``converged_error``.
     disturbance : array_like, optional
@@ -558,6 +565,9 @@ def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
         ``"dense"``: dense lifted matrices (the reference); ``"iterative"``:
         matrix-free, O(N) per product (:mod:`ilc.certificates.matrix_free`); ``"auto"``:
         the cheaper by :func:`estimated_cost` (see the module notes).
+    operating_input : array_like, optional
+        ``(nu, N)``: the input at which a nonlinear ``G`` (and law) is linearised;
+        required for a nonlinear trial map, refused for a lifted plant.
 
     Returns
     -------
@@ -566,7 +576,9 @@ def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
     Raises
     ------
     ValueError
-        If ``method`` is not one of :data:`CONVERGENCE_METHODS`.
+        If ``method`` is not one of :data:`CONVERGENCE_METHODS`, or
+        ``operating_input`` is missing for a nonlinear trial map or given for a
+        lifted plant.
 
     Warns
     -----
@@ -605,8 +617,9 @@ def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
     >>> rep.verdict, round(rep.frequency_bound, 9)
     ('monotone', 0.333333333)
     """
-    check_lifted(G)
     check_law(law)
+    G, law = _local(G, law, operating_input)
+    check_lifted(G)
     method = choice(method, "method", CONVERGENCE_METHODS)
     max_power = count(max_power, "max_power", minimum=1)
     n_freq = count(n_freq, "n_freq", minimum=2)
@@ -706,6 +719,21 @@ def _rho_upper(rho, rho_tol, monotone, error_bound, norm_tol):
     if error_bound is not None and np.isfinite(error_bound):
         upper = min(upper, error_bound + norm_tol)
     return upper
+
+
+def _local(G, law, operating_input):
+    """A nonlinear trial map (and law) linearised at ``operating_input``."""
+    nonlinear = callable(getattr(G, "linearize", None))
+    if not nonlinear:
+        if operating_input is not None:
+            raise ValueError("operating_input is only for a nonlinear trial map (with a "
+                             f"linearize method); G is a {type(G).__name__}")
+        return G, law
+    if operating_input is None:
+        raise ValueError(f"operating_input must be given to certify the nonlinear trial map "
+                         f"{type(G).__name__}: the input at which it is linearised")
+    lin = getattr(law, "linearized", None)
+    return G.linearize(operating_input), (law if lin is None else lin(G, operating_input))
 
 
 def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing):
