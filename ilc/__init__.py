@@ -21,6 +21,8 @@ from ilc._validate import (
     ILCWarning,
     IllConditionedWarning,
     NotDiscreteError,
+    RecordError,
+    UnsafeUpdateError,
 )
 from ilc._version import __version__
 
@@ -67,6 +69,17 @@ from ilc.core import (
     unlift,
 )
 
+# learning on a machine
+from ilc.practice import (
+    ClosedLoop,
+    Learner,
+    Record,
+    SafetyLimits,
+    closed_loop,
+    load_record,
+    read_record,
+)
+
 # comparison tables
 from ilc.reporting import compare
 
@@ -74,6 +87,7 @@ __all__ = [
     "TABLE1",
     "ArmRun",
     "ArmTrial",
+    "ClosedLoop",
     "ConvergenceReport",
     "DType",
     "DimensionError",
@@ -85,6 +99,7 @@ __all__ = [
     "IllConditionedWarning",
     "LTIFilter",
     "Law",
+    "Learner",
     "LiftedMatrix",
     "LiftedSystem",
     "ModelInverse",
@@ -97,21 +112,28 @@ __all__ = [
     "PType",
     "PlanarArm",
     "PointToPoint",
+    "Record",
+    "RecordError",
     "RobustMargin",
+    "SafetyLimits",
+    "UnsafeUpdateError",
     "UpdateLaw",
     "WorstCase",
     "ZeroPhaseLowPass",
     "__version__",
+    "closed_loop",
     "compare",
     "converged_error_covariance",
     "convergence",
     "direct_drive_arm",
     "gain_interval",
     "lift",
+    "load_record",
     "markov_parameters",
     "monte_carlo",
     "parametric_worst_case",
     "quintic",
+    "read_record",
     "robust_margin",
     "robustness_tradeoff",
     "simulate",

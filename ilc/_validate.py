@@ -26,6 +26,8 @@ __all__ = [
     "ILCWarning",
     "IllConditionedWarning",
     "NotDiscreteError",
+    "RecordError",
+    "UnsafeUpdateError",
     "as_array",
     "as_signal",
     "check_dense",
@@ -43,6 +45,36 @@ class DimensionError(ValueError):
 
 class NotDiscreteError(ValueError):
     """A continuous-time system was given where a discrete-time one is needed."""
+
+
+class RecordError(ValueError):
+    """A file is not a readable experiment record (not HDF5, foreign, corrupt or misused)."""
+
+
+class UnsafeUpdateError(RuntimeError):
+    """A learning update was refused by the safety limits of a trial-by-trial learner.
+
+    Attributes
+    ----------
+    reason : str
+        Why the update was refused (which limit, by how much).
+    trial : int
+        The trial whose measurement led to the refusal.
+    last_safe_input : numpy.ndarray
+        The most recent input whose trial passed every check: the input the
+        learner offers for the next trial.
+    proposed_input : numpy.ndarray or None
+        The refused input (``None`` when the trial's error was refused before
+        any update was computed).
+    """
+
+    def __init__(self, reason: str, *, trial: int, last_safe_input, proposed_input=None):
+        super().__init__(f"update after trial {trial} refused: {reason}; the last safe input "
+                         "is offered as learner.pending_input (also exc.last_safe_input)")
+        self.reason = reason
+        self.trial = trial
+        self.last_safe_input = last_safe_input
+        self.proposed_input = proposed_input
 
 
 class ILCWarning(UserWarning):

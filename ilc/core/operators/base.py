@@ -107,6 +107,12 @@ class _Bindable:
     def _bind(self, G):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def __getstate__(self):
+        # the per-G cache holds weak references and bound closures: rebuilt on demand
+        state = self.__dict__.copy()
+        state.pop("_bindings", None)
+        return state
+
 
 def _lift2(x: np.ndarray) -> np.ndarray:
     """``(n, N)`` signal -> time-major lifted vector."""

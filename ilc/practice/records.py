@@ -1,0 +1,446 @@
+"""Experiment records: every trial of a learning campaign in one HDF5 file.
+
+A record is written trial by trial by :class:`~ilc.Learner` and read back by
+:func:`load_record` (the history as an :class:`~ilc.ILCResult`) or
+:func:`read_record` (everything: law, plant model, limits, refusals, times).
+Any HDF5 tool (``h5dump``, ``h5py``, HDFView, MATLAB's ``h5read``) reads it.
+
+Layout (format ``ilc.record``, version 1)::
+
+    /                       attributes: format = "ilc.record", format_version = 1,
+                            ilc_version, created (ISO 8601, UTC), N, dt, delay,
+                            n_inputs, n_outputs, measured_samples (= N + delay),
+                            metadata (JSON text of the campaign's metadata),
+                            committed_trials (the number of complete trials)
+    /reference              (ny, N): y_d on the output window y(delay .. delay+N-1)
+    /initial_input          (nu, N): the input of trial 0
+    /law                    the update law as its defining data (ilc.practice.serialisation)
+    /plant                  the plant model, if one was given (same encoding)
+    /limits                 the SafetyLimits (same encoding)
+    /trials/input           (K, nu, N): the input applied in trial k
+    /trials/measured        (K, ny, N + delay): the raw measured output, plant time 0 ..
+    /trials/error           (K, ny, N): y_d − measured on the output window
+    /trials/error_norm      (K,)
+    /trials/proposed_input  (K, nu, N): what the law proposed after trial k (NaN when
+                            the trial's error was refused before an update was made)
+    /trials/next_input      (K, nu, N): the learner's state after trial k, the input of
+                            trial k+1 (the proposal if accepted, else the last safe input)
+    /trials/status          (K,) int8: 0 accepted, 1 refused by an input limit,
+                            2 refused because the error grew
+    /trials/reason          (K,) text: why the update was refused ("" if accepted)
+    /trials/time            (K,) float64: seconds since the epoch (UTC) at recording
+    /trials/timestamp       (K,) text: the same as ISO 8601
+    /trials/metadata        (K,) text: JSON of the trial's metadata
+
+Crash safety: a trial is appended by growing every ``/trials`` dataset by one
+row, writing the row, flushing and ``fsync``-ing the file, and only then
+incrementing ``committed_trials`` (flushed and ``fsync``-ed again).  Readers use
+the first ``committed_trials`` rows and ignore anything beyond, and the next
+append overwrites it: a trial in flight when the process dies is either
+complete in the file or absent.  The file is opened only while a trial is
+appended, so other programs can read it between trials.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ilc._validate import RecordError
+from ilc._version import __version__
+from ilc.core.simulation import ILCResult
+from ilc.practice.serialisation import read_object, write_object
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "STATUS",
+    "Record",
+    "append_trial",
+    "create_record",
+    "history",
+    "load_record",
+    "read_record",
+]
+
+#: The ``format`` attribute of every record.
+FORMAT = "ilc.record"
+#: The layout version this module writes and reads.
+FORMAT_VERSION = 1
+#: Meaning of the ``/trials/status`` codes.
+STATUS = ("accepted", "refused: input limit", "refused: error growth")
+
+_TRIAL_ARRAYS = ("input", "measured", "error", "proposed_input", "next_input")
+_TRIAL_SCALARS = ("error_norm", "status", "time")
+_TRIAL_TEXT = ("reason", "timestamp", "metadata")
+
+
+def _h5py():
+    import h5py
+
+    return h5py
+
+
+def _json(metadata, name):
+    try:
+        return json.dumps({} if metadata is None else dict(metadata), sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a dict of JSON values (numbers, strings, lists): "
+                        f"{exc}") from None
+
+
+def _sync(f):
+    f.flush()
+    os.fsync(f.id.get_vfd_handle())
+
+
+def create_record(path, *, law, plant, reference, initial_input, N, dt, delay, n_inputs,
+                  n_outputs, limits, metadata=None) -> Path:
+    """Write the header of a new record (no trials yet); refuses an existing file.
+
+    Raises
+    ------
+    RecordError
+        If ``path`` exists.
+    TypeError
+        If the law, plant or metadata cannot be recorded.
+    """
+    h5py = _h5py()
+    path = Path(path)
+    if path.exists():
+        raise RecordError(f"record {str(path)!r} exists: continue it with "
+                          "ilc.Learner.resume(path), or choose a new path")
+    meta = _json(metadata, "metadata")
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        with h5py.File(tmp, "w") as f:
+            a = f.attrs
+            a["format"], a["format_version"], a["ilc_version"] = FORMAT, FORMAT_VERSION, __version__
+            a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+            a["N"], a["dt"], a["delay"] = int(N), float(dt), int(delay)
+            a["n_inputs"], a["n_outputs"] = int(n_inputs), int(n_outputs)
+            a["measured_samples"] = int(N + delay)
+            a["metadata"] = meta
+            f.create_dataset("reference", data=reference)
+            f.create_dataset("initial_input", data=initial_input)
+            write_object(f, "law", law)
+            if plant is not None:
+                write_object(f, "plant", plant)
+            write_object(f, "limits", limits)
+            t = f.create_group("trials")
+            shapes = {"input": (n_inputs, N), "measured": (n_outputs, N + delay),
+                      "error": (n_outputs, N), "proposed_input": (n_inputs, N),
+                      "next_input": (n_inputs, N)}
+            for name, shape in shapes.items():
+                t.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape),
+                                 chunks=(1, *shape), dtype="f8")
+            for name, dtype in (("error_norm", "f8"), ("status", "i1"), ("time", "f8")):
+                t.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(256,), dtype=dtype)
+            for name in _TRIAL_TEXT:
+                t.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(256,),
+                                 dtype=h5py.string_dtype())
+            a["committed_trials"] = 0
+            _sync(f)
+        os.replace(tmp, path)  # the record appears complete or not at all
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def append_trial(path, *, input, measured, error, error_norm, proposed_input, next_input,
+                 status: int, reason: str = "", metadata=None, before_commit=None) -> int:
+    """Append one trial to a record; returns the number of committed trials.
+
+    The rows are written and synced before ``committed_trials`` is incremented
+    (see the module docstring).  ``before_commit``, if given, is called between
+    the two (tests use it to kill the process there).
+    """
+    meta = _json(metadata, "metadata")
+    now = time.time()
+    stamp = datetime.datetime.fromtimestamp(now, datetime.timezone.utc).isoformat()
+    row = {"input": input, "measured": measured, "error": error,
+           "proposed_input": proposed_input, "next_input": next_input,
+           "error_norm": float(error_norm), "status": int(status), "time": now,
+           "reason": reason, "timestamp": stamp, "metadata": meta}
+    with _open(path, "r+") as f:
+        _check_header(f, path)
+        k = int(f.attrs["committed_trials"])
+        t = f["trials"]
+        for name, value in row.items():
+            t[name].resize(k + 1, axis=0)  # also drops a trial that was never committed
+            t[name][k] = value
+        _sync(f)
+        if before_commit is not None:
+            before_commit()
+        f.attrs["committed_trials"] = k + 1
+        _sync(f)
+    return k + 1
+
+
+def _open(path, mode):
+    h5py = _h5py()
+    path = Path(path)
+    if not path.exists():
+        raise RecordError(f"no record at {str(path)!r}")
+    try:
+        return h5py.File(path, mode)
+    except OSError as exc:
+        raise RecordError(f"{str(path)!r} is not a readable HDF5 file (corrupt, truncated or "
+                          f"of another format): {exc}") from None
+
+
+def _check_header(f, path):
+    fmt = f.attrs.get("format")
+    if fmt != FORMAT:
+        raise RecordError(f"{str(path)!r} is an HDF5 file but not an ilc experiment record "
+                          f"(its 'format' attribute is {fmt!r}, expected {FORMAT!r})")
+    version = f.attrs.get("format_version")
+    if version != FORMAT_VERSION:
+        raise RecordError(f"{str(path)!r} is an ilc record of format version {version!r}; "
+                          f"this version of ilc reads version {FORMAT_VERSION}")
+    missing = [n for n in ("reference", "initial_input", "law", "limits", "trials") if n not in f]
+    missing += [f"trials/{n}" for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS, *_TRIAL_TEXT)
+                if "trials" in f and n not in f["trials"]]
+    attrs = ("N", "dt", "delay", "n_inputs", "n_outputs", "committed_trials")
+    missing += [f"attribute {a}" for a in attrs if a not in f.attrs]
+    if missing:
+        raise RecordError(f"{str(path)!r} is a corrupt ilc record: it lacks "
+                          f"{', '.join(missing)}")
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """Everything an experiment record holds (see the module docstring for the layout).
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    history : ILCResult
+        The committed trials: inputs, measured outputs on the window, errors.
+    law : Law
+        The update law, rebuilt from its defining data.
+    plant : object or None
+        The plant model the campaign was certified with, if any.
+    limits : SafetyLimits
+    initial_input : numpy.ndarray
+        ``(nu, N)``.
+    measured : numpy.ndarray
+        ``(K, ny, N + delay)``: the raw measurements in plant time.
+    proposed_inputs, next_inputs : numpy.ndarray
+        ``(K, nu, N)``.
+    status : numpy.ndarray
+        ``(K,)`` codes into :data:`STATUS`.
+    recorded_error_norms : numpy.ndarray
+        ``(K,)`` the error norms as the learner computed them (its safety checks
+        use these).
+    reasons, timestamps : list of str
+    times : numpy.ndarray
+        ``(K,)`` seconds since the epoch.
+    trial_metadata : list of dict
+    metadata : dict
+        The campaign's metadata.
+    created, ilc_version : str
+    """
+
+    path: Path
+    history: ILCResult
+    law: Any
+    plant: Any
+    limits: Any
+    initial_input: np.ndarray
+    measured: np.ndarray
+    proposed_inputs: np.ndarray
+    next_inputs: np.ndarray
+    status: np.ndarray
+    recorded_error_norms: np.ndarray
+    reasons: list
+    times: np.ndarray
+    timestamps: list
+    trial_metadata: list
+    metadata: dict
+    created: str
+    ilc_version: str
+
+    @property
+    def trials(self) -> int:
+        """Number of committed trials."""
+        return len(self.status)
+
+    @property
+    def error_norms(self) -> np.ndarray:
+        """``(K,)`` error norm of every trial."""
+        return self.history.error_norms
+
+    @property
+    def refused(self) -> list[tuple[int, str]]:
+        """``(trial, reason)`` of every refused update."""
+        return [(k, self.reasons[k]) for k in np.flatnonzero(self.status)]
+
+    def __repr__(self) -> str:
+        last = f", last error norm {self.error_norms[-1]:.4g}" if self.trials else ""
+        return (f"Record({str(self.path)!r}: {self.trials} trials, law "
+                f"{type(self.law).__name__}, {len(self.refused)} refused{last})")
+
+    def to_frame(self):
+        """One row per trial: error norm, status, reason, time stamp (a pandas DataFrame)."""
+        import pandas as pd
+
+        return pd.DataFrame({
+            "error_norm": self.error_norms,
+            "relative": self.error_norms / self.error_norms[0] if self.trials else [],
+            "status": [STATUS[s] for s in self.status],
+            "reason": self.reasons,
+            "timestamp": self.timestamps,
+        }, index=pd.RangeIndex(self.trials, name="trial"))
+
+    def to_xarray(self):
+        """The record as an :class:`xarray.Dataset` (needs xarray).
+
+        Dimensions ``trial``, ``input``, ``output``, ``sample`` (the output window)
+        and ``plant_sample`` (plant time of the raw measurement); coordinates
+        ``time`` (seconds of the window) and ``plant_time``.
+
+        Raises
+        ------
+        ImportError
+            If xarray is not installed.
+        """
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Record.to_xarray needs xarray: pip install xarray") from None
+        h = self.history
+        N, M = h.inputs.shape[-1], self.measured.shape[-1]
+        sig_in, sig_out = ("trial", "input", "sample"), ("trial", "output", "sample")
+        return xr.Dataset(
+            {
+                "input": (sig_in, h.inputs),
+                "output": (sig_out, h.outputs),
+                "error": (sig_out, h.errors),
+                "measured": (("trial", "output", "plant_sample"), self.measured),
+                "proposed_input": (sig_in, self.proposed_inputs),
+                "next_input": (sig_in, self.next_inputs),
+                "error_norm": (("trial",), h.error_norms),
+                "status": (("trial",), self.status),
+                "reference": (("output", "sample"), h.reference),
+            },
+            coords={
+                "trial": np.arange(self.trials),
+                "time": (("sample",), (h.delay + np.arange(N)) * h.dt),
+                "plant_time": (("plant_sample",), np.arange(M) * h.dt),
+            },
+            attrs={"dt": h.dt, "delay": h.delay, "law": type(self.law).__name__,
+                   "path": str(self.path), "created": self.created},
+        )
+
+    def plot(self, ax=None, **kwargs):
+        """Error norm per trial (log scale), refused updates marked with a red cross."""
+        from ilc._plotting import plot_error_norms
+
+        ax = plot_error_norms(self.history, ax=ax, **kwargs)
+        bad = np.flatnonzero(self.status)
+        if bad.size:
+            ax.semilogy(bad, self.error_norms[bad], "rx", ms=8, label="update refused")
+            ax.legend()
+        return ax
+
+
+def history(inputs, measured, errors, reference, *, dt, delay, n_inputs) -> ILCResult:
+    """The trials of a campaign as an :class:`~ilc.ILCResult`.
+
+    ``inputs`` and ``errors`` are sequences of ``(nu, N)`` and ``(ny, N)`` arrays,
+    ``measured`` of raw ``(ny, N + delay)`` measurements; the outputs are their
+    windows, and the true errors are the measured ones (a machine gives no other).
+    """
+    ny, N = reference.shape
+    K = len(errors)
+    errs = np.array(errors, dtype=float).reshape(K, ny, N)
+    return ILCResult(
+        inputs=np.array(inputs, dtype=float).reshape(K, n_inputs, N),
+        outputs=np.array(measured, dtype=float).reshape(K, ny, N + delay)[:, :, delay:],
+        errors=errs,
+        true_errors=errs,
+        error_norms=np.linalg.norm(errs.reshape(K, ny * N), axis=1),
+        reference=reference,
+        dt=float(dt),
+        delay=int(delay),
+        diverged=False,
+    )
+
+
+def read_record(path) -> Record:
+    """Read a whole record.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    Record
+
+    Raises
+    ------
+    RecordError
+        If the file is missing, not HDF5, an HDF5 file of another kind, of
+        another format version, or corrupt (missing or too short datasets).
+    """
+    with _open(path, "r") as f:
+        _check_header(f, path)
+        a = f.attrs
+        K = int(a["committed_trials"])
+        N, ny, nu, delay = int(a["N"]), int(a["n_outputs"]), int(a["n_inputs"]), int(a["delay"])
+        t = f["trials"]
+        short = [n for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS, *_TRIAL_TEXT) if len(t[n]) < K]
+        if short:
+            raise RecordError(f"{str(path)!r} is a corrupt ilc record: {', '.join(short)} "
+                              f"hold(s) fewer than the {K} committed trials")
+        rows = {n: np.array(t[n][:K]) for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS)}
+        text = {n: [s.decode() if isinstance(s, bytes) else str(s) for s in t[n][:K]]
+                for n in _TRIAL_TEXT}
+        expect = {"input": (nu, N), "measured": (ny, N + delay), "error": (ny, N)}
+        for n, shape in expect.items():
+            if rows[n].shape[1:] != shape:
+                raise RecordError(f"{str(path)!r} is a corrupt ilc record: trials/{n} has rows "
+                                  f"of shape {rows[n].shape[1:]}, expected {shape}")
+        reference = np.array(f["reference"][()])
+        law = read_object(f, "law")
+        plant = read_object(f, "plant") if "plant" in f else None
+        limits = read_object(f, "limits")
+        initial = np.array(f["initial_input"][()])
+        dt = float(a["dt"])
+        meta = json.loads(a.get("metadata", "{}"))
+        created, version = str(a.get("created", "")), str(a.get("ilc_version", ""))
+    return Record(
+        path=Path(path),
+        history=history(rows["input"], rows["measured"], rows["error"], reference, dt=dt,
+                        delay=delay, n_inputs=nu), law=law, plant=plant, limits=limits,
+        initial_input=initial, measured=rows["measured"],
+        proposed_inputs=rows["proposed_input"], next_inputs=rows["next_input"],
+        status=rows["status"].astype(int), recorded_error_norms=rows["error_norm"],
+        reasons=text["reason"], times=rows["time"],
+        timestamps=text["timestamp"], trial_metadata=[json.loads(m) for m in text["metadata"]],
+        metadata=meta, created=created, ilc_version=version,
+    )
+
+
+def load_record(path) -> ILCResult:
+    """The history of a recorded campaign: its committed trials as an :class:`~ilc.ILCResult`.
+
+    ``true_errors`` equal the measured ``errors`` (a machine gives no other);
+    ``outputs`` are the measurements on the output window.
+
+    Raises
+    ------
+    RecordError
+        See :func:`read_record`.
+    """
+    return read_record(path).history
