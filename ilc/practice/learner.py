@@ -317,7 +317,8 @@ class Learner:
             status = 2
         else:
             last_safe, smallest = u, norm if smallest is None else min(smallest, norm)
-            proposed = self.law.bind(G).update(u, e)
+            with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+                proposed = self.law.bind(G).update(u, e)
             if not np.all(np.isfinite(proposed)):
                 reason = "the law's next input is not finite"
             else:

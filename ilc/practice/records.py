@@ -282,7 +282,7 @@ class Record:
     @property
     def refused(self) -> list[tuple[int, str]]:
         """``(trial, reason)`` of every refused update."""
-        return [(k, self.reasons[k]) for k in np.flatnonzero(self.status)]
+        return [(int(k), self.reasons[k]) for k in np.flatnonzero(self.status)]
 
     def __repr__(self) -> str:
         last = f", last error norm {self.error_norms[-1]:.4g}" if self.trials else ""
