@@ -47,7 +47,8 @@ def test_fifty_trials_through_the_learner_give_simulates_inputs(law):
     assert np.array_equal(h.inputs, res.inputs)       # bit for bit
     assert np.array_equal(h.errors, res.errors)
     np.testing.assert_allclose(h.error_norms, res.error_norms, rtol=1e-14)
-    assert np.array_equal(learner.pending_input, law.update(G, res.inputs[-1][0], res.errors[-1][0]))
+    nxt = law.update(G, res.inputs[-1][0], res.errors[-1][0])
+    assert np.array_equal(learner.pending_input, nxt)
 
 
 def test_a_time_domain_machine_under_the_learner_agrees_with_the_lifted_simulation():
@@ -145,26 +146,30 @@ def test_laws_pickle_after_binding():
     assert np.array_equal(again.update(G, np.zeros(N), REF), u)
 
 
+def _args(**kwargs):
+    return kwargs
+
+
 def test_bad_learner_arguments_are_named(tmp_path):
     law = ilc.UpdateLaw(ilc.PType(0.5))
     cases = [
-        (dict(law=object(), reference=REF, dt=DT), TypeError, "law must be an ilc update law"),
-        (dict(law=law, reference=REF), ValueError, "dt .the sample time. is needed"),
-        (dict(law=law, reference=REF, dt=-1.0), ValueError, "dt must be a positive"),
-        (dict(law=law, reference=REF, dt=DT, N=10), DimensionError, "reference has 30 samples"),
-        (dict(law=law, reference=REF, dt=DT, delay=-1), ValueError, "delay must be"),
-        (dict(law=law, reference=REF, plant="servo"), TypeError, "plant must be a python"),
-        (dict(law=law, reference=REF, plant=PLANT, dt=0.02), ValueError, "differs from the "
+        (_args(law=object(), reference=REF, dt=DT), TypeError, "law must be an ilc update law"),
+        (_args(law=law, reference=REF), ValueError, "dt .the sample time. is needed"),
+        (_args(law=law, reference=REF, dt=-1.0), ValueError, "dt must be a positive"),
+        (_args(law=law, reference=REF, dt=DT, N=10), DimensionError, "reference has 30 samples"),
+        (_args(law=law, reference=REF, dt=DT, delay=-1), ValueError, "delay must be"),
+        (_args(law=law, reference=REF, plant="servo"), TypeError, "plant must be a python"),
+        (_args(law=law, reference=REF, plant=PLANT, dt=0.02), ValueError, "differs from the "
          "model's sample time"),
-        (dict(law=law, reference=REF, dt=DT, limits={"amplitude": 1}), TypeError,
+        (_args(law=law, reference=REF, dt=DT, limits={"amplitude": 1}), TypeError,
          "limits must be an ilc.SafetyLimits"),
-        (dict(law=law, reference=REF, dt=DT, limits=SafetyLimits(amplitude=[1.0, 2.0])),
+        (_args(law=law, reference=REF, dt=DT, limits=SafetyLimits(amplitude=[1.0, 2.0])),
          DimensionError, r"limits.amplitude must be a scalar or have shape \(1,\)"),
-        (dict(law=law, reference=REF, dt=DT, limits=SafetyLimits(amplitude=0.1),
+        (_args(law=law, reference=REF, dt=DT, limits=SafetyLimits(amplitude=0.1),
               initial_input=np.ones(N)), ValueError, "initial_input breaks the safety limits"),
-        (dict(law=law, reference=REF, dt=DT, record=tmp_path / "m.h5", metadata={"x": object()}),
+        (_args(law=law, reference=REF, dt=DT, record=tmp_path / "m.h5", metadata={"x": object()}),
          TypeError, "metadata must be a dict of JSON values"),
-        (dict(law=ilc.UpdateLaw(ilc.PType(np.ones((1, 2)))), reference=REF, dt=DT),
+        (_args(law=ilc.UpdateLaw(ilc.PType(np.ones((1, 2)))), reference=REF, dt=DT),
          DimensionError, r"gain must have shape \(1, 1\)"),
     ]
     for kwargs, error, message in cases:

@@ -32,11 +32,12 @@ Layout (format ``ilc.record``, version 1)::
     /trials/timestamp       (K,) text: the same as ISO 8601
     /trials/metadata        (K,) text: JSON of the trial's metadata
 
-Crash safety: a trial is appended by growing every ``/trials`` dataset by one
-row, writing the row, flushing and ``fsync``-ing the file, and only then
+Crash safety: a trial is appended by writing row ``committed_trials`` of every
+``/trials`` dataset, flushing and ``fsync``-ing the file, and only then
 incrementing ``committed_trials`` (flushed and ``fsync``-ed again).  Readers use
-the first ``committed_trials`` rows and ignore anything beyond, and the next
-append overwrites it: a trial in flight when the process dies is either
+the first ``committed_trials`` rows and ignore anything beyond (rows reserved
+for the next trials, or a trial that was never committed), and the next
+append overwrites them: a trial in flight when the process dies is either
 complete in the file or absent.  The file is opened only while a trial is
 appended, so other programs can read it between trials.
 """
@@ -76,6 +77,9 @@ FORMAT = "ilc.record"
 FORMAT_VERSION = 1
 #: Meaning of the ``/trials/status`` codes.
 STATUS = ("accepted", "refused: input limit", "refused: error growth")
+
+#: Rows reserved at a time in the ``/trials`` datasets.
+_RESERVE = 16
 
 _TRIAL_ARRAYS = ("input", "measured", "error", "proposed_input", "next_input")
 _TRIAL_SCALARS = ("error_norm", "status", "time")
@@ -171,12 +175,14 @@ def append_trial(path, *, input, measured, error, error_norm, proposed_input, ne
            "error_norm": float(error_norm), "status": int(status), "time": now,
            "reason": reason, "timestamp": stamp, "metadata": meta}
     with _open(path, "r+") as f:
-        _check_header(f, path)
+        _check_format(f, path)
         k = int(f.attrs["committed_trials"])
         t = f["trials"]
         for name, value in row.items():
-            t[name].resize(k + 1, axis=0)  # also drops a trial that was never committed
-            t[name][k] = value
+            ds = t[name]
+            if len(ds) <= k:  # reserve rows in blocks: growing a dataset is the slow part
+                ds.resize(max(2 * len(ds), k + 1, _RESERVE), axis=0)
+            ds[k] = value  # overwrites a trial that was never committed
         _sync(f)
         if before_commit is not None:
             before_commit()
@@ -197,15 +203,20 @@ def _open(path, mode):
                           f"of another format): {exc}") from None
 
 
-def _check_header(f, path):
+def _check_format(f, path):
     fmt = f.attrs.get("format")
     if fmt != FORMAT:
         raise RecordError(f"{str(path)!r} is an HDF5 file but not an ilc experiment record "
                           f"(its 'format' attribute is {fmt!r}, expected {FORMAT!r})")
     version = f.attrs.get("format_version")
+    version = int(version) if isinstance(version, np.integer) else version
     if version != FORMAT_VERSION:
         raise RecordError(f"{str(path)!r} is an ilc record of format version {version!r}; "
                           f"this version of ilc reads version {FORMAT_VERSION}")
+
+
+def _check_header(f, path):
+    _check_format(f, path)
     missing = [n for n in ("reference", "initial_input", "law", "limits", "trials") if n not in f]
     missing += [f"trials/{n}" for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS, *_TRIAL_TEXT)
                 if "trials" in f and n not in f["trials"]]
@@ -399,7 +410,8 @@ def read_record(path) -> Record:
         K = int(a["committed_trials"])
         N, ny, nu, delay = int(a["N"]), int(a["n_outputs"]), int(a["n_inputs"]), int(a["delay"])
         t = f["trials"]
-        short = [n for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS, *_TRIAL_TEXT) if len(t[n]) < K]
+        short = [f"trials/{n}" for n in (*_TRIAL_ARRAYS, *_TRIAL_SCALARS, *_TRIAL_TEXT)
+                 if len(t[n]) < K]
         if short:
             raise RecordError(f"{str(path)!r} is a corrupt ilc record: {', '.join(short)} "
                               f"hold(s) fewer than the {K} committed trials")

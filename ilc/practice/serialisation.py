@@ -17,9 +17,9 @@ from the file:
   "lifted_matrix"``, the dataset ``matrix`` and attributes ``n_inputs``,
   ``n_outputs``, ``dt``, ``delay``;
 * numbers, booleans and strings: attributes of the parent group; arrays:
-  datasets; ``None``: a group of ``kind = "none"``; tuples, lists and string-keyed
-  dicts: groups of ``kind = "tuple"``, ``"list"``, ``"dict"`` (items ``0``, ``1``, …
-  or the keys).
+  datasets (``order = "F"`` marks a Fortran-ordered one); ``None``: a group of
+  ``kind = "none"``; tuples, lists and string-keyed dicts: groups of ``kind =
+  "tuple"``, ``"list"``, ``"dict"`` (items ``0``, ``1``, … or the keys).
 
 New laws and operators fit without changes here as long as they are frozen
 dataclasses whose fields are of these kinds.  Only classes defined in the
@@ -76,7 +76,7 @@ def _write(parent, name, value, path):
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in "biuf":
             raise TypeError(f"cannot record {path}: an array of dtype {value.dtype}")
-        parent.create_dataset(name, data=value)
+        _array(parent, name, value)
         return
     g = parent.create_group(name)
     if value is None:
@@ -87,7 +87,7 @@ def _write(parent, name, value, path):
         _write(g, "plant", value.plant, f"{path}.plant")
     elif isinstance(value, LiftedMatrix):
         g.attrs["kind"] = "lifted_matrix"
-        g.create_dataset("matrix", data=value.matrix)
+        _array(g, "matrix", value.matrix)
         for a in ("n_inputs", "n_outputs", "dt", "delay"):
             g.attrs[a] = getattr(value, a)
     elif isinstance(value, ct.TransferFunction):
@@ -102,7 +102,7 @@ def _write(parent, name, value, path):
         g.attrs["kind"] = "statespace"
         g.attrs["dt"] = value.dt if value.dt is not None else "None"
         for m in "ABCD":
-            g.create_dataset(m, data=np.asarray(getattr(value, m), dtype=float))
+            _array(g, m, np.asarray(getattr(value, m), dtype=float))
     elif isinstance(value, tuple | list):
         g.attrs["kind"] = "tuple" if isinstance(value, tuple) else "list"
         g.attrs["length"] = len(value)
@@ -129,6 +129,19 @@ def _write(parent, name, value, path):
         )
 
 
+def _array(parent, name, value):
+    # The memory order is kept: products of equal matrices in another order can differ in
+    # the last bit, and a resumed campaign must compute exactly what the original would.
+    ds = parent.create_dataset(name, data=value)
+    if value.ndim > 1 and value.flags.f_contiguous and not value.flags.c_contiguous:
+        ds.attrs["order"] = "F"
+
+
+def _read_array(ds):
+    value = np.array(ds[()])
+    return np.asfortranarray(value) if ds.attrs.get("order") == "F" else value
+
+
 def read_object(parent, name: str):
     """Rebuild the entry ``name`` of ``parent`` written by :func:`write_object`.
 
@@ -144,7 +157,7 @@ def read_object(parent, name: str):
         raise RecordError(f"the record lacks {_where(parent, name)}")
     node = parent[name]
     if not hasattr(node, "keys"):  # a dataset
-        return np.array(node[()])
+        return _read_array(node)
     try:
         return _read_group(node)
     except RecordError:
@@ -179,7 +192,7 @@ def _read_group(g):
     if kind == "none":
         return None
     if kind == "statespace":
-        return ct.ss(*(np.array(g[m][()]) for m in "ABCD"), _dt(g))
+        return ct.ss(*(_read_array(g[m]) for m in "ABCD"), _dt(g))
     if kind == "transfer_function":
         ny, nu = (int(x) for x in g.attrs["shape"])
         num = [[np.array(g[f"num_{i}_{j}"][()]) for j in range(nu)] for i in range(ny)]
@@ -189,7 +202,7 @@ def _read_group(g):
         return LiftedSystem(read_object(g, "plant"), int(g.attrs["N"]),
                             delay=int(g.attrs["delay"]))
     if kind == "lifted_matrix":
-        return LiftedMatrix(np.array(g["matrix"][()]), int(g.attrs["n_inputs"]),
+        return LiftedMatrix(_read_array(g["matrix"]), int(g.attrs["n_inputs"]),
                             int(g.attrs["n_outputs"]), float(g.attrs["dt"]),
                             delay=int(g.attrs["delay"]))
     if kind in ("tuple", "list"):
