@@ -40,11 +40,39 @@ from ilc._validate import RecordError
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 
 __all__ = [
+    "describe",
     "read_object",
     "write_object",
 ]
 
 _SCALARS = (bool, numbers.Integral, numbers.Real, str, np.bool_)
+
+
+def describe(value) -> str:
+    """A one-line description of a law or operator: class names and scalar parameters.
+
+    Examples
+    --------
+    >>> import control as ct, ilc
+    >>> describe(ilc.UpdateLaw(ilc.ModelInverse(ct.ss(0.5, 1, 1, 0, 0.1), gain=0.7)))
+    'UpdateLaw(L=ModelInverse(model=StateSpace(1 states, 1x1), gain=0.7, regularization=0, \
+method=auto), Q=None)'
+    """
+    if isinstance(value, ct.LTI):
+        states = f"{value.nstates} states, " if isinstance(value, ct.StateSpace) else ""
+        return f"{type(value).__name__}({states}{value.noutputs}x{value.ninputs})"
+    if isinstance(value, LiftedSystem | LiftedMatrix):
+        return f"{type(value).__name__}(N={value.N})"
+    if isinstance(value, np.ndarray):
+        return f"array{value.shape}" if value.size > 4 else np.array2string(value, precision=4,
+                                                                             separator=", ")
+    if isinstance(value, float):
+        return f"{value:g}"
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        parts = [f"{f.name}={describe(getattr(value, f.name))}" for f in dataclasses.fields(value)
+                 if f.init]
+        return f"{type(value).__name__}({', '.join(parts)})"
+    return str(value)
 
 
 def write_object(parent, name: str, value) -> None:

@@ -2,7 +2,10 @@
 
 ``ilc report`` runs the default study — operator comparison tables on a
 flexible servo and on the planar arm, and the seed paper's three experiments —
-and writes ``report.md`` with its figures into a directory.
+and writes ``report.md`` with its figures into a directory.  ``ilc record show
+PATH`` summarises an experiment record written by :class:`~ilc.Learner` (trials,
+error norms, refusals, the certificate of its law on its plant model), and ``ilc
+record plot PATH`` draws it.
 """
 
 from __future__ import annotations
@@ -30,6 +33,69 @@ def _report(args) -> int:
     return 0
 
 
+#: ``ilc record show`` lists every trial up to this many, else the first and last half.
+SHOW_ROWS = 20
+
+
+def _record_show(args) -> int:
+    from ilc._validate import RecordError
+    from ilc.practice import Learner, read_record
+    from ilc.practice.serialisation import describe
+
+    try:
+        rec = read_record(args.path)
+        learner = Learner.resume(args.path)
+    except RecordError as exc:
+        print(f"ilc record: error: {exc}", file=sys.stderr)
+        return 2
+    h = rec.history
+    print(f"record {args.path}: {rec.trials} trials of {h.inputs.shape[-1]} samples, "
+          f"dt = {h.dt:g}, delay {h.delay}, created {rec.created}\nlaw: {describe(rec.law)}")
+    if rec.trials:
+        frame = rec.to_frame().drop(columns="timestamp")
+        if rec.trials > SHOW_ROWS:
+            frame = frame.iloc[list(range(SHOW_ROWS // 2)) + list(range(-SHOW_ROWS // 2, 0))]
+        print(frame.to_string(float_format=lambda v: f"{v:.4g}"))
+    print(f"refused updates: {len(rec.refused)}")
+    try:
+        print(f"certificate on the recorded plant model:\n{learner.certificate()}")
+    except ValueError as exc:
+        print(f"certificate: not certified ({exc})")
+    return 0
+
+
+def _record_plot(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ilc._validate import RecordError
+    from ilc.practice import read_record
+
+    try:
+        rec = read_record(args.path)
+    except RecordError as exc:
+        print(f"ilc record: error: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or str(args.path) + ".png"
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.8))
+    rec.plot(ax=ax1)
+    ax1.set_title(f"{rec.trials} trials")
+    h = rec.history
+    t = [(h.delay + i) * h.dt for i in range(h.reference.shape[-1])]
+    for k in sorted({0, rec.trials - 1}) if rec.trials else []:
+        ax2.plot(t, h.errors[k].T, label=f"error, trial {k}")
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylabel("error on the output window")
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ilc`` command."""
     parser = argparse.ArgumentParser(prog="ilc", description=__doc__.splitlines()[0])
@@ -44,6 +110,15 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--force", action="store_true",
                      help="write into a non-empty directory not written by ilc report")
     rep.set_defaults(func=_report)
+    record = sub.add_parser("record", help="summarise or plot an experiment record (HDF5)")
+    rsub = record.add_subparsers(dest="action", required=True)
+    show = rsub.add_parser("show", help="trials, error norms, refusals and the certificate")
+    show.add_argument("path", help="the record, written by ilc.Learner")
+    show.set_defaults(func=_record_show)
+    plot = rsub.add_parser("plot", help="error norm per trial, first and last error (PNG)")
+    plot.add_argument("path", help="the record, written by ilc.Learner")
+    plot.add_argument("--out", help="the figure file (default: PATH.png)")
+    plot.set_defaults(func=_record_plot)
     return parser
 
 
