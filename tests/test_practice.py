@@ -1,6 +1,8 @@
 """The trial-by-trial learner: same inputs as simulate, safety limits, certificates, errors."""
 
 import pickle
+import re
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -195,3 +197,19 @@ def test_bad_safety_limits_are_named(kwargs, message):
         SafetyLimits(**kwargs)
     assert repr(SafetyLimits(amplitude=1.0, error_growth=3.0)) == (
         "SafetyLimits(amplitude=1.0, error_growth=3.0)")
+
+
+def test_readme_trial_by_trial_example_runs_in_under_15_lines(tmp_path, monkeypatch, capsys):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (code,) = [b for b in re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+               if "ilc.Learner" in b]
+    assert len(code.strip().splitlines()) < 15
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    learner = ns["learner"]
+    norms = learner.history.error_norms
+    assert learner.trials == 10 and norms[-1] < 1e-3 * norms[0]       # "below 0.1 %"
+    assert np.array_equal(learner.first_input(), ns["u"])             # resumed: the same input
+    assert "After ten trials the error is below 0.1 % of the first trial's" in readme
+    assert capsys.readouterr().out.startswith("10 [")

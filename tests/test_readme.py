@@ -13,7 +13,7 @@ def _blocks(lang):
 
 
 def test_readme_example_runs_and_theory_agrees_with_simulation(capsys):
-    (code,) = _blocks("python")
+    code = _blocks("python")[0]
     ns: dict = {}
     exec(compile(code, "README.md", "exec"), ns)
     rep, res = ns["rep"], ns["res"]

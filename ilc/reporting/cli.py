@@ -89,8 +89,8 @@ def _record_plot(args) -> int:
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("error on the output window")
     ax2.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.14, wspace=0.28)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     print(f"wrote {out}")
     return 0
