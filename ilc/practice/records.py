@@ -24,7 +24,10 @@ Layout (format ``ilc.record``, version 1)::
     /trials/proposed_input  (K, nu, N): what the law proposed after trial k (NaN when
                             the trial's error was refused before an update was made)
     /trials/next_input      (K, nu, N): the learner's state after trial k, the input of
-                            trial k+1 (the proposal if accepted, else the last safe input)
+                            trial k+1 (the proposal if accepted, else the last safe input);
+                            the package's laws are memoryless (the next input depends on
+                            the last input and error alone), so with the law's defining
+                            data this is all a resumed campaign needs
     /trials/status          (K,) int8: 0 accepted, 1 refused by an input limit,
                             2 refused because the error grew
     /trials/reason          (K,) text: why the update was refused ("" if accepted)
@@ -105,6 +108,19 @@ def _sync(f):
     os.fsync(f.id.get_vfd_handle())
 
 
+def _sync_directory(folder):
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - a platform without directory descriptors
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - a file system that cannot sync a directory
+        pass
+    finally:
+        os.close(fd)
+
+
 def create_record(path, *, law, plant, reference, initial_input, N, dt, delay, n_inputs,
                   n_outputs, limits, metadata=None) -> Path:
     """Write the header of a new record (no trials yet); refuses an existing file.
@@ -153,6 +169,7 @@ def create_record(path, *, law, plant, reference, initial_input, N, dt, delay, n
             a["committed_trials"] = 0
             _sync(f)
         os.replace(tmp, path)  # the record appears complete or not at all
+        _sync_directory(path.parent)
     finally:
         if tmp.exists():
             tmp.unlink()
