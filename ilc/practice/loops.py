@@ -119,7 +119,9 @@ def closed_loop(plant, controller, *, learning_input: str = "reference", dt=None
     dt : float, optional
         Sample time for continuous-time systems: the plant is discretised by a
         zero-order hold, the controller by the Tustin transform.  Discrete
-        systems must have this sample time if it is given.
+        systems must have this sample time if it is given; without it, a
+        continuous controller of a discrete plant is discretised at the plant's
+        sample time.
     actuator : bool, default False
         Add the total actuator command ``u`` (controller plus learning) as
         outputs, for input constraints: the outputs are then ``[y (ny); u (nu)]``,
