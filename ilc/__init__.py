@@ -5,7 +5,7 @@ Reinkensmeyer (1988) beside Arimoto-style P-, D- and PD-type and modern
 operators, update laws, trial simulation and convergence certificates.
 
 The names below are grouped as the README presents them; each lives in one
-subpackage (``ilc.core``, ``ilc.certificates``, ``ilc.arm.model``, ``ilc.tasks``,
+subpackage (``ilc.core``, ``ilc.certificates``, ``ilc.arm.model``, ``ilc.tasks``, ``ilc.practice``,
 ``ilc.reporting``) and is re-exported here.
 
 >>> import control as ct, ilc
