@@ -7,8 +7,9 @@ operators, update laws, trial simulation and convergence certificates.
 The names below are grouped as the README presents them, one group per
 subpackage: the algebra of learning (``ilc.core``: lifted systems, operators and
 Q filters, laws, simulation), what can be proven (``ilc.certificates``:
-convergence, gains, robustness, noise), the planar arm (``ilc.arm``), the
-paper's experiments (``ilc.tasks``, a namespace) and comparison tables
+convergence, gains, robustness, noise), nonlinear learning (``ilc.nonlinear``),
+the planar arm (``ilc.arm``), the paper's experiments (``ilc.tasks``, a
+namespace), practice on a machine (``ilc.practice``) and comparison tables
 (``ilc.reporting``); then the package's exceptions and warnings.  Every result
 object follows one protocol: ``first_below``, ``plot``, a short repr,
 ``to_dict`` / ``to_frame``.
@@ -28,6 +29,8 @@ from ilc._validate import (
     IllConditionedWarning,
     InfeasibleError,
     NotDiscreteError,
+    RecordError,
+    UnsafeUpdateError,
 )
 from ilc._version import __version__
 from ilc.arm import TABLE1, ArmRun, ArmTrial, PlanarArm, PointToPoint, direct_drive_arm, quintic
@@ -72,6 +75,17 @@ from ilc.core import (
     unlift,
 )
 from ilc.nonlinear import NewtonILC, NonlinearTrial, OptimalNonlinearILC, pendulum_swing_up
+
+# learning on a machine
+from ilc.practice import (
+    ClosedLoop,
+    Learner,
+    Record,
+    SafetyLimits,
+    closed_loop,
+    load_record,
+    read_record,
+)
 from ilc.reporting import ComparisonTable, compare
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
@@ -134,6 +148,14 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "quintic",
     # the paper's experiments
     "tasks",
+    # practice on a machine
+    "ClosedLoop",
+    "Learner",
+    "Record",
+    "SafetyLimits",
+    "closed_loop",
+    "load_record",
+    "read_record",
     # comparison tables and the design assistant
     "ComparisonTable",
     "compare",
@@ -145,4 +167,6 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "IllConditionedWarning",
     "InfeasibleError",
     "NotDiscreteError",
+    "RecordError",
+    "UnsafeUpdateError",
 ]
