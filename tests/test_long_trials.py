@@ -72,7 +72,8 @@ def test_time_varying_recursion_both_variants_match_the_loop(rng):
         for t in range(L):
             s = Phi[t] @ s + v[t]
             ref.append(s)
-        assert _rel(rec.run(v, s0), np.array(ref)) < 1e-12
+        assert _rel(rec.run(v, s0), np.array(ref)) < 1e-12  # compiled when numba is present
+        assert _rel(rec.run_blocked(v, s0), np.array(ref)) < 1e-12  # the numpy fallback
     assert not _TimeVaryingRecursion(Phi, 10).dense  # the small-memory variant was exercised
 
 

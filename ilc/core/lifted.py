@@ -304,10 +304,6 @@ class LiftedSystem(_LiftedBase):
     def _blocked(self):
         return BlockedRecursion(self._A, self._B, self._C, self._D)
 
-    @functools.cached_property
-    def _dual(self):
-        return BlockedRecursion(self._A.T, self._C.T, self._B.T, self._D.T)
-
     def apply(self, u) -> np.ndarray:
         """Output window ``G u`` for an input ``u`` shaped ``(nu, N)``, zero initial state.
 
@@ -341,19 +337,22 @@ class LiftedSystem(_LiftedBase):
         zeros = np.zeros((self.n_inputs, self.N + self.delay))
         return self._blocked.run(zeros, x0)[:, self.delay :]
 
+    @functools.cached_property
+    def _shifted_recursion(self):
+        return BlockedRecursion(*self.shifted)
+
+    @functools.cached_property
+    def _shifted_dual(self):
+        A, B, Cr, Dr = self.shifted
+        return BlockedRecursion(A.T, Cr.T, B.T, Dr.T)
+
     def _apply2d(self, u2: np.ndarray) -> np.ndarray:
-        r = self.delay
-        if r:
-            u2 = np.concatenate([u2, np.zeros((self.n_inputs, r))], axis=1)
-        return self._blocked.run(u2)[:, r:]
+        # the shifted plant maps u(0..N-1) to the window y(r..r+N-1) directly
+        return self._shifted_recursion.run(u2)
 
     def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
-        # G'[i, j] = h_{r+i-j}^T: the dual system on the same shifted window.
-        r = self.delay
-        w = e2[:, ::-1]
-        if r:
-            w = np.concatenate([w, np.zeros((self.n_outputs, r))], axis=1)
-        return np.ascontiguousarray(self._dual.run(w)[:, r:][:, ::-1])
+        # G'[i, j] = h_{r+i-j}^T: the dual of the shifted plant, run backward in time.
+        return self._shifted_dual.run(e2, reverse=True)
 
     def frequency_response(self, omega) -> np.ndarray:
         """Frequency response ``e^{j w r} G(e^{j w})`` of the shifted plant.

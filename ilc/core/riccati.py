@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilc.core.recursion import BlockedRecursion
+from ilc.core.recursion import BlockedRecursion, compiled, time_varying_recursion
 
 __all__ = [
     "RICCATI_RTOL",
@@ -82,10 +82,26 @@ class _TimeVaryingRecursion:
     """
 
     def __init__(self, Phi: np.ndarray, budget: int = _DENSE_BLOCK_BUDGET):
+        self.Phi_steps = np.ascontiguousarray(Phi, dtype=float)
+        self.budget = budget
+        self.built = False
+        if not compiled():  # the compiled loop needs no block maps
+            self._build_blocks()
+
+    @property
+    def dense(self) -> bool:
+        """Whether the blocked method keeps dense per-block maps (else blocks side by side)."""
+        if not self.built:
+            self._build_blocks()
+        return self._dense
+
+    def _build_blocks(self):
+        Phi, budget = self.Phi_steps, self.budget
+        self.built = True
         L, n, _ = Phi.shape
         b = min(8, L, budget // max(1, L * n * n))
-        self.dense = b >= 8 or b >= L
-        if not self.dense:
+        self._dense = b >= 8 or b >= L
+        if not self._dense:
             # a batched step costs about 4 sequential small steps: b ≈ √(L/8) balances them
             b = max(1, int(np.ceil(np.sqrt(L / 8))))
         K = -(-L // b)
@@ -93,7 +109,7 @@ class _TimeVaryingRecursion:
         P[:L] = Phi
         self.L, self.n, self.b, self.K = L, n, b, K
         Pb = P.reshape(K, b, n, n)
-        if self.dense:
+        if self._dense:
             # conv[k, j, :, i, :]: effect of v_{kb+i} on s_{kb+j} (zero start);  hom: prefix
             conv = np.zeros((K, b + 1, n, b, n))
             hom = np.empty((K, b + 1, n, n))
@@ -115,14 +131,23 @@ class _TimeVaryingRecursion:
             self.block = prod  # (K, n, n): Φ over each whole block
 
     def run(self, v: np.ndarray, s0: np.ndarray) -> np.ndarray:
-        """States ``s_0 .. s_L`` shaped ``(L+1, n)`` for inputs ``v`` ``(L, n)``."""
+        """States ``s_0 .. s_L`` shaped ``(L+1, n)`` for inputs ``v`` ``(L, n)``.
+
+        A compiled step-by-step loop when numba is present, else the blocked method.
+        """
+        return time_varying_recursion(self.Phi_steps, v, s0, fallback=self.run_blocked)
+
+    def run_blocked(self, v: np.ndarray, s0: np.ndarray) -> np.ndarray:
+        """:meth:`run` by the blocked numpy method."""
+        if not self.built:
+            self._build_blocks()
         L, n, b, K = self.L, self.n, self.b, self.K
         V = np.zeros((K * b, n))
         V[:L] = v
         s = np.asarray(s0, dtype=float)
         starts = np.empty((K, n))
         out = np.empty((L + 1, n))
-        if self.dense:
+        if self._dense:
             Vb = V.reshape(K, b * n, 1)
             a_end = (self.end @ Vb)[:, :, 0]
             if self.carry is not None:
@@ -299,8 +324,8 @@ class LQSolver:
             k[:, H:] = np.einsum("tij,tj->it", Hit, ctl - p_next @ self.B)
             p = ps[L]  # p_{N-L}
         if H:
-            w = np.vstack([ct_[:, :H], q[:, :H]])[:, ::-1]
-            k[:, :H] = self._bwd_head.run(w, p)[:, ::-1]
+            w = np.vstack([ct_[:, :H], q[:, :H]])
+            k[:, :H] = self._bwd_head.run(w, p, reverse=True)
         delta = np.empty((nu, N))
         x = np.zeros(n)
         if H:

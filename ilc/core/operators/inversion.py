@@ -139,12 +139,12 @@ class StableInverse:
         """The operator on ``e`` ``(n, N)``: forward part plus backward part."""
         y = self._causal.run(e)
         if self._anti is not None:
-            y = y + self._anti.run(e[:, ::-1])[:, ::-1]
+            y = y + self._anti.run(e, reverse=True)
         return y
 
     def adjoint(self, w: np.ndarray) -> np.ndarray:
         """The transpose: the causal part becomes anti-causal and vice versa (dual systems)."""
-        y = self._causal_dual.run(w[:, ::-1])[:, ::-1]
+        y = self._causal_dual.run(w, reverse=True)
         if self._anti_dual is not None:
             y = y + self._anti_dual.run(w)
         return np.ascontiguousarray(y)
