@@ -29,6 +29,7 @@ __all__ = [
     "as_array",
     "as_signal",
     "check_dense",
+    "check_executor",
     "frozen",
     "per_joint",
     "real_scalar",
@@ -247,3 +248,16 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
         )
 
 
+
+
+def check_executor(executor, name: str = "executor"):
+    """``None`` (run in this process) or an object with ``submit(fn, *args)``.
+
+    Any :class:`concurrent.futures.Executor` qualifies, and so does a
+    ``dask.distributed.Client``; returned futures must have ``result()``.
+    """
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise TypeError(f"{name} must be None or a concurrent.futures.Executor (an object with "
+                        f"submit(fn, *args), e.g. a dask.distributed.Client), got "
+                        f"{type(executor).__name__}")
+    return executor

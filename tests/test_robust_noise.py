@@ -126,19 +126,38 @@ def test_exact_inverse_passes_noise_once_and_high_gain_p_type_amplifies_it(rng):
         converged_error_covariance(G, ilc.UpdateLaw(ilc.PType(0.5)), noise=-1.0)
 
 
-def test_monte_carlo_is_reproducible_whatever_n_jobs(rng):
+def test_monte_carlo_depends_on_the_seed_and_checks_its_arguments(rng):
     plant = random_plant(rng, n_states=2)
     G = ilc.LiftedSystem(plant, 20)
     law = ilc.UpdateLaw(ilc.ModelInverse(plant, gain=0.5))
-    a = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11, n_jobs=1)
-    b = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11, n_jobs=2)
+    a = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11)
+    b = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=11)
     np.testing.assert_array_equal(a.final_errors, b.final_errors)
     c = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=12)
     assert not np.array_equal(a.final_errors, c.final_errors)
+    assert a.n_diverged == 0 and "diverged=0" in repr(a)
     with pytest.raises(ValueError, match="runs must be an integer >= 2"):
         monte_carlo(G, law, np.ones(20), trials=5, runs=1)
-    with pytest.raises(ValueError, match="n_jobs must be a positive integer"):
-        monte_carlo(G, law, np.ones(20), trials=5, runs=3, n_jobs=0)
+    with pytest.raises(TypeError, match="executor must be None or a concurrent.futures"):
+        monte_carlo(G, law, np.ones(20), trials=5, runs=3, executor=2)
+    with pytest.raises(TypeError, match="include_diverged must be a bool"):
+        monte_carlo(G, law, np.ones(20), trials=5, runs=3, include_diverged=1)
+
+
+def test_monte_carlo_counts_diverged_runs_and_leaves_them_out(rng):
+    plant = random_plant(rng, n_states=2, radius=0.5)
+    G = ilc.LiftedSystem(plant, 20)
+    hr = G.markov[0, 0, 0]
+    bad = ilc.UpdateLaw(ilc.PType(3.0 / hr))  # |1 − g h_r| = 2: every run diverges
+    with pytest.warns(ilc.DivergenceWarning, match="4 of 4 Monte Carlo runs diverged; they"):
+        mc = monte_carlo(G, bad, np.ones(20), trials=60, runs=4, noise=0.1, seed=1)
+    assert mc.n_diverged == 4 and mc.diverged.all()
+    assert np.isnan(mc.error_rms) and np.isnan(mc.mean_error).all()  # nothing left to average
+    with pytest.warns(ilc.DivergenceWarning, match="4 of 4 Monte Carlo runs diverged$"):
+        every = monte_carlo(G, bad, np.ones(20), trials=60, runs=4, noise=0.1, seed=1,
+                            include_diverged=True)
+    assert np.isfinite(every.error_rms) and every.error_rms > 1e3
+    assert not mc.final_errors.flags.writeable
 
 
 # -- parametric worst case --------------------------------------------------------------

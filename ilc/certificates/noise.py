@@ -14,8 +14,9 @@ Lyapunov equation ``P = T P Tᵀ + (σ_w² + σ_n²) B_e B_eᵀ``, and the true 
     Σ_e = G P Gᵀ + σ_w² I.
 
 :func:`converged_error_covariance` computes ``Σ_e`` from the lifted model;
-:func:`monte_carlo` estimates it by simulation, in parallel over processes and
-reproducible for a given seed whatever the number of processes.  The ratio
+:func:`monte_carlo` estimates it by simulation, serially or on any executor
+(a process pool, a Dask cluster) and bitwise reproducible for a given seed
+wherever the runs execute.  The ratio
 ``sqrt(trace Σ_e / (N ny)) / sqrt(σ_w² + σ_n²)`` (:attr:`NoiseCovariance.noise_gain`)
 says how much a law amplifies noise: learning from every trial's noise with a
 high gain (the P- and D-type operators of Arimoto) costs accuracy.
@@ -23,16 +24,17 @@ high gain (the P- and D-type operators of Arimoto) costs accuracy.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
 
-from ilc._validate import as_signal
+from ilc._validate import DivergenceWarning, as_signal, check_executor, user_stacklevel
 from ilc.core.laws.base import Law
 from ilc.core.operators.base import check_lifted
+from ilc.core.simulation import simulate
+from ilc.core.sweeps import run_tasks, task_seeds
 
 __all__ = [
     "MonteCarloResult",
@@ -137,85 +139,126 @@ class MonteCarloResult:
     Attributes
     ----------
     final_errors : numpy.ndarray
-        ``(runs, ny, N)``: the true error of the last trial of every run.
+        ``(runs, ny, N)``: the true error of the last trial of every run (of a
+        diverged run, its last trial before it was stopped).
+    diverged : numpy.ndarray
+        ``(runs,)`` booleans: the runs that diverged (stopped early, or not finite).
     error_covariance : numpy.ndarray
-        Sample covariance of the lifted final errors about their mean, ``(N*ny, N*ny)``.
+        Sample covariance of the lifted final errors about their mean, ``(N*ny, N*ny)``,
+        over the runs that did not diverge unless ``include_diverged=True`` was
+        asked; NaN when fewer than two runs remain.
     mean_error : numpy.ndarray
-        ``(ny, N)``.
+        ``(ny, N)``, over the same runs.
     """
 
     final_errors: np.ndarray
+    diverged: np.ndarray
     error_covariance: np.ndarray
     mean_error: np.ndarray
+
+    @property
+    def n_diverged(self) -> int:
+        """Number of runs that diverged."""
+        return int(np.count_nonzero(self.diverged))
 
     @property
     def error_rms(self) -> float:
         """RMS of the final errors' deviation from their mean."""
         return float(np.sqrt(np.trace(self.error_covariance) / len(self.error_covariance)))
 
+    def __repr__(self) -> str:
+        runs, ny, N = self.final_errors.shape
+        return (f"MonteCarloResult(runs={runs}, diverged={self.n_diverged}, ny={ny}, N={N}, "
+                f"error_rms={self.error_rms:.4g})")
 
-#: The experiment of the running :func:`monte_carlo` call, inherited by forked workers
-#: (python-control systems cannot be pickled, so workers are forked, not spawned).
-_EXPERIMENT: tuple | None = None
 
-
-def _one_run(seed):
-    from ilc.core.simulation import simulate
-
-    G, law, reference, trials, noise, wstd = _EXPERIMENT
-    res = simulate(G, law, reference, trials, noise=noise or None,
-                   trial_disturbance=wstd or None, seed=seed)
-    return res.true_errors[-1]
+def _one_run(G, law, reference, trials, noise, wstd, seed):
+    with warnings.catch_warnings():
+        # divergence is counted by the caller; other warnings reach it from the worker
+        warnings.simplefilter("ignore", DivergenceWarning)
+        res = simulate(G, law, reference, trials, noise=noise or None,
+                       trial_disturbance=wstd or None, seed=seed)
+    final = res.true_errors[-1]
+    return final, bool(res.diverged or not np.all(np.isfinite(final)))
 
 
 def monte_carlo(G, law: Law, reference, *, trials: int, runs: int, noise: float = 0.0,
-                trial_disturbance: float = 0.0, seed=0, n_jobs: int = 1) -> MonteCarloResult:
+                trial_disturbance: float = 0.0, seed=0, executor=None,
+                include_diverged: bool = False) -> MonteCarloResult:
     """Estimate the converged error's covariance by ``runs`` independent noisy simulations.
 
     Each run simulates ``trials`` learning updates with its own noise stream,
     the streams spawned from ``numpy.random.SeedSequence(seed)``; the result
-    depends on ``seed`` only, not on ``n_jobs``.
+    depends on ``seed`` only, bitwise, not on where the runs execute.
 
     Parameters
     ----------
     G, law, reference
-        As for :func:`ilc.core.simulation`.
+        As for :func:`ilc.simulate`.
     trials : int
         Learning updates per run (enough to reach the stationary regime).
     runs : int
         Number of runs (at least 2).
     noise, trial_disturbance : float
         Standard deviations ``σ_n`` and ``σ_w``.
-    seed : int
+    seed : int or numpy.random.SeedSequence
         Seed of the whole experiment.
-    n_jobs : int, default 1
-        Worker processes; 1 runs in this process.  Workers are forked (POSIX),
-        inheriting the plant and the law.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where the runs execute (see :func:`ilc.core.sweeps.run_tasks`); ``None``
+        runs them in this process.  Warnings raised in a worker are re-issued here.
+    include_diverged : bool, default False
+        Include the runs that diverged in the statistics (by default they are
+        counted in :attr:`MonteCarloResult.n_diverged` and left out).
 
     Returns
     -------
     MonteCarloResult
+
+    Raises
+    ------
+    ValueError
+        If ``runs < 2`` or a standard deviation is negative.
+    TypeError
+        If ``executor`` is not an executor or ``include_diverged`` not a bool.
+
+    Warns
+    -----
+    DivergenceWarning
+        When some runs diverged (once, with their number).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, ilc
+    >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=10)
+    >>> mc = monte_carlo(G, ilc.UpdateLaw(ilc.PType(0.5)), np.ones(10), trials=5, runs=4,
+    ...                  noise=0.1, seed=1)
+    >>> mc.final_errors.shape, mc.n_diverged
+    ((4, 1, 10), 0)
     """
     check_lifted(G)
     ref, _ = as_signal(reference, "reference", G.n_outputs, G.N)
     sn, sw = _std(noise, "noise"), _std(trial_disturbance, "trial_disturbance")
-    if not isinstance(runs, int | np.integer) or runs < 2:
+    if not isinstance(runs, int | np.integer) or isinstance(runs, bool) or runs < 2:
         raise ValueError(f"runs must be an integer >= 2, got {runs!r}")
-    if not isinstance(n_jobs, int | np.integer) or n_jobs < 1:
-        raise ValueError(f"n_jobs must be a positive integer, got {n_jobs!r}")
-    seeds = np.random.SeedSequence(seed).spawn(int(runs))
-    global _EXPERIMENT
-    _EXPERIMENT = (G, law, ref, trials, sn, sw)
-    try:
-        if n_jobs == 1:
-            finals = [_one_run(s) for s in seeds]
-        else:
-            ctx = mp.get_context("fork")
-            with cf.ProcessPoolExecutor(max_workers=int(n_jobs), mp_context=ctx) as pool:
-                finals = list(pool.map(_one_run, seeds,
-                                       chunksize=max(1, runs // (4 * n_jobs))))
-    finally:
-        _EXPERIMENT = None
-    E = np.array(finals)
-    V = E.transpose(0, 2, 1).reshape(runs, -1)  # lifted, time-major
-    return MonteCarloResult(E, np.cov(V, rowvar=False), E.mean(axis=0))
+    if not isinstance(include_diverged, bool | np.bool_):
+        raise TypeError(f"include_diverged must be a bool, got {include_diverged!r}")
+    check_executor(executor)
+    tasks = [(G, law, ref, trials, sn, sw, s) for s in task_seeds(seed, int(runs))]
+    out = run_tasks(_one_run, tasks, executor, stacklevel=2)
+    E = np.array([final for final, _ in out])
+    diverged = np.array([d for _, d in out], dtype=bool)
+    if diverged.any():
+        warnings.warn(f"{int(diverged.sum())} of {runs} Monte Carlo runs diverged"
+                      + ("" if include_diverged else "; they are left out of the statistics"),
+                      DivergenceWarning, stacklevel=user_stacklevel())
+    kept = E if include_diverged else E[~diverged]
+    V = kept.transpose(0, 2, 1).reshape(len(kept), -1)  # lifted, time-major
+    if len(kept) >= 2:
+        cov, mean = np.cov(V, rowvar=False), kept.mean(axis=0)
+    else:
+        cov = np.full((V.shape[1], V.shape[1]), np.nan)
+        mean = np.full(E.shape[1:], np.nan)
+    cov = np.atleast_2d(cov)
+    for a in (E, diverged, cov, mean):
+        a.setflags(write=False)
+    return MonteCarloResult(E, diverged, cov, mean)

@@ -37,12 +37,14 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
+from ilc._validate import check_executor
 from ilc.core.laws.base import Law
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import lti_frequency_response
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import ModelInverse
+from ilc.core.sweeps import run_tasks
 
 __all__ = [
     "RobustMargin",
@@ -156,8 +158,20 @@ def robust_margin(law: Law, model, weight=None, *, n_freq: int = 4096) -> Robust
     return RobustMargin(best, w_best, nominal)
 
 
+def _tradeoff_row(G, gain, cutoff, weight, reference, ref_norm):
+    from ilc.certificates.bounds import convergence
+
+    Q = None if cutoff is None else ZeroPhaseLowPass(cutoff)
+    law = UpdateLaw(ModelInverse(G.plant, gain=gain), Q)
+    rm = robust_margin(law, G, weight)
+    rep = convergence(G, law, reference, max_power=1)  # no transient-growth search
+    return {"gain": gain, "cutoff_hz": cutoff, "margin": rm.margin,
+            "rate": rep.spectral_radius, "residual": rep.converged_error_norm / ref_norm,
+            "frequency_bound": rm.nominal_bound}
+
+
 def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None,),
-                        weight=None, N: int = 200, reference=None):
+                        weight=None, N: int = 200, reference=None, executor=None):
     """Robust margin against convergence for the model-based operator.
 
     For every learning gain and Q-filter bandwidth (``None``: no filter), the law
@@ -181,31 +195,23 @@ def robustness_tradeoff(model, *, gains=(1.0, 0.75, 0.5, 0.25), cutoffs_hz=(None
         Trial length of the lifted nominal certificate.
     reference : array_like, optional
         ``(ny, N)``; a smooth 1-unit move by default.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where the grid points are computed (one task each); ``None``: in this process.
 
     Returns
     -------
     list of dict
         Keys ``gain``, ``cutoff_hz``, ``margin``, ``rate``, ``residual``, ``frequency_bound``.
     """
-    from ilc.certificates.bounds import convergence
     from ilc.core.signals import smooth_step
 
     G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, N)
     if reference is None:
         reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
     ref_norm = float(np.linalg.norm(reference))
-    rows = []
-    for cutoff in cutoffs_hz:
-        Q = None if cutoff is None else ZeroPhaseLowPass(cutoff)
-        for gain in gains:
-            law = UpdateLaw(ModelInverse(G.plant, gain=gain), Q)
-            rm = robust_margin(law, G, weight)
-            rep = convergence(G, law, reference, max_power=1)  # no transient-growth search
-            rows.append({"gain": gain, "cutoff_hz": cutoff, "margin": rm.margin,
-                         "rate": rep.spectral_radius,
-                         "residual": rep.converged_error_norm / ref_norm,
-                         "frequency_bound": rm.nominal_bound})
-    return rows
+    tasks = [(G, gain, cutoff, weight, reference, ref_norm)
+             for cutoff in cutoffs_hz for gain in gains]
+    return run_tasks(_tradeoff_row, tasks, check_executor(executor))
 
 
 @dataclass(frozen=True)
@@ -226,7 +232,9 @@ class WorstCase:
     starts : numpy.ndarray
         ``(n_starts, n)``: the optimiser's starting points.
     evaluations : int
-        How many distinct parameter points the measure was evaluated at.
+        How many distinct parameter points the measure was evaluated at, summed
+        over the tasks (each optimiser start and each block of the grid is one
+        task with its own cache).
     """
 
     parameters: np.ndarray
@@ -331,9 +339,25 @@ def _casadi_maximise(fun, n, start, max_iter):
     return np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
 
 
+#: Grid points of the cross-check evaluated per task of :func:`parametric_worst_case`.
+_GRID_CHUNK = 64
+
+
+def _worst_from_start(plant_fn, law, lo, hi, N, measure, start, max_iter):
+    fun = _Measure(plant_fn, law, lo, hi, N, measure)
+    s = _casadi_maximise(fun, lo.size, start, max_iter)
+    return s, fun(s), fun.calls
+
+
+def _worst_on_grid(plant_fn, law, lo, hi, N, measure, points):
+    fun = _Measure(plant_fn, law, lo, hi, N, measure)
+    return np.array([fun(g) for g in points]), fun.calls
+
+
 def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = None,
                           measure: str = "monotone_bound", starts: int = 3,
-                          samples_per_axis: int = 7, seed=0, max_iter: int = 25) -> WorstCase:
+                          samples_per_axis: int = 7, seed=0, max_iter: int = 25,
+                          executor=None) -> WorstCase:
     """Worst case over a box of plant parameters of a law's convergence measure.
 
     The measure (``spectral_radius``, ``monotone_bound`` or
@@ -366,6 +390,11 @@ def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = N
         Seed of the random starts.
     max_iter : int
         IPOPT iterations per start.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where the starts and the blocks of the grid run (one task each; the
+        result is the same wherever they run).  ``plant_fn`` must then pickle:
+        a module-level function for a process pool (a Dask client also takes
+        a lambda).  ``None``: in this process.
 
     Returns
     -------
@@ -381,21 +410,25 @@ def parametric_worst_case(plant_fn, law: Law, lower, upper, *, N: int | None = N
         raise ValueError(f"measure must be one of {_MEASURES}, got {measure!r}")
     if not isinstance(starts, int) or starts < 1:
         raise ValueError(f"starts must be a positive integer, got {starts!r}")
-    fun = _Measure(plant_fn, law, lo, hi, N, measure)
+    check_executor(executor)
+    fun = _Measure(plant_fn, law, lo, hi, N, measure)  # checks the box centre here, at once
     n = lo.size
     rng = np.random.default_rng(seed)
     x0 = np.vstack([np.full(n, 0.5), rng.uniform(size=(starts - 1, n))])
-    best_s, best_v = None, -np.inf
-    for start in x0:
-        s = _casadi_maximise(fun, n, start, max_iter)
-        v = fun(s)
-        if v > best_v:
-            best_s, best_v = s, v
     axes = [np.linspace(0.0, 1.0, samples_per_axis)] * n
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, n)
-    values = np.array([fun(g) for g in grid])
+    common = (plant_fn, law, lo, hi, N, measure)
+    found = run_tasks(_worst_from_start, [(*common, x, max_iter) for x in x0], executor)
+    chunks = [grid[i:i + _GRID_CHUNK] for i in range(0, len(grid), _GRID_CHUNK)]
+    sampled = run_tasks(_worst_on_grid, [(*common, c) for c in chunks], executor)
+    best_s, best_v = None, -np.inf
+    for s, v, _ in found:
+        if v > best_v:
+            best_s, best_v = s, v
+    values = np.concatenate([v for v, _ in sampled])
     j = int(np.argmax(values))
     if values[j] > best_v:
         best_s, best_v = grid[j], float(values[j])
+    calls = sum(c for *_, c in found) + sum(c for _, c in sampled)
     return WorstCase(fun.params(best_s), float(best_v), fun.params(grid[j]), float(values[j]),
-                     fun.params(x0), fun.calls)
+                     fun.params(x0), calls)

@@ -16,6 +16,7 @@ from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
+from ilc.core.sweeps import run_tasks, task_seeds
 
 __all__ = [
     "DType",
@@ -34,7 +35,9 @@ __all__ = [
     "ZeroPhaseLowPass",
     "lift",
     "markov_parameters",
+    "run_tasks",
     "simulate",
     "smooth_step",
+    "task_seeds",
     "unlift",
 ]

@@ -26,6 +26,7 @@ lifted dimension of :data:`DENSE_AUTO_MAX`.
 
 from __future__ import annotations
 
+import copyreg
 import functools
 import numbers
 
@@ -55,6 +56,23 @@ DENSE_AUTO_MAX = 1500
 #: Relative size below which a Markov parameter counts as zero when the delay
 #: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
 DELAY_RTOL = 1e-10
+
+
+def _rebuild_statespace(A, B, C, D, dt, inputs, outputs, states, name):
+    return ct.ss(A, B, C, D, dt, inputs=inputs, outputs=outputs, states=states, name=name)
+
+
+def _reduce_statespace(sys: ct.StateSpace):
+    """Pickle a python-control state-space system by its matrices, sample time and labels.
+
+    python-control systems hold a lambda and do not pickle by default; plants,
+    models and laws must travel to the workers of a process pool or a Dask cluster.
+    """
+    return _rebuild_statespace, (sys.A, sys.B, sys.C, sys.D, sys.dt, list(sys.input_labels),
+                                 list(sys.output_labels), list(sys.state_labels), sys.name)
+
+
+copyreg.pickle(ct.StateSpace, _reduce_statespace)
 
 
 def _discrete_statespace(plant, name: str = "plant") -> ct.StateSpace:

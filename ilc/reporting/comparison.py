@@ -18,7 +18,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from ilc._validate import DivergenceWarning, as_signal
+from ilc._validate import DivergenceWarning, as_signal, check_executor
 from ilc.certificates.bounds import convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
@@ -29,6 +29,7 @@ from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.simulation import simulate
+from ilc.core.sweeps import run_tasks
 
 __all__ = [
     "CERTIFICATE_COLUMNS",
@@ -160,7 +161,7 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
 
 def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
             trials: int = 30, tolerance: float = 1e-3, noise: float = 1e-4, seed=0,
-            progress=None) -> pd.DataFrame:
+            progress=None, executor=None) -> pd.DataFrame:
     """Compare learning laws on one plant: certificates and simulations, one row per law.
 
     Parameters
@@ -187,6 +188,9 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
         Seed of that noise.
     progress : callable, optional
         Called as ``progress(done, total, label)`` after each row.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where the rows are computed (one task per law; the table is the same
+        wherever they run).  ``None``: in this process.
 
     Returns
     -------
@@ -230,19 +234,34 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
     reference, _ = as_signal(reference, "reference", G.n_outputs, G.N)
     laws = default_laws(G, models) if laws is None else dict(laws)
     rows, runs = {}, {}
-    for i, (name, law) in enumerate(laws.items()):
-        rep = convergence(G, law, reference)
-        row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
-        sim, runs[name] = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
-        rows[name] = {**row, **sim}
+    tasks = [(G, law, reference, trials, tolerance, noise, seed) for law in laws.values()]
+    if executor is None:  # row by row, reporting progress as each is done
+        results = []
+        for i, (name, task) in enumerate(zip(laws, tasks, strict=True)):
+            results += run_tasks(_row, [task])
+            if progress is not None:
+                progress(i + 1, len(laws), name)
+    else:
+        results = run_tasks(_row, tasks, check_executor(executor))
         if progress is not None:
-            progress(i + 1, len(laws), name)
+            for i, name in enumerate(laws):
+                progress(i + 1, len(laws), name)
+    for name, (row, norms) in zip(laws, results, strict=True):
+        rows[name], runs[name] = row, norms
     df = pd.DataFrame.from_dict(rows, orient="index")
     df.index.name = "law"
     df.attrs["error_norms"] = runs
     df.attrs["lifted"] = G
     df.attrs["laws"] = laws
     return df
+
+
+def _row(G, law, reference, trials, tolerance, noise, seed):
+    """One row of :func:`compare`: the certificate's columns, the simulation's, the norms."""
+    rep = convergence(G, law, reference)
+    row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
+    sim, norms = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
+    return {**row, **sim}, norms
 
 
 def _fmt(v) -> str:

@@ -440,7 +440,7 @@ def robustness_section(quick: bool, seed: int, progress) -> Section:
         cov = converged_error_covariance(G, law, noise=noise)
         trials = int(min(60, np.ceil(np.log(1e-6) / np.log(max(rep.spectral_radius, 1e-3)))))
         mc = monte_carlo(G, law, ref, trials=max(trials, 3), runs=40 if quick else 120,
-                         noise=noise, seed=seed, n_jobs=2)
+                         noise=noise, seed=seed)
         gains[label] = cov.noise_gain
         noise_rows.append(f"| {label} | {rep.spectral_radius:.4g} | {cov.error_rms:.3g} | "
                           f"{mc.error_rms:.3g} ({max(trials, 3)}) | {cov.noise_gain:.3g} |")

@@ -107,6 +107,10 @@ class _Bindable:
     def _bind(self, G):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def __getstate__(self):
+        # the per-G cache stays in its process (weak references do not pickle)
+        return {k: v for k, v in self.__dict__.items() if k != "_bindings"}
+
 
 def _lift2(x: np.ndarray) -> np.ndarray:
     """``(n, N)`` signal -> time-major lifted vector."""

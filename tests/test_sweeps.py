@@ -1,0 +1,88 @@
+"""Sweeps on executors: serial, process-pool and Dask runs give bitwise the same results."""
+
+import concurrent.futures as cf
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+import ilc
+from ilc.certificates.noise import monte_carlo
+from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
+from ilc.core.sweeps import run_tasks, task_seeds
+from ilc.reporting.comparison import compare
+
+
+def _warn_and_square(x):
+    warnings.warn(f"task {x} warns", ilc.IllConditionedWarning, stacklevel=1)
+    return x * x
+
+
+def _first_order(p):
+    a, b = p
+    return ct.ss(a, 1.0, b, 0.0, 0.1)
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with cf.ProcessPoolExecutor(2) as ex:
+        yield ex
+
+
+@pytest.fixture(scope="module")
+def experiment():
+    plant = ct.ss([[0.6, 0.3], [0.0, 0.4]], [[0.0], [1.0]], [[1.0, 0.5]], 0.0, 0.01)
+    G = ilc.LiftedSystem(plant, 25)
+    return G, ilc.NormOptimal(plant, change_weight=0.05), np.ones(25)
+
+
+def test_run_tasks_keeps_order_and_reissues_worker_warnings(pool):
+    for executor in (None, pool):
+        with pytest.warns(ilc.IllConditionedWarning) as record:
+            out = run_tasks(_warn_and_square, [(3,), (1,), (2,)], executor)
+        assert out == [9, 1, 4]
+        assert [str(w.message) for w in record] == ["task 3 warns", "task 1 warns",
+                                                    "task 2 warns"]
+    with pytest.raises(TypeError, match="executor must be None or a concurrent.futures"):
+        run_tasks(_warn_and_square, [(1,)], "pool")
+    with pytest.raises(TypeError, match="seed must be None, a non-negative integer"):
+        task_seeds(-1, 2)
+    assert [s.entropy for s in task_seeds(np.random.SeedSequence(4), 2)] == [4, 4]
+
+
+def test_monte_carlo_is_bitwise_identical_serially_and_on_a_process_pool(pool, experiment):
+    G, law, ref = experiment
+    kw = {"trials": 6, "runs": 5, "noise": 0.05, "trial_disturbance": 0.01, "seed": 7}
+    serial = monte_carlo(G, law, ref, **kw)
+    pooled = monte_carlo(G, law, ref, executor=pool, **kw)
+    np.testing.assert_array_equal(serial.final_errors, pooled.final_errors)
+    np.testing.assert_array_equal(serial.error_covariance, pooled.error_covariance)
+
+
+def test_worst_case_tradeoff_and_compare_take_an_executor(pool):
+    law = ilc.UpdateLaw(ilc.PType(0.9))
+    kw = {"N": 15, "starts": 2, "samples_per_axis": 3}
+    a = parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], **kw)
+    b = parametric_worst_case(_first_order, law, [0.2, 0.5], [0.8, 1.2], executor=pool, **kw)
+    assert (a.value, a.evaluations) == (b.value, b.evaluations)
+    np.testing.assert_array_equal(a.parameters, b.parameters)
+    servo = ct.ss([[0.8, 0.1], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], 0.0, 0.01)
+    rows = robustness_tradeoff(servo, gains=(1.0, 0.5), N=20)
+    assert robustness_tradeoff(servo, gains=(1.0, 0.5), N=20, executor=pool) == rows
+    laws = {"p": ilc.UpdateLaw(ilc.PType(0.5)), "inverse": ilc.UpdateLaw(ilc.ModelInverse(servo))}
+    t1 = compare(servo, laws=laws, N=20, trials=4)
+    t2 = compare(servo, laws=laws, N=20, trials=4, executor=pool)
+    assert t1.equals(t2)
+
+
+def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):
+    distributed = pytest.importorskip("dask.distributed")
+    G, law, ref = experiment
+    kw = {"trials": 6, "runs": 4, "noise": 0.05, "seed": 3}
+    serial = monte_carlo(G, law, ref, **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        on_dask = monte_carlo(G, law, ref, executor=client, **kw)
+    np.testing.assert_array_equal(serial.final_errors, on_dask.final_errors)
