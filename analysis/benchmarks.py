@@ -14,13 +14,16 @@ reported as a ratio, with the agreement of the two results:
    the process's resident high-water mark (``VmHWM`` of ``/proc/self/status``,
    which starts afresh at ``exec``; ``ru_maxrss`` elsewhere, which on Linux
    would inherit the parent's peak) and the ``tracemalloc`` peak;
-5. every operator's ``apply`` / ``apply_adjoint`` at N = 10⁶ (SISO) and 10⁵ (2 × 2);
-6. ``ilc.convergence`` at long N (matrix-free certificate);
-7. the arm's trial map and Jacobian-vector products at long N.
+5. the designs of the state recursion (``analysis/bench_recursion.py``): ``G.apply`` against
+   ``scipy.signal.lfilter`` at N = 10⁶ (SISO) and a compiled reference loop (4 × 4);
+6. every operator's ``apply`` / ``apply_adjoint`` at N = 10⁶ (SISO) and 10⁵ (2 × 2);
+7. ``ilc.convergence`` at long N (matrix-free certificate);
+8. the arm's trial map and Jacobian-vector products at long N.
 
 Times are the best of ``--repeats`` runs (``time.perf_counter``).  The table is
 printed and written, with the machine, the library versions and the date, to
-``analysis/results/benchmarks.md``.
+``analysis/results/benchmarks.md``; the README's benchmark table is then
+regenerated from that file (``analysis/readme_table.py``).
 
 Usage, from the repository root::
 
@@ -53,10 +56,15 @@ from ilc.certificates.matrix_free import operator_norm
 from ilc.core.signals import smooth_step
 from ilc.reporting.examples import MODEL_PARAMETERS, flexible_servo
 
-__all__ = ["best_of", "machine", "main", "peak_rss_mb"]
+__all__ = ["RATIO_HEADER", "best_of", "machine", "main", "met", "peak_rss_mb", "ratio_of"]
 
 HERE = Path(__file__).resolve().parent
+DEFAULT_OUTPUT = HERE / "results" / "benchmarks.md"
 DT = 1e-3
+
+sys.path.insert(0, str(HERE))
+import bench_recursion  # noqa: E402
+import readme_table  # noqa: E402
 
 
 def peak_rss_mb() -> float:
@@ -145,11 +153,11 @@ def bench_norm_optimal(N: int, repeats: int) -> list[dict]:
     tail = law_r.bind(G).solver.tail
     return [
         {"what": f"NormOptimal first update (with precomputation), N = {N} SISO",
-         "fast": t_ric, "dense": t_dense, "agreement": agree,
+         "fast": t_ric, "baseline": t_dense, "agreement": agree,
          "note": f"Riccati gains (time-varying tail {tail} samples) + sweeps vs dense "
                  "Ĝ, M = ĜᵀWĜ + R, Cholesky, solve"},
         {"what": f"NormOptimal repeated update (cached), N = {N} SISO",
-         "fast": t_ric2, "dense": t_dense2, "agreement": agree,
+         "fast": t_ric2, "baseline": t_dense2, "agreement": agree,
          "note": "two O(N) sweeps vs cached Cholesky solve"},
     ]
 
@@ -164,8 +172,8 @@ def bench_apply(N: int) -> dict:
     with contextlib.redirect_stdout(io.StringIO()):
         res = bench_lifted.main(N)
     return {"what": f"G.apply, N = {N} SISO (analysis/bench_lifted.py)", "fast": res["apply"],
-            "dense": res["dense"], "agreement": res["error"],
-            "note": "blocked state recursion vs dense build + matvec"}
+            "baseline": res["dense"], "agreement": res["error"],
+            "note": "compiled state recursion vs dense build + matvec"}
 
 
 # -- 3. monotone bound -------------------------------------------------------------------
@@ -187,7 +195,7 @@ def bench_monotone(N: int, repeats: int) -> dict:
     t_dense, s_dense = best_of(dense, max(1, repeats // 2))
     t_it, s_it = best_of(iterative, repeats)
     return {"what": f"monotone bound ‖T‖₂, N = {N}, Q (I − 0.8 Ĝ⁻¹ G)", "fast": t_it,
-            "dense": t_dense, "agreement": abs(s_it - s_dense) / s_dense,
+            "baseline": t_dense, "agreement": abs(s_it - s_dense) / s_dense,
             "note": f"Lanczos on TᵀT (LinearOperator) vs dense T + SVD; ‖T‖₂ = {s_dense:.8g}"}
 
 
@@ -332,6 +340,26 @@ def bench_arm(sizes) -> list[dict]:
 # -- report ---------------------------------------------------------------------------------
 
 
+#: Header of the ratio table, which ``analysis/readme_table.py`` reads back.
+RATIO_HEADER = "| benchmark | time | baseline | ratio | target | agreement | how |"
+
+
+def ratio_of(row: dict):
+    """``(ratio, op, target)``: baseline/time for a speed-up (``≥``), time/baseline for ``≤``."""
+    op = row.get("op", "≥")
+    ratio = row["baseline"] / row["fast"] if op == "≥" else row["fast"] / row["baseline"]
+    return ratio, op, row.get("target")
+
+
+def met(row: dict) -> bool:
+    ratio, op, target = ratio_of(row)
+    return target is None or (ratio >= target if op == "≥" else ratio <= target)
+
+
+def _ratio(r):
+    return f"{r:.0f}×" if r >= 10 else f"{r:.2f}×"
+
+
 def _ms(t):
     return "—" if not np.isfinite(t) else f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
 
@@ -351,19 +379,26 @@ def report(res: dict, quick: bool) -> str:
         f"Machine: {m['cpu']}; {m['platform']}; Python {m['python']}, numpy {m['numpy']}, "
         f"scipy {m['scipy']}, python-control {m['control']}, ilc {m['ilc']}; "
         f"OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}.  Times are best of {res['repeats']}; "
-        "each ratio is measured against the dense baseline in the same run.",
+        "each ratio is measured against its baseline in the same run.",
         "",
-        "## Fast paths against their dense baselines",
+        "## Ratios against their baselines in the same run",
         "",
-        "| benchmark | fast | dense | ratio | target | agreement | how |",
+        RATIO_HEADER,
         "|---|---|---|---|---|---|---|",
     ]
     for row in res["ratios"]:
-        ratio = row["dense"] / row["fast"]
-        target = row.get("target")
-        tgt = "" if target is None else f"≥ {target}× {'✓' if ratio >= target else '✗'}"
-        lines.append(f"| {row['what']} | {_ms(row['fast'])} | {_ms(row['dense'])} | "
-                     f"{ratio:.0f}× | {tgt} | {row['agreement']:.1e} | {row['note']} |")
+        ratio, op, target = ratio_of(row)
+        tgt = "" if target is None else f"{op} {target}× {'✓' if met(row) else '✗'}"
+        lines.append(f"| {row['what']} | {_ms(row['fast'])} | {_ms(row['baseline'])} | "
+                     f"{_ratio(ratio)} | {tgt} | {row['agreement']:.1e} | {row['note']} |")
+    if res.get("recursion"):
+        rec = res["recursion"]
+        lines += ["", "## State-recursion designs (`analysis/bench_recursion.py`)", "",
+                  "Time of one pass over the trial, and the largest deviation from the dense "
+                  "lifted matrix (relative to the largest output) on a non-normal `A` "
+                  "(upper triangular, eigenvector condition number "
+                  f"{rec['eigvec_condition']:.1e}), N = 400.", "",
+                  bench_recursion.table(rec)]
     for key, title in (("trials", "SISO"), ("trials_mimo", "2 × 2 MIMO")):
         rows = res.get(key)
         if not rows:
@@ -434,7 +469,7 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
     parser.add_argument("--repeats", type=int, default=None, help="repeats per timing (best of)")
-    parser.add_argument("--output", type=Path, default=HERE / "results" / "benchmarks.md")
+    parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
     parser.add_argument("--child-trial", nargs=2, metavar=("N", "LAW"), help=argparse.SUPPRESS)
     parser.add_argument("--child-arm", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--mimo", action="store_true", help=argparse.SUPPRESS)
@@ -466,6 +501,9 @@ def main(argv=None) -> dict:
         ratios.append(row)
     ratios.append({**bench_apply(4000), "target": 20})
     ratios.append({**bench_monotone(2000, repeats), "target": 10})
+    res["recursion"] = bench_recursion.main(repeats, N_siso=big, N_mimo=10**5 if not quick
+                                            else 10**4)
+    ratios += res["recursion"]["ratios"]
     res["ratios"] = ratios
     res["operators_N"] = big
     res["operators"] = bench_operators(big, False, repeats)
@@ -479,6 +517,9 @@ def main(argv=None) -> dict:
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(text)
     print(f"written to {args.output}")
+    if args.output == DEFAULT_OUTPUT:
+        readme_table.update_readme()
+        print("README benchmark table regenerated from it")
     return res
 
 

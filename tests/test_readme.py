@@ -28,3 +28,19 @@ def test_readme_opens_with_the_two_commands_and_ci_runs_the_test_command():
     assert "ilc report" in bash[0] and "pytest" in bash[1]
     ci = (README.parent / ".ci" / "run").read_text()
     assert bash[1].strip() in ci
+
+
+def test_readme_benchmark_table_is_the_one_the_results_file_gives():
+    import importlib.util
+
+    path = README.parent / "analysis" / "readme_table.py"
+    spec = importlib.util.spec_from_file_location("readme_table", path)
+    table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(table)
+    results = (README.parent / "analysis" / "results" / "benchmarks.md").read_text()
+    block = table.render(results)
+    assert table.readme_block(README.read_text()) == block
+    rows = table.parse(results)["rows"]
+    targets = [r["target"] for r in rows]
+    assert len(rows) >= 6 and all(t.endswith(("✓", "✗")) for t in targets)
+    assert any("lfilter" in r["benchmark"] for r in rows)
