@@ -108,6 +108,7 @@ def machine() -> dict:
         "control": ct.__version__,
         "ilc": ilc.__version__,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(unset)"),
+        "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)"),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
 
@@ -378,7 +379,9 @@ def report(res: dict, quick: bool) -> str:
         "",
         f"Machine: {m['cpu']}; {m['platform']}; Python {m['python']}, numpy {m['numpy']}, "
         f"scipy {m['scipy']}, python-control {m['control']}, ilc {m['ilc']}; "
-        f"OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}.  Times are best of {res['repeats']}; "
+        f"OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}, "
+        f"OPENBLAS_NUM_THREADS={m.get('OPENBLAS_NUM_THREADS', '(unset)')}.  "
+        f"Times are best of {res['repeats']}; "
         "each ratio is measured against its baseline in the same run.",
         "",
         "## Ratios against their baselines in the same run",

@@ -3,14 +3,18 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the tests' dense problems are small: one BLAS thread per process (notebook kernels inherit it)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import control as ct
 import matplotlib
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
+from threadpoolctl import threadpool_limits
 
 matplotlib.use("Agg")
+threadpool_limits(limits=1, user_api="blas")  # numpy may have been imported before this file
 
 # CI runs a fixed set of examples (derandomize); HYPOTHESIS_PROFILE=explore searches anew.
 settings.register_profile(

@@ -75,6 +75,34 @@ def _reduce_statespace(sys: ct.StateSpace):
 copyreg.pickle(ct.StateSpace, _reduce_statespace)
 
 
+#: Complex entries per batch of the vectorised frequency response.
+_RESPONSE_BATCH = 2_000_000
+
+
+def _state_space_response(A, B, C, D, z) -> np.ndarray | None:
+    """``C (zI − A)⁻¹ B + D`` at every ``z``, shaped ``(ny, nu, len(z))``; batched LU solves.
+
+    ``None`` when some ``zI − A`` is exactly singular.
+    """
+    n, ny, nu = A.shape[0], C.shape[0], B.shape[1]
+    out = np.empty((len(z), ny, nu), dtype=complex)
+    step = max(1, _RESPONSE_BATCH // max(1, n * (n + nu)))
+    eye = np.eye(n)
+    for i in range(0, len(z), step):
+        zi = z[i:i + step]
+        if n == 0:
+            out[i:i + step] = D
+            continue
+        try:
+            X = np.linalg.solve(zi[:, None, None] * eye - A, np.broadcast_to(B, (len(zi), n, nu)))
+        except np.linalg.LinAlgError:
+            return None
+        out[i:i + step] = C @ X + D
+    if not np.all(np.isfinite(out)):
+        return None
+    return out.transpose(1, 2, 0)
+
+
 def _discrete_statespace(plant, name: str = "plant") -> ct.StateSpace:
     """Convert ``plant`` to a discrete-time python-control StateSpace, or raise."""
     if not isinstance(plant, ct.LTI):
@@ -386,9 +414,12 @@ class LiftedSystem(_LiftedBase):
             Complex, shaped ``(ny, nu, len(omega))``.
         """
         omega = as_array(omega, "omega", ndim=1)
-        w = omega * self.dt if self.plant.dt is True else omega  # dt=True counts as 1
-        resp = ct.frequency_response(self.plant, w)
-        H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
+        H = _state_space_response(self._A, self._B, self._C, self._D,
+                                  np.exp(1j * omega * self.dt))
+        if H is None:  # a pole exactly on the unit circle at some ω: python-control's result
+            w = omega * self.dt if self.plant.dt is True else omega  # dt=True counts as 1
+            resp = ct.frequency_response(self.plant, w)
+            H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
         return H * np.exp(1j * omega * self.dt * self.delay)
 
     def lifted_like(self, plant) -> LiftedSystem:

@@ -19,10 +19,15 @@ __all__ = [
 
 
 def _report(args) -> int:
+    from threadpoolctl import threadpool_limits
+
     from ilc.reporting.report import ReportError, write_report
 
     try:
-        path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force)
+        # the study's dense problems are small: one BLAS thread per process is faster than
+        # several synchronising over them (and does not fight other work for the cores)
+        with threadpool_limits(limits=1, user_api="blas"):
+            path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force)
     except ReportError as exc:
         print(f"ilc report: error: {exc}", file=sys.stderr)
         return 2
