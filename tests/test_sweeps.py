@@ -81,7 +81,8 @@ def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):
     G, law, ref = experiment
     kw = {"trials": 6, "runs": 4, "noise": 0.05, "seed": 3}
     serial = monte_carlo(G, law, ref, **kw)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    # two in-process workers keep the test short; the process pool above covers pickling
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         on_dask = monte_carlo(G, law, ref, executor=client, **kw)

@@ -252,11 +252,12 @@ def monte_carlo(G, law: Law, reference, *, trials: int, runs: int, noise: float 
                       + ("" if include_diverged else "; they are left out of the statistics"),
                       DivergenceWarning, stacklevel=user_stacklevel())
     kept = E if include_diverged else E[~diverged]
-    V = kept.transpose(0, 2, 1).reshape(len(kept), -1)  # lifted, time-major
+    size = E.shape[1] * E.shape[2]
     if len(kept) >= 2:
+        V = kept.transpose(0, 2, 1).reshape(len(kept), size)  # lifted, time-major
         cov, mean = np.cov(V, rowvar=False), kept.mean(axis=0)
     else:
-        cov = np.full((V.shape[1], V.shape[1]), np.nan)
+        cov = np.full((size, size), np.nan)
         mean = np.full(E.shape[1:], np.nan)
     cov = np.atleast_2d(cov)
     for a in (E, diverged, cov, mean):

@@ -58,18 +58,15 @@ DENSE_AUTO_MAX = 1500
 DELAY_RTOL = 1e-10
 
 
-def _rebuild_statespace(A, B, C, D, dt, inputs, outputs, states, name):
-    return ct.ss(A, B, C, D, dt, inputs=inputs, outputs=outputs, states=states, name=name)
-
-
 def _reduce_statespace(sys: ct.StateSpace):
-    """Pickle a python-control state-space system by its matrices, sample time and labels.
+    """Pickle a python-control state-space system by its matrices and sample time.
 
     python-control systems hold a lambda and do not pickle by default; plants,
-    models and laws must travel to the workers of a process pool or a Dask cluster.
+    models and laws must travel to the workers of a process pool or a Dask
+    cluster.  (Signal names are not kept; rebuilding with ``control.ss`` itself
+    keeps the pickle valid whatever happens to this module.)
     """
-    return _rebuild_statespace, (sys.A, sys.B, sys.C, sys.D, sys.dt, list(sys.input_labels),
-                                 list(sys.output_labels), list(sys.state_labels), sys.name)
+    return ct.ss, (sys.A, sys.B, sys.C, sys.D, sys.dt)
 
 
 copyreg.pickle(ct.StateSpace, _reduce_statespace)
