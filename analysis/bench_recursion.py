@@ -155,9 +155,9 @@ def main(repeats: int = 5, N_siso: int = 10**6, N_mimo: int = 10**5) -> dict:
             fn(u[:, :50])  # compile outside the timings
         G = ilc.LiftedSystem(ct.ss(A, B, C, D, 1e-3), N, delay=0)
         G.apply(u)
-        t_apply, y = _best(lambda G=G, u=u: G.apply(u), repeats)
+        t_apply, y = _best(lambda G=G, u=u: G.apply(u), 3 * repeats)  # short: more repeats
         y = np.atleast_2d(y)
-        times = {name: _best(lambda fn=fn, u=u: fn(u), repeats) for name, fn in designs.items()}
+        times = {name: _best(lambda fn=fn, u=u: fn(u), 3 * repeats) for name, fn in designs.items()}
         for name, (t, out) in times.items():
             err = float(np.abs(out - y).max() / np.abs(y).max())
             rows.setdefault(name, {})[label] = {"time": t, "agreement": err}

@@ -81,8 +81,23 @@ def _ltv_loop(Phi, v, out):  # pragma: no cover - compiled by numba
 _UNROLL_TERMS = 64
 
 
+def _pairwise(terms: list[str]) -> str:
+    """``terms`` summed as a balanced tree: the dependency chain of one step is ``log₂`` deep."""
+    if not terms:
+        return "0.0"
+    if len(terms) == 1:
+        return terms[0]
+    h = len(terms) // 2
+    return f"({_pairwise(terms[:h])} + {_pairwise(terms[h:])})"
+
+
 def _unrolled_source(n: int, nu: int, ny: int) -> str:
-    """Source of ``_lti_loop`` specialised to one shape: coefficients and state in scalars."""
+    """Source of ``_lti_loop`` specialised to one shape: coefficients and state in scalars.
+
+    Each sum is a balanced tree rather than a left-to-right chain, so the next
+    state waits for ``log₂(n + nu)`` additions instead of ``n + nu`` (the loop is
+    bound by that latency, not by the number of operations).
+    """
     lines = ["def lti(A, B, C, D, u, x0, y, xf, reverse):"]
     for M, name, rows, cols in ((("A", "a", n, n)), ("B", "b", n, nu), ("C", "c", ny, n),
                                 ("D", "d", ny, nu)):
@@ -94,10 +109,10 @@ def _unrolled_source(n: int, nu: int, ny: int) -> str:
     lines += [f"        u{j} = u[{j}, t]" for j in range(nu)]
     for i in range(ny):
         terms = [f"c{i}_{j} * s{j}" for j in range(n)] + [f"d{i}_{j} * u{j}" for j in range(nu)]
-        lines.append(f"        y[{i}, t] = " + (" + ".join(terms) or "0.0"))
+        lines.append(f"        y[{i}, t] = " + _pairwise(terms))
     for i in range(n):
         terms = [f"a{i}_{j} * s{j}" for j in range(n)] + [f"b{i}_{j} * u{j}" for j in range(nu)]
-        lines.append(f"        n{i} = " + " + ".join(terms))
+        lines.append(f"        n{i} = " + _pairwise(terms))
     lines += [f"        s{i} = n{i}" for i in range(n)]
     lines += [f"    xf[{i}] = s{i}" for i in range(n)]
     return "\n".join(lines) + "\n"
