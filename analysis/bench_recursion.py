@@ -26,7 +26,7 @@ calls :func:`main` and puts the table and the ratios into ``analysis/results/ben
 from __future__ import annotations
 
 import sys
-import time
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -34,49 +34,20 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 import ilc
-from ilc.core.recursion import BlockedRecursion
+from ilc.core.recursion import BlockedRecursion, _lti_loop
 from ilc.reporting.examples import flexible_servo
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_lifted import best_of as _best
+
 __all__ = ["main", "reference_loop", "schur_lfilter"]
-
-
-def _best(fn, repeats):
-    best, out = np.inf, None
-    for _ in range(max(1, repeats)):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def _reference_kernel():
     import numba
 
-    @numba.njit(cache=True)
-    def loop(A, B, C, D, u):
-        n, nu, ny, T = A.shape[0], B.shape[1], C.shape[0], u.shape[1]
-        y = np.empty((ny, T))
-        x = np.zeros(n)
-        xn = np.empty(n)
-        for t in range(T):
-            for i in range(ny):
-                s = 0.0
-                for j in range(n):
-                    s += C[i, j] * x[j]
-                for j in range(nu):
-                    s += D[i, j] * u[j, t]
-                y[i, t] = s
-            for i in range(n):
-                s = 0.0
-                for j in range(n):
-                    s += A[i, j] * x[j]
-                for j in range(nu):
-                    s += B[i, j] * u[j, t]
-                xn[i] = s
-            x, xn = xn, x
-        return y
-
-    return loop
+    # the generic loop over rows and columns (also ilc's compiled loop for large systems)
+    return numba.njit(cache=True)(_lti_loop)
 
 
 _REFERENCE = []
@@ -86,7 +57,10 @@ def reference_loop(A, B, C, D, u):
     """The compiled reference loop: a generic numba state recursion from a zero state."""
     if not _REFERENCE:
         _REFERENCE.append(_reference_kernel())
-    return _REFERENCE[0](*(np.ascontiguousarray(m, dtype=float) for m in (A, B, C, D, u)))
+    A, B, C, D, u = (np.ascontiguousarray(m, dtype=float) for m in (A, B, C, D, u))
+    y, xf = np.empty((C.shape[0], u.shape[1])), np.empty(A.shape[0])
+    _REFERENCE[0](A, B, C, D, u, np.zeros(A.shape[0]), y, xf, False)
+    return y
 
 
 def schur_lfilter(A, B, C, D, u):
