@@ -275,12 +275,7 @@ class BlockedRecursion:
         """
         if compiled():
             return self.run_compiled(u, x0, final_state=final_state, reverse=reverse)
-        if reverse:
-            out = self.run_blocked(np.ascontiguousarray(u[:, ::-1]), x0, final_state=final_state)
-            if final_state:
-                return np.ascontiguousarray(out[0][:, ::-1]), out[1]
-            return np.ascontiguousarray(out[:, ::-1])
-        return self.run_blocked(u, x0, final_state=final_state)
+        return self.run_blocked(u, x0, final_state=final_state, reverse=reverse)
 
     def run_compiled(self, u: np.ndarray, x0=None, *, final_state: bool = False,
                      reverse: bool = False):
@@ -295,8 +290,14 @@ class BlockedRecursion:
         kernel(self.A, self.B, self.C, self.D, u, x, y, xf, bool(reverse))
         return (y, xf) if final_state else y
 
-    def run_blocked(self, u: np.ndarray, x0=None, *, final_state: bool = False):
+    def run_blocked(self, u: np.ndarray, x0=None, *, final_state: bool = False,
+                    reverse: bool = False):
         """:meth:`run` in numpy blocks (the fallback without numba)."""
+        if reverse:
+            out = self.run_blocked(np.ascontiguousarray(u[:, ::-1]), x0, final_state=final_state)
+            if final_state:
+                return np.ascontiguousarray(out[0][:, ::-1]), out[1]
+            return np.ascontiguousarray(out[:, ::-1])
         if self._blocks is None:
             self._build_blocks()
         nu, T = u.shape
