@@ -67,6 +67,7 @@ __all__ = [
     "boolean",
     "bound_pair",
     "check_dense",
+    "check_executor",
     "choice",
     "count",
     "discrete_system",
@@ -830,3 +831,15 @@ def finite_result(arr, what: str, cause: str):
         raise DivergenceError(f"{what} is not finite ({bad} of {np.size(arr)} entries are "
                               f"NaN or infinite): {cause}")
     return arr
+
+def check_executor(executor, name: str = "executor"):
+    """``None`` (run in this process) or an object with ``submit(fn, *args)``.
+
+    Any :class:`concurrent.futures.Executor` qualifies, and so does a
+    ``dask.distributed.Client``; returned futures must have ``result()``.
+    """
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise TypeError(f"{name} must be None or a concurrent.futures.Executor (an object with "
+                        f"submit(fn, *args), e.g. a dask.distributed.Client), got "
+                        f"{type(executor).__name__}")
+    return executor

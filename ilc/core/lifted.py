@@ -26,6 +26,7 @@ lifted dimension of :data:`DENSE_AUTO_MAX`.
 
 from __future__ import annotations
 
+import copyreg
 import functools
 from typing import TypeAlias
 
@@ -65,6 +66,48 @@ __all__ = [
 DENSE_AUTO_MAX = 1500
 
 
+
+
+def _reduce_statespace(sys: ct.StateSpace):
+    """Pickle a python-control state-space system by its matrices and sample time.
+
+    python-control systems hold a lambda and do not pickle by default; plants,
+    models and laws must travel to the workers of a process pool or a Dask
+    cluster.  (Signal names are not kept; rebuilding with ``control.ss`` itself
+    keeps the pickle valid whatever happens to this module.)
+    """
+    return ct.ss, (sys.A, sys.B, sys.C, sys.D, sys.dt)
+
+
+copyreg.pickle(ct.StateSpace, _reduce_statespace)
+
+
+#: Complex entries per batch of the vectorised frequency response.
+_RESPONSE_BATCH = 2_000_000
+
+
+def _state_space_response(A, B, C, D, z) -> np.ndarray | None:
+    """``C (zI − A)⁻¹ B + D`` at every ``z``, shaped ``(ny, nu, len(z))``; batched LU solves.
+
+    ``None`` when some ``zI − A`` is exactly singular.
+    """
+    n, ny, nu = A.shape[0], C.shape[0], B.shape[1]
+    out = np.empty((len(z), ny, nu), dtype=complex)
+    step = max(1, _RESPONSE_BATCH // max(1, n * (n + nu)))
+    eye = np.eye(n)
+    for i in range(0, len(z), step):
+        zi = z[i:i + step]
+        if n == 0:
+            out[i:i + step] = D
+            continue
+        try:
+            X = np.linalg.solve(zi[:, None, None] * eye - A, np.broadcast_to(B, (len(zi), n, nu)))
+        except np.linalg.LinAlgError:
+            return None
+        out[i:i + step] = C @ X + D
+    if not np.all(np.isfinite(out)):
+        return None
+    return out.transpose(1, 2, 0)
 
 
 def markov_parameters(plant: LTI, count: int) -> np.ndarray:
@@ -267,10 +310,6 @@ class LiftedSystem(LiftedBase):
     def _blocked(self):
         return BlockedRecursion(self._A, self._B, self._C, self._D)
 
-    @functools.cached_property
-    def _dual(self):
-        return BlockedRecursion(self._A.T, self._C.T, self._B.T, self._D.T)
-
     def apply(self, u: ArrayLike) -> np.ndarray:
         """Output window ``G u`` for an input ``u`` shaped ``(nu, N)``, zero initial state.
 
@@ -322,22 +361,25 @@ class LiftedSystem(LiftedBase):
                  if rho > 1 else "the signal is too large for floating-point arithmetic")
         raise DivergenceError(f"{what} overflowed: {cause}")
 
+    @functools.cached_property
+    def _shifted_recursion(self):
+        return BlockedRecursion(*self.shifted)
+
+    @functools.cached_property
+    def _shifted_dual(self):
+        A, B, Cr, Dr = self.shifted
+        return BlockedRecursion(A.T, Cr.T, B.T, Dr.T)
+
     def _apply2d(self, u2: np.ndarray) -> np.ndarray:
-        r = self.delay
-        if r:
-            u2 = np.concatenate([u2, np.zeros((self.n_inputs, r))], axis=1)
+        # the shifted plant maps u(0..N-1) to the window y(r..r+N-1) directly
         with np.errstate(over="ignore", invalid="ignore"):
-            y = self._blocked.run(u2)[:, r:]
+            y = self._shifted_recursion.run(u2)
         return self._finite(y, "G.apply(u)")
 
     def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
-        # G'[i, j] = h_{r+i-j}^T: the dual system on the same shifted window.
-        r = self.delay
-        w = e2[:, ::-1]
-        if r:
-            w = np.concatenate([w, np.zeros((self.n_outputs, r))], axis=1)
+        # G'[i, j] = h_{r+i-j}^T: the dual of the shifted plant, run backward in time.
         with np.errstate(over="ignore", invalid="ignore"):
-            v = self._dual.run(w)[:, r:][:, ::-1]
+            v = self._shifted_dual.run(e2, reverse=True)
         return np.ascontiguousarray(self._finite(v, "G.adjoint(e)"))
 
     def frequency_response(self, omega: ArrayLike) -> np.ndarray:
@@ -354,9 +396,12 @@ class LiftedSystem(LiftedBase):
             Complex, shaped ``(ny, nu, len(omega))``.
         """
         omega = as_array(omega, "omega", ndim=1)
-        w = omega * self.dt if self.plant.dt is True else omega  # dt=True counts as 1
-        resp = ct.frequency_response(self.plant, w)
-        H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
+        H = _state_space_response(self._A, self._B, self._C, self._D,
+                                  np.exp(1j * omega * self.dt))
+        if H is None:  # a pole exactly on the unit circle at some ω: python-control's result
+            w = omega * self.dt if self.plant.dt is True else omega  # dt=True counts as 1
+            resp = ct.frequency_response(self.plant, w)
+            H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
         return H * np.exp(1j * omega * self.dt * self.delay)
 
     def lifted_like(self, plant: LTI) -> LiftedSystem:

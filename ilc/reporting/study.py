@@ -314,7 +314,7 @@ def robustness_study(quick: bool, seed: int, progress: Progress = _silent) -> Ro
         trials = int(min(60, np.ceil(np.log(1e-6) / np.log(max(rep.spectral_radius, 1e-3)))))
         trials = max(trials, 3)
         mc = monte_carlo(G, law, ref, trials=trials, runs=40 if quick else 120,
-                         noise=noise, seed=seed, n_jobs=2)
+                         noise=noise, seed=seed)
         noise_rows.append({"law": label, "spectral_radius": rep.spectral_radius,
                            "stable": True, "predicted_rms": cov.error_rms,
                            "monte_carlo_rms": mc.error_rms, "trials": trials,
