@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ilc._validate import boolean, positive
+from ilc._validate import boolean, non_negative
 
 __all__ = [
     "BOUND_TRIALS",
@@ -51,7 +51,7 @@ def first_below(sequence, tolerance, relative: bool = True) -> int | None:
     sequence : array_like
         A non-negative performance sequence (error norms, bounds, ...).
     tolerance : float
-        Positive threshold.
+        Non-negative threshold.
     relative : bool, default True
         Compare ``sequence[k] / sequence[0]`` with ``tolerance``.  When
         ``sequence[0] = 0`` the first entry already has no error, and the answer is
@@ -65,7 +65,7 @@ def first_below(sequence, tolerance, relative: bool = True) -> int | None:
     Raises
     ------
     ValueError
-        If ``tolerance`` is not a finite positive number.
+        If ``tolerance`` is not a finite non-negative number (0 asks for an exact zero).
     TypeError
         If ``relative`` is not a bool.
 
@@ -78,7 +78,7 @@ def first_below(sequence, tolerance, relative: bool = True) -> int | None:
     >>> first_below([0.0, 1.0], 1e-9)
     0
     """
-    tol = positive(tolerance, "tolerance")
+    tol = non_negative(tolerance, "tolerance")
     relative = boolean(relative, "relative")
     seq = np.asarray(sequence, dtype=float).ravel()
     if seq.size == 0:

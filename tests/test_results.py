@@ -126,8 +126,7 @@ def test_first_below_by_hand():
 
 
 @pytest.mark.parametrize(("tolerance", "error", "match"), [
-    (0.0, ValueError, "tolerance must be positive and finite, got 0.0"),
-    (-1.0, ValueError, "tolerance must be positive"),
+    (-1.0, ValueError, "tolerance must be non-negative and finite, got -1.0"),
     (np.nan, ValueError, "tolerance"),
     ([0.1, 0.2], ValueError, "tolerance"),
 ])

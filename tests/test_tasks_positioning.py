@@ -498,8 +498,8 @@ def test_attempts_to():
     assert _reached(res, 1.0) == 0
     assert _reached(res, res.error_norms[3]) == 3
     assert _reached(res, 1e-12) is None
-    with pytest.raises(ValueError, match="tolerance must be positive and finite, got 0.0"):
-        _reached(res, 0.0)
+    with pytest.raises(ValueError, match="tolerance must be non-negative and finite, got -1.0"):
+        _reached(res, -1.0)
 
 
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
