@@ -67,8 +67,8 @@ from ilc.core import (
     unlift,
 )
 
-# comparison tables
-from ilc.reporting import compare
+# comparison tables and the design assistant
+from ilc.reporting import DesignResult, ParameterBox, compare, design
 
 __all__ = [
     "TABLE1",
@@ -76,6 +76,7 @@ __all__ = [
     "ArmTrial",
     "ConvergenceReport",
     "DType",
+    "DesignResult",
     "DimensionError",
     "DivergenceWarning",
     "GainInterval",
@@ -95,6 +96,7 @@ __all__ = [
     "Operator",
     "PDType",
     "PType",
+    "ParameterBox",
     "PlanarArm",
     "PointToPoint",
     "RobustMargin",
@@ -105,6 +107,7 @@ __all__ = [
     "compare",
     "converged_error_covariance",
     "convergence",
+    "design",
     "direct_drive_arm",
     "gain_interval",
     "lift",

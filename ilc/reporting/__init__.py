@@ -2,6 +2,7 @@
 
 * :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
   as a pandas ``DataFrame``;
+* :mod:`~ilc.reporting.assistant`: :func:`design`, the design assistant: which law, and why;
 * :mod:`~ilc.reporting.examples`: the flexible servo and its models;
 * :mod:`~ilc.reporting.report`: ``ilc report``;
 * :mod:`~ilc.reporting.figures`: the report's figures;
@@ -10,5 +11,14 @@
 
 from ilc.reporting import comparison, examples, figures
 from ilc.reporting.comparison import compare
+from ilc.reporting.assistant import DesignResult, ParameterBox, design
 
-__all__ = ["compare", "comparison", "examples", "figures"]
+__all__ = [
+    "DesignResult",
+    "ParameterBox",
+    "compare",
+    "comparison",
+    "design",
+    "examples",
+    "figures",
+]

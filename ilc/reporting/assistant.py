@@ -1,0 +1,557 @@
+"""The design assistant: which learning law to use on a plant, and why.
+
+:func:`design` takes the user's plant (or nominal model), the model the
+learning operators will use, a description of how wrong that model may be and
+a noise level.  It builds a set of candidate laws — P-, D- and PD-type with
+gains from their convergence conditions, the model inverse with several gains,
+Q-filter bandwidths and a regularised variant, gradient and norm-optimal — and
+for each one
+
+1. **certifies** it for the whole uncertainty set: with a multiplicative weight
+   ``W`` (plants ``P (1 + W Δ)``, ``‖Δ‖∞ ≤ 1``) by the robust monotone margin
+   of :func:`~ilc.certificates.robust.robust_margin` (certified when the margin
+   exceeds 1 by :data:`MARGIN_TOL`; LTI laws only); with a relative gain error
+   ``u`` by the lifted monotone bounds of :func:`~ilc.convergence` at the gains
+   ``1 ± u`` — a proof for every gain between, since the iteration matrix is
+   affine in the gain and its norm convex — which covers time-varying laws
+   (lifted inverses of non-minimum-phase models) too; with a family of plants
+   (or the grid of a parameter box) by the lifted bounds on each member;
+2. **predicts** the trials to the tolerance by simulating the law on the
+   plants of the set that bound it (``P (1 ± W)`` for a weight, every member
+   of a family), the worst of them counted;
+3. **predicts the noise floor**, the RMS of the converged true error over the
+   measurement noise's, from the stationary covariance of
+   :func:`~ilc.certificates.noise.converged_error_covariance`.
+
+Certified laws are ranked by worst-case trials to the tolerance, then by the
+noise floor; every row carries its reason in words, the rejected ones why they
+were rejected.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control as ct
+import numpy as np
+import pandas as pd
+
+from ilc._validate import DivergenceWarning, IllConditionedWarning, as_signal
+from ilc.certificates.bounds import convergence
+from ilc.certificates.noise import converged_error_covariance
+from ilc.certificates.robust import robust_margin
+from ilc.core.laws.base import Law
+from ilc.core.laws.norm_optimal import NormOptimal
+from ilc.core.laws.update import UpdateLaw
+from ilc.core.lifted import LiftedSystem
+from ilc.core.operators.arimoto import DType, PDType, PType
+from ilc.core.operators.base import lti_frequency_response
+from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.core.signals import smooth_step
+from ilc.core.simulation import simulate
+from ilc.reporting.comparison import arimoto_gain, q_cutoff
+
+__all__ = [
+    "CERTIFIED",
+    "CONVERGENT",
+    "MARGIN_TOL",
+    "REJECTED",
+    "DesignResult",
+    "ParameterBox",
+    "candidate_laws",
+    "design",
+]
+
+#: A law is certified for a multiplicative weight when its robust margin exceeds
+#: ``1 + MARGIN_TOL`` (the margin is a ratio of frequency-response magnitudes
+#: computed to about 1e-10; the tolerance keeps a margin of exactly 1 out).
+MARGIN_TOL = 1e-6
+
+#: Status of a law certified monotone for every plant of the set.
+CERTIFIED = "certified"
+#: Status of a law that converges for every plant of the set but may grow first.
+CONVERGENT = "convergent, not monotone"
+#: Status of a law that is not certified for the set.
+REJECTED = "rejected"
+
+_STATUS_ORDER = {CERTIFIED: 0, CONVERGENT: 1, REJECTED: 2}
+
+
+@dataclass(frozen=True)
+class ParameterBox:
+    """Parametric uncertainty: ``plant_fn(p)`` for every ``p`` in ``[lower, upper]``.
+
+    :func:`design` checks the law at the ``points ** n_params`` grid points of
+    the box (a sampled check, said so in every reason), which includes its
+    corners.
+
+    Parameters
+    ----------
+    plant_fn : callable
+        ``p -> control.LTI``, discrete, with the nominal plant's sample time.
+    lower, upper : array_like
+        The box's corners.
+    points : int, default 3
+        Grid points per parameter.
+    """
+
+    plant_fn: Callable[[np.ndarray], Any]
+    lower: Any
+    upper: Any
+    points: int = 3
+
+    def plants(self) -> list:
+        lo = np.atleast_1d(np.asarray(self.lower, dtype=float))
+        hi = np.atleast_1d(np.asarray(self.upper, dtype=float))
+        if lo.shape != hi.shape or not np.all(hi >= lo):
+            raise ValueError("uncertainty box: lower and upper must have one shape with "
+                             "lower <= upper")
+        axes = [np.linspace(a, b, self.points) for a, b in zip(lo, hi, strict=True)]
+        return [self.plant_fn(np.array(p)) for p in itertools.product(*axes)]
+
+
+@dataclass(frozen=True)
+class _Set:
+    """The uncertainty set, normalised."""
+
+    kind: str                 # "nominal", "gain", "weight", "family"
+    text: str                 # "every plant within ±30 % gain"
+    weight: Any = None        # control.LTI for "weight"
+    plants: tuple = ()        # plants to certify ("family") and to simulate (all kinds)
+
+
+def _uncertainty_set(uncertainty, plant) -> _Set:
+    dt = plant.dt
+    nu = plant.ninputs
+    if uncertainty is None:
+        return _Set("nominal", "the nominal plant", plants=(plant,))
+    if isinstance(uncertainty, bool):
+        raise TypeError("uncertainty must be None, a relative gain error in (0, 1), a "
+                        "python-control weight, a sequence of plants or a ParameterBox, "
+                        "got bool")
+    if isinstance(uncertainty, (int, float)):
+        u = float(uncertainty)
+        if not (0.0 < u < 1.0) or not math.isfinite(u):
+            raise ValueError(f"uncertainty as a relative gain error must be in (0, 1), "
+                             f"got {uncertainty!r}")
+        return _Set("gain", f"every plant within ±{100 * u:.3g} % gain",
+                    plants=(plant, (1 - u) * plant, (1 + u) * plant))
+    if isinstance(uncertainty, ct.LTI):
+        W = ct.ss(uncertainty)
+        if W.dt != dt:
+            raise ValueError(f"uncertainty weight must have the plant's sample time {dt}, "
+                             f"got {W.dt}")
+        if W.ninputs != nu or W.noutputs != nu:
+            raise ValueError(f"uncertainty weight must be {nu} x {nu} (input multiplicative), "
+                             f"got {W.noutputs} x {W.ninputs}")
+        return _Set("weight", "every plant P (1 + W Δ), ‖Δ‖∞ ≤ 1", weight=W,
+                    plants=(plant, plant * (1 + W), plant * (1 - W)))
+    if isinstance(uncertainty, ParameterBox):
+        plants = tuple(uncertainty.plants())
+        n = len(plants)
+        return _Set("family", f"the parameter box (checked at its {n} grid points)",
+                    plants=(plant, *plants))
+    if isinstance(uncertainty, Sequence) and uncertainty and all(
+            isinstance(p, ct.LTI) for p in uncertainty):
+        for i, p in enumerate(uncertainty):
+            if p.dt != dt or p.ninputs != nu or p.noutputs != plant.noutputs:
+                raise ValueError(f"uncertainty[{i}] must be a discrete plant like the nominal "
+                                 f"one ({plant.noutputs} x {nu}, dt = {dt})")
+        return _Set("family", f"each of the {len(uncertainty)} plants given",
+                    plants=(plant, *uncertainty))
+    raise TypeError("uncertainty must be None, a relative gain error in (0, 1), a "
+                    "python-control weight, a sequence of plants or a ParameterBox, got "
+                    f"{type(uncertainty).__name__}")
+
+
+def candidate_laws(G: LiftedSystem, model, *, cutoffs_hz: Sequence[float] = ()) -> dict:
+    """The laws :func:`design` searches, by name, with gains from their conditions.
+
+    * P-, D-type: :func:`~ilc.reporting.comparison.arimoto_gain` on the model; PD-type
+      half of each; each also with the first Q filter.
+    * Model inverse: gains 1, 0.5 and 0.25, each also with every Q filter;
+      gain 1 regularised with ``λ = 0.01 ‖Ĝ‖₂²``.
+    * Gradient: steps ``1/‖Ĝ‖₂²`` and ``0.5/‖Ĝ‖₂²``.
+    * Norm-optimal: change weights ``0.01 ‖Ĝ‖₂²`` and ``0.1 ‖Ĝ‖₂²``.
+
+    Parameters
+    ----------
+    G : LiftedSystem
+        The nominal plant, lifted over the trial.
+    model : control.LTI
+        The model inside the model-based operators.
+    cutoffs_hz : sequence of float
+        Q-filter bandwidths (Hz) of the filtered variants.
+    """
+    Gm = G.lifted_like(model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        norm2 = float(np.linalg.norm(Gm.matrix, 2) ** 2) if Gm.lifted_dimension <= 1500 else \
+            float(np.max(np.abs(Gm.frequency_response(np.linspace(0, np.pi / G.dt, 2048))))
+                  ** 2)
+    Gmodel = Gm
+    gp, gd = arimoto_gain(Gmodel, "p"), arimoto_gain(Gmodel, "d")
+    filters = [(f"Q {c:.3g} Hz", ZeroPhaseLowPass(c)) for c in cutoffs_hz]
+    laws: dict[str, Law] = {}
+    first_q = filters[:1]
+    for label, op in ((f"P-type Γ={gp:.3g}", PType(gp)), (f"D-type Γ={gd:.3g}", DType(gd)),
+                      (f"PD-type kp={gp / 2:.3g} kd={gd / 2:.3g}", PDType(gp / 2, gd / 2))):
+        laws[label] = UpdateLaw(op)
+        for qname, Q in first_q:
+            laws[f"{label} + {qname}"] = UpdateLaw(op, Q)
+    for g in (1.0, 0.5, 0.25):
+        laws[f"model inverse, gain {g:g}"] = UpdateLaw(ModelInverse(model, gain=g))
+        for qname, Q in filters:
+            laws[f"model inverse, gain {g:g} + {qname}"] = UpdateLaw(ModelInverse(model, gain=g), Q)
+    laws["model inverse, regularised"] = UpdateLaw(
+        ModelInverse(model, regularization=0.01 * norm2))
+    laws["gradient, step 1/‖Ĝ‖²"] = UpdateLaw(Gradient(model, 1.0 / norm2))
+    laws["gradient, step 0.5/‖Ĝ‖²"] = UpdateLaw(Gradient(model, 0.5 / norm2))
+    laws["norm-optimal, Wd = 0.01‖Ĝ‖²"] = NormOptimal(model, change_weight=0.01 * norm2)
+    laws["norm-optimal, Wd = 0.1‖Ĝ‖²"] = NormOptimal(model, change_weight=0.1 * norm2)
+    return laws
+
+
+def _cutoffs(G: LiftedSystem, model, uset: _Set) -> list[float]:
+    """Q bandwidths: where the model error (family) or the weight (|W| = 1) reaches 1, halved."""
+    nyquist = 0.5 / G.dt
+    found = []
+    if uset.kind == "weight":
+        omega = np.linspace(0.0, np.pi / G.dt, 4096)[1:]
+        mag = np.abs(lti_frequency_response(uset.weight, omega, G.dt)).max(axis=(0, 1))
+        above = np.flatnonzero(mag >= 1.0)
+        if above.size:
+            found.append(0.5 * omega[above[0]] / (2 * np.pi))
+    for p in uset.plants:
+        c = q_cutoff(LiftedSystem(p, G.N), model, fraction=0.5)
+        if c is not None:
+            found.append(c)
+    cut = [min(found)] if found else []
+    cut.append(0.1 * nyquist)
+    return sorted({float(f"{c:.3g}") for c in cut if 0 < c < nyquist})
+
+
+def _monotone(reports) -> bool:
+    """Every report certifies the same monotone norm: all input bounds or all error bounds < 1.
+
+    One norm for all: the iteration is affine in a plant gain, so its norm is
+    convex in the gain and below 1 between two gains where it is below 1.
+    """
+    for key in ("monotone_bound", "error_monotone_bound"):
+        values = [getattr(r, key) for r in reports]
+        if all(v is not None and v < 1.0 - MARGIN_TOL for v in values):
+            return True
+    return False
+
+
+def _bound(report) -> float:
+    """The smaller of the two monotone bounds of a report (inf when neither was computed)."""
+    values = [v for v in (report.monotone_bound, report.error_monotone_bound) if v is not None]
+    return min(values, default=math.inf)
+
+
+def _first_below(norms: np.ndarray, tolerance: float) -> int | None:
+    if not np.isfinite(norms[0]) or norms[0] == 0:
+        return 0 if norms[0] == 0 else None
+    hit = np.flatnonzero(norms / norms[0] <= tolerance)
+    return int(hit[0]) if hit.size else None
+
+
+@dataclass(frozen=True)
+class _Row:
+    name: str
+    status: str
+    trials: int | None
+    nominal_trials: int | None
+    floor: float
+    margin: float | None
+    noise_floor: float | None
+    reason: str
+    error_norms: np.ndarray = field(repr=False)
+
+
+def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
+    """Certificate, worst-case trials and noise floor of one law: a :class:`_Row`."""
+    G0 = Gs[0]
+    margin = nominal_bound = None
+    reasons = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        warnings.simplefilter("ignore", DivergenceWarning)
+        # max_power=1: the verdict needs ρ and the monotone bounds, not the growth search
+        reps = [convergence(G, law, max_power=1) for G in
+                (Gs[:1] if uset.kind == "weight" else Gs)]
+        if uset.kind == "weight":
+            try:
+                rm = robust_margin(law, G0.plant, uset.weight)
+                margin, nominal_bound = rm.margin, rm.nominal_bound
+            except ValueError:
+                margin = None
+        runs = [simulate(G, law, reference, trials) for G in Gs]
+    verdicts = [r.verdict for r in reps]
+    if any(v == "divergent" for v in verdicts):
+        i = verdicts.index("divergent")
+        where = "the nominal plant" if i == 0 else f"plant {i} of the set"
+        status = REJECTED
+        reasons.append(f"diverges on {where} (spectral radius {reps[i].spectral_radius:.3g})")
+    elif uset.kind == "weight":
+        if margin is None:
+            status = REJECTED
+            reasons.append("no robust margin: the law is not LTI")
+        elif margin > 1.0 + MARGIN_TOL:
+            status = CERTIFIED
+            reasons.append(f"monotone for {uset.text} (robust margin {margin:.2f})")
+        elif margin > 0:
+            status = REJECTED
+            reasons.append(f"robust margin {margin:.2f} ≤ 1: monotone only for model errors up "
+                           f"to {margin:.0%} of the stated uncertainty")
+        else:
+            status = REJECTED
+            reasons.append(f"not monotone even on the nominal plant (frequency bound "
+                           f"{nominal_bound:.3g} ≥ 1)")
+    elif _monotone(reps):
+        status = CERTIFIED
+        how = " (lifted bounds at both ends: they are convex in the gain)" \
+            if uset.kind == "gain" else ""
+        reasons.append(f"monotone for {uset.text}{how}")
+    else:
+        status = CONVERGENT
+        bound = max(_bound(r) for r in reps)
+        if bound <= 1.0 + MARGIN_TOL:
+            reasons.append(f"converges for {uset.text}, non-expansive but not certified "
+                           f"monotone (its error-iteration norm is 1 within {MARGIN_TOL:g}: "
+                           "its slowest components barely move)")
+        else:
+            reasons.append(f"converges for {uset.text} but not monotonically (one trial may "
+                           f"multiply the error by up to {bound:.3g})")
+    hits = [None if r.diverged else _first_below(r.error_norms, tolerance) for r in runs]
+    worst = None if any(h is None for h in hits) else max(hits)
+    floors = [r.error_norms[-1] / r.error_norms[0] if r.error_norms[0] > 0 and not r.diverged
+              else math.inf for r in runs]
+    floor = float(max(floors))
+    if status != REJECTED:
+        if worst is None:
+            reasons.append(f"does not reach {tolerance:g} within {trials} trials (worst "
+                           f"relative error after {trials}: {floor:.2g})")
+        else:
+            reasons.append(f"{worst} trial{'s' if worst != 1 else ''} to {tolerance:g}"
+                           + (" on the worst plant" if len(Gs) > 1 else ""))
+    noise_floor = None
+    if noise and status != REJECTED:
+        try:
+            cov = converged_error_covariance(G0, law, noise=noise)
+            noise_floor = float(cov.noise_gain)
+            reasons.append(f"noise floor {noise_floor:.2g}× the measurement noise")
+        except (ValueError, np.linalg.LinAlgError, MemoryError):
+            reasons.append("noise floor not computed")
+    return _Row(name, status, worst, hits[0], floor, margin, noise_floor,
+                "; ".join(reasons), runs[0].error_norms)
+
+
+@dataclass(frozen=True, repr=False)
+class DesignResult:
+    """The ranked candidates of :func:`design`.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per candidate, best first: ``status``, ``trials`` (worst case over
+        the simulated plants; ``None`` if not reached), ``nominal_trials``,
+        ``floor`` (worst relative error after the last trial), ``margin`` (robust
+        margin, for a weight), ``noise_floor`` (converged error RMS / noise) and
+        ``reason``.
+    recommended : str or None
+        The best certified law that reaches the tolerance (else the best
+        certified one), ``None`` if none is certified.
+    laws : dict of str to Law
+        The candidates, by name.
+    uncertainty : str
+        The uncertainty set in words.
+    tolerance : float
+    trials : int
+    """
+
+    table: pd.DataFrame
+    recommended: str | None
+    laws: dict
+    uncertainty: str
+    tolerance: float
+    trials: int
+    error_norms: dict = field(default_factory=dict)
+
+    @property
+    def law(self) -> Law | None:
+        """The recommended law, or ``None``."""
+        return None if self.recommended is None else self.laws[self.recommended]
+
+    def to_frame(self) -> pd.DataFrame:
+        """The table (a copy)."""
+        return self.table.copy()
+
+    def to_dict(self) -> dict:
+        return {"recommended": self.recommended, "uncertainty": self.uncertainty,
+                "tolerance": self.tolerance, "trials": self.trials,
+                "rows": self.table.reset_index().to_dict(orient="records")}
+
+    def summary(self) -> str:
+        """The recommendation and the reasons in a few sentences."""
+        t = self.table
+        n_cert = int((t["status"] == CERTIFIED).sum())
+        if self.recommended is None:
+            head = (f"No candidate is certified for {self.uncertainty}; "
+                    f"{len(t)} were tried.")
+        else:
+            head = (f"Recommended: {self.recommended} — {t.loc[self.recommended, 'reason']}. "
+                    f"{n_cert} of {len(t)} candidates are certified for {self.uncertainty}.")
+        return head
+
+    def __repr__(self) -> str:
+        t = self.table
+        lines = [f"DesignResult: {len(t)} candidates for {self.uncertainty}, "
+                 f"tolerance {self.tolerance:g} within {self.trials} trials",
+                 f"  recommended: {self.recommended}"]
+        for name, row in t.head(8).iterrows():
+            trials = "—" if row["trials"] is None or pd.isna(row["trials"]) else \
+                int(row["trials"])
+            lines.append(f"  {row['status'][:9]:<9}  {trials!s:>3}  {name}")
+        if len(t) > 8:
+            lines.append(f"  … {len(t) - 8} more (see .table)")
+        return "\n".join(lines)
+
+    def _repr_markdown_(self) -> str:
+        cols = ["status", "trials", "noise_floor", "reason"]
+        head = "| law | " + " | ".join(cols) + " |\n|---|" + "---|" * len(cols) + "\n"
+        body = "".join(
+            f"| {name} | " + " | ".join(_cell(row[c]) for c in cols) + " |\n"
+            for name, row in self.table.iterrows())
+        return f"**{self.summary()}**\n\n" + head + body
+
+    def plot(self, ax=None, *, top: int = 5):
+        """Relative error norms per trial of the ``top`` best candidates on the nominal plant."""
+        from ilc._plotting import axes_or_new
+
+        ax = axes_or_new(ax)
+        for name in list(self.table.index[:top]):
+            norms = self.error_norms[name]
+            ax.semilogy(np.arange(len(norms)), norms / norms[0], label=name)
+        ax.axhline(self.tolerance, color="0.4", ls=":", label=f"tolerance {self.tolerance:g}")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("‖e_k‖ / ‖e_0‖")
+        ax.xaxis.get_major_locator().set_params(integer=True)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
+        return ax
+
+
+def _cell(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def design(plant, *, model=None, uncertainty=None, noise: float | None = None,
+           tolerance: float = 1e-3, trials: int = 30,
+           candidates: Mapping[str, Law] | None = None, N: int = 300,
+           reference=None) -> DesignResult:
+    """Which learning law to use on ``plant``, and why: certified candidates, ranked.
+
+    Parameters
+    ----------
+    plant : control.LTI
+        The plant, or its nominal model (discrete, SISO or MIMO).
+    model : control.LTI, optional
+        The model inside the model-based operators; ``plant`` by default.
+    uncertainty : float, control.LTI, sequence of control.LTI or ParameterBox, optional
+        How far the true plant may be from ``plant``: a relative gain error
+        ``u`` in (0, 1) (plants ``P (1 + Δ)``, ``|Δ| ≤ u``), an input-multiplicative
+        weight ``W`` (``P (1 + W Δ)``, ``‖Δ‖∞ ≤ 1``), a family of plants, or a
+        :class:`ParameterBox`.  ``None``: the nominal plant only.
+    noise : float, optional
+        Measurement-noise standard deviation, for the noise-floor column.
+    tolerance : float, default 1e-3
+        Relative error ``‖e_k‖ / ‖e_0‖`` to reach.
+    trials : int, default 30
+        Trials simulated per law and plant.
+    candidates : dict of str to Law, optional
+        The laws to search; :func:`candidate_laws` by default.
+    N : int, default 300
+        Samples per trial.
+    reference : array_like, optional
+        ``(ny, N)``; a smooth unit move of every output by default.
+
+    Returns
+    -------
+    DesignResult
+
+    Raises
+    ------
+    TypeError, ValueError
+        On an argument of the wrong kind, naming it.
+
+    Examples
+    --------
+    The exact model inverse with gain 0.5 contracts by ``|1 − 0.5 k| ≤ 0.65`` for
+    every gain ``k`` within ±30 %; with gain 1.8 it diverges at ``k = 1.3``:
+
+    >>> import control as ct, ilc
+    >>> plant = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)
+    >>> laws = {"gain 0.5": ilc.UpdateLaw(ilc.ModelInverse(plant, gain=0.5)),
+    ...         "gain 1.8": ilc.UpdateLaw(ilc.ModelInverse(plant, gain=1.8))}
+    >>> result = ilc.design(plant, uncertainty=0.3, N=40, trials=10, candidates=laws)
+    >>> result.recommended
+    'gain 0.5'
+    >>> result.table.loc["gain 1.8", "reason"]
+    'diverges on plant 2 of the set (spectral radius 1.34)'
+    """
+    if not isinstance(plant, ct.LTI):
+        raise TypeError(f"plant must be a python-control LTI system, got {type(plant).__name__}")
+    if not ct.isdtime(plant, strict=True):
+        raise ValueError("plant must be discrete-time (use control.c2d)")
+    plant = ct.ss(plant)
+    model = plant if model is None else model
+    if not isinstance(model, ct.LTI):
+        raise TypeError(f"model must be a python-control LTI system, got {type(model).__name__}")
+    if isinstance(noise, bool) or (noise is not None and not (
+            isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0)):
+        raise ValueError(f"noise must be a non-negative number or None, got {noise!r}")
+    if isinstance(tolerance, bool) or not (isinstance(tolerance, (int, float))
+                                           and 0 < tolerance < 1):
+        raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise ValueError(f"trials must be a positive integer, got {trials!r}")
+    uset = _uncertainty_set(uncertainty, plant)
+    G0 = LiftedSystem(plant, N)
+    Gs = [G0] + [LiftedSystem(p, N) for p in uset.plants[1:]]
+    if reference is None:
+        reference = np.tile(smooth_step(G0.N, G0.dt), (G0.n_outputs, 1))
+    reference, _ = as_signal(reference, "reference", G0.n_outputs, G0.N)
+    if candidates is None:
+        laws = candidate_laws(G0, model, cutoffs_hz=_cutoffs(G0, model, uset))
+    else:
+        laws = dict(candidates)
+        bad = [k for k, v in laws.items() if not isinstance(v, Law)]
+        if bad:
+            raise TypeError(f"candidates must map names to ilc laws; {bad[0]!r} is not a law")
+    rows = [_assess(name, law, Gs, uset, reference, trials, tolerance, noise)
+            for name, law in laws.items()]
+    rows.sort(key=lambda r: (_STATUS_ORDER[r.status], math.inf if r.trials is None else r.trials,
+                             r.floor, math.inf if r.noise_floor is None else r.noise_floor))
+    table = pd.DataFrame(
+        [{"status": r.status, "trials": r.trials, "nominal_trials": r.nominal_trials,
+          "floor": r.floor, "margin": r.margin, "noise_floor": r.noise_floor,
+          "reason": r.reason} for r in rows],
+        index=pd.Index([r.name for r in rows], name="law"))
+    certified = [r for r in rows if r.status == CERTIFIED]
+    reaching = [r for r in certified if r.trials is not None]
+    best = (reaching or certified or [None])[0]
+    return DesignResult(table=table, recommended=None if best is None else best.name,
+                        laws={r.name: laws[r.name] for r in rows}, uncertainty=uset.text,
+                        tolerance=float(tolerance), trials=int(trials),
+                        error_norms={r.name: r.error_norms for r in rows})

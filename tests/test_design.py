@@ -1,0 +1,158 @@
+"""The design assistant: its certificates are checked against simulations of the plant set."""
+
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+import ilc
+from ilc.reporting.assistant import CERTIFIED, REJECTED, ParameterBox, design
+from ilc.reporting.examples import flexible_servo
+
+PLANT = ct.c2d(ct.tf([40.0], [1.0, 4.0, 40.0]), 0.05)  # a damped second-order system
+N = 60
+
+
+def _never_rises(norms, rtol=1e-9):
+    return bool(np.all(np.diff(norms) <= rtol * norms[0]))
+
+
+@pytest.fixture(scope="module")
+def gain_design():
+    extra = {"model inverse, gain 1.8": ilc.UpdateLaw(ilc.ModelInverse(PLANT, gain=1.8))}
+    laws = {**ilc.reporting.assistant.candidate_laws(ilc.LiftedSystem(PLANT, N), PLANT), **extra}
+    return design(PLANT, uncertainty=0.3, noise=1e-3, N=N, trials=15, candidates=laws)
+
+
+def test_gain_design_recommends_a_law_that_is_monotone_on_every_sampled_plant(gain_design):
+    res = gain_design
+    assert res.recommended is not None
+    assert res.table.loc[res.recommended, "status"] == CERTIFIED
+    ref = np.tile(ilc.smooth_step(N, PLANT.dt), (1, 1))
+    rng = np.random.default_rng(1)
+    for k in [0.7, 1.3, *rng.uniform(0.7, 1.3, 5)]:
+        G = ilc.LiftedSystem(k * PLANT, N)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+            norms = ilc.simulate(G, res.law, ref[0], 15).error_norms
+        assert _never_rises(norms), k
+
+
+def test_every_certified_row_is_monotone_in_simulation_at_the_ends(gain_design):
+    ref = ilc.smooth_step(N, PLANT.dt)
+    for name in gain_design.table.index[gain_design.table["status"] == CERTIFIED]:
+        for k in (0.7, 1.3):
+            norms = ilc.simulate(ilc.LiftedSystem(k * PLANT, N), gain_design.laws[name],
+                                 ref, 10).error_norms
+            assert _never_rises(norms), (name, k)
+
+
+def test_rejected_rows_say_why_and_the_reason_holds(gain_design):
+    row = gain_design.table.loc["model inverse, gain 1.8"]
+    assert row["status"] == REJECTED
+    assert "diverges on plant" in row["reason"]
+    # the reason: at gain 1.3 the iteration is 1 - 1.8 * 1.3 < -1
+    law = gain_design.laws["model inverse, gain 1.8"]
+    res = ilc.simulate(ilc.LiftedSystem(1.3 * PLANT, N), law, ilc.smooth_step(N, PLANT.dt), 10)
+    assert res.error_norms[-1] > res.error_norms[0] or res.diverged
+    assert all(isinstance(r, str) and r for r in gain_design.table["reason"])
+
+
+def test_ranking_puts_certified_rows_first_and_orders_them_by_trials(gain_design):
+    t = gain_design.table
+    status = list(t["status"])
+    assert status == sorted(status, key=lambda s: {CERTIFIED: 0}.get(s, 1 if s != REJECTED else 2))
+    cert = t[t["status"] == CERTIFIED]["trials"].dropna().tolist()
+    assert cert == sorted(cert)
+
+
+def test_noise_floor_matches_the_covariance_prediction(gain_design):
+    name = gain_design.recommended
+    cov = ilc.converged_error_covariance(ilc.LiftedSystem(PLANT, N), gain_design.law, noise=1e-3)
+    assert gain_design.table.loc[name, "noise_floor"] == pytest.approx(cov.noise_gain)
+    assert f"noise floor {cov.noise_gain:.2g}×" in gain_design.table.loc[name, "reason"]
+
+
+def test_weight_design_is_checked_on_perturbed_plants():
+    W = ct.tf([0.3, -0.1], [1.0, 0.2], PLANT.dt)  # 0.17 at DC, 0.5 at Nyquist
+    res = design(PLANT, uncertainty=W, N=N, trials=10,
+                 candidates={"MI 0.5": ilc.UpdateLaw(ilc.ModelInverse(PLANT, gain=0.5)),
+                             "MI 1.9": ilc.UpdateLaw(ilc.ModelInverse(PLANT, gain=1.9))})
+    assert res.table.loc["MI 0.5", "status"] == CERTIFIED
+    assert res.table.loc["MI 1.9", "status"] == REJECTED
+    assert "robust margin" in res.table.loc["MI 1.9", "reason"]
+    # the exact model inverse with gain g has margin (1 - |1 - g|) / (g |W|max)
+    wmax = np.abs(ct.ss(W).frequency_response(np.linspace(1e-6, np.pi / PLANT.dt, 4000))
+                  .magnitude).max()
+    assert res.table.loc["MI 0.5", "margin"] == pytest.approx(0.5 / (0.5 * wmax), rel=1e-4)
+    ref = ilc.smooth_step(N, PLANT.dt)
+    for delta in (-1.0, -0.3, 0.6, 1.0):  # real Δ, inside the set
+        P = PLANT * (1 + delta * W)
+        norms = ilc.simulate(ilc.LiftedSystem(P, N), res.laws["MI 0.5"], ref, 10).error_norms
+        assert _never_rises(norms), delta
+
+
+def test_family_and_box_designs():
+    plants = [PLANT, ct.c2d(ct.tf([36.0], [1.0, 3.0, 36.0]), 0.05)]
+    laws = {"MI 0.5": ilc.UpdateLaw(ilc.ModelInverse(PLANT, gain=0.5))}
+    res = design(PLANT, uncertainty=plants, N=N, trials=10, candidates=laws)
+    assert res.table.loc["MI 0.5", "status"] == CERTIFIED
+    assert "each of the 2 plants" in res.uncertainty
+
+    def plant_fn(p):
+        return ct.c2d(ct.tf([p[0]], [1.0, 4.0, p[0]]), 0.05)
+
+    box = ParameterBox(plant_fn, [30.0], [50.0])
+    res = design(PLANT, uncertainty=box, N=N, trials=10, candidates=laws)
+    assert "3 grid points" in res.uncertainty
+    for p in (30.0, 40.0, 50.0):
+        rep = ilc.convergence(ilc.LiftedSystem(plant_fn([p]), N), laws["MI 0.5"])
+        assert (rep.verdict == "monotone") == (res.table.loc["MI 0.5", "status"] == CERTIFIED)
+
+
+@pytest.mark.slow
+def test_flexible_servo_with_30_percent_gain_error_names_a_certified_law():
+    res = design(flexible_servo(), uncertainty=0.3, N=60, trials=12)
+    assert res.table.loc[res.recommended, "status"] == CERTIFIED
+    rejected = res.table[res.table["status"] == REJECTED]
+    assert len(rejected) > 0 and all(len(r) > 10 for r in rejected["reason"])
+    assert res.recommended in res.summary()
+
+
+def test_result_protocol():
+    res = design(PLANT, uncertainty=0.2, N=30, trials=5,
+                 candidates={"MI": ilc.UpdateLaw(ilc.ModelInverse(PLANT, gain=0.5))})
+    assert len(repr(res).splitlines()) <= 40
+    assert "MI" in res._repr_markdown_()
+    assert res.to_frame().equals(res.table)
+    assert res.to_dict()["recommended"] == "MI"
+    import matplotlib
+
+    matplotlib.use("Agg")
+    ax = res.plot()
+    assert ax.get_xlabel() == "trial" and len(ax.get_lines()) == 2
+
+
+@pytest.mark.parametrize(("kwargs", "exc", "match"), [
+    ({"uncertainty": True}, TypeError, "uncertainty must be"),
+    ({"uncertainty": 1.5}, ValueError, r"uncertainty as a relative gain error must be in \(0, 1\)"),
+    ({"uncertainty": "big"}, TypeError, "uncertainty must be"),
+    ({"uncertainty": ct.tf([0.1], [1.0], 0.01)}, ValueError, "sample time"),
+    ({"uncertainty": [ct.tf([1.0], [1.0, -0.5], 0.01)]}, ValueError, r"uncertainty\[0\]"),
+    ({"noise": -1.0}, ValueError, "noise must be"),
+    ({"tolerance": 2.0}, ValueError, "tolerance must be"),
+    ({"trials": 0}, ValueError, "trials must be"),
+    ({"candidates": {"x": 3}}, TypeError, "candidates must map"),
+    ({"model": "m"}, TypeError, "model must be"),
+])
+def test_bad_arguments_name_themselves(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        design(PLANT, **{"N": 20, "trials": 3, **kwargs})
+
+
+def test_plant_must_be_a_discrete_lti():
+    with pytest.raises(TypeError, match="plant must be"):
+        design(np.eye(2))
+    with pytest.raises(ValueError, match="plant must be discrete"):
+        design(ct.tf([1.0], [1.0, 1.0]))
