@@ -1,0 +1,57 @@
+site_name: ilc — iterative learning control analysis
+site_description: Lifted systems, model-based and Arimoto-type learning operators, convergence certificates, a planar rigid-body arm.
+repo_url: ""
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - admonition
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.superfences
+extra_javascript:
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: false
+      include_source: true
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+nav:
+  - Getting started: index.md
+  - Concepts: concepts.md
+  - Learning laws:
+      - P-, D- and PD-type: laws/arimoto.md
+      - Model inverse: laws/model_inverse.md
+      - Gradient: laws/gradient.md
+      - Norm-optimal: laws/norm_optimal.md
+      - Q filters: laws/filters.md
+  - Which law? The design assistant: design.md
+  - The paper's experiments: paper.md
+  - Performance: performance.md
+  - Notebooks:
+      - Lifted systems and bounds: notebooks/01_lifted_systems_and_bounds.ipynb
+      - Operator comparison: notebooks/02_operator_comparison.ipynb
+      - The planar arm and the paper: notebooks/03_planar_arm_and_the_paper.ipynb
+      - Your own plant: notebooks/04_your_own_plant.ipynb
+      - Robustness and refinement: notebooks/05_robustness_and_refinement.ipynb
+  - API reference:
+      - ilc: api/ilc.md
+      - ilc.core: api/core.md
+      - ilc.certificates: api/certificates.md
+      - ilc.arm: api/arm.md
+      - ilc.tasks: api/tasks.md
+      - ilc.reporting: api/reporting.md
