@@ -10,8 +10,8 @@
 """
 
 from ilc.reporting import comparison, examples, figures
-from ilc.reporting.comparison import compare
 from ilc.reporting.assistant import DesignResult, ParameterBox, design
+from ilc.reporting.comparison import compare
 
 __all__ = [
     "DesignResult",
