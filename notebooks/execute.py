@@ -1,0 +1,147 @@
+"""Execute the notebooks and store them with their outputs, or check that the stored ones are current.
+
+    python notebooks/execute.py            # run every notebook, store it with outputs
+    python notebooks/execute.py --check    # run every notebook, fail if a stored one is stale
+    python notebooks/execute.py 03_planar_arm_and_the_paper.ipynb   # one notebook
+
+A stored notebook is *current* when executing it now reproduces its stored
+outputs: the same cells with the same sources, the same text outputs (numbers
+compared to a relative :data:`RTOL`, so that the last digit of a float printed by
+a different BLAS does not count as a change) and the same number of figures.
+Figures themselves are not compared byte for byte (a new matplotlib changes
+their pixels, not what they show).  The test suite runs the check
+(``tests/test_notebooks.py``), so a notebook whose code or whose package
+changed without being re-executed fails the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import re
+import sys
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+__all__ = ["RTOL", "check", "execute", "notebooks", "stale_reasons"]
+
+HERE = Path(__file__).resolve().parent
+
+#: Relative tolerance of numbers in text outputs.
+RTOL = 1e-6
+
+#: Seconds one cell may take.
+CELL_TIMEOUT = 600
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+
+
+def notebooks() -> list[Path]:
+    """The notebooks of the repository, in order."""
+    return sorted(HERE.glob("*.ipynb"))
+
+
+def execute(path: Path) -> nbformat.NotebookNode:
+    """Run a notebook in a fresh kernel (cwd: the notebooks folder); return it with outputs."""
+    nb = nbformat.read(path, as_version=4)
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    client = NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
+                            resources={"metadata": {"path": str(path.parent)}})
+    client.execute()
+    _normalise(nb)
+    return nb
+
+
+def _normalise(nb) -> None:
+    """Drop what changes from run to run: timings and kernel details."""
+    nb.metadata.pop("widgets", None)
+    for key in ("language_info",):
+        nb.metadata.pop(key, None)
+    count = 0
+    for cell in nb.cells:
+        cell.metadata.pop("execution", None)
+        if cell.cell_type == "code":
+            count += 1
+            cell.execution_count = count
+            for out in cell.outputs:
+                if "execution_count" in out:
+                    out.execution_count = count
+
+
+def _text(output) -> str | None:
+    if output.output_type == "stream":
+        return f"{output.name}:{output.text}"
+    if output.output_type in ("execute_result", "display_data"):
+        data = output.get("data", {})
+        if "image/png" in data:
+            return "<figure>"
+        return data.get("text/markdown") or data.get("text/plain")
+    if output.output_type == "error":
+        return f"error:{output.ename}"
+    return None
+
+
+def _same_text(a: str, b: str) -> bool:
+    if _NUMBER.sub("#", a) != _NUMBER.sub("#", b):
+        return False
+    for x, y in zip(_NUMBER.findall(a), _NUMBER.findall(b), strict=True):
+        fx, fy = float(x), float(y)
+        if abs(fx - fy) > RTOL * max(abs(fx), abs(fy)) + 1e-300 and x != y:
+            return False
+    return True
+
+
+def stale_reasons(stored, fresh) -> list[str]:
+    """Why a stored notebook differs from a fresh run of it (empty if current)."""
+    reasons = []
+    sc = [c for c in stored.cells if c.cell_type == "code"]
+    fc = [c for c in fresh.cells if c.cell_type == "code"]
+    if len(sc) != len(fc):
+        return [f"{len(sc)} stored code cells, {len(fc)} now"]
+    for i, (s, f) in enumerate(zip(sc, fc, strict=True), start=1):
+        if s.source != f.source:
+            reasons.append(f"cell {i}: source differs")
+            continue
+        st = [t for t in map(_text, s.outputs) if t is not None]
+        ft = [t for t in map(_text, f.outputs) if t is not None]
+        if not st and ft:
+            reasons.append(f"cell {i}: stored without outputs")
+        elif len(st) != len(ft) or not all(_same_text(a, b) for a, b in zip(st, ft, strict=True)):
+            reasons.append(f"cell {i}: outputs differ")
+    return reasons
+
+
+def check(path: Path) -> list[str]:
+    """Execute ``path`` and return why its stored version is stale (empty if current)."""
+    stored = nbformat.read(path, as_version=4)
+    fresh = execute(path)
+    errors = [f"cell raised {o.ename}: {o.evalue}" for c in fresh.cells if c.cell_type == "code"
+              for o in c.outputs if o.output_type == "error"]
+    return errors + stale_reasons(stored, fresh)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help="notebook file names (default: all)")
+    parser.add_argument("--check", action="store_true",
+                        help="fail if a stored notebook is not what executing it gives")
+    args = parser.parse_args(argv)
+    paths = [HERE / n for n in args.names] if args.names else notebooks()
+    failed = 0
+    for path in paths:
+        if args.check:
+            reasons = check(path)
+            print(f"{path.name}: {'current' if not reasons else 'STALE: ' + '; '.join(reasons)}")
+            failed += bool(reasons)
+        else:
+            nb = execute(path)
+            nbformat.write(copy.deepcopy(nb), path)
+            print(f"{path.name}: executed and stored")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
