@@ -86,7 +86,7 @@ from ilc.practice import (
     load_record,
     read_record,
 )
-from ilc.reporting import ComparisonTable, compare
+from ilc.reporting import ComparisonTable, DesignResult, ParameterBox, compare, design
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "__version__",
@@ -158,7 +158,10 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "read_record",
     # comparison tables and the design assistant
     "ComparisonTable",
+    "DesignResult",
+    "ParameterBox",
     "compare",
+    "design",
     # exceptions and warnings
     "DimensionError",
     "DivergenceError",

@@ -3,6 +3,7 @@
 * :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
   as a :class:`ComparisonTable` (a pandas ``DataFrame`` with ``first_below`` and
   ``plot_error_norms``);
+* :mod:`~ilc.reporting.assistant`: :func:`design`, the design assistant: which law, and why;
 * :mod:`~ilc.reporting.examples`: the flexible servo and its models;
 * :mod:`~ilc.reporting.study`: the default study as data, section by section;
 * :mod:`~ilc.reporting.report`: ``ilc report``, markdown and figures written from
@@ -12,6 +13,16 @@
 """
 
 from ilc.reporting import comparison, examples, figures
+from ilc.reporting.assistant import DesignResult, ParameterBox, design
 from ilc.reporting.comparison import ComparisonTable, compare
 
-__all__ = ["ComparisonTable", "compare", "comparison", "examples", "figures"]
+__all__ = [
+    "ComparisonTable",
+    "DesignResult",
+    "ParameterBox",
+    "compare",
+    "comparison",
+    "design",
+    "examples",
+    "figures",
+]
