@@ -156,3 +156,36 @@ def test_plant_must_be_a_discrete_lti():
         design(np.eye(2))
     with pytest.raises(ValueError, match="plant must be discrete"):
         design(ct.tf([1.0], [1.0, 1.0]))
+
+
+def test_report_runs_the_design_on_a_user_plant_file(tmp_path, capsys):
+    from ilc.reporting.cli import main
+
+    src = tmp_path / "myplant.py"
+    src.write_text("import control as ct\n"
+                   "plant = ct.c2d(ct.tf([40.0], [1.0, 4.0, 40.0]), 0.05)\n"
+                   "def model():\n"
+                   "    return ct.c2d(ct.tf([44.0], [1.0, 4.4, 40.0]), 0.05)\n")
+    out = tmp_path / "rep"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        code = main(["report", "--quick", "--plant", f"{src}:plant", "--model", f"{src}:model",
+                     "--uncertainty", "0.2", "--out", str(out)])
+    assert code == 0
+    text = (out / "report.md").read_text()
+    first = text.split("\n## ")[1]
+    assert first.startswith("Which learning law, and why")
+    assert "use **" in first and "certified" in first and "*status*" in first
+    assert "## Operator comparison on" in text and "Table 1" not in text
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--plant", "nofile.py:plant"], "--plant: no such file"),
+    (["--plant", "plant"], "--plant must be FILE.py:NAME"),
+    (["--model", "x.py:m"], "--model and --uncertainty need --plant"),
+])
+def test_report_plant_errors(tmp_path, capsys, args, match):
+    from ilc.reporting.cli import main
+
+    assert main(["report", "--quick", "--out", str(tmp_path / "r"), *args]) == 2
+    assert match in capsys.readouterr().err

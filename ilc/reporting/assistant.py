@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from ilc._validate import DivergenceWarning, IllConditionedWarning, as_signal
-from ilc.certificates.bounds import convergence
+from ilc.certificates.bounds import DIVERGENT, NOT_CERTIFIED, convergence
 from ilc.certificates.noise import converged_error_covariance
 from ilc.certificates.robust import robust_margin
 from ilc.core.laws.base import Law
@@ -295,11 +295,18 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
                 margin = None
         runs = [simulate(G, law, reference, trials) for G in Gs]
     verdicts = [r.verdict for r in reps]
-    if any(v == "divergent" for v in verdicts):
-        i = verdicts.index("divergent")
-        where = "the nominal plant" if i == 0 else f"plant {i} of the set"
+
+    def where(i):
+        return "the nominal plant" if i == 0 else f"plant {i} of the set"
+
+    if DIVERGENT in verdicts:
+        i = verdicts.index(DIVERGENT)
         status = REJECTED
-        reasons.append(f"diverges on {where} (spectral radius {reps[i].spectral_radius:.3g})")
+        reasons.append(f"diverges on {where(i)} (spectral radius {reps[i].spectral_radius:.3g})")
+    elif NOT_CERTIFIED in verdicts:
+        i = verdicts.index(NOT_CERTIFIED)
+        status = REJECTED
+        reasons.append(f"not certified on {where(i)}: a bound could not be computed")
     elif uset.kind == "weight":
         if margin is None:
             status = REJECTED

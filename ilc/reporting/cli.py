@@ -36,10 +36,16 @@ def _report(args) -> int:
     from ilc.reporting.report import ReportError, write_report
 
     try:
+        user = _user_plant(args)
+    except (ValueError, TypeError) as exc:
+        print(f"ilc report: error: {exc}", file=sys.stderr)
+        return 2
+    try:
         # the study's dense problems are small: one BLAS thread per process is faster than
         # several synchronising over them (and does not fight other work for the cores)
         with threadpool_limits(limits=1, user_api="blas"):
-            path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force)
+            path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force,
+                                user=user)
     except ReportError as exc:
         print(f"ilc report: error: {exc}", file=sys.stderr)
         return exc.exit_code
@@ -49,6 +55,33 @@ def _report(args) -> int:
         return EXIT_INTERRUPTED
     print(f"wrote {path}")
     return 0
+
+
+def _user_plant(args):
+    """The :class:`~ilc.reporting.study.UserPlant` of ``--plant/--model/--uncertainty``."""
+    import control as ct
+
+    from ilc.reporting.study import UserPlant, load_object
+
+    if args.plant is None:
+        if args.model is not None or args.uncertainty is not None:
+            raise ValueError("--model and --uncertainty need --plant FILE.py:NAME")
+        return None
+    plant = load_object(args.plant, "--plant")
+    if not isinstance(plant, ct.LTI):
+        raise TypeError(f"--plant {args.plant} must name a python-control LTI system (or a "
+                        f"function returning one), got {type(plant).__name__}")
+    model = None if args.model is None else load_object(args.model, "--model")
+    if model is not None and not isinstance(model, ct.LTI):
+        raise TypeError(f"--model {args.model} must name a python-control LTI system, got "
+                        f"{type(model).__name__}")
+    uncertainty = args.uncertainty
+    if uncertainty is not None:
+        try:
+            uncertainty = float(uncertainty)
+        except ValueError:
+            uncertainty = load_object(uncertainty, "--uncertainty")
+    return UserPlant(plant, model, uncertainty, args.plant)
 
 
 #: ``ilc record show`` lists every trial up to this many, else the first and last half.
@@ -127,6 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seed of the noisy simulations (default 0)")
     rep.add_argument("--force", action="store_true",
                      help="write into a non-empty directory not written by ilc report")
+    rep.add_argument("--plant", metavar="FILE.py:NAME",
+                     help="run the study on your own python-control system (or a function "
+                          "returning one) defined in a Python file")
+    rep.add_argument("--model", metavar="FILE.py:NAME",
+                     help="the model inside the model-based operators (default: the plant)")
+    rep.add_argument("--uncertainty", metavar="U",
+                     help="a relative gain error such as 0.3, or FILE.py:NAME of a weight, a "
+                          "list of plants or an ilc.ParameterBox")
     rep.set_defaults(func=_report)
     record = sub.add_parser("record", help="summarise or plot an experiment record (HDF5)")
     rsub = record.add_subparsers(dest="action", required=True)

@@ -27,6 +27,7 @@ import numpy as np
 from ilc.reporting.comparison import _fmt
 from ilc.reporting.study import (
     ArmStudy,
+    DesignStudy,
     LinearStudy,
     PositioningStudy,
     RefinementStudy,
@@ -34,6 +35,7 @@ from ilc.reporting.study import (
     Study,
     ThrowingStudy,
     TrajectoryStudy,
+    UserPlant,
     run_study,
     study_steps,
 )
@@ -476,10 +478,82 @@ def refinement_section(data: RefinementStudy) -> Section:
     )
     return Section("Learning the model during practice", text, {}, {"trajectory": refined})
 
+#: The glossary line under every design table.
+DESIGN_GLOSSARY = (
+    "*status*: *certified* — the error norm provably never rises for any plant of the "
+    "uncertainty set; *convergent, not monotone* — it converges for every plant but may grow "
+    "first (or only non-expansively); *rejected* — not certified for the set.  *trials*: "
+    "simulated trials until ‖e_k‖/‖e_0‖ ≤ tolerance on the worst plant simulated (— if not "
+    "within the budget).  *noise floor*: RMS of the converged error over the measurement "
+    "noise's, predicted from the lifted covariance.")
+
+
+def _design_table(result) -> str:
+    rows = ["| law | status | trials | noise floor | reason |", "|---|---|---|---|---|"]
+    for name, row in result.table.iterrows():
+        trials = row["trials"]
+        trials = "—" if trials is None or (isinstance(trials, float) and math.isnan(trials)) \
+            else str(int(trials))
+        floor = row["noise_floor"]
+        floor = "—" if floor is None or (isinstance(floor, float) and math.isnan(floor)) \
+            else f"{floor:.2g}×"
+        rows.append(f"| {name} | {row['status']} | {trials} | {floor} | {row['reason']} |")
+    return "\n".join(rows)
+
+
+def design_section(data: DesignStudy) -> Section:
+    """The answer first: which learning law to use on the study's plant, and why."""
+    import matplotlib.pyplot as plt
+
+    cases = {data.name: data.result, **data.cases}
+    parts, figures = [], {}
+    for i, (name, result) in enumerate(cases.items()):
+        n_cert = int((result.table["status"] == "certified").sum())
+        if result.recommended is None:
+            head = (f"**{name}**: no candidate is certified for {result.uncertainty} "
+                    f"({len(result.table)} tried); the table says why each was rejected.")
+        else:
+            head = (f"**{name}**: use **{result.recommended}** — "
+                    f"{result.table.loc[result.recommended, 'reason']}.  {n_cert} of "
+                    f"{len(result.table)} candidates are certified for {result.uncertainty}.")
+        parts += [head, "", _design_table(result), "", DESIGN_GLOSSARY, ""]
+        fig, ax = plt.subplots(figsize=(8, 4))
+        result.plot(ax=ax)
+        ax.set_title(f"Best candidates on the nominal plant ({name.split(',')[0]})")
+        fig.tight_layout()
+        figures[f"design_{i}.png"] = fig
+    text = (f"`ilc.design` searched P-, D-, PD-type, model-inverse, gradient and norm-optimal "
+            f"laws (gains and Q bandwidths from their conditions) over trials of N = {data.N} "
+            "samples, kept those certified for the whole uncertainty set and ranked them by "
+            "worst-case trials to the tolerance, then by noise floor.\n\n" + "\n".join(parts))
+    return Section("Which learning law, and why", text, figures, {"cases": cases})
+
+
+def user_comparison_section(data: LinearStudy, name: str) -> Section:
+    """Every operator on the user's plant: certificates and simulations."""
+    import matplotlib.pyplot as plt
+
+    from ilc.reporting.comparison import to_markdown
+
+    table = data.table
+    G = table.attrs["lifted"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    table.plot_error_norms(ax=ax)
+    ax.set_title(f"{name}: error norm per trial")
+    text = (f"{name}, N = {G.N} samples at dt = {G.dt:g} s (delay r = {G.delay}); each law is "
+            f"certified by `ilc.convergence` and simulated for {data.trials} trials.\n\n"
+            + to_markdown(table))
+    return Section(f"Operator comparison on {name}", text, {"error_norms.png": fig},
+                   {"table": table})
+
+
 
 def render_study(study: Study) -> list[Section]:
-    """Every section of the report, rendered from the study's data."""
-    return [linear_section(study.linear), arm_section(study.arm),
+    """Every section of the report, rendered from the study's data (the design first)."""
+    first = [] if study.design is None else [design_section(study.design)]
+    if study.user is not None:
+        return [*first, user_comparison_section(study.linear, study.user.name)]
+    return [*first, linear_section(study.linear), arm_section(study.arm),
             trajectory_section(study.trajectory), positioning_section(study.positioning),
             throwing_section(study.throwing), robustness_section(study.robustness),
             refinement_section(study.refinement)]
@@ -511,7 +585,7 @@ def _tradeoff_finding(rows) -> str:
 
 
 def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force: bool = False,
-                 stream=None) -> Path:
+                 stream=None, user: UserPlant | None = None) -> Path:
     """Run the default study and write ``report.md`` and its figures into ``out``.
 
     Parameters
@@ -526,6 +600,8 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
         Write into a non-empty directory not written by ``ilc report``.
     stream : file, optional
         Where the progress bar goes (stderr by default).
+    user : UserPlant, optional
+        Run the study on the user's plant (``ilc report --plant``).
 
     Returns
     -------
@@ -546,10 +622,11 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
     import matplotlib.pyplot as plt
 
     out = prepare_directory(out, force=force)
-    progress = _Progress(total=study_steps(quick), stream=stream)
-    sections = render_study(run_study(quick, seed, progress.step))
+    progress = _Progress(total=study_steps(quick, user is not None), stream=stream)
+    sections = render_study(run_study(quick, seed, progress.step, user))
     lines = ["# ilc report", "",
-             f"Generated by `ilc report{' --quick' if quick else ''} --seed {seed}`.", ""]
+             f"Generated by `ilc report{' --quick' if quick else ''} --seed {seed}"
+             + ("" if user is None else f" --plant {user.name}") + "`.", ""]
     try:
         for sec in sections:
             lines += [f"## {sec.title}", "", sec.text, ""]

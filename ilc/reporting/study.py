@@ -17,6 +17,7 @@ import numpy as np
 
 __all__ = [
     "ArmStudy",
+    "DesignStudy",
     "LinearStudy",
     "PositioningStudy",
     "RefinementStudy",
@@ -24,8 +25,11 @@ __all__ = [
     "Study",
     "ThrowingStudy",
     "TrajectoryStudy",
+    "UserPlant",
     "arm_study",
+    "design_study",
     "linear_study",
+    "load_object",
     "positioning_study",
     "refinement_study",
     "robustness_study",
@@ -147,23 +151,113 @@ class Study:
 
     quick: bool
     seed: int
-    linear: LinearStudy
-    arm: ArmStudy
-    trajectory: TrajectoryStudy
-    positioning: PositioningStudy
-    throwing: ThrowingStudy
-    robustness: RobustnessStudy
-    refinement: RefinementStudy
+    linear: LinearStudy | None
+    arm: ArmStudy | None
+    trajectory: TrajectoryStudy | None
+    positioning: PositioningStudy | None
+    throwing: ThrowingStudy | None
+    robustness: RobustnessStudy | None
+    refinement: RefinementStudy | None
     extra: dict = field(default_factory=dict)
+    design: DesignStudy | None = None
+    user: UserPlant | None = None
 
 
-def linear_study(quick: bool, seed: int, progress: Progress = _silent) -> LinearStudy:
-    """Compare every operator on the flexible servo (:func:`ilc.compare`)."""
+@dataclass(frozen=True)
+class UserPlant:
+    """A user's plant for ``ilc report --plant``: the plant, its model and the uncertainty.
+
+    Attributes
+    ----------
+    plant : control.LTI
+        The (nominal) plant, discrete.
+    model : control.LTI or None
+        The model inside the model-based operators (``None``: the plant itself).
+    uncertainty : float, control.LTI, sequence of control.LTI, ParameterBox or None
+        As in :func:`ilc.design`.
+    name : str
+        How the report names it (``FILE.py:NAME``).
+    """
+
+    plant: Any
+    model: Any = None
+    uncertainty: Any = None
+    name: str = "your plant"
+
+
+def load_object(spec: str, what: str = "--plant"):
+    """The object ``NAME`` defined by the Python file of ``FILE.py:NAME`` (called if callable).
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` is not ``FILE.py:NAME``, the file does not exist or does not
+        define ``NAME``, naming the argument ``what``.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    path, sep, name = spec.rpartition(":")
+    if not sep or not path.endswith(".py") or not name.isidentifier():
+        raise ValueError(f"{what} must be FILE.py:NAME (a Python file and a name it defines), "
+                         f"got {spec!r}")
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"{what}: no such file {path!r}")
+    module_spec = importlib.util.spec_from_file_location(f"_ilc_user_{file.stem}", file)
+    module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
+    module_spec.loader.exec_module(module)  # type: ignore[union-attr]
+    if not hasattr(module, name):
+        raise ValueError(f"{what}: {path} defines no {name!r}")
+    obj = getattr(module, name)
+    import control as ct
+
+    return obj() if callable(obj) and not isinstance(obj, ct.LTI) else obj
+
+
+@dataclass(frozen=True)
+class DesignStudy:
+    """The design assistant on the study's plant (:func:`ilc.design`)."""
+
+    name: str
+    result: Any
+    N: int
+    cases: dict = field(default_factory=dict)
+
+
+def design_study(quick: bool, seed: int, progress: Progress = _silent,
+                 user: UserPlant | None = None) -> DesignStudy:
+    """Which law, and why: :func:`ilc.design` on the user's plant, or on the flexible servo
+    with ±30 % gain uncertainty and on its non-minimum-phase (load-angle) variant."""
+    from ilc.reporting.assistant import design
+    from ilc.reporting.examples import flexible_servo
+
+    N, trials = (60, 12) if quick else (150, 20)
+    noise = 1e-4
+    if user is not None:
+        result = design(user.plant, model=user.model, uncertainty=user.uncertainty, noise=noise,
+                        N=N, trials=trials)
+        progress("design")
+        return DesignStudy(user.name, result, N)
+    servo = design(flexible_servo(), uncertainty=0.3, noise=noise, N=N, trials=trials)
+    progress("design: servo")
+    nmp = design(flexible_servo(output="load"), uncertainty=0.3, noise=noise, N=N,
+                 trials=trials)
+    progress("design: non-minimum-phase servo")
+    return DesignStudy("the flexible servo (motor angle), ±30 % gain", servo, N,
+                       {"the flexible servo measured at the load (non-minimum phase), ±30 % gain":
+                        nmp})
+
+
+def linear_study(quick: bool, seed: int, progress: Progress = _silent,
+                 user: UserPlant | None = None) -> LinearStudy:
+    """Compare every operator on the flexible servo, or the user's plant (:func:`ilc.compare`)."""
     from ilc.reporting.comparison import compare, frequency_curves
 
     N, trials = (120, 15) if quick else (300, 30)
-    table = compare(N=N, trials=trials, seed=seed,
-                    progress=lambda i, n, label: progress(f"servo: {label}"))
+    plant, model = (None, None) if user is None else (user.plant, user.model)
+    table = compare(plant, model, N=N, trials=trials, seed=seed,
+                    progress=lambda i, n, label: progress(f"comparison: {label}"))
     G, laws = table.attrs["lifted"], table.attrs["laws"]
     omega = np.geomspace(2 * np.pi * 0.1, np.pi / G.dt, 600)
     return LinearStudy(table, omega, frequency_curves(G, laws, omega), trials)
@@ -358,12 +452,15 @@ def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> Re
     return RefinementStudy(rows, refined, movements)
 
 
-def study_steps(quick: bool) -> int:
+def study_steps(quick: bool, user: bool = False) -> int:
     """How many times :func:`run_study` calls ``progress``."""
-    return 11 + 5 + 7 + 1 + 1 + 3 + 2
+    if user:
+        return 1 + 11
+    return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 2
 
 
-def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None) -> Study:
+def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None,
+              user: UserPlant | None = None) -> Study:
     """Run the whole default study.
 
     Parameters
@@ -374,14 +471,23 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
         Seed of every noisy simulation.
     progress : callable, optional
         Called with a label after each of the :func:`study_steps` steps.
+    user : UserPlant, optional
+        Run the study on the user's plant: the design table and the operator
+        comparison (the paper's experiments, which are about the arm, are left out).
 
     Returns
     -------
     Study
     """
     step = _silent if progress is None else progress
+    if user is not None:
+        design = design_study(quick, seed, step, user)
+        return Study(quick, seed, linear=linear_study(quick, seed, step, user), arm=None,
+                     trajectory=None, positioning=None, throwing=None, robustness=None,
+                     refinement=None, design=design, user=user)
+    design = design_study(quick, seed, step)
     return Study(quick, seed,
                  linear_study(quick, seed, step), arm_study(quick, seed, step),
                  trajectory_study(quick, seed, step), positioning_study(quick, seed, step),
                  throwing_study(quick, seed, step), robustness_study(quick, seed, step),
-                 refinement_study(quick, seed, step))
+                 refinement_study(quick, seed, step), design=design)
