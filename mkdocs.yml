@@ -38,9 +38,13 @@ nav:
       - Model inverse: laws/model_inverse.md
       - Gradient: laws/gradient.md
       - Norm-optimal: laws/norm_optimal.md
+      - Constrained norm-optimal: laws/constrained.md
+      - Model-free: laws/model_free.md
+      - Nonlinear (Newton, optimal): laws/nonlinear.md
       - Q filters: laws/filters.md
   - Which law? The design assistant: design.md
   - The paper's experiments: paper.md
+  - Practice on a machine: practice.md
   - Performance: performance.md
   - Notebooks:
       - Lifted systems and bounds: notebooks/01_lifted_systems_and_bounds.ipynb
@@ -48,10 +52,15 @@ nav:
       - The planar arm and the paper: notebooks/03_planar_arm_and_the_paper.ipynb
       - Your own plant: notebooks/04_your_own_plant.ipynb
       - Robustness and refinement: notebooks/05_robustness_and_refinement.ipynb
+      - Constraints and model-free learning: notebooks/06_constraints_and_model_free.ipynb
+      - Nonlinear learning: notebooks/07_nonlinear_learning.ipynb
+      - Practice on a machine: notebooks/08_practice_on_a_machine.ipynb
   - API reference:
       - ilc: api/ilc.md
       - ilc.core: api/core.md
       - ilc.certificates: api/certificates.md
+      - ilc.nonlinear: api/nonlinear.md
       - ilc.arm: api/arm.md
       - ilc.tasks: api/tasks.md
+      - ilc.practice: api/practice.md
       - ilc.reporting: api/reporting.md
