@@ -344,6 +344,18 @@ SPECS: list[Spec] = [
          lambda v: ilc.monte_carlo(G, ilc.UpdateLaw(ilc.PType(0.25)), np.ones(N), trials=1,
                                    runs=v, noise=0.1),
          lambda mc, v: mc.final_errors.shape == (v, 1, N), minimum=2),
+    Spec("smooth_step", "N", "count", lambda v: ilc.smooth_step(v, 0.1),
+         lambda r, v: r.shape == (v,) and r[0] == 0.0, minimum=1),
+    Spec("smooth_step", "dt", "positive", lambda v: ilc.smooth_step(10, v),
+         lambda r, v: _close(r[[0, -1]], [0.0, 1.0])),
+    Spec("smooth_step", "amplitude", "real", lambda v: ilc.smooth_step(10, 0.1, v),
+         lambda r, v: _close(r[-1], float(v))),
+    Spec("unlift", "n_signals", "count", lambda v: ilc.unlift(np.arange(12.0), v),
+         lambda r, v: r.shape == (v, 12 // v) and _close(ilc.lift(r), np.arange(12.0)),
+         minimum=1),
+    Spec("convergence", "max_power", "count",
+         lambda v: ilc.convergence(G, ilc.UpdateLaw(ilc.PType(0.25)), max_power=v),
+         lambda rep, v: _close(rep.spectral_radius, 0.5, 1e-6), minimum=1),
     Spec("ArmTrial", "substeps", "count",
          lambda v: ilc.ArmTrial(_one_link(), ARM_TRIAL_Q, ARM_TRIAL_Q, kp=0.0, kd=0.0, dt=0.1,
                                 substeps=v)(np.full((1, 4), 0.25)),
@@ -416,6 +428,7 @@ def _scenarios() -> list[Case]:
     nmp = ct.ss(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[1.0], [0.0]]),
                 np.array([[1.0, -2.0]]), 0.0, DT)   # h_1 = 1, h_2 = -2: zero at z = 2
     Gn = ilc.LiftedSystem(nmp, 10)
+    nmp10 = ct.ss(nmp.A, nmp.B, np.array([[1.0, -10.0]]), 0.0, DT)  # zero at z = 10
     unstable = ilc.LiftedSystem(ct.ss(1.5, 1, 1, 0, DT), 2000)
     short_unstable = ilc.LiftedSystem(ct.ss(1.5, 1, 1, 0, DT), 12)
     return [
@@ -490,6 +503,10 @@ def _scenarios() -> list[Case]:
         Case("ModelInverse", "non-minimum-phase model", lambda: ilc.UpdateLaw(
             ilc.ModelInverse(nmp)).update(Gn, np.zeros(10), np.ones(10)),
             ok(lambda u: _close(Gn.apply(u), np.ones(10), 1e-6))),
+        Case("ModelInverse", "lifted inverse of a zero at z = 10 over 320 samples overflows",
+             lambda: ilc.UpdateLaw(ilc.ModelInverse(nmp10, method="lifted")).update(
+                 ilc.LiftedSystem(nmp10, 320), np.zeros(320), np.ones(320)),
+             Error((D,), "overflowed")),
         Case("convergence", "non-minimum-phase plant, P-type", lambda: ilc.convergence(
             Gn, ilc.UpdateLaw(ilc.PType(0.5))), ok(lambda r: _close(r.spectral_radius, 0.5, 1e-9))),
         # delays longer than the trial
@@ -536,6 +553,13 @@ def _scenarios() -> list[Case]:
             _one_link(), ARM_TRIAL_Q, ARM_TRIAL_Q, kp=0, kd=0, dt=0), Error((V,), "dt")),
         Case("ArmTrial", "seed -1", lambda: ilc.ArmTrial(
             _one_link(), ARM_TRIAL_Q, ARM_TRIAL_Q, kp=0, kd=0, seed=-1), Error((V,), "seed")),
+        Case("TABLE1.sample", "dt = 0.5", lambda: ilc.TABLE1.sample(0.5)[1][:, -1],
+             ok(lambda q: _close(q, [4.5, 1.0]))),
+        Case("TABLE1.sample", "dt longer than the motion", lambda: ilc.TABLE1.sample(3.0),
+             Error((V,), "dt")),
+        Case("TABLE1.sample", "dt '0.1'", lambda: ilc.TABLE1.sample("0.1"), Error((T,), "dt")),
+        Case("smooth_step", "fraction above 1", lambda: ilc.smooth_step(10, 0.1, fraction=2.0),
+             Error((V,), "fraction")),
         # the coercions and results
         Case("ILCResult.trials_to", "e0 = 0", lambda: _ZERO.trials_to(0.1), ok(lambda k: k == 0)),
         Case("gain_interval", "tol = nan", lambda: ilc.gain_interval(G, "p", tol=np.nan),

@@ -127,7 +127,7 @@ def test_inverse_kinematics_errors(arm):
         arm.inverse_kinematics([1.0, 0.0])
     with pytest.raises(ValueError, match=r"\(sample 1\).*distance from the shoulder is 0\.01"):
         arm.inverse_kinematics([[0.5, 0.01], [0.0, 0.0]])
-    with pytest.raises(ValueError, match="elbow must be 'up' or 'down', got 'left'"):
+    with pytest.raises(ValueError, match="elbow must be one of 'up', 'down', got 'left'"):
         arm.inverse_kinematics([0.5, 0.0], elbow="left")
     with pytest.raises(DimensionError, match=r"x must have shape \(2,\) or \(2, N\)"):
         arm.inverse_kinematics([0.5, 0.0, 0.0])

@@ -323,7 +323,7 @@ def test_zero_attempts():
     ({"attempts": 2.5}, TypeError, "attempts must be an integer, got float"),
     ({"form": "both"}, ValueError, "form must be one of 'input', 'output', got 'both'"),
     ({"noise": -0.1}, ValueError, "noise must be non-negative"),
-    ({"elbow": "left"}, ValueError, "elbow must be 'up' or 'down', got 'left'"),
+    ({"elbow": "left"}, ValueError, "elbow must be one of 'up', 'down', got 'left'"),
     ({"arm": "arm"}, TypeError, "arm must be a PlanarArm, got str"),
     ({"model_camera": (0.0, 1.0)}, TypeError, "model_camera must be a Camera, got tuple"),
     ({"camera": None, "model": PlanarArm([0.3, 0.3, 0.3], [1, 1, 1], [0.1] * 3, [0.1] * 3)},

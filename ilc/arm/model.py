@@ -30,6 +30,7 @@ from ilc._validate import (
     DimensionError,
     DivergenceError,
     as_array,
+    choice,
     frozen,
     per_joint,
     real_scalar,
@@ -463,8 +464,7 @@ class PlanarArm:
             raise NotImplementedError(
                 f"inverse_kinematics is analytic for two-link arms only; this arm has "
                 f"{self.n} links (solve forward_kinematics(q) = x numerically instead)")
-        if elbow not in ("up", "down"):
-            raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
+        choice(elbow, "elbow", ("up", "down"))
         target = self._states(x, "x", rows=2)
         px, py = target[0], target[1]
         l1, l2 = self.lengths

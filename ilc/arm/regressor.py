@@ -54,7 +54,7 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, shape_text
+from ilc._validate import DimensionError, as_array, boolean, instance, shape_text
 from ilc.arm.model import COULOMB_SMOOTHING, PlanarArm, _to_numpy
 
 __all__ = [
@@ -129,11 +129,8 @@ class InertialRegressor:
     """
 
     def __init__(self, arm, friction=True):
-        if not isinstance(arm, PlanarArm):
-            raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-        if not isinstance(friction, bool):
-            raise TypeError(f"friction must be a bool, got {type(friction).__name__}")
-        self.n, self.friction = arm.n, friction
+        instance(arm, "arm", PlanarArm)
+        self.n, self.friction = arm.n, boolean(friction, "friction")
         self.lengths, self.gravity = np.array(arm.lengths), float(arm.gravity)
         self.lengths.setflags(write=False)
         n = self.n
@@ -187,8 +184,7 @@ class InertialRegressor:
     # -- parameters ------------------------------------------------------------------
 
     def _check_arm(self, arm) -> PlanarArm:
-        if not isinstance(arm, PlanarArm):
-            raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        instance(arm, "arm", PlanarArm)
         if (arm.n != self.n or not np.allclose(arm.lengths, self.lengths, rtol=1e-12, atol=0)
                 or arm.gravity != self.gravity):
             raise ValueError(f"arm must have the regressor's kinematics (lengths "

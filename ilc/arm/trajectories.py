@@ -175,9 +175,7 @@ class PointToPoint:
         >>> q[:, 0], q[:, -1]
         (array([0.5, 5. ]), array([4.5, 1. ]))
         """
-        step = float(as_array(dt, "dt", shape=()))
-        if not step > 0:
-            raise ValueError(f"dt must be positive, got {step}")
+        step = positive(dt, "dt")
         if step > self.duration:
             raise ValueError(f"dt = {step} exceeds the duration {self.duration}")
         N = round(self.duration / step)

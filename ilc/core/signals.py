@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilc._validate import DimensionError, as_array
+from ilc._validate import DimensionError, as_array, count, positive, real_scalar
 
 __all__ = [
     "lift",
@@ -51,7 +51,8 @@ def unlift(vector, n_signals: int) -> np.ndarray:
            [10., 20., 30.]])
     """
     arr = as_array(vector, "vector", ndim=1, finite=False)
-    if n_signals < 1 or arr.size % n_signals:
+    n_signals = count(n_signals, "n_signals", minimum=1)
+    if arr.size % n_signals:
         raise DimensionError(
             f"vector of length {arr.size} cannot be split into {n_signals} signals"
         )
@@ -60,7 +61,18 @@ def unlift(vector, n_signals: int) -> np.ndarray:
 
 def smooth_step(N: int, dt: float, amplitude: float = 1.0, fraction: float = 0.6) -> np.ndarray:
     """A quintic point-to-point move from 0 to ``amplitude`` over the first ``fraction`` of
-    the trial, then held: a smooth reference of ``N`` samples."""
+    the trial, then held: a smooth reference of ``N`` samples.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If ``N`` is not an integer >= 1, ``dt`` or ``fraction`` not positive and
+        finite, ``fraction > 1`` or ``amplitude`` not a finite real number.
+    """
+    N, dt = count(N, "N", minimum=1), positive(dt, "dt")
+    amplitude, fraction = real_scalar(amplitude, "amplitude"), positive(fraction, "fraction")
+    if fraction > 1:
+        raise ValueError(f"fraction must be at most 1 (a share of the trial), got {fraction}")
     t = np.arange(N) * dt
     T = fraction * N * dt
     s = np.clip(t / T, 0.0, 1.0)

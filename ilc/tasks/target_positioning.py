@@ -206,9 +206,7 @@ class PositioningTask:
         self.camera = _typed(default_camera() if camera is None else camera, "camera", Camera)
         self.model_camera = _typed(default_model_camera() if model_camera is None
                                    else model_camera, "model_camera", Camera)
-        if elbow not in ("up", "down"):
-            raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
-        self.elbow = elbow
+        self.elbow = choice(elbow, "elbow", ("up", "down"))
         target = as_array(DEFAULT_TARGET if target is None else target, "target", shape=(2,))
         try:
             self.arm.inverse_kinematics(target)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc._validate import as_signal
+from ilc._validate import as_signal, finite_result
 from ilc.core.operators.base import _Bindable, check_lifted
 from ilc.core.signals import restore_shape
 
@@ -69,11 +69,23 @@ class Law(_Bindable):
         -------
         numpy.ndarray
             The next input ``(nu, N)``; 1-D when ``u`` was 1-D.
+
+        Raises
+        ------
+        DivergenceError
+            If the next input is not finite (the operator's application
+            overflowed, e.g. the lifted inverse of a non-minimum-phase model at a
+            long trial).
         """
         b = self.bind(G)
         u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
         e2, _ = as_signal(e, "e", G.n_outputs, G.N)
-        return restore_shape(b.update(u2, e2), was_1d)
+        with np.errstate(over="ignore", invalid="ignore"):
+            nxt = b.update(u2, e2)
+        finite_result(nxt, f"{type(self).__name__}.update", "the learning operator's application "
+                      "overflowed; reduce the gain, regularise the model inverse or shorten the "
+                      "trial")
+        return restore_shape(nxt, was_1d)
 
     def affine(self, G) -> tuple[np.ndarray, np.ndarray]:
         """Dense ``(A_u, B_e)`` of ``u_{k+1} = A_u u_k + B_e e_k`` (time-major)."""
