@@ -36,3 +36,23 @@ def test_the_harness_tells_a_silent_wrong_result_and_a_confusing_error_apart():
     assert outcome(Case("x", "ok", lambda: 2.0, Correct(lambda r: r == 2.0)))[0] == "correct"
     named = Case("x", "named", lambda: float("gain"), Error((ValueError,), "gain"))
     assert outcome(named)[0] == "clear"
+
+
+def test_figures_script_counts_each_outcome(tmp_path):
+    """``analysis/fuzz_figures.py`` tabulates tried / clear / correct / other per entry point."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "fuzz_figures.py"
+    spec = importlib.util.spec_from_file_location("fuzz_figures", path)
+    figures = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figures)
+    cases = [Case("f", "a", lambda: 1.0, Correct(lambda r: r == 1.0)),
+             Case("f", "b", lambda: float("x"), Error((ValueError,), "x")),
+             Case("g", "c", lambda: 1.0, Correct(lambda r: r == 2.0))]
+    rows = [(c, "fixed", *outcome(c)) for c in cases]
+    text = figures.write(rows, tmp_path / "fuzz.md", 0)
+    assert "| `f` | 2 | 1 | 1 | 0 |" in text and "| `g` | 1 | 0 | 0 | 1 |" in text
+    assert "| **all** | **3** | **1** | **1** | **1** |" in text
+    assert "- `g` with `c`: wrong result: 1.0" in text
+    assert (tmp_path / "fuzz.md").read_text() == text
