@@ -114,9 +114,9 @@ def test_point_to_point_validation():
         PointToPoint(q0=(0.0,), qf=(1.0,), duration=-1.0)
     with pytest.raises(ValueError, match="q0 contains NaN"):
         PointToPoint(q0=(np.nan,), qf=(1.0,), duration=1.0)
-    with pytest.raises(ValueError, match=r"dt must be positive, got 0\.0"):
+    with pytest.raises(ValueError, match=r"dt must be positive and finite, got 0\.0"):
         TABLE1.sample(0.0)
     with pytest.raises(ValueError, match=r"dt = 2\.0 exceeds the duration 1\.5"):
         TABLE1.sample(2.0)
-    with pytest.raises(ValueError, match="dt contains NaN"):
+    with pytest.raises(ValueError, match="dt must be positive and finite, got nan"):
         TABLE1.sample(np.nan)
