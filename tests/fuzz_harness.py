@@ -40,6 +40,7 @@ from hypothesis import strategies as st
 
 import ilc
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP
+from ilc.certificates.frequency import frequency_bound
 from ilc.core.lifted import markov_parameters
 
 __all__ = ["SPECS", "Case", "Correct", "Error", "case_strategy", "fixed_cases", "outcome"]
@@ -356,6 +357,9 @@ SPECS: list[Spec] = [
     Spec("convergence", "max_power", "count",
          lambda v: ilc.convergence(G, ilc.UpdateLaw(ilc.PType(0.25)), max_power=v),
          lambda rep, v: _close(rep.spectral_radius, 0.5, 1e-6), minimum=1),
+    Spec("frequency_bound", "n_freq", "count",
+         lambda v: frequency_bound(G, ilc.UpdateLaw(ilc.PType(0.25)), v),
+         lambda b, v: _close(b, 1.0 - 0.25 * 2.0 / 1.5, 1e-9), minimum=2),
     Spec("ArmTrial", "substeps", "count",
          lambda v: ilc.ArmTrial(_one_link(), ARM_TRIAL_Q, ARM_TRIAL_Q, kp=0.0, kd=0.0, dt=0.1,
                                 substeps=v)(np.full((1, 4), 0.25)),

@@ -12,8 +12,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.optimize as opt
 
-from ilc.core.laws.base import Law
+from ilc._validate import as_array, count
+from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import LiftedSystem
+from ilc.core.operators.base import check_lifted
 
 __all__ = [
     "frequency_bound",
@@ -36,9 +38,11 @@ def iteration_frequency_response(G, law: Law, omega) -> np.ndarray | None:
     :class:`~ilc.UpdateLaw` ``Q (I − L z^r G)``: the curve whose supremum is
     :func:`frequency_bound`.  Returns ``None`` if ``G`` or a part of the law is not LTI.
     """
+    check_lifted(G)
+    check_law(law)
     if not isinstance(G, LiftedSystem):
         return None
-    omega = np.asarray(omega, dtype=float)
+    omega = as_array(omega, "omega", ndim=(0, 1))
     ab = law.bind(G).affine_frequency(omega)
     if ab is None:
         return None
@@ -57,7 +61,8 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
 
     Returns ``None`` if ``G`` or a part of the law is not LTI.
     """
-    omega = _frequency_grid(G.dt, n_freq)
+    check_lifted(G)
+    omega = _frequency_grid(G.dt, count(n_freq, "n_freq", minimum=2))
     s = iteration_frequency_response(G, law, omega)
     if s is None:
         return None
