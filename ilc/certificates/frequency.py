@@ -45,8 +45,10 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
-from ilc.core.laws.base import Law
+from ilc._validate import as_array, count
+from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
+from ilc.core.operators.base import check_lifted
 
 __all__ = [
     "FREQUENCY_RTOL",
@@ -280,9 +282,11 @@ def iteration_frequency_response(G, law: Law, omega) -> np.ndarray | None:
     >>> ilc.iteration_frequency_response(G, law, [0.0, 100.0]).round(12)
     array([0.33333333, 0.33333333])
     """
+    check_lifted(G)
+    check_law(law)
     if not isinstance(G, LiftedSystem):
         return None
-    return _Curve(G, law)(np.atleast_1d(np.asarray(omega, dtype=float)))
+    return _Curve(G, law)(np.atleast_1d(as_array(omega, "omega", ndim=(0, 1))))
 
 
 def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
@@ -306,6 +310,9 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
     >>> ilc.frequency_bound(G, ilc.UpdateLaw(ilc.PType(0.5)))   # the integrator is not cancelled
     inf
     """
+    check_lifted(G)
+    check_law(law)
+    n_freq = count(n_freq, "n_freq", minimum=2)
     if isinstance(G, LiftedMatrix) or not isinstance(G, LiftedSystem):
         return None
     return _Curve(G, law).supremum(n_freq)
