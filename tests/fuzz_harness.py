@@ -69,6 +69,13 @@ class Case:
     expect: Error | Correct
 
 
+def _stable_repr(value) -> str:
+    """A repr without memory addresses, so that test ids agree across processes."""
+    import re
+
+    return re.sub(r" at 0x[0-9A-Fa-f]+", "", repr(value))
+
+
 def outcome(case: Case) -> tuple[str, str]:
     """``("clear" | "correct" | "other", detail)`` for one case."""
     with warnings.catch_warnings():
@@ -387,7 +394,7 @@ def spec_cases(spec: Spec) -> list[Case]:
 
 
 def drawn_case(spec: Spec, value, exc) -> Case:
-    label = f"{spec.name}={value!r}"
+    label = f"{spec.name}={_stable_repr(value)}"
     if value is None and spec.optional:
         exc = None  # the default
     if exc is None:
