@@ -551,12 +551,17 @@ def user_comparison_section(data: LinearStudy, name: str) -> Section:
 def render_study(study: Study) -> list[Section]:
     """Every section of the report, rendered from the study's data (the design first)."""
     first = [] if study.design is None else [design_section(study.design)]
+    linear = study.linear
+    assert linear is not None, "every study compares the operators"
     if study.user is not None:
-        return [*first, user_comparison_section(study.linear, study.user.name)]
-    return [*first, linear_section(study.linear), arm_section(study.arm),
-            trajectory_section(study.trajectory), positioning_section(study.positioning),
-            throwing_section(study.throwing), robustness_section(study.robustness),
-            refinement_section(study.refinement)]
+        return [*first, user_comparison_section(linear, study.user.name)]
+    arm, trajectory, positioning = study.arm, study.trajectory, study.positioning
+    throwing, robustness, refinement = study.throwing, study.robustness, study.refinement
+    assert arm and trajectory and positioning and throwing and robustness and refinement, \
+        "the default study has every section"
+    return [*first, linear_section(linear), arm_section(arm), trajectory_section(trajectory),
+            positioning_section(positioning), throwing_section(throwing),
+            robustness_section(robustness), refinement_section(refinement)]
 
 
 def _tradeoff_finding(rows) -> str:
