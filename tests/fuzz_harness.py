@@ -383,12 +383,14 @@ def spec_cases(spec: Spec) -> list[Case]:
     """The canonical good and bad values of one spec as cases."""
     cases = []
     for v in good_values(spec.kind, spec.minimum, spec.options):
-        cases.append(Case(spec.entry, f"{spec.name}={_stable_repr(v)}", (lambda s=spec, v=v: s.call(v)),
+        cases.append(Case(spec.entry, f"{spec.name}={_stable_repr(v)}",
+                          (lambda s=spec, v=v: s.call(v)),
                           Correct(lambda r, s=spec, v=v: s.check(r, v))))
     for v, exc in bad_values(spec.kind, spec.minimum, spec.options):
         if v is None and spec.optional:
             continue
-        cases.append(Case(spec.entry, f"{spec.name}={_stable_repr(v)}", (lambda s=spec, v=v: s.call(v)),
+        cases.append(Case(spec.entry, f"{spec.name}={_stable_repr(v)}",
+                          (lambda s=spec, v=v: s.call(v)),
                           Error((exc,), spec.needle or spec.name)))
     return cases
 
