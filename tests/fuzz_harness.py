@@ -302,9 +302,9 @@ SPECS: list[Spec] = [
     Spec("ZeroPhaseLowPass", "order", "count",
          lambda v: ilc.ZeroPhaseLowPass(5.0, v).filter(np.ones(40), DT),
          lambda y, v: _close(y, np.ones(40), 1e-6), minimum=1),
-    Spec("LTIFilter", "zero_phase", "boolean",
+    Spec("LTIFilter", "zero_phase", "choice",
          lambda v: ilc.LTIFilter(ct.tf([0.5], [1, -0.5], DT), zero_phase=v),
-         lambda f, v: f.zero_phase is bool(v)),
+         lambda f, v: f.zero_phase == v, options=(None, "forward-backward", "backward-forward")),
     Spec("NormOptimal", "error_weight", "non_negative",
          lambda v: _update(ilc.NormOptimal(PLANT, error_weight=v)),
          lambda u, v: _close(u, U + np.linalg.solve(float(v) * _dense(N).T @ _dense(N)
@@ -582,7 +582,7 @@ def _scenarios() -> list[Case]:
         Case("quintic", "duration '1'", lambda: ilc.quintic(0, 1, "1", [0.0]),
              Error((T,), "duration")),
         Case("LTIFilter", "zero_phase='no'", lambda: ilc.LTIFilter(
-            ct.tf([0.5], [1, -0.5], DT), zero_phase="no"), Error((T,), "zero_phase")),
+            ct.tf([0.5], [1, -0.5], DT), zero_phase="no"), Error((V,), "zero_phase")),
         Case("compare", "seed 'a'", lambda: ilc.compare(seed="a"), Error((T,), "seed")),
         Case("parametric_worst_case", "seed -3", lambda: ilc.parametric_worst_case(
             lambda p: ct.ss(p[0], 1, 1, 0, DT), law, [0.1], [0.2], N=4, seed=-3),

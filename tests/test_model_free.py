@@ -76,7 +76,7 @@ def test_model_free_errors():
         ilc.ModelFree(0.1).update(G, np.zeros(10), np.ones(10))
     with pytest.raises(TypeError, match="run the law with ilc.simulate"):
         ilc.ModelFree(0.1).bind(G).update(np.zeros((1, 10)), np.ones((1, 10)))
-    with pytest.raises(ValueError, match="step must be a positive finite number"):
+    with pytest.raises(ValueError, match="step must be positive and finite"):
         ilc.ModelFree(0.0)
     with pytest.raises(ValueError, match="perturbation must be a positive finite number"):
         ilc.ModelFree(0.1, perturbation=-1)
@@ -148,7 +148,7 @@ def test_norm_optimal_step(method):
     T = half.iteration_operator(G)
     Td = half.iteration_matrix(G)
     np.testing.assert_allclose(T.rmatvec(u), Td.T @ u, atol=1e-10)
-    with pytest.raises(ValueError, match="step must be a positive finite number"):
+    with pytest.raises(ValueError, match="step must be positive and finite"):
         ilc.NormOptimal(G, step=0)
 
 

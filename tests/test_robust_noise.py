@@ -135,7 +135,7 @@ def test_monte_carlo_depends_on_the_seed_and_checks_its_arguments(rng):
     np.testing.assert_array_equal(a.final_errors, b.final_errors)
     c = monte_carlo(G, law, np.ones(20), trials=5, runs=6, noise=0.1, seed=12)
     assert not np.array_equal(a.final_errors, c.final_errors)
-    assert a.n_diverged == 0 and "diverged=0" in repr(a)
+    assert a.n_diverged == 0 and "0 diverged" in repr(a)
     with pytest.raises(ValueError, match="runs must be an integer >= 2"):
         monte_carlo(G, law, np.ones(20), trials=5, runs=1)
     with pytest.raises(TypeError, match="executor must be None or a concurrent.futures"):

@@ -21,7 +21,7 @@ import warnings
 
 import numpy as np
 
-from ilc._validate import check_executor
+from ilc._validate import check_executor, spawn_seeds
 
 __all__ = [
     "run_tasks",
@@ -32,22 +32,16 @@ __all__ = [
 def task_seeds(seed, count: int) -> list[np.random.SeedSequence]:
     """``count`` independent seed sequences spawned from ``numpy.random.SeedSequence(seed)``.
 
-    ``seed`` is ``None``, an integer or a :class:`numpy.random.SeedSequence`.
+    ``seed`` is ``None``, an integer, a :class:`numpy.random.SeedSequence` or a
+    :class:`numpy.random.Generator` (advanced by one draw); see
+    :func:`ilc._validate.spawn_seeds`.
 
     Examples
     --------
     >>> [s.spawn_key for s in task_seeds(0, 3)]
     [(0,), (1,), (2,)]
     """
-    if isinstance(seed, np.random.SeedSequence):
-        root = seed
-    elif seed is None or (isinstance(seed, int | np.integer) and not isinstance(seed, bool)
-                          and seed >= 0):
-        root = np.random.SeedSequence(None if seed is None else int(seed))
-    else:
-        raise TypeError(f"seed must be None, a non-negative integer or a "
-                        f"numpy.random.SeedSequence, got {seed!r}")
-    return root.spawn(int(count))
+    return spawn_seeds(seed, count)
 
 
 def _recorded(fn, args):

@@ -343,7 +343,9 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
               else math.inf for r in runs]
     floor = float(max(floors))
     if status != REJECTED:
-        if worst is None:
+        if worst is None and not math.isfinite(floor):
+            reasons.append(f"its simulation diverges within {trials} trials on a plant of the set")
+        elif worst is None:
             reasons.append(f"does not reach {tolerance:g} within {trials} trials (worst "
                            f"relative error after {trials}: {floor:.2g})")
         else:
@@ -354,7 +356,11 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
         try:
             cov = converged_error_covariance(G0, law, noise=noise)
             noise_floor = float(cov.noise_gain)
-            reasons.append(f"noise floor {noise_floor:.2g}× the measurement noise")
+            if not math.isfinite(noise_floor):
+                noise_floor = None
+                reasons.append("noise floor not computed (no stationary covariance)")
+            else:
+                reasons.append(f"noise floor {noise_floor:.2g}× the measurement noise")
         except (ValueError, np.linalg.LinAlgError, MemoryError):
             reasons.append("noise floor not computed")
     return _Row(name, status, worst, hits[0], floor, margin, noise_floor,

@@ -28,6 +28,7 @@ from ilc._validate import (
     DimensionError,
     as_array,
     check_dense,
+    choice,
     count,
     discrete_system,
     positive,
@@ -219,9 +220,8 @@ class LTIFilter(Operator):
                 "LTIFilter(zero_phase=True/False) is deprecated: use zero_phase='forward-backward' "
                 "(or 'backward-forward') or None", DeprecationWarning, stacklevel=3)
             object.__setattr__(self, "zero_phase", "forward-backward" if zp else None)
-        elif zp is not None and zp not in ZERO_PHASE_ORDERS:
-            raise ValueError(f"zero_phase must be None, 'forward-backward' or 'backward-forward', "
-                             f"got {zp!r}")
+        else:
+            choice(zp, "zero_phase", (None, *ZERO_PHASE_ORDERS))
         sys = discrete_system(self.system, "system")
         if self.zero_phase is not None and sys.ninputs != sys.noutputs:
             raise DimensionError(
