@@ -56,6 +56,8 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse.linalg as spla
 
@@ -254,10 +256,13 @@ def spectral_radius_matrix_free(G, bound, T, norm: float | None = None
 
 def dominant_eigenvalue(M: np.ndarray) -> tuple[float, float]:
     """``(ρ(M), κ)``: the spectral radius of a dense matrix and the condition number of
-    its largest-magnitude eigenvalue ``κ = ‖x‖‖y‖/|yᴴx|`` (1 for a scalar or a normal
-    matrix; the worst over the eigenvalues of that magnitude).
+    its largest-magnitude eigenvalue ``κ = ‖x‖‖y‖/|yᴴx|`` (1 for a scalar; the worst
+    over the eigenvalues of that magnitude).
 
-    ``M`` may be one square matrix or a stack ``(N, n, n)`` of diagonal blocks.
+    ``M`` may be one square matrix or a stack ``(N, n, n)`` of diagonal blocks.  The
+    eigenvalues come from :func:`numpy.linalg.eigvals`; the right and left
+    eigenvectors of the dominant one from two steps of inverse iteration on
+    ``M − λI`` and its conjugate transpose (one complex LU).
     """
     import scipy.linalg as sla
 
@@ -268,16 +273,37 @@ def dominant_eigenvalue(M: np.ndarray) -> tuple[float, float]:
         return float(np.max(np.abs(M))), 1.0
     rho, kappa = 0.0, 1.0
     for block in _unique_blocks(M):
-        w, vl, vr = sla.eig(block, left=True, right=True)
+        w = np.linalg.eigvals(block)
         a = np.abs(w)
-        top = a >= a.max() * (1 - 1e-12) if a.max() > 0 else np.ones_like(a, dtype=bool)
-        overlap = np.abs(np.sum(vl[:, top].conj() * vr[:, top], axis=0))
-        k = float(np.max(np.where(overlap > 0, 1.0 / np.maximum(overlap, 1e-300), np.inf)))
-        if a.max() > rho * (1 + 1e-12):
-            rho, kappa = float(a.max()), k
-        elif a.max() >= rho * (1 - 1e-12):
-            kappa = max(kappa, k)
+        top = a.max()
+        if top > rho * (1 + 1e-12):
+            rho, kappa = float(top), 1.0
+        elif top < rho * (1 - 1e-12):
+            continue
+        for lam in w[a >= top * (1 - 1e-12)][:2]:
+            kappa = max(kappa, _eigenvalue_condition(block, lam, sla))
     return rho, kappa
+
+
+def _eigenvalue_condition(A, lam, sla) -> float:
+    """``‖x‖‖y‖/|yᴴx|`` for the eigenvalue ``lam`` of ``A``, by inverse iteration."""
+    n = A.shape[0]
+    shift = lam + (abs(lam) + 1.0) * 1e-13
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        lu = sla.lu_factor(A.astype(complex) - shift * np.eye(n))
+        rng = np.random.default_rng(0)
+        x = rng.standard_normal(n) + 0j
+        y = rng.standard_normal(n) + 0j
+        for _ in range(3):
+            x = sla.lu_solve(lu, x)
+            x /= np.linalg.norm(x)
+            y = sla.lu_solve(lu, y, trans=2)
+            y /= np.linalg.norm(y)
+    overlap = abs(np.vdot(y, x))
+    if not np.isfinite(overlap) or overlap == 0.0:
+        return np.inf
+    return float(1.0 / overlap)
 
 
 def _unique_blocks(M):

@@ -5,8 +5,10 @@ one row per law: the certificate of :func:`ilc.convergence` (spectral radius,
 monotone and frequency bounds, transient growth, verdict) next to what
 :func:`ilc.core.simulation` measures (trials to a tolerance, the final and the worst
 error, the error under measurement noise).  :func:`default_laws` builds the
-standard rows with gains chosen by their convergence conditions, so that
-every operator is shown at its best.
+standard rows with gains chosen by a stated rule (:func:`arimoto_choice`), so
+that every operator is shown at its best; the ``gain_rule`` column says how.
+
+Each warning raised while a table is computed is emitted once.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ilc._validate import DivergenceWarning, as_signal
-from ilc.certificates.bounds import convergence
+from ilc.certificates.bounds import DIVERGENT, MONOTONE, convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
 from ilc.core.laws.norm_optimal import NormOptimal
@@ -32,11 +34,15 @@ from ilc.core.simulation import simulate
 
 __all__ = [
     "CERTIFICATE_COLUMNS",
+    "GAIN_CANDIDATES",
+    "GROWTH_LIMIT",
     "SIMULATION_COLUMNS",
     "TITLES",
+    "arimoto_choice",
     "arimoto_gain",
     "compare",
     "default_laws",
+    "default_rows",
     "frequency_curves",
     "q_cutoff",
     "to_markdown",
@@ -48,7 +54,18 @@ CERTIFICATE_COLUMNS = ("verdict", "spectral_radius", "monotone_bound", "error_mo
 
 
 #: Columns of :func:`compare` that come from :func:`ilc.core.simulation`.
-SIMULATION_COLUMNS = ("trials_to_tolerance", "final_error", "worst_error", "noise_gain")
+SIMULATION_COLUMNS = ("trials_to_tolerance", "final_error", "worst_error", "noise_gain",
+                      "growing")
+
+
+#: A run whose error norm passes ``GROWTH_LIMIT × ‖e₀‖`` is reported as growing
+#: (column ``growing``), whatever the simulation's divergence threshold.
+GROWTH_LIMIT = 1e3
+
+
+#: Fractions of ``1/h_r`` (P-type) or ``dt/h_r`` (D-type) tried with the Q filter by
+#: :func:`arimoto_choice` when no gain is monotone without one.
+GAIN_CANDIDATES = (0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0)
 
 
 def arimoto_gain(G, family: str) -> float:
@@ -60,6 +77,50 @@ def arimoto_gain(G, family: str) -> float:
     """
     gi = gain_interval(G, family)
     return gi.best_gain if gi.monotone else 0.5 * (gi.asymptotic[0] + gi.asymptotic[1])
+
+
+def arimoto_choice(G, family: str, Q) -> tuple[float, bool, str]:
+    """The Arimoto gain a practitioner would pick: ``(gain, use_Q, rule)``.
+
+    The rule (stated in the ``gain_rule`` column of :func:`compare`): the gain with
+    the fastest *certified* convergence, i.e. the smallest error bound ``‖E‖₂ < 1``
+    (a monotone verdict: the error shrinks at least by ``‖E‖₂`` every trial of the
+    horizon), without a Q filter when such a gain exists (:func:`ilc.gain_interval`);
+    otherwise with the Q filter ``Q``, over :data:`GAIN_CANDIDATES` times ``1/h_r``
+    (``dt/h_r`` for D-type); if no candidate is monotone even then, the
+    non-diverging candidate with the smallest error bound, with ``Q``.
+
+    Parameters
+    ----------
+    G : LiftedSystem
+    family : {"p", "d"}
+    Q : Operator
+        The Q filter of the table.
+    """
+    gi = gain_interval(G, family)
+    if gi.monotone:
+        return gi.best_gain, False, f"min ‖E‖₂ = {gi.best_bound:.3g} (monotone, no Q)"
+    hr = float(G.markov[0, 0, 0]) if G.n_inputs == G.n_outputs == 1 else 1.0
+    scale = (1.0 if family == "p" else G.dt) / hr
+    op = PType if family == "p" else DType
+    monotone, stable = None, None
+    for frac in GAIN_CANDIDATES:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rep = convergence(G, UpdateLaw(op(frac * scale), Q), max_power=1)
+        bound = rep.error_monotone_bound if rep.error_monotone_bound is not None \
+            else rep.monotone_bound
+        if rep.verdict == MONOTONE and (monotone is None or bound < monotone[1]):
+            monotone = (frac * scale, bound)
+        if rep.verdict != DIVERGENT and (stable is None or bound < stable[1]):
+            stable = (frac * scale, bound)
+    if monotone is not None:
+        return monotone[0], True, (f"min ‖E‖₂ = {monotone[1]:.3g} with Q (no monotone gain "
+                                   "without Q)")
+    if stable is not None:
+        return stable[0], True, (f"min ‖E‖₂ = {stable[1]:.3g} over non-diverging gains with Q "
+                                 "(no monotone gain)")
+    return GAIN_CANDIDATES[0] * scale, True, "smallest candidate gain, with Q (all diverge)"
 
 
 def q_cutoff(G, model, *, fraction: float = 1.0, n_freq: int = 4096) -> float | None:
@@ -106,34 +167,52 @@ def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
 
     Notes
     -----
-    * P-, D-type: :func:`arimoto_gain`; PD-type: half of each.
+    * P-, D-type: :func:`arimoto_choice` (the fastest certified gain; with the
+      Q filter when no gain is monotone without one); PD-type: half of each, with
+      the Q filter if either needed one.  Each row's rule is in
+      ``default_laws.rules`` order: see :func:`compare`'s ``gain_rule`` column.
     * Model inverse: gain 1 with every model, and with the Q filter for the
       worst model.
     * Gradient: step ``1/‖Ĝ‖₂²`` (the largest monotone step for an exact model is
       twice that).
     * Norm-optimal: ``We = 1``, ``Wu = 0``, ``Wd = 0.01 ‖Ĝ‖₂²``.
     """
+    return default_rows(G, models, cutoff_hz=cutoff_hz)[0]
+
+
+def default_rows(G, models: dict, *, cutoff_hz: float | None = None) -> tuple[dict, dict]:
+    """:func:`default_laws` and, by row, the rule that chose its gain: ``(laws, rules)``."""
     names = list(models)
     worst = models[names[-1]]
     inexact = next((models[k] for k in names if k != "exact"), worst)
     if cutoff_hz is None:
         cutoff_hz = q_cutoff(G, worst, fraction=0.5) or 0.25 / G.dt
     Q = ZeroPhaseLowPass(cutoff_hz)
-    gp, gd = arimoto_gain(G, "p"), arimoto_gain(G, "d")
-    laws = {
-        f"P-type Γ={gp:.3g}": UpdateLaw(PType(gp)),
-        f"P-type Γ={gp:.3g} + Q": UpdateLaw(PType(gp), Q),
-        f"D-type Γ={gd:.3g}": UpdateLaw(DType(gd)),
-        f"D-type Γ={gd:.3g} + Q": UpdateLaw(DType(gd), Q),
-        f"PD-type kp={gp / 2:.3g} kd={gd / 2:.3g}": UpdateLaw(PDType(gp / 2, gd / 2)),
-    }
+    laws, rules = {}, {}
+    gains = {}
+    for family, cls in (("p", PType), ("d", DType)):
+        g, use_q, rule = arimoto_choice(G, family, Q)
+        gains[family] = (g, use_q)
+        label = f"{family.upper()}-type Γ={g:.3g}"
+        if not use_q:
+            laws[label], rules[label] = UpdateLaw(cls(g)), rule
+        laws[label + " + Q"] = UpdateLaw(cls(g), Q)
+        rules[label + " + Q"] = rule if use_q else rule.replace("no Q", "Q added")
+    (gp, qp), (gd, qd) = gains["p"], gains["d"]
+    label = f"PD-type kp={gp / 2:.3g} kd={gd / 2:.3g}" + (" + Q" if qp or qd else "")
+    laws[label] = UpdateLaw(PDType(gp / 2, gd / 2), Q if qp or qd else None)
+    rules[label] = "half of the P- and the D-type gains"
     for name, model in models.items():
         laws[f"model inverse ({name})"] = UpdateLaw(ModelInverse(model))
+        rules[f"model inverse ({name})"] = "gain 1 (one-trial convergence with an exact model)"
     laws[f"model inverse ({names[-1]}) + Q"] = UpdateLaw(ModelInverse(worst), Q)
+    rules[f"model inverse ({names[-1]}) + Q"] = "gain 1, Q at half the model's valid band"
     norm2 = np.linalg.norm(G.lifted_like(inexact).matrix, 2) ** 2
     laws["gradient"] = UpdateLaw(Gradient(inexact, 1.0 / norm2))
+    rules["gradient"] = "step 1/‖Ĝ‖₂²"
     laws["norm-optimal"] = NormOptimal(inexact, change_weight=0.01 * norm2)
-    return laws
+    rules["norm-optimal"] = "Wd = 0.01 ‖Ĝ‖₂²"
+    return laws, rules
 
 
 def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
@@ -142,6 +221,7 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
         res = simulate(G, law, reference, trials)
         noisy = simulate(G, law, reference, trials, noise=noise, seed=seed)
     e0 = res.error_norms[0]
+    growing = bool(res.diverged or np.max(res.error_norms) > GROWTH_LIMIT * e0)
     if res.diverged:
         final, worst, hit = math.inf, math.inf, res.trials_to(tolerance)
     else:
@@ -154,7 +234,8 @@ def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
         rms = np.sqrt(np.mean((tail - res.true_errors[-1]) ** 2))
         gain = float(rms / noise)
     return ({"trials_to_tolerance": hit, "final_error": float(final),
-             "worst_error": float(worst), "noise_gain": gain, "diverged": bool(res.diverged)},
+             "worst_error": float(worst), "noise_gain": gain, "growing": growing,
+             "diverged": bool(res.diverged)},
             res.error_norms)
 
 
@@ -199,7 +280,11 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
         part of the true error over the last quarter of the trials, divided by
         the noise level (how much the law amplifies measurement noise).
         ``table.attrs`` holds ``"error_norms"`` (the noise-free run's error norms
-        per law), ``"lifted"`` (the plant) and ``"laws"``.
+        per law), ``"lifted"`` (the plant) and ``"laws"``.  ``growing`` is true when
+        the error passed :data:`GROWTH_LIMIT` ``× ‖e₀‖`` (whatever the simulation's
+        divergence threshold); ``gain_rule`` says how each default row's gain was
+        chosen (``"given"`` for rows passed in ``laws``).  Each warning raised
+        while computing the table is emitted once.
 
     Examples
     --------
@@ -228,21 +313,39 @@ def compare(plant=None, model=None, laws=None, *, N: int = 300, reference=None,
     if reference is None:
         reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
     reference, _ = as_signal(reference, "reference", G.n_outputs, G.N)
-    laws = default_laws(G, models) if laws is None else dict(laws)
-    rows, runs = {}, {}
-    for i, (name, law) in enumerate(laws.items()):
-        rep = convergence(G, law, reference)
-        row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
-        sim, runs[name] = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
-        rows[name] = {**row, **sim}
-        if progress is not None:
-            progress(i + 1, len(laws), name)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rules = {}
+        if laws is None:
+            laws, rules = default_rows(G, models)
+        else:
+            laws = dict(laws)
+        rows, runs = {}, {}
+        for i, (name, law) in enumerate(laws.items()):
+            rep = convergence(G, law, reference)
+            row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
+            sim, runs[name] = _simulation_columns(G, law, reference, trials, tolerance, noise,
+                                                  seed)
+            rows[name] = {**row, **sim, "gain_rule": rules.get(name, "given")}
+            if progress is not None:
+                progress(i + 1, len(laws), name)
+    _reemit_once(caught)
     df = pd.DataFrame.from_dict(rows, orient="index")
     df.index.name = "law"
     df.attrs["error_norms"] = runs
     df.attrs["lifted"] = G
     df.attrs["laws"] = laws
     return df
+
+
+def _reemit_once(caught) -> None:
+    """Emit each recorded warning once (the same warning from every row is one warning)."""
+    seen = set()
+    for w in caught:
+        key = (w.category, str(w.message))
+        if key not in seen:
+            seen.add(key)
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def _fmt(v) -> str:
@@ -273,7 +376,9 @@ TITLES = {
     "final_error": "final ‖e‖/‖e₀‖",
     "worst_error": "worst ‖e‖/‖e₀‖",
     "noise_gain": "noise gain",
+    "growing": "growing",
     "diverged": "diverged",
+    "gain_rule": "gain rule",
 }
 
 
