@@ -277,7 +277,7 @@ def iteration_frequency_response(G, law: Law, omega) -> np.ndarray | None:
     >>> P = ct.tf([0.01], [1, -1], 0.01)
     >>> G = ilc.LiftedSystem(P, N=10)
     >>> law = ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8))
-    >>> ilc.iteration_frequency_response(G, law, [0.0, 100.0]).round(12)
+    >>> ilc.certificates.iteration_frequency_response(G, law, [0.0, 100.0]).round(12)
     array([0.33333333, 0.33333333])
     """
     if not isinstance(G, LiftedSystem):
@@ -301,9 +301,10 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
     >>> import control as ct, ilc
     >>> P = ct.tf([0.01], [1, -1], 0.01)                    # an integrator
     >>> G = ilc.LiftedSystem(P, N=10)
-    >>> round(ilc.frequency_bound(G, ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8))), 9)
+    >>> from ilc.certificates import frequency_bound
+    >>> round(frequency_bound(G, ilc.UpdateLaw(ilc.ModelInverse(1.2 * P, gain=0.8))), 9)
     0.333333333
-    >>> ilc.frequency_bound(G, ilc.UpdateLaw(ilc.PType(0.5)))   # the integrator is not cancelled
+    >>> frequency_bound(G, ilc.UpdateLaw(ilc.PType(0.5)))   # the integrator is not cancelled
     inf
     """
     if isinstance(G, LiftedMatrix) or not isinstance(G, LiftedSystem):

@@ -65,7 +65,7 @@ GROWTH_LIMIT = 1e3
 
 #: Fractions of ``1/h_r`` (P-type) or ``dt/h_r`` (D-type) tried with the Q filter by
 #: :func:`arimoto_choice` when no gain is monotone without one.
-GAIN_CANDIDATES = (0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0)
+GAIN_CANDIDATES = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3, 1.0)
 
 
 def arimoto_gain(G, family: str) -> float:
