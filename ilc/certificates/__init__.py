@@ -13,8 +13,17 @@
 * :mod:`~ilc.certificates.noise`: the converged error covariance and Monte Carlo.
 """
 
-from ilc.certificates.bounds import ConvergenceReport, convergence
-from ilc.certificates.frequency import frequency_bound, iteration_frequency_response
+from ilc.certificates.bounds import (
+    ConvergenceReport,
+    certificate_tolerances,
+    convergence,
+    estimated_cost,
+)
+from ilc.certificates.frequency import (
+    frequency_bound,
+    iteration_frequency_response,
+    singular_frequencies,
+)
 from ilc.certificates.gains import GainInterval, gain_interval
 from ilc.certificates.noise import (
     MonteCarloResult,
@@ -37,8 +46,10 @@ __all__ = [
     "NoiseCovariance",
     "RobustMargin",
     "WorstCase",
+    "certificate_tolerances",
     "converged_error_covariance",
     "convergence",
+    "estimated_cost",
     "frequency_bound",
     "gain_interval",
     "iteration_frequency_response",
@@ -46,4 +57,5 @@ __all__ = [
     "parametric_worst_case",
     "robust_margin",
     "robustness_tradeoff",
+    "singular_frequencies",
 ]
