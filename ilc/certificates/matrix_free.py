@@ -271,6 +271,8 @@ def dominant_eigenvalue(M: np.ndarray) -> tuple[float, float]:
         M = M[None]
     if M.shape[-1] == 1:
         return float(np.max(np.abs(M))), 1.0
+    if not np.all(np.isfinite(M)):
+        return np.inf, np.inf
     rho, kappa = 0.0, 1.0
     for block in _unique_blocks(M):
         w = np.linalg.eigvals(block)
@@ -291,19 +293,21 @@ def _eigenvalue_condition(A, lam, sla) -> float:
     shift = lam + (abs(lam) + 1.0) * 1e-13
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        lu = sla.lu_factor(A.astype(complex) - shift * np.eye(n))
+        lu = sla.lu_factor(A.astype(complex) - shift * np.eye(n), check_finite=False)
         rng = np.random.default_rng(0)
         x = rng.standard_normal(n) + 0j
         y = rng.standard_normal(n) + 0j
         for _ in range(3):
-            x = sla.lu_solve(lu, x)
+            x = sla.lu_solve(lu, x, check_finite=False)
             x /= np.linalg.norm(x)
-            y = sla.lu_solve(lu, y, trans=2)
+            y = sla.lu_solve(lu, y, trans=2, check_finite=False)
             y /= np.linalg.norm(y)
     overlap = abs(np.vdot(y, x))
-    if not np.isfinite(overlap) or overlap == 0.0:
-        return np.inf
-    return float(1.0 / overlap)
+    if not np.isfinite(overlap):  # the shift hit the eigenvalue exactly: full eigenvectors
+        w, vl, vr = sla.eig(A, left=True, right=True)
+        i = int(np.argmin(np.abs(w - lam)))
+        overlap = abs(np.vdot(vl[:, i], vr[:, i]))
+    return float(1.0 / overlap) if overlap > 0 else np.inf
 
 
 def _unique_blocks(M):

@@ -168,8 +168,9 @@ def default_laws(G, models: dict, *, cutoff_hz: float | None = None) -> dict:
     Notes
     -----
     * P-, D-type: :func:`arimoto_choice` (the fastest certified gain; with the
-      Q filter when no gain is monotone without one); PD-type: half of each, with
-      the Q filter if either needed one.  Each row's rule is in
+      Q filter when no gain is monotone without one, and then the unfiltered law
+      at :func:`arimoto_gain` beside it for reference); PD-type: half of each,
+      with the Q filter if either needed one.  Each row's rule is in
       ``default_laws.rules`` order: see :func:`compare`'s ``gain_rule`` column.
     * Model inverse: gain 1 with every model, and with the Q filter for the
       worst model.
@@ -194,7 +195,12 @@ def default_rows(G, models: dict, *, cutoff_hz: float | None = None) -> tuple[di
         g, use_q, rule = arimoto_choice(G, family, Q)
         gains[family] = (g, use_q)
         label = f"{family.upper()}-type Γ={g:.3g}"
-        if not use_q:
+        if use_q:  # the unfiltered law at Arimoto's gain, for reference: ρ < 1, not monotone
+            ga = arimoto_gain(G, family)
+            ref = f"{family.upper()}-type Γ={ga:.3g}"
+            laws[ref] = UpdateLaw(cls(ga))
+            rules[ref] = "Arimoto's condition only, for reference (no monotone gain without Q)"
+        else:
             laws[label], rules[label] = UpdateLaw(cls(g)), rule
         laws[label + " + Q"] = UpdateLaw(cls(g), Q)
         rules[label + " + Q"] = rule if use_q else rule.replace("no Q", "Q added")
