@@ -45,6 +45,10 @@ __all__ = [
 #: The QP solvers of :class:`ConstrainedNormOptimal` (all shipped with CasADi).
 CONSTRAINED_SOLVERS = ("osqp", "qpoases")
 
+#: Entries of the QP matrices below this, relative to the largest, are dropped
+#: (round-off of the state-space realisation that only hurts the conditioning).
+DROP_RTOL = 1e-14
+
 #: Absolute and relative tolerance of the QP solver (OSQP's ADMM stops there, then
 #: polishes the solution by an exact solve on its active set): bounds hold to it.
 SOLVER_TOLERANCE = 1e-6
@@ -109,6 +113,14 @@ def _output_rows(C, D, r, N, nu, col_x, col_u):
 def _coo(parts, shape):
     rows, cols, vals = (np.concatenate(p) if p else np.zeros(0) for p in parts)
     M = sp.coo_matrix((vals, (rows.astype(np.int64), cols.astype(np.int64))), shape=shape).tocsc()
+    return _clean(M)
+
+
+def _clean(M):
+    """Drop round-off entries (below :data:`DROP_RTOL` of the largest) and explicit zeros."""
+    M = sp.csc_matrix(M)
+    if M.nnz:
+        M.data[np.abs(M.data) <= DROP_RTOL * np.abs(M.data).max()] = 0.0
     M.eliminate_zeros()
     return M
 
@@ -160,7 +172,10 @@ class ConstrainedNormOptimal(Law):
         Step ``0 < step <= 1`` along the constrained optimum.  With ``step < 1``
         the input and rate bounds still hold when ``u_k`` meets them (convexity).
     solver : {"osqp", "qpoases"}, default "osqp"
-        OSQP (sparse ADMM with solution polishing) on the banded QP, or qpOASES
+        OSQP (sparse ADMM with solution polishing) on the banded QP, refined by
+        CasADi's sparse active-set solver ``qrqp`` started from OSQP's solution and
+        multipliers (usually one iteration: the active bounds then hold to
+        round-off), or qpOASES
         (active set) on the condensed QP in the inputs alone (dense
         ``N nu × N nu``: for short trials, a few hundred samples).
 
@@ -361,13 +376,13 @@ class _ConstrainedBound:
                 group(f"constrained_outputs[{k}]", zparts)
             else:
                 group(f"constrained_outputs[{k}]", _coo(zparts, (N * o["nz"], nw)))
-        self.Acon = sp.vstack(blocks, format="csc") if blocks else sp.csc_matrix((0, nw))
+        self.Acon = _clean(sp.vstack(blocks, format="csc") if blocks else sp.csc_matrix((0, nw)))
         # -- Hessian: ĜΔ weighted, plus Δ weights --------------------------------------------
         We_b = sp.kron(sp.eye(N), sp.csc_matrix(self.We))
         R_b = sp.kron(sp.eye(N), sp.csc_matrix(self.Wd + self.Wu))
         R_b.resize((n_delta, n_delta))
         S = sp.eye(n_delta, nw, format="csc")
-        self.H = sp.csc_matrix(Ly.T @ We_b @ Ly + S.T @ R_b @ S)
+        self.H = _clean(Ly.T @ We_b @ Ly + S.T @ R_b @ S)
         self.LyTWe = sp.csc_matrix(Ly.T @ We_b)
         self._solver = self._make_solver()
         self._warm = None
@@ -405,15 +420,22 @@ class _ConstrainedBound:
         tol = SOLVER_TOLERANCE
         if self.law.solver == "osqp":
             opts = {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
-                             "polish_refine_iter": 10, "max_iter": 200_000,
+                             "polish_refine_iter": 10, "max_iter": 2_000,
                              "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
                     "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
         else:
             opts = {"printLevel": "none", "error_on_fail": False, "terminationTolerance": tol}
         self._h = _casadi(self.H)
         self._a = _casadi(self.Acon)
-        return ca.conic("constrained_ilc", self.law.solver,
-                        {"h": self._h.sparsity(), "a": self._a.sparsity()}, opts)
+        shape = {"h": self._h.sparsity(), "a": self._a.sparsity()}
+        self._refine = None
+        if self.law.solver == "osqp":
+            # an exact active-set solve from OSQP's solution and multipliers: usually one
+            # iteration, it makes the active bounds hold to round-off
+            self._refine = ca.conic("constrained_ilc_refine", "qrqp", shape, {
+                "print_iter": False, "print_header": False, "print_info": False,
+                "error_on_fail": False, "max_iter": 1000})
+        return ca.conic("constrained_ilc", self.law.solver, shape, opts)
 
     def _bounds(self, u, e):
         """``(lbx, ubx, lba, uba)`` for the update from ``(u_k, e_k)``."""
@@ -459,7 +481,15 @@ class _ConstrainedBound:
             args.update(x0=warm[0], lam_x0=warm[1], lam_a0=warm[2])
         sol = self._solver(**args)
         stats = self._solver.stats()
-        return sol, bool(stats["success"]), str(stats.get("return_status", ""))
+        ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
+        if self._refine is not None and "infeasible" not in status.lower():
+            cold = {k: v for k, v in args.items() if k not in ("x0", "lam_x0", "lam_a0")}
+            warm = dict(cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
+            for start in (warm, cold):  # from OSQP's active set, else from scratch
+                fine = self._refine(**start)
+                if self._refine.stats()["success"]:
+                    return fine, True, status if ok else "solved by the active-set solver"
+        return sol, ok, status
 
     def update(self, u, e):
         g = -(self.LyTWe @ e.T.reshape(-1))
@@ -488,8 +518,10 @@ class _ConstrainedBound:
                     la[a:b], ua[a:b] = -_INF, _INF
             return self._solve(g, lx, ux, la, ua)[1]
 
-        if "infeasible" not in status.lower() and feasible([]):
-            return  # pragma: no cover - a transient failure that a cold start repairs
+        if "infeasible" not in status.lower():
+            raise RuntimeError(
+                f"the QP solver ({self.law.solver}) did not solve the constrained update: "
+                f"{status}")
         culprits = [n for n in names if feasible([n])]
         alone = [n for n in names if not feasible([m for m in names if m != n])]
         if alone:
