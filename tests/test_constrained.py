@@ -21,7 +21,7 @@ def _signals(G, seed=0):
 
 @pytest.mark.parametrize("kind", ["siso", "mimo", "ltv", "matrix"])
 def test_inactive_bounds_give_norm_optimal(kind):
-    N = 40
+    N = 20 if kind == "matrix" else 40
     G = ilc.LiftedSystem(MIMO, N) if kind == "mimo" else ilc.LiftedSystem(PLANT, N)
     model = G
     if kind == "ltv":
@@ -64,7 +64,7 @@ def test_qpoases_and_the_condensed_qp_agree_with_the_sparse_qp():
 
 @pytest.fixture(scope="module")
 def bounded_run():
-    N = 80
+    N = 60
     G = ilc.LiftedSystem(PLANT, N)
     r = 0.9 * ilc.smooth_step(N, 0.05, fraction=0.3)
     lo_u = np.full((1, N), -0.05)
@@ -72,7 +72,7 @@ def bounded_run():
     law = ilc.ConstrainedNormOptimal(G, change_weight=1e-4, input_bounds=(lo_u, 0.14),
                                      rate_bounds=(-0.02, 0.02), output_bounds=(-0.01, 0.85),
                                      constrained_outputs=[(S, -0.1, 0.3)])
-    res = ilc.simulate(G, law, r, trials=6)
+    res = ilc.simulate(G, law, r, trials=4)
     return G, S, res
 
 

@@ -28,9 +28,9 @@ import control as ct
 import numpy as np
 import scipy.sparse as sp
 
-from ilc._validate import DimensionError, InfeasibleError, as_array, as_signal, bound_pair
+from ilc._validate import DimensionError, InfeasibleError, as_signal, bound_pair
 from ilc.core.laws.base import Law
-from ilc.core.laws.norm_optimal import _weight
+from ilc.core.laws.norm_optimal import _check_weights, _weight
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
 from ilc.core.signals import restore_shape
@@ -44,6 +44,10 @@ __all__ = [
 
 #: The QP solvers of :class:`ConstrainedNormOptimal` (all shipped with CasADi).
 CONSTRAINED_SOLVERS = ("osqp", "qpoases")
+
+#: OSQP's iteration limits: a first, short run (the active-set refinement usually
+#: finishes from there), then a long one when the refinement does not converge.
+OSQP_ITERATIONS = (2_000, 100_000)
 
 #: Entries of the QP matrices below this, relative to the largest, are dropped
 #: (round-off of the state-space realisation that only hurts the conditioning).
@@ -227,12 +231,7 @@ class ConstrainedNormOptimal(Law):
 
     def __post_init__(self):
         check_model(self.model)
-        for name in ("error_weight", "input_weight", "change_weight"):
-            v = getattr(self, name)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                _weight(v, name, 1)
-            else:
-                as_array(v, name, ndim=2)
+        _check_weights(self)
         if self.solver not in CONSTRAINED_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(map(repr, CONSTRAINED_SOLVERS))}, "
                              f"got {self.solver!r}")
@@ -416,20 +415,27 @@ class _ConstrainedBound:
     def set_reference(self, r):
         self.reference = r
 
+    def _osqp_options(self, max_iter):
+        tol = SOLVER_TOLERANCE
+        return {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
+                         "polish_refine_iter": 10, "max_iter": max_iter,
+                         "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
+                "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
+
     def _make_solver(self):
         tol = SOLVER_TOLERANCE
         if self.law.solver == "osqp":
-            opts = {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
-                             "polish_refine_iter": 10, "max_iter": 2_000,
-                             "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
-                    "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
+            opts = self._osqp_options(OSQP_ITERATIONS[0])
         else:
             opts = {"printLevel": "none", "error_on_fail": False, "terminationTolerance": tol}
         self._h = _casadi(self.H)
         self._a = _casadi(self.Acon)
         shape = {"h": self._h.sparsity(), "a": self._a.sparsity()}
         self._refine = None
+        self._patient = None
         if self.law.solver == "osqp":
+            self._patient = ca.conic("constrained_ilc_patient", "osqp", shape,
+                                     self._osqp_options(OSQP_ITERATIONS[1]))
             # an exact active-set solve from OSQP's solution and multipliers: usually one
             # iteration, it makes the active bounds hold to round-off
             self._refine = ca.conic("constrained_ilc_refine", "qrqp", shape, {
@@ -479,16 +485,25 @@ class _ConstrainedBound:
                 "uba": uba}
         if warm is not None:
             args.update(x0=warm[0], lam_x0=warm[1], lam_a0=warm[2])
-        sol = self._solver(**args)
-        stats = self._solver.stats()
-        ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
-        if self._refine is not None and "infeasible" not in status.lower():
-            cold = {k: v for k, v in args.items() if k not in ("x0", "lam_x0", "lam_a0")}
-            warm = dict(cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
-            for start in (warm, cold):  # from OSQP's active set, else from scratch
-                fine = self._refine(**start)
-                if self._refine.stats()["success"]:
-                    return fine, True, status if ok else "solved by the active-set solver"
+        cold = {k: v for k, v in args.items() if k not in ("x0", "lam_x0", "lam_a0")}
+        for solver in (self._solver, self._patient):  # few ADMM iterations, then many
+            if solver is None:
+                break
+            sol = solver(**args)
+            stats = solver.stats()
+            ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
+            if self._refine is None or "infeasible" in status.lower():
+                return sol, ok, status
+            start = dict(cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
+            fine = self._refine(**start)  # exact, from OSQP's active set
+            if self._refine.stats()["success"]:
+                return fine, True, status if ok else "solved by the active-set solver"
+            if ok:
+                return sol, ok, status
+            args = start
+        fine = self._refine(**cold)
+        if self._refine.stats()["success"]:
+            return fine, True, "solved by the active-set solver"
         return sol, ok, status
 
     def update(self, u, e):

@@ -59,6 +59,16 @@ def _weight(value, name, n):
     return W
 
 
+def _check_weights(law):
+    """Validate ``error_weight``, ``input_weight``, ``change_weight`` of a law at construction."""
+    for name in ("error_weight", "input_weight", "change_weight"):
+        v = getattr(law, name)
+        if isinstance(v, numbers.Real) and not isinstance(v, bool):
+            _weight(v, name, 1)
+        else:
+            as_array(v, name, ndim=2)
+
+
 @dataclass(frozen=True, eq=False)
 class NormOptimal(Law):
     """Norm-optimal ILC (Amann & Owens): the next input minimises a predicted cost.
@@ -115,12 +125,7 @@ class NormOptimal(Law):
         if (isinstance(self.step, bool) or not isinstance(self.step, numbers.Real)
                 or not (np.isfinite(self.step) and self.step > 0)):
             raise ValueError(f"step must be a positive finite number, got {self.step!r}")
-        for name in ("error_weight", "input_weight", "change_weight"):
-            v = getattr(self, name)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                _weight(v, name, 1)
-            else:
-                as_array(v, name, ndim=2)
+        _check_weights(self)
         if self.method not in NORM_OPTIMAL_METHODS:
             raise ValueError(f"method must be 'auto', 'riccati' or 'dense', got {self.method!r}")
 
