@@ -128,8 +128,9 @@ def write(rows, limit, memory):
         "# Constrained norm-optimal update: banded sparse QP vs dense Toeplitz QP",
         "",
         f"`python analysis/bench_constrained.py` on {machine}, {os.cpu_count()} CPUs, python "
-        f"{platform.python_version()}; OSQP through CasADi, one update (QP build + solve) with "
-        "input, rate and output bounds, each case in its own process.  Memory is the peak "
+        f"{platform.python_version()}; OSQP (then the qrqp active-set refinement) through "
+        "CasADi, one update (QP build + solve) with input, rate and output bounds, each case "
+        "in its own process.  Memory is the peak "
         "resident memory of the case above its memory before the QP was built.  `>`: the dense "
         f"case was stopped at the {limit:g} s or {memory:g} MiB limit (lower bounds).",
         "",
