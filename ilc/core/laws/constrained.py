@@ -31,12 +31,12 @@ import scipy.sparse as sp
 from ilc._validate import (
     DimensionError,
     InfeasibleError,
-    as_array,
     as_signal,
     bound_pair,
     weight_matrix,
 )
 from ilc.core.laws.base import Law
+from ilc.core.laws.norm_optimal import check_weights
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
 from ilc.core.signals import restore_shape
@@ -50,6 +50,14 @@ __all__ = [
 
 #: The QP solvers of :class:`ConstrainedNormOptimal` (all shipped with CasADi).
 CONSTRAINED_SOLVERS = ("osqp", "qpoases")
+
+#: OSQP's iteration limits: a first, short run (the active-set refinement usually
+#: finishes from there), then a long one when the refinement does not converge.
+OSQP_ITERATIONS = (2_000, 100_000)
+
+#: Entries of the QP matrices below this, relative to the largest, are dropped
+#: (round-off of the state-space realisation that only hurts the conditioning).
+DROP_RTOL = 1e-14
 
 #: Absolute and relative tolerance of the QP solver (OSQP's ADMM stops there, then
 #: polishes the solution by an exact solve on its active set): bounds hold to it.
@@ -115,6 +123,14 @@ def _output_rows(C, D, r, N, nu, col_x, col_u):
 def _coo(parts, shape):
     rows, cols, vals = (np.concatenate(p) if p else np.zeros(0) for p in parts)
     M = sp.coo_matrix((vals, (rows.astype(np.int64), cols.astype(np.int64))), shape=shape).tocsc()
+    return _clean(M)
+
+
+def _clean(M):
+    """Drop round-off entries (below :data:`DROP_RTOL` of the largest) and explicit zeros."""
+    M = sp.csc_matrix(M)
+    if M.nnz:
+        M.data[np.abs(M.data) <= DROP_RTOL * np.abs(M.data).max()] = 0.0
     M.eliminate_zeros()
     return M
 
@@ -166,7 +182,10 @@ class ConstrainedNormOptimal(Law):
         Step ``0 < step <= 1`` along the constrained optimum.  With ``step < 1``
         the input and rate bounds still hold when ``u_k`` meets them (convexity).
     solver : {"osqp", "qpoases"}, default "osqp"
-        OSQP (sparse ADMM with solution polishing) on the banded QP, or qpOASES
+        OSQP (sparse ADMM with solution polishing) on the banded QP, refined by
+        CasADi's sparse active-set solver ``qrqp`` started from OSQP's solution and
+        multipliers (usually one iteration: the active bounds then hold to
+        round-off), or qpOASES
         (active set) on the condensed QP in the inputs alone (dense
         ``N nu × N nu``: for short trials, a few hundred samples).
 
@@ -218,12 +237,7 @@ class ConstrainedNormOptimal(Law):
 
     def __post_init__(self):
         check_model(self.model)
-        for name in ("error_weight", "input_weight", "change_weight"):
-            v = getattr(self, name)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                weight_matrix(v, name, 1)
-            else:
-                as_array(v, name, ndim=2)
+        check_weights(self)
         if self.solver not in CONSTRAINED_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(map(repr, CONSTRAINED_SOLVERS))}, "
                              f"got {self.solver!r}")
@@ -367,13 +381,13 @@ class _ConstrainedBound:
                 group(f"constrained_outputs[{k}]", zparts)
             else:
                 group(f"constrained_outputs[{k}]", _coo(zparts, (N * o["nz"], nw)))
-        self.Acon = sp.vstack(blocks, format="csc") if blocks else sp.csc_matrix((0, nw))
+        self.Acon = _clean(sp.vstack(blocks, format="csc") if blocks else sp.csc_matrix((0, nw)))
         # -- Hessian: ĜΔ weighted, plus Δ weights --------------------------------------------
         We_b = sp.kron(sp.eye(N), sp.csc_matrix(self.We))
         R_b = sp.kron(sp.eye(N), sp.csc_matrix(self.Wd + self.Wu))
         R_b.resize((n_delta, n_delta))
         S = sp.eye(n_delta, nw, format="csc")
-        self.H = sp.csc_matrix(Ly.T @ We_b @ Ly + S.T @ R_b @ S)
+        self.H = _clean(Ly.T @ We_b @ Ly + S.T @ R_b @ S)
         self.LyTWe = sp.csc_matrix(Ly.T @ We_b)
         self._solver = self._make_solver()
         self._warm = None
@@ -407,19 +421,33 @@ class _ConstrainedBound:
     def set_reference(self, r):
         self.reference = r
 
+    def _osqp_options(self, max_iter):
+        tol = SOLVER_TOLERANCE
+        return {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
+                         "polish_refine_iter": 10, "max_iter": max_iter,
+                         "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
+                "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
+
     def _make_solver(self):
         tol = SOLVER_TOLERANCE
         if self.law.solver == "osqp":
-            opts = {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
-                             "polish_refine_iter": 10, "max_iter": 200_000,
-                             "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
-                    "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
+            opts = self._osqp_options(OSQP_ITERATIONS[0])
         else:
             opts = {"printLevel": "none", "error_on_fail": False, "terminationTolerance": tol}
         self._h = _casadi(self.H)
         self._a = _casadi(self.Acon)
-        return ca.conic("constrained_ilc", self.law.solver,
-                        {"h": self._h.sparsity(), "a": self._a.sparsity()}, opts)
+        shape = {"h": self._h.sparsity(), "a": self._a.sparsity()}
+        self._refine = None
+        self._patient = None
+        if self.law.solver == "osqp":
+            self._patient = ca.conic("constrained_ilc_patient", "osqp", shape,
+                                     self._osqp_options(OSQP_ITERATIONS[1]))
+            # an exact active-set solve from OSQP's solution and multipliers: usually one
+            # iteration, it makes the active bounds hold to round-off
+            self._refine = ca.conic("constrained_ilc_refine", "qrqp", shape, {
+                "print_iter": False, "print_header": False, "print_info": False,
+                "error_on_fail": False, "max_iter": 1000})
+        return ca.conic("constrained_ilc", self.law.solver, shape, opts)
 
     def _bounds(self, u, e):
         """``(lbx, ubx, lba, uba)`` for the update from ``(u_k, e_k)``."""
@@ -463,9 +491,26 @@ class _ConstrainedBound:
                 "uba": uba}
         if warm is not None:
             args.update(x0=warm[0], lam_x0=warm[1], lam_a0=warm[2])
-        sol = self._solver(**args)
-        stats = self._solver.stats()
-        return sol, bool(stats["success"]), str(stats.get("return_status", ""))
+        cold = {k: v for k, v in args.items() if k not in ("x0", "lam_x0", "lam_a0")}
+        for solver in (self._solver, self._patient):  # few ADMM iterations, then many
+            if solver is None:
+                break
+            sol = solver(**args)
+            stats = solver.stats()
+            ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
+            if self._refine is None or "infeasible" in status.lower():
+                return sol, ok, status
+            start = dict(cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
+            fine = self._refine(**start)  # exact, from OSQP's active set
+            if self._refine.stats()["success"]:
+                return fine, True, status if ok else "solved by the active-set solver"
+            if ok:
+                return sol, ok, status
+            args = start
+        fine = self._refine(**cold)
+        if self._refine.stats()["success"]:
+            return fine, True, "solved by the active-set solver"
+        return sol, ok, status
 
     def update(self, u, e):
         g = -(self.LyTWe @ e.T.reshape(-1))
@@ -494,8 +539,10 @@ class _ConstrainedBound:
                     la[a:b], ua[a:b] = -_INF, _INF
             return self._solve(g, lx, ux, la, ua)[1]
 
-        if "infeasible" not in status.lower() and feasible([]):
-            return  # pragma: no cover - a transient failure that a cold start repairs
+        if "infeasible" not in status.lower():
+            raise RuntimeError(
+                f"the QP solver ({self.law.solver}) did not solve the constrained update: "
+                f"{status}")
         culprits = [n for n in names if feasible([n])]
         alone = [n for n in names if not feasible([m for m in names if m != n])]
         if alone:

@@ -40,10 +40,24 @@ from ilc.core.riccati import LQSolver, _SingularProblem
 __all__ = [
     "NORM_OPTIMAL_METHODS",
     "NormOptimal",
+    "check_weights",
 ]
 
 #: The solvers of :class:`NormOptimal`.
 NORM_OPTIMAL_METHODS = ("auto", "riccati", "dense")
+
+
+def check_weights(law) -> None:
+    """Validate ``error_weight``, ``input_weight``, ``change_weight`` of a law at construction.
+
+    Each is a non-negative scalar or a symmetric positive semi-definite matrix
+    (:func:`ilc._validate.weight_matrix`); a matrix is kept as a read-only copy.
+    """
+    for name in ("error_weight", "input_weight", "change_weight"):
+        v = getattr(law, name)
+        weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
+        if np.ndim(v):  # a matrix: keep a read-only copy, not the caller's array
+            object.__setattr__(law, name, frozen(v))
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,11 +114,7 @@ class NormOptimal(Law):
     def __post_init__(self):
         check_model(self.model)
         object.__setattr__(self, "step", positive(self.step, "step"))
-        for name in ("error_weight", "input_weight", "change_weight"):
-            v = getattr(self, name)
-            weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
-            if np.ndim(v):  # a matrix: keep a read-only copy, not the caller's array
-                object.__setattr__(self, name, frozen(v))
+        check_weights(self)
         choice(self.method, "method", NORM_OPTIMAL_METHODS)
 
     def _bind(self, G):
