@@ -29,7 +29,7 @@ __all__ = [
 
 #: The plant's parameters: mass (kg), length (m), viscous friction (N m s/rad),
 #: gravity (m/s²), PD gains (N m/rad, N m s/rad).
-PENDULUM = {"mass": 0.4, "length": 0.5, "friction": 0.05, "gravity": 9.81, "kp": 4.0,
+PENDULUM = {"mass": 0.38, "length": 0.5, "friction": 0.05, "gravity": 9.81, "kp": 4.0,
             "kd": 0.4}
 
 

@@ -30,12 +30,14 @@ import scipy.sparse.linalg as spla
 
 from ilc._validate import DimensionError, bound_pair, real_scalar
 from ilc.core.laws.base import Law
+from ilc.nonlinear.sparse_step import gauss_newton_step
 from ilc.nonlinear.trial import check_nonlinear_trial
 
 __all__ = [
     "NewtonILC",
     "UpdateRecord",
     "check_model_shape",
+    "norm_squared",
 ]
 
 
@@ -89,19 +91,22 @@ class NewtonILC(_Logged, Law):
     ----------
     model_trial : NonlinearTrial
         The model of the trial map (it may differ from the plant).
-    damping : float, default 1e-8
-        ``λ >= 0`` of ``(ĴᵀĴ + λ I)``; relative to ``‖Ĵ‖²`` when ``relative_damping``.
+    damping : float, default 1e-6
+        ``λ >= 0`` of ``(ĴᵀĴ + λ I)``; relative to ``‖Ĵ‖₂²`` when ``relative_damping``.
     step : float, default 1.0
-        Step length in ``(0, 1]``... any positive value (1 is the full Newton step).
+        Step length (1 is the full Gauss–Newton step).
     bounds : tuple (lo, hi), optional
         Box bounds on the input (scalars, ``(nu,)`` or ``(nu, N)``; ``None`` sides
         unbounded); every input the law returns satisfies them.
     matrix_free : bool, default True
-        LSQR / LSMR on ``jvp``/``vjp`` (O(N) memory); ``False`` forms ``Ĵ``.
+        LSQR (bounded: LSMR inside :func:`scipy.optimize.lsq_linear`) on the model's
+        ``jvp``/``vjp``, O(N) memory per product.  ``False``: the step as a sparse
+        problem in the model's states, solved directly in O(N)
+        (:mod:`ilc.nonlinear.sparse_step`; bounded: a primal-dual active set).
     tol : float, default 1e-12
         Relative tolerance of the matrix-free solvers.
     maxiter : int, optional
-        Most solver iterations per update (default ``10 N nu``... as the solver sets).
+        Most matrix-free iterations per update (the solvers' defaults when omitted).
     relative_damping : bool, default True
         Scale ``damping`` by an estimate of ``‖Ĵ‖₂²`` (so it is unit-free).
 
@@ -132,7 +137,7 @@ class NewtonILC(_Logged, Law):
     """
 
     model_trial: Any
-    damping: float = 1e-8
+    damping: float = 1e-6
     step: float = 1.0
     bounds: Any = None
     matrix_free: bool = True
@@ -207,10 +212,45 @@ class NewtonILC(_Logged, Law):
         check_model_shape(self.model_trial, trial)
         u2, _ = self._signals(u, np.zeros((self.model_trial.n_outputs, self.model_trial.N)))
         J = self.model_trial.jacobian(u2)
-        lam = self.bind(self.model_trial).damping_value(J=J)
+        N = self.model_trial.N
+        lam = self.bind(self.model_trial).damping_value(
+            lambda v: (J @ v.T.reshape(-1)).reshape(N, -1).T,
+            lambda w: (J.T @ w.T.reshape(-1)).reshape(N, -1).T)
         H = J.T @ J + lam * np.eye(J.shape[1])
         Be = self.step * sla.solve(H, J.T, assume_a="pos")
         return AffineLaw(np.eye(J.shape[1]), Be)
+
+
+def norm_squared(jvp, vjp, shape, *, rtol: float = 1e-3, maxiter: int = 50) -> float:
+    """``‖J‖₂²`` by power iteration on ``JᵀJ`` (a fixed start: deterministic).
+
+    Parameters
+    ----------
+    jvp, vjp : callable
+        ``v -> J v`` and ``w -> Jᵀ w`` on 2-D signals.
+    shape : tuple of int
+        The input signal's shape ``(nu, N)``.
+    rtol : float, default 1e-3
+        Relative change at which the iteration stops.
+    maxiter : int, default 50
+
+    Returns
+    -------
+    float
+    """
+    v = np.random.default_rng(0).standard_normal(shape)
+    v /= np.linalg.norm(v)
+    s = 0.0
+    for _ in range(maxiter):
+        w = vjp(jvp(v))
+        s_new = float(np.linalg.norm(w))
+        if s_new == 0.0:
+            return 0.0
+        v = w / s_new
+        if abs(s_new - s) <= rtol * s_new:
+            break
+        s = s_new
+    return s_new
 
 
 class _NewtonBound:
@@ -220,53 +260,25 @@ class _NewtonBound:
     def __init__(self, law: NewtonILC):
         self.law = law
         self.model = law.model_trial
-        self._scale = None
 
-    def damping_value(self, J=None, jvp=None, vjp=None) -> float:
-        """``λ``, scaled by ``‖Ĵ‖₂²`` (estimated once per binding) when relative."""
+    def damping_value(self, jvp, vjp) -> float:
+        """``λ``: ``damping``, times ``‖Ĵ‖₂²`` along this trial when relative."""
         law = self.law
         if not law.relative_damping or law.damping == 0.0:
             return law.damping
-        if self._scale is None:
-            if J is not None:
-                jvp, vjp = (lambda v: (J @ v.T.reshape(-1)).reshape(self.model.N, -1).T,
-                            lambda w: (J.T @ w.T.reshape(-1)).reshape(self.model.N, -1).T)
-            if True:
-                m = self.model
-                v = np.random.default_rng(0).standard_normal((m.n_inputs, m.N))
-                s = 0.0
-                for _ in range(30):  # power iteration on ĴᵀĴ
-                    w = vjp(jvp(v))
-                    s_new = float(np.linalg.norm(w))
-                    v = w / s_new
-                    if abs(s_new - s) <= 1e-3 * s_new:
-                        break
-                    s = s_new
-                self._scale = s_new
-        return law.damping * self._scale
+        m = self.model
+        return law.damping * norm_squared(jvp, vjp, (m.n_inputs, m.N))
 
     def direction(self, u, e):
         law, m = self.law, self.model
         nu, N = m.n_inputs, m.N
         box = None if law.bounds is None else (law.bounds[0] - u, law.bounds[1] - u)
         if not law.matrix_free:
-            J = m.jacobian(u)
-            lam = self.damping_value(J=J)
-            b = e.T.reshape(-1)
-            if box is None:
-                H = J.T @ J
-                H[np.diag_indices_from(H)] += lam
-                d = sla.cho_solve(sla.cho_factor(H), J.T @ b)
-                its = 1
-            else:
-                A = np.vstack([J, np.sqrt(lam) * np.eye(J.shape[1])]) if lam else J
-                bb = np.concatenate([b, np.zeros(J.shape[1])]) if lam else b
-                sol = sopt.lsq_linear(A, bb, bounds=(box[0].T.reshape(-1), box[1].T.reshape(-1)),
-                                      method="bvls", tol=1e-14)
-                d, its = sol.x, int(sol.nit)
-            return d.reshape(N, nu).T, its
+            A, B, C, D = m._step_jacobians(u)
+            lam = self.damping_value(*m._products(u))
+            return gauss_newton_step(A, B, C, D, e, lam, box, tol=law.tol)
         jvp, vjp = m._products(u)
-        lam = self.damping_value(jvp=jvp, vjp=vjp)
+        lam = self.damping_value(jvp, vjp)
         ny = m.n_outputs
 
         def mv(v):

@@ -71,7 +71,7 @@ class _TrackingNLP:
         states = ca.horzcat(ca.DM(model.x0), X) if S else ca.DM(model.x0)
         if S:
             xn, _ = step.map(S)(states[:, :S], V[:, :S], P[:, :S])
-            opti.subject_to(X == xn)
+            opti.subject_to(xn == X)
         _, Y = step.map(N + r)(states, V, P)
         Y = Y[:, r:]
         we, wu, wd = weights
