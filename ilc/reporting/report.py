@@ -24,6 +24,7 @@ __all__ = [
     "Section",
     "arm_section",
     "linear_section",
+    "nonlinear_section",
     "positioning_section",
     "prepare_directory",
     "refinement_section",
@@ -527,6 +528,36 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
     return Section("Learning the model during practice", text, {}, {"trajectory": refined})
 
 
+def nonlinear_section(quick: bool, seed: int, progress) -> Section:
+    """The swing-up learned by the nonlinear laws: trials to tolerance, time, local rate."""
+    import pandas as pd
+
+    from ilc.nonlinear.examples import pendulum_swing_up
+    from ilc.nonlinear.study import swing_up_comparison
+    from ilc.reporting.comparison import to_markdown
+
+    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, whose torque exceeds the bound
+    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick)
+    progress.step("nonlinear: swing-up")
+    table = pd.DataFrame.from_dict({
+        name: {"first error": row["error_norms"][0], "last error": row["error_norms"][-1],
+               "trials to tolerance": row["trials_to_tolerance"],
+               "tolerance": row["tolerance"], "s per trial": row["seconds_per_trial"],
+               "local rate": row["spectral_radius"], "local error bound": row["error_bound"]}
+        for name, row in rows.items()}, orient="index")
+    table.index.name = "law"
+    text = (
+        "A pendulum (0.38 kg, 0.5 m, viscous friction) under PD feedback swings 0 → 180° → 0 "
+        f"in {duration:g} s at 500 Hz (forward Euler); the model's mass is 1 % and its "
+        "friction 5 % off. "
+        "Each law starts from the input learned offline on the model and runs 5 plant "
+        "experiments; ‖e‖₂ in rad.  The local rate is the spectral radius of the linearised "
+        "learning iteration at the last input (`ilc.convergence` with `operating_input`)"
+        + (" (skipped in the quick report)" if quick else "") + ".\n\n" + to_markdown(table)
+    )
+    return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": table})
+
+
 def _throw(k) -> str:
     return "not reached" if k is None else f"throw {k}"
 
@@ -585,7 +616,7 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
     out = prepare_directory(out, force=force)
     builders = [linear_section, arm_section, trajectory_section, positioning_section,
-                throwing_section, robustness_section, refinement_section]
+                throwing_section, robustness_section, refinement_section, nonlinear_section]
     progress = _Progress(total=_steps(quick), stream=stream)
     sections = [build(quick, seed, progress) for build in builders]
     lines = ["# ilc report", "",
@@ -602,4 +633,4 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
 
 def _steps(quick: bool) -> int:
-    return 11 + 5 + 7 + 1 + 1 + 3 + 2
+    return 11 + 5 + 7 + 1 + 1 + 3 + 2 + 1
