@@ -283,3 +283,50 @@ def test_swing_up_is_learned_in_five_experiments(swing_up):
             assert np.all(np.abs(res.inputs) <= 2.0 + 1e-12), name
             assert np.abs(res.inputs[-1]).max() > 2.0 - 1e-3, name  # active
         assert len(law.records) == 4
+
+
+# -- the arm on Table 1 with a 20 % inertia error ------------------------------------------
+@pytest.fixture(scope="module")
+def arm_setting():
+    model_arm = ilc.direct_drive_arm()
+    true_arm = ilc.direct_drive_arm(inertias=(0.36, 0.096))
+    _, q, qd, qdd = ilc.TABLE1.sample(dt=5e-3)
+    N = 60
+    make = lambda arm: ilc.ArmTrial(arm, q[:, :N], qd[:, :N], kp=DEFAULT_KP,  # noqa: E731
+                                    kd=DEFAULT_KD, dt=5e-3)
+    reference = np.vstack([q[:, 1:N + 1], qd[:, 1:N + 1]])
+    u0 = model_arm.inverse_dynamics(q[:, :N], qd[:, :N], qdd[:, :N])  # eq. 19
+    return make(true_arm), make(model_arm), reference, u0
+
+
+def test_arm_is_learned_by_each_law(arm_setting):
+    plant, model, reference, u0 = arm_setting
+    peak = np.abs(u0).max(axis=1)
+    bound = np.repeat(0.9 * peak[:, None], u0.shape[1], axis=1)  # active on both joints
+    laws = {
+        "newton": ilc.NewtonILC(model, matrix_free=False),
+        "optimal": ilc.OptimalNonlinearILC(model),
+        "optimal bounded": ilc.OptimalNonlinearILC(model, bounds=(-bound, bound)),
+        "D-type on the velocity": ilc.UpdateLaw(ilc.PType(
+            np.hstack([np.zeros((2, 2)), 2.0 * np.eye(2)]))),
+    }
+    final = {}
+    for name, law in laws.items():
+        start = np.clip(u0, -bound, bound) if "bounded" in name else u0
+        res = ilc.simulate(plant, law, reference, 3, initial_input=start)
+        final[name] = res.error_norms[-1] / res.error_norms[0]
+        if "bounded" in name:
+            assert np.all(np.abs(res.inputs) <= bound + 1e-12)
+            assert np.any(np.abs(res.inputs[-1]) > bound - 1e-3)
+    assert final["newton"] < 0.05 and final["optimal"] < 0.05, final
+    assert final["optimal bounded"] < 1 and final["D-type on the velocity"] < 1, final
+    # the model-based laws learn faster than D-type learning on the same plant
+    assert final["newton"] < final["D-type on the velocity"]
+
+
+def test_paper_inverse_dynamics_law_on_the_same_arm():
+    from ilc.tasks.trajectory import trajectory_learning
+
+    res = trajectory_learning("model", movements=3, true_arm=ilc.direct_drive_arm(
+        inertias=(0.36, 0.096)), noise=None, dt=5e-3)
+    assert res.error_norms[-1] < 0.5 * res.error_norms[0]

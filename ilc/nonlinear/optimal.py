@@ -58,7 +58,7 @@ class _TrackingNLP:
                  output_bounds=None):
         N, r = model.N, model.delay
         nx, nu = model.n_states, model.n_inputs
-        step = model.functions["step"]
+        step = model._step_fn  # (x, u, p) -> (x_next, y), also for subclasses
         opti = ca.Opti()
         U = opti.variable(nu, N)
         S = N + r - 1  # steps whose successor state reaches the window
