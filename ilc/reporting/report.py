@@ -48,6 +48,7 @@ __all__ = [
     "Section",
     "arm_section",
     "linear_section",
+    "nonlinear_section",
     "positioning_section",
     "prepare_directory",
     "refinement_section",
@@ -561,7 +562,29 @@ def render_study(study: Study) -> list[Section]:
         "the default study has every section"
     return [*first, linear_section(linear), arm_section(arm), trajectory_section(trajectory),
             positioning_section(positioning), throwing_section(throwing),
-            robustness_section(robustness), refinement_section(refinement)]
+            robustness_section(robustness), refinement_section(refinement),
+            *([] if study.nonlinear is None else [nonlinear_section(study.nonlinear)])]
+
+
+def nonlinear_section(data: NonlinearStudy) -> Section:
+    """The swing-up learned by the nonlinear laws: trials to tolerance, time, local rate."""
+    from ilc.reporting.comparison import to_markdown
+
+    text = (
+        "A pendulum (0.38 kg, 0.5 m, viscous friction) under PD feedback swings 0 → 180° → 0 "
+        f"in {data.duration:g} s at 500 Hz (forward Euler); the model's mass is 1 % and its "
+        "friction 5 % off. "
+        "Each law starts from the input learned offline on the model and runs 5 plant "
+        "experiments; ‖e‖₂ in rad.  The local rate is the spectral radius of the linearised "
+        "learning iteration at the last input (`ilc.convergence` with `operating_input`)"
+        + (" (skipped in the quick report)" if data.quick else "") + ".\n\n"
+        + to_markdown(data.table)
+    )
+    return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": data.table})
+
+
+def _throw(k) -> str:
+    return "not reached" if k is None else f"throw {k}"
 
 
 def _tradeoff_finding(rows) -> str:

@@ -19,6 +19,7 @@ __all__ = [
     "ArmStudy",
     "DesignStudy",
     "LinearStudy",
+    "NonlinearStudy",
     "PositioningStudy",
     "RefinementStudy",
     "RobustnessStudy",
@@ -30,6 +31,7 @@ __all__ = [
     "design_study",
     "linear_study",
     "load_object",
+    "nonlinear_study",
     "positioning_study",
     "refinement_study",
     "robustness_study",
@@ -161,6 +163,7 @@ class Study:
     extra: dict = field(default_factory=dict)
     design: DesignStudy | None = None
     user: UserPlant | None = None
+    nonlinear: NonlinearStudy | None = None
 
 
 @dataclass(frozen=True)
@@ -213,6 +216,35 @@ def load_object(spec: str, what: str = "--plant"):
     import control as ct
 
     return obj() if callable(obj) and not isinstance(obj, ct.LTI) else obj
+
+
+@dataclass(frozen=True)
+class NonlinearStudy:
+    """The pendulum swing-up learned by the nonlinear laws (:mod:`ilc.nonlinear`)."""
+
+    table: Any
+    duration: float
+    quick: bool
+
+
+def nonlinear_study(quick: bool, seed: int, progress: Progress = _silent) -> NonlinearStudy:
+    """Trials to tolerance, time per trial and the local rate of each nonlinear law."""
+    import pandas as pd
+
+    from ilc.nonlinear.examples import pendulum_swing_up
+    from ilc.nonlinear.study import swing_up_comparison
+
+    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, whose torque exceeds the bound
+    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick)
+    progress("nonlinear: swing-up")
+    table = pd.DataFrame.from_dict({
+        name: {"first error": row["error_norms"][0], "last error": row["error_norms"][-1],
+               "trials to tolerance": row["trials_to_tolerance"],
+               "tolerance": row["tolerance"], "s per trial": row["seconds_per_trial"],
+               "local rate": row["spectral_radius"], "local error bound": row["error_bound"]}
+        for name, row in rows.items()}, orient="index")
+    table.index.name = "law"
+    return NonlinearStudy(table, duration, quick)
 
 
 @dataclass(frozen=True)
@@ -456,7 +488,7 @@ def study_steps(quick: bool, user: bool = False) -> int:
     """How many times :func:`run_study` calls ``progress``."""
     if user:
         return 1 + 11
-    return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 2
+    return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 2 + 1
 
 
 def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None,
@@ -490,4 +522,5 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
                  linear_study(quick, seed, step), arm_study(quick, seed, step),
                  trajectory_study(quick, seed, step), positioning_study(quick, seed, step),
                  throwing_study(quick, seed, step), robustness_study(quick, seed, step),
-                 refinement_study(quick, seed, step), design=design)
+                 refinement_study(quick, seed, step), design=design,
+                 nonlinear=nonlinear_study(quick, seed, step))
