@@ -26,7 +26,7 @@ calls :func:`main` and puts the table and the ratios into ``analysis/results/ben
 from __future__ import annotations
 
 import sys
-from pathlib import Path
+import time
 
 import control as ct
 import numpy as np
@@ -36,9 +36,6 @@ import scipy.signal as sig
 import ilc
 from ilc.core.recursion import BlockedRecursion, _lti_loop
 from ilc.reporting.examples import flexible_servo
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lifted import best_of as _best
 
 __all__ = ["main", "reference_loop", "schur_lfilter"]
 
@@ -82,6 +79,19 @@ def schur_lfilter(A, B, C, D, u):
             z[i0 + 1] = sig.lfilter([0, 0, c], den, w[0]) + sig.lfilter([0, 1, -a], den, w[1])
         i1 = i0
     return Cz @ z + D @ u
+
+
+def _interleaved(fns: dict, repeats: int) -> dict:
+    """Best time and last result of each function, timed in turn (round robin), so that
+    every design sees the same conditions of a shared machine."""
+    best = dict.fromkeys(fns, (np.inf, None))
+    for _ in range(max(1, repeats)):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            out = fn()
+            t = time.perf_counter() - t0
+            best[k] = (min(best[k][0], t), out)
+    return best
 
 
 def _mimo_plant(rng, n=8, m=4, dt=1e-3):
@@ -129,9 +139,11 @@ def main(repeats: int = 5, N_siso: int = 10**6, N_mimo: int = 10**5) -> dict:
             fn(u[:, :50])  # compile outside the timings
         G = ilc.LiftedSystem(ct.ss(A, B, C, D, 1e-3), N, delay=0)
         G.apply(u)
-        t_apply, y = _best(lambda G=G, u=u: G.apply(u), 3 * repeats)  # short: more repeats
-        y = np.atleast_2d(y)
-        times = {name: _best(lambda fn=fn, u=u: fn(u), 3 * repeats) for name, fn in designs.items()}
+        y = np.atleast_2d(G.apply(u))
+        times = _interleaved({"G.apply": lambda G=G, u=u: G.apply(u),
+                              **{name: lambda fn=fn, u=u: fn(u) for name, fn in designs.items()}},
+                             4 * repeats)
+        t_apply = times.pop("G.apply")[0]
         for name, (t, out) in times.items():
             err = float(np.abs(out - y).max() / np.abs(y).max())
             rows.setdefault(name, {})[label] = {"time": t, "agreement": err}

@@ -91,29 +91,42 @@ def _pairwise(terms: list[str]) -> str:
     return f"({_pairwise(terms[:h])} + {_pairwise(terms[h:])})"
 
 
+def _state_plus_input(state: list[str], inputs: list[str]) -> str:
+    """The state terms' tree plus the input terms' tree: the input part is off the
+    step-to-step dependency chain."""
+    if not state or not inputs:
+        return _pairwise(state + inputs)
+    return f"{_pairwise(state)} + {_pairwise(inputs)}"
+
+
 def _unrolled_source(n: int, nu: int, ny: int) -> str:
     """Source of ``_lti_loop`` specialised to one shape: coefficients and state in scalars.
 
-    Each sum is a balanced tree rather than a left-to-right chain, so the next
-    state waits for ``log₂(n + nu)`` additions instead of ``n + nu`` (the loop is
-    bound by that latency, not by the number of operations).
+    Each sum is a balanced tree rather than a left-to-right chain, with the
+    input terms added last, so the next state waits for ``log₂ n + 1`` additions
+    instead of ``n + nu`` (the loop is bound by that latency, not by the number
+    of operations).
     """
     lines = ["def lti(A, B, C, D, u, x0, y, xf, reverse):"]
     for M, name, rows, cols in ((("A", "a", n, n)), ("B", "b", n, nu), ("C", "c", ny, n),
                                 ("D", "d", ny, nu)):
         lines += [f"    {name}{i}_{j} = {M}[{i}, {j}]" for i in range(rows) for j in range(cols)]
     lines += [f"    s{i} = x0[{i}]" for i in range(n)]
-    lines.append("    T = u.shape[1]")
-    lines.append("    for k in range(T):")
-    lines.append("        t = T - 1 - k if reverse else k")
-    lines += [f"        u{j} = u[{j}, t]" for j in range(nu)]
+    body = [f"    u{j} = u[{j}, t]" for j in range(nu)]
     for i in range(ny):
-        terms = [f"c{i}_{j} * s{j}" for j in range(n)] + [f"d{i}_{j} * u{j}" for j in range(nu)]
-        lines.append(f"        y[{i}, t] = " + _pairwise(terms))
+        body.append(f"    y[{i}, t] = " + _state_plus_input(
+            [f"c{i}_{j} * s{j}" for j in range(n)], [f"d{i}_{j} * u{j}" for j in range(nu)]))
     for i in range(n):
-        terms = [f"a{i}_{j} * s{j}" for j in range(n)] + [f"b{i}_{j} * u{j}" for j in range(nu)]
-        lines.append(f"        n{i} = " + _pairwise(terms))
-    lines += [f"        s{i} = n{i}" for i in range(n)]
+        body.append(f"    n{i} = " + _state_plus_input(
+            [f"a{i}_{j} * s{j}" for j in range(n)], [f"b{i}_{j} * u{j}" for j in range(nu)]))
+    body += [f"    s{i} = n{i}" for i in range(n)]
+    # two loops rather than a branch per sample
+    lines.append("    if reverse:")
+    lines.append("        for t in range(u.shape[1] - 1, -1, -1):")
+    lines += ["        " + b for b in body]
+    lines.append("    else:")
+    lines.append("        for t in range(u.shape[1]):")
+    lines += ["        " + b for b in body]
     lines += [f"    xf[{i}] = s{i}" for i in range(n)]
     return "\n".join(lines) + "\n"
 
