@@ -29,6 +29,7 @@ from ilc.reporting.study import (
     ArmStudy,
     DesignStudy,
     LinearStudy,
+    NonlinearStudy,
     PositioningStudy,
     RefinementStudy,
     RobustnessStudy,
