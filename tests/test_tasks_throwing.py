@@ -14,17 +14,17 @@ from scipy.optimize import brentq
 from ilc._validate import DimensionError
 from ilc.arm.model import direct_drive_arm
 from ilc.tasks.ball_throwing import (
-    BALL_OFFSET,
-    FIRST_THROW_ERROR,
-    RELEASE_DELAY,
+    THROWING_CALIBRATION,
     Ball,
     Catapult,
+    Hole,
     ThrowingResult,
     ThrowingTask,
     _refined_duration,
-    calibrate_ball_offset,
+    calibrate_hole_tilt,
     throwing,
 )
+from ilc.tasks.modular_throwing import modular_throwing, throwing_robustness
 
 
 @pytest.fixture(scope="module")
@@ -34,20 +34,22 @@ def task():
 
 @pytest.fixture(scope="module")
 def fixed():
-    return throwing(12)
+    return throwing(6)
 
 
 @pytest.fixture(scope="module")
 def refined():
-    return throwing(12, refine_model=True)
+    return throwing(6, refine_model=True)
 
 
-def rk4_crossing_height(position, velocity, distance, gravity, dt=1e-4):
-    """Independent drag-free flight: fixed-step RK4, then a cubic Hermite crossing at x = D."""
+def rk4_crossing_height(position, velocity, distance, gravity, dt=1e-4, drag=0.0):
+    """Independent flight: fixed-step RK4 (drag ``k |v| v``), then the crossing at x = D."""
     s = np.array([*position, *velocity], dtype=float)
 
     def f(state):
-        return np.array([state[2], state[3], 0.0, -gravity])
+        speed = math.hypot(state[2], state[3])
+        return np.array([state[2], state[3], -drag * speed * state[2],
+                         -gravity - drag * speed * state[3]])
 
     while True:
         k1 = f(s)
@@ -56,10 +58,51 @@ def rk4_crossing_height(position, velocity, distance, gravity, dt=1e-4):
         k4 = f(s + dt * k3)
         nxt = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if nxt[0] >= distance:
-            # x is linear in time (no drag), so the crossing time is exact
-            tau = (distance - s[0]) / s[2]
-            return s[1] + s[3] * tau - gravity * tau**2 / 2
+            if not drag:  # x is linear in time, so the crossing time is exact
+                tau = (distance - s[0]) / s[2]
+                return s[1] + s[3] * tau - gravity * tau**2 / 2
+            w = (distance - s[0]) / (nxt[0] - s[0])  # within one short step: linear
+            return s[1] + w * (nxt[1] - s[1])
         s = nxt
+
+
+def seated_ball(task, T, t, h=1e-5):
+    """The ball centre by hand from the link angle, and Newton's force by central differences."""
+    cat = task.model_catapult
+    along, across = task.seat
+
+    def centre(time):
+        phi = cat.link_motion(T, [time])[0][0]
+        e, n = np.array([math.cos(phi), math.sin(phi)]), np.array([-math.sin(phi),
+                                                                    math.cos(phi)])
+        return np.array(cat.pivot) + along * e + across * n, phi
+
+    p, phi = centre(t)
+    acc = (centre(t + h)[0] - 2 * p + centre(t - h)[0]) / h**2
+    vel = (centre(t + h)[0] - centre(t - h)[0]) / (2 * h)
+    force = task.ball.mass * (acc + np.array([0.0, task.gravity]))
+    # the hole's axis: the leading normal (clockwise motion: -n) leaning towards the joint
+    e, n = np.array([math.cos(phi), math.sin(phi)]), np.array([-math.sin(phi), math.cos(phi)])
+    beta = task.hole.tilt
+    axis = -math.cos(beta) * n - math.sin(beta) * e
+    return p, vel, force, axis
+
+
+def independent_release(task, T):
+    """Bisection on the rim-cone condition with the finite-difference force."""
+    alpha = math.asin(task.hole.diameter / task.ball.diameter)
+
+    def held(t):
+        _, _, force, axis = seated_ball(task, T, t)
+        return force @ axis / np.linalg.norm(force) > math.cos(alpha)
+
+    ts = np.linspace(0.01 * T, 0.99 * T, 99)
+    k = next(i for i, t in enumerate(ts) if not held(t))
+    lo, hi = ts[k - 1], ts[k]
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if held(mid) else (lo, mid)
+    return lo
 
 
 # ---------------------------------------------------------------------------------------------
@@ -87,28 +130,68 @@ def test_release_matches_the_arm_kinematics_and_jacobian(task):
         assert math.degrees(math.atan2(rel.velocity[1], rel.velocity[0])) == pytest.approx(45.0)
 
 
-def test_true_release_is_late_and_further_out(task):
+def test_contact_force_is_newtons_law_at_the_hole(task):
+    """The rim's force from the arm's kinematics equals m (a + g ŷ) of the hand-built centre."""
     T = task.model_duration(task.target_height)
-    true, model = task.true_catapult.release(T), task.model_catapult.release(T)
-    assert true.time == pytest.approx(model.time + RELEASE_DELAY)
-    assert 15 < math.degrees(model.angle - true.angle) < 25  # ~20° past 135°
-    assert task.true_catapult.radius == pytest.approx(task.model_catapult.radius + BALL_OFFSET)
-    # the documented consequences: 17 % faster, launched 25° up instead of 45°
-    speed_ratio = np.linalg.norm(true.velocity) / np.linalg.norm(model.velocity)
-    assert speed_ratio == pytest.approx(1.17, abs=0.01)
-    launch = math.degrees(math.atan2(true.velocity[1], true.velocity[0]))
-    assert launch == pytest.approx(25.5, abs=0.5)
+    ts = np.array([0.1, 0.3, 0.5, 0.6]) * T
+    force, axis, p, v = task.contact(T, ts)
+    for k, t in enumerate(ts):
+        p_hand, v_hand, f_hand, axis_hand = seated_ball(task, T, t)
+        np.testing.assert_allclose(p[:, k], p_hand, atol=1e-12)
+        np.testing.assert_allclose(v[:, k], v_hand, rtol=1e-7, atol=1e-7)
+        np.testing.assert_allclose(force[:, k], f_hand, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(axis[:, k], axis_hand, atol=1e-12)
 
 
-def test_true_height_peaks_at_fast_throws(task):
-    """The late release makes the true h(T) non-monotone: a maximum of ~1.5 m near 0.26 s."""
-    Ts = np.linspace(0.20, 0.34, 29)
-    h = np.array([task.true_height(T) for T in Ts])
-    k = int(np.argmax(h))
-    assert 0 < k < Ts.size - 1
-    assert Ts[k] == pytest.approx(0.26, abs=0.01)
-    assert h[k] == pytest.approx(1.5, abs=0.05)
-    assert task.model_height(Ts[0]) > h[0] + 1.0  # the model believes fast throws go far higher
+def test_ball_leaves_where_the_rim_can_no_longer_hold_it(task):
+    """The release time agrees with an independent bisection on Newton's force."""
+    for T in (0.3, task.model_duration(task.target_height), 0.45):
+        rel = task.true_release(T)
+        assert rel.time == pytest.approx(independent_release(task, T), abs=1e-6)
+        _, _, force, axis = seated_ball(task, T, rel.time)
+        alpha = task.hole.cone_angle(task.ball)
+        angle = math.acos(force @ axis / np.linalg.norm(force))
+        assert angle == pytest.approx(alpha, abs=1e-4)
+        # the ball flies on with its centre's velocity, |v| = ω r_seat
+        assert np.linalg.norm(rel.velocity) == pytest.approx(
+            abs(rel.rate) * math.hypot(*task.seat), rel=1e-12)
+
+
+def test_calibration_hole_tilt_releases_the_first_throw_at_135_degrees(task):
+    """The one calibrated quantity: its defining condition, from a fresh root solve."""
+    assert calibrate_hole_tilt() == pytest.approx(THROWING_CALIBRATION.hole_tilt, abs=1e-5)
+    T1 = task.model_duration(task.target_height)
+    assert math.degrees(task.true_release(T1).angle) == pytest.approx(135.0, abs=1e-3)
+
+
+def test_hole_geometry():
+    hole, ball = Hole(), Ball()
+    assert hole.seat_height(ball) == pytest.approx(math.sqrt(0.02**2 - 0.0175**2))
+    assert math.sin(hole.cone_angle(ball)) == pytest.approx(0.0175 / 0.02)
+    with pytest.raises(ValueError, match="must be wider than the hole"):
+        Hole(diameter=0.05).seat_height(ball)
+    with pytest.raises(ValueError, match=r"tilt must lie within \(-pi/2, pi/2\)"):
+        Hole(tilt=2.0)
+
+
+def test_steeper_hole_tilt_releases_later(task):
+    """Property: leaning the hole towards the joint holds the ball longer."""
+    T = task.model_duration(task.target_height)
+    times = [ThrowingTask(hole=Hole(tilt=math.radians(b))).true_release(T).time
+             for b in (20.0, 26.0, 32.0)]
+    assert np.all(np.diff(times) > 0)
+
+
+def test_bad_hole_tilts_are_reported(monkeypatch):
+    T = 0.36
+    with pytest.raises(ValueError, match="not held in the hole at the start"):
+        ThrowingTask(hole=Hole(tilt=-1.5)).true_release(T)
+    # the default link ends facing down, so gravity always frees the ball: a rim that
+    # holds whatever is asked of it shows the message
+    stuck = ThrowingTask()
+    monkeypatch.setattr(stuck, "seat_margin", lambda T, t: np.ones(np.size(t)))
+    with pytest.raises(ValueError, match="never leaves the hole during a throw of 0.36 s"):
+        stuck.true_release(T)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -124,10 +207,20 @@ def test_closed_form_model_matches_independent_integration(task, T):
     assert task.flight(T, true=False)[0] == pytest.approx(closed, abs=1e-6)
 
 
-def test_drag_free_true_system_without_release_errors_is_the_model():
-    task = ThrowingTask(release_delay=0.0, ball_offset=0.0, drag=False)
-    for T in (0.33, 0.4):
-        assert task.true_height(T) == pytest.approx(task.model_height(T), abs=1e-6)
+def test_true_flight_matches_rk4_with_drag_and_energy_falls(task):
+    T = task.model_duration(task.target_height)
+    h, rel, sol = task.flight(T)
+    k = task.ball.drag_constant
+    rk4 = rk4_crossing_height(rel.position, rel.velocity, task.plate_distance, task.gravity,
+                              dt=1e-4, drag=k)
+    assert h == pytest.approx(rk4, abs=1e-5)
+    x, y, vx, vy = sol.sol(np.linspace(0, sol.t[-1], 50))
+    energy = 0.5 * (vx**2 + vy**2) + task.gravity * y
+    assert np.all(np.diff(energy) < 0)  # drag only takes energy away
+    _, _, free = task.flight(T, drag=False)
+    x, y, vx, vy = free.sol(np.linspace(0, free.t[-1], 50))
+    energy = 0.5 * (vx**2 + vy**2) + task.gravity * y
+    np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
 
 
 def test_model_is_a_falling_parabola_in_the_duration(task):
@@ -150,38 +243,23 @@ def test_model_inverse_matches_a_root_solve(task, height):
 
 def test_drag_lowers_the_ball(task):
     T = task.model_duration(task.target_height)
-    with_drag = task.true_height(T)
-    without = task.flight(T, drag=False)[0]
-    assert -0.15 < with_drag - without < -0.03
+    assert task.true_height(T) < task.flight(T, drag=False)[0]
 
 
 # ---------------------------------------------------------------------------------------------
-# the calibrated first throw and the learning
+# the first throw and the learning
 # ---------------------------------------------------------------------------------------------
-def test_calibration_reproduces_the_default_ball_offset():
-    assert calibrate_ball_offset() == pytest.approx(BALL_OFFSET, abs=1e-3)
-    other = calibrate_ball_offset(0.10)
-    assert ThrowingTask(ball_offset=other).true_height(
-        ThrowingTask().model_duration(0.75)) - 0.75 == pytest.approx(0.10, abs=1e-6)
-
-
-def test_first_throw_hits_28_cm_high(fixed, task):
+def test_first_throw_from_an_independent_release_and_flight(fixed, task):
+    """The first throw's error, rebuilt from hand kinematics, bisection and RK4."""
     assert isinstance(fixed, ThrowingResult)
-    assert fixed.errors[0] == pytest.approx(FIRST_THROW_ERROR, abs=0.03)
-    assert fixed.commands[0] == pytest.approx(task.model_duration(task.target_height))
+    T1 = task.model_duration(task.target_height)
+    assert fixed.commands[0] == pytest.approx(T1)
     assert fixed.predicted_heights[0] == pytest.approx(task.target_height)
-
-
-def test_fixed_model_hits_about_the_eighth_throw(fixed):
-    assert fixed.commands.shape == fixed.errors.shape == (12,)
-    assert 6 <= fixed.throws_to_hit <= 9
-    k = fixed.throws_to_hit
-    assert fixed.error_norms[k - 1] <= fixed.hit_radius < fixed.error_norms[k - 2]
-    # aim lower when hitting high: always high, falling, longer (slower) throws each time
-    assert np.all(fixed.errors > 0) and np.all(np.diff(fixed.errors) < 0)
-    assert np.all(np.diff(fixed.commands) > 0)
-    np.testing.assert_allclose(fixed.error_norms, np.abs(fixed.errors))
-    np.testing.assert_allclose(fixed.heights - fixed.target_height, fixed.errors)
+    t = independent_release(task, T1)
+    p, v, _, _ = seated_ball(task, T1, t)
+    h = rk4_crossing_height(p, v, task.plate_distance, task.gravity, dt=1e-4,
+                            drag=task.ball.drag_constant)
+    assert fixed.errors[0] == pytest.approx(h - task.target_height, abs=1e-4)
 
 
 def test_offsets_follow_eq_16(fixed):
@@ -190,51 +268,69 @@ def test_offsets_follow_eq_16(fixed):
     np.testing.assert_allclose(np.diff(fixed.offsets), -fixed.errors[:-1], atol=1e-12)
     np.testing.assert_allclose(fixed.predicted_heights, fixed.target_height + fixed.offsets,
                                atol=1e-12)
+    np.testing.assert_allclose(fixed.error_norms, np.abs(fixed.errors))
+    k = fixed.throws_to_hit
+    assert fixed.error_norms[k - 1] <= fixed.hit_radius < fixed.error_norms[:k - 1].min()
 
 
-def test_slow_learning_comes_from_the_models_wrong_slope(fixed, task):
-    """Linearised, e_{i+1} = (1 - h'/ĥ') e_i: the slopes predict the observed error ratios."""
-    T1 = fixed.commands[0]
-    first_ratio = (task.true_height(T1 + 1e-5) - task.true_height(T1 - 1e-5)) / 2e-5
-    assert first_ratio / task.model_slope(T1) == pytest.approx(0.31, abs=0.01)
-    T = fixed.commands[-1]
-    true_slope = (task.true_height(T + 1e-5) - task.true_height(T - 1e-5)) / 2e-5
-    factor = 1 - true_slope / task.model_slope(T)
-    assert 0.6 < factor < 0.75  # the model thinks the ball is ~3x as sensitive to T
-    ratios = fixed.errors[1:] / fixed.errors[:-1]
-    assert ratios[-1] == pytest.approx(factor, rel=0.02)
+def test_learning_rate_is_predicted_by_the_slopes(task):
+    """Linearised, e_{i+1} = (1 - h'/ĥ') e_i: with a model error the slopes predict the ratio."""
+    res = throwing(4, model_gravity=1.3 * task.gravity)
+    wrong = ThrowingTask(model_gravity=1.3 * task.gravity)
+    T = res.commands[1]
+    true_slope = (wrong.true_height(T + 1e-5) - wrong.true_height(T - 1e-5)) / 2e-5
+    factor = 1 - true_slope / wrong.model_slope(T)
+    assert res.errors[2] / res.errors[1] == pytest.approx(factor, rel=0.05, abs=0.01)
 
 
-def test_refined_model_needs_fewer_throws(fixed, refined):
+def test_refined_model_needs_no_more_throws(fixed, refined):
     assert refined.refine_model and not fixed.refine_model
-    assert refined.throws_to_hit is not None
-    assert refined.throws_to_hit < fixed.throws_to_hit
-    assert refined.throws_to_hit <= 4
-    # the second throw is the plain offset step; refinement starts once there are two throws
+    assert refined.throws_to_hit <= fixed.throws_to_hit
     np.testing.assert_allclose(refined.commands[:2], fixed.commands[:2])
-    assert np.all(refined.error_norms[3:] < 1e-3)
+    wrong = {"model_gravity": 12.0}
+    assert (throwing(8, refine_model=True, **wrong).throws_to_hit
+            <= throwing(8, **wrong).throws_to_hit)
 
 
 def test_gain_below_one_learns_more_slowly(fixed):
-    slow = throwing(12, gain=0.5)
+    slow = throwing(8, gain=0.5)
     assert slow.throws_to_hit is None or slow.throws_to_hit > fixed.throws_to_hit
     np.testing.assert_allclose(np.diff(slow.offsets), -0.5 * slow.errors[:-1], atol=1e-12)
 
 
 def test_variability_is_seeded_and_off_by_default(fixed):
-    a = throwing(6, variability=2e-4, seed=3)
-    b = throwing(6, variability=2e-4, seed=3)
-    c = throwing(6, variability=2e-4, seed=4)
+    a = throwing(3, variability=2e-3, seed=3)
+    b = throwing(3, variability=2e-3, seed=3)
+    c = throwing(3, variability=2e-3, seed=4)
     np.testing.assert_array_equal(a.heights, b.heights)
     assert not np.allclose(a.heights, c.heights)
-    np.testing.assert_array_equal(throwing(12, seed=99).heights, fixed.heights)
+    np.testing.assert_array_equal(throwing(3, seed=99).heights, fixed.heights[:3])
 
 
-def test_release_jitter_sensitivity(task):
-    """The documented scale of the variability option: ~7 cm of height per ms of jitter."""
-    T = task.model_duration(task.target_height)
-    per_ms = (task.true_height(T, 1e-4) - task.true_height(T, -1e-4)) / 2e-4 * 1e-3
-    assert per_ms == pytest.approx(-0.07, abs=0.01)
+# ---------------------------------------------------------------------------------------------
+# modular learning: motion and flight models learned apart
+# ---------------------------------------------------------------------------------------------
+def test_modular_learner_uses_the_measured_release(task):
+    res = modular_throwing(3)
+    for k, T in enumerate(res.commands):
+        rel = task.true_release(T)
+        assert res.release_times[k] == pytest.approx(rel.time)
+        np.testing.assert_allclose(res.release_velocities[k], rel.velocity)
+        assert res.flight_offsets[k] == pytest.approx(
+            res.heights[k] - task.ballistic_height(rel.position, rel.velocity))
+    np.testing.assert_allclose(res.commands[0], task.model_duration(task.target_height))
+
+
+def test_modular_learning_is_robust_to_a_motion_model_error():
+    """Property: throws to a hit grow with the motion error for the single learner only."""
+    rob = throwing_robustness((0.0, 0.3), throws=5)
+    single = np.nan_to_num(rob.single_motion, nan=99)
+    modular = np.nan_to_num(rob.modular_motion, nan=99)
+    assert np.all(np.diff(single) >= 0) and single[-1] > single[0]
+    assert np.all(modular <= single) and modular[-1] <= 3
+    # a flight error reaches both learners through the flight offset alike
+    np.testing.assert_array_equal(rob.modular_flight[0], rob.single_flight[0])
+    assert [r[0] for r in rob.rows()] == ["motion"] * 2 + ["flight"] * 2
 
 
 def test_zero_throws():
@@ -253,9 +349,9 @@ def test_zero_throws():
      r"\(the limit of an infinitely fast throw\)"),
     ({"gain": 0.0}, ValueError, "gain must be positive"),
     ({"variability": -1e-3}, ValueError, "variability must be non-negative"),
-    ({"release_delay": 0.5}, ValueError, "release at t = .* falls outside the throw's motion"),
-    ({"release_delay": -0.01}, ValueError, "release_delay must be non-negative"),
-    ({"ball_offset": -0.01}, ValueError, "ball_offset must be non-negative"),
+    ({"hole": 0.035}, TypeError, "hole must be a Hole, got float"),
+    ({"model_gravity": 0.0}, ValueError, "model_gravity must be positive"),
+    ({"model_length": -0.4}, ValueError, "model_length must be positive"),
     ({"plate_distance": -1.0}, ValueError, "must lie beyond the release point"),
     ({"target_height": (0.7, 0.8)}, DimensionError, r"target_height must have shape \(\)"),
     ({"arm": "arm"}, TypeError, "arm must be a two-link PlanarArm"),
@@ -295,8 +391,17 @@ def test_bad_catapult():
 
 
 def test_calibration_without_a_solution():
-    with pytest.raises(ValueError, match="no ball offset in \\[0, 0.3\\] m puts the first throw"):
-        calibrate_ball_offset(-5.0)
+    with pytest.raises(ValueError, match=r"no hole tilt in \[15°, 40°\] releases"):
+        calibrate_hole_tilt(ball=Ball(diameter=0.036))
+    with pytest.raises(TypeError, match="do not pass hole"):
+        calibrate_hole_tilt(hole=Hole())
+
+
+def test_bad_modular_input():
+    with pytest.raises(ValueError, match="motion_error must be a relative error greater than -1"):
+        modular_throwing(2, motion_error=-1.0)
+    with pytest.raises(TypeError, match="not model_gravity"):
+        modular_throwing(2, model_gravity=9.0)
 
 
 def test_refined_model_without_a_solution(task):

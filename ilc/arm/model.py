@@ -157,7 +157,7 @@ class PlanarArm:
         self.lengths, self.masses, self.com, self.inertias, self.viscous, self.coulomb = (
             frozen(a) for a in (lengths, masses, com, inertias, viscous, coulomb))
         self.functions = MappingProxyType(self._build())
-        self._mapped: dict[tuple[str, int], ca.Function] = {}
+        self._mapped: dict[tuple, ca.Function] = {}
 
     def __repr__(self) -> str:
         return (f"PlanarArm(lengths={self.lengths.tolist()}, masses={self.masses.tolist()}, "
@@ -396,6 +396,86 @@ class PlanarArm:
         10.3
         """
         return self._evaluate("energy", q=q, qd=qd)
+
+    def _point_function(self, link: int) -> ca.Function:
+        """``(q, qd, qdd, along, across) -> (p, v, a)`` of a point fixed to ``link``."""
+        key = ("point", link)
+        if key not in self._mapped:  # cached beside the mapped Functions
+            n = self.n
+            q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+            along, across = ca.SX.sym("along"), ca.SX.sym("across")
+            joint, phi = ca.SX.zeros(2, 1), 0
+            for i in range(link + 1):
+                phi = phi + q[i]
+                axis = ca.vertcat(ca.cos(phi), ca.sin(phi))
+                normal = ca.vertcat(-ca.sin(phi), ca.cos(phi))
+                point = joint + along * axis + across * normal
+                joint = joint + self.lengths[i] * axis
+            v = ca.jtimes(point, q, qd)
+            a = ca.jtimes(v, q, qd) + ca.jtimes(v, qd, qdd)
+            self._mapped[key] = ca.Function("point_motion", [q, qd, qdd, along, across],
+                                            [point, v, a],
+                                            ["q", "qd", "qdd", "along", "across"],
+                                            ["p", "v", "a"])
+        return self._mapped[key]
+
+    def point_motion(self, q, qd, qdd, *, along, across=0.0, link=-1):
+        """Position, velocity and acceleration of a point fixed to a link.
+
+        The point lies ``along`` from the link's joint along the link and ``across``
+        perpendicular to it (counter-clockwise positive).  Its velocity is
+        ``J_p(q) qd`` and its acceleration ``J_p(q) qdd + J̇_p(q, qd) qd``, both by
+        CasADi automatic differentiation of its position.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,) or (n, N)
+            Joint angles, velocities and accelerations, all of one shape.
+        along, across : float
+            The point's coordinates in the link's frame (m).
+        link : int, default -1
+            Index of the link (negative counts from the last).
+
+        Returns
+        -------
+        p, v, a : numpy.ndarray, shape (2,) or (2, N)
+
+        Raises
+        ------
+        DimensionError
+            If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
+        ValueError
+            If an argument holds NaN or infinite values or ``link`` is out of range.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0])
+        >>> p, v, a = arm.point_motion([0.0], [2.0], [0.0], along=0.5)
+        >>> p.round(12) + 0.0, v.round(12) + 0.0, a.round(12) + 0.0
+        (array([0.5, 0. ]), array([0., 1.]), array([-2.,  0.]))
+        """
+        if isinstance(link, bool) or not isinstance(link, int | np.integer) \
+                or not -self.n <= link < self.n:
+            raise ValueError(f"link must be an integer in [{-self.n}, {self.n - 1}], "
+                             f"got {link!r}")
+        along, across = real_scalar(along, "along"), real_scalar(across, "across")
+        arrays = [self._states(v, k) for k, v in (("q", q), ("qd", qd), ("qdd", qdd))]
+        for name, arr in zip(("qd", "qdd"), arrays[1:], strict=True):
+            if arr.shape != arrays[0].shape:
+                raise DimensionError(f"{name} must have the shape of q, "
+                                     f"{shape_text(arrays[0].shape)}, "
+                                     f"got {shape_text(arr.shape)}")
+        link = int(link) % self.n
+        f = self._point_function(link)
+        if arrays[0].ndim == 1:
+            out = f(*arrays, along, across)
+            return tuple(np.array(o, dtype=float)[:, 0] for o in out)
+        N = arrays[0].shape[1]
+        key = ("point", link, N)
+        if key not in self._mapped:
+            self._mapped[key] = f.map(N)
+        out = self._mapped[key](*arrays, np.full((1, N), along), np.full((1, N), across))
+        return tuple(np.array(o, dtype=float) for o in out)
 
     def inverse_kinematics(self, x, elbow="up"):
         """Joint angles that put the tip at ``x`` (analytic, two links only).

@@ -325,25 +325,52 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
     import matplotlib.pyplot as plt
 
     from ilc.reporting.figures import plot_throws
-    from ilc.tasks.ball_throwing import throwing
+    from ilc.tasks.ball_throwing import (
+        PAPER_FIRST_THROW_ERROR,
+        PAPER_THROWS_TO_HIT,
+        THROWING_CALIBRATION,
+        throwing,
+    )
+    from ilc.tasks.modular_throwing import throwing_robustness
 
-    fixed = throwing(12)
-    refined = throwing(12, refine_model=True)
+    fixed = throwing(8)
+    refined = throwing(8, refine_model=True)
+    robust = throwing_robustness((-0.3, 0.0, 0.3), throws=8)
     progress.step("throwing")
     fig, ax = plt.subplots(figsize=(6, 3.5))
     plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
     ax.set_title("Figure 4: throws at a target 5 m away")
+    tilt = math.degrees(THROWING_CALIBRATION.hole_tilt)
+    rows = "\n".join(
+        f"| {part} | {100 * e:+.0f} % | {_throw(single)} | {_throw(modular)} |"
+        for part, e, single, modular in robust.rows())
     text = (
-        "The last link as a catapult on a quintic from 225° to 45°, the ball released at 135°, "
-        "the throw's duration as the command; the model is gravity-only ballistics, the true "
-        "throw has what it ignores: air drag on a 4 cm ball, a release that comes late, and "
-        "the ball seated beyond the link's end (calibrated so that the first throw lands "
-        "about 28 cm high, as in the paper).  Output-offset learning "
-        "(eqs. 16–17): aim lower when hitting high, the model deciding by how much.\n\n"
-        f"- First throw: {100 * fixed.errors[0]:+.1f} cm above the target.\n"
+        "The last link as a catapult on a quintic from 225° to 45°, the throw's duration as "
+        "the command; the model is gravity-only ballistics with the ball released from the "
+        "link's end at 135°.  The true throw is physics: the 4 cm rubber ball sits in a "
+        "3.5 cm hole at the link's end and leaves it when the rim can no longer give the "
+        "force Newton's law asks at the hole (the link's normal and tangential "
+        "accelerations from the arm's kinematics, and gravity); it flies with air drag.  "
+        f"**Calibrated:** one physical quantity, the tilt of the hole's axis, {tilt:.2f}° "
+        "from the link's leading normal towards its joint, chosen so that the first throw's "
+        "ball leaves at 135°, where the model assumes it does (not fitted to a figure of the "
+        "paper).  Output-offset learning (eqs. 16–17): aim lower when hitting high, the "
+        "model deciding by how much.\n\n"
+        f"- First throw: {100 * fixed.errors[0]:+.1f} cm above the target "
+        f"(the paper: {100 * PAPER_FIRST_THROW_ERROR:+.0f} cm).\n"
         f"- With the fixed model the ball lands within its radius "
-        f"({100 * fixed.hit_radius:.0f} cm) of the target on throw {fixed.throws_to_hit}; "
-        f"refining the model during practice gets there on throw {refined.throws_to_hit}."
+        f"({100 * fixed.hit_radius:.0f} cm) of the target on throw {fixed.throws_to_hit} "
+        f"(the paper: throw {PAPER_THROWS_TO_HIT}); refining the model during practice gets "
+        f"there on throw {refined.throws_to_hit}.  The physical release comes close to where "
+        "the model puts it, so the model's slope is nearly the true one and learning is "
+        "fast; the paper's slower learning needs a larger model error than this physics "
+        "gives.\n\n"
+        "Modular learning with the release measured: a motion model (command → release "
+        "state) and a flight model (release → height) corrected apart, against the single "
+        "output offset, with a relative model error in one part (motion: the ball's radius "
+        "from the joint; flight: gravity).  Throws to a hit (budget 8):\n\n"
+        "| part with the error | error | single offset | modular |\n|---|---|---|---|\n"
+        f"{rows}"
     )
     return Section("Throwing at a target", text, {"figure4_throwing.png": fig},
                    {"fixed": fixed, "refined": refined})

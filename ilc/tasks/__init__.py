@@ -6,7 +6,9 @@
   eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
-  (eqs. 16–17, Figure 4);
+  (eqs. 16–17, Figure 4), the ball leaving its hole by physics;
+  :func:`modular_throwing` (:mod:`~ilc.tasks.modular_throwing`) learns separate
+  motion and flight models from the measured release;
 * :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
   Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
   model (eqs. 18–22, Figures 6 and 7), beside Arimoto-style P-, D- and PD-type
@@ -17,6 +19,12 @@ measure per attempt, attempt 0 first) and the signals of its figures.
 """
 
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
+from ilc.tasks.modular_throwing import (
+    ModularThrowingResult,
+    ThrowingRobustness,
+    modular_throwing,
+    throwing_robustness,
+)
 from ilc.tasks.target_positioning import PositioningResult, positioning, positioning_rate
 from ilc.tasks.trajectory import (
     TrajectoryResult,
@@ -26,13 +34,17 @@ from ilc.tasks.trajectory import (
 )
 
 __all__ = [
+    "ModularThrowingResult",
     "PositioningResult",
     "ThrowingResult",
+    "ThrowingRobustness",
     "TrajectoryResult",
     "arimoto_gains",
+    "modular_throwing",
     "movements_to_reach",
     "positioning",
     "positioning_rate",
     "throwing",
+    "throwing_robustness",
     "trajectory_learning",
 ]

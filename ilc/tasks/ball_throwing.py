@@ -3,62 +3,63 @@
 The experiment
 --------------
 The last link of a two-link arm (:func:`~ilc.arm.model.direct_drive_arm`, upper arm
-held at ``shoulder_angle``, default vertical) is a catapult.  Its link angle
+held at ``shoulder_angle``, default vertical) throws a 4 cm rubber ball that sits in
+a 3.5 cm hole at the link's end; no release mechanism holds it.  The link angle
 ``φ`` (from +x) follows a quintic (:func:`ilc.arm.trajectories.quintic`) from 225° to
-45° — clockwise, through 180° and 90° — in ``T`` seconds; the ball is let go as
-the link passes 135°, where the quintic is at its midpoint and fastest and the
-ball leaves at 45° towards +x.  The *command* is the throw's duration ``T``.
-A ball of radius ``R_b`` sitting at the radius ``r`` from the link's joint ``c``
-leaves from and with::
-
-    p_r = c + r (cos φ_r, sin φ_r),     v_r = r φ̇_r (-sin φ_r, cos φ_r)
-
-The target is a plate ``plate_distance`` = 5 m from the shoulder (horizontally)
-at ``target_height`` = 0.75 m, about the release height (0.77 m), where a 45°
-throw is close to its range optimum.  The *outcome* is the height ``h`` at
-which the ball crosses the plate's distance; the error is ``e = h - h_target``.
+45° — clockwise, through 180° and 90° — in ``T`` seconds.  The *command* is the
+throw's duration ``T``.  The target is a plate ``plate_distance`` = 5 m from the
+shoulder (horizontally) at ``target_height`` = 0.75 m.  The *outcome* is the height
+``h`` at which the ball crosses the plate's distance; the error is ``e = h - h_target``.
 
 The model (gravity only, closed form)
 -------------------------------------
-With the ball at the link's end (``r = l2``) and let go exactly at 135°, a flight
-without air gives, with ``d = D - p_x``::
+The model assumes, as the paper does, that the ball leaves from the link's end
+(``r = l2``) exactly as the link passes 135°, where the quintic is at its midpoint
+and fastest and the ball leaves at 45° towards +x, and that it flies without air.
+With ``p_r = c + r (cos φ_r, sin φ_r)``, ``v_r = r φ̇_r (-sin φ_r, cos φ_r)`` and
+``d = D - p_x``::
 
-    ĥ(T) = p_y + d v_y/v_x - g d² / (2 v_x²)  = a - b T²      (v ∝ 1/T)
+    ĥ(T) = p_y + d v_y/v_x - ĝ d² / (2 v_x²)  = a - b T²      (v ∝ 1/T)
 
-so ``ĥ`` falls monotonically with ``T`` and no duration reaches a height of
-``a`` (an infinitely fast, straight throw) or more.  ``ĥ⁻¹`` is the positive
-root of that quadratic.
+so ``ĥ`` falls monotonically with ``T``; ``ĥ⁻¹`` is the positive root.  The model
+may be given errors of its own (``model_length``, ``model_gravity``).
 
-The true system (what the model ignores)
-----------------------------------------
-* **Air drag** on a 4 cm rubber ball: ``a = -g ŷ - k |v| v``,
+The true system (physics, no fitted delay or offset)
+----------------------------------------------------
+* **The ball's seat.**  A ball of radius ``R`` = 2 cm rests on the rim (radius
+  ``a`` = 1.75 cm) of the hole: its centre stands ``sqrt(R² − a²)`` = 0.97 cm out
+  of the hole along the hole's axis, and the rim can push it only along the
+  contact normals, which pass through its centre and make the angle
+  ``α = asin(a/R)`` = 61.0° with the axis.  The hole's axis leans from the link's
+  leading normal towards its joint by the *hole tilt* ``β`` (:class:`Hole`).  The
+  ball centre is a point fixed to the link, whose acceleration ``a_b`` comes from
+  the arm's own kinematics along the throw
+  (:meth:`~ilc.arm.model.PlanarArm.point_motion`: ``J q̈ + J̇ q̇``, its normal and
+  tangential parts); Newton's law at the hole asks the rim for the force
+  ``F = m (a_b + g ŷ)``.  The ball stays seated while ``F`` lies inside the rim's
+  cone (angle between ``F`` and the axis at most ``α``) and leaves the first time
+  it does not: when the decelerating link can no longer hold it against the
+  centripetal pull.  Friction at the rim is left out: the seated ball turns with the
+  link, so the rim's frictional moments about its centre must sum to its own small
+  ``(2/5) m R² φ̈`` and cannot widen the cone.  From then on the ball flies with the
+  velocity its centre had (the roll over the rim, a fraction of a millisecond, is
+  neglected).
+* **Air drag** on the 4 cm rubber ball: ``a = -g ŷ - k |v| v``,
   ``k = ρ c_d A / (2 m)``, ``c_d = 0.47`` (a sphere at Re ≈ 2·10⁴, subcritical),
   ``ρ = 1.2 kg/m³``, ``m = 45 g`` (solid rubber, 1.3 g/cm³), integrated with
-  ``scipy.integrate.solve_ivp`` up to an event at the plate's distance.  On
-  the default first throw (8.4 m/s, 25° up) it costs 7 cm of height at the plate.
-* **A late release**: the latch lets go ``release_delay`` = 21 ms after the
-  link passes 135° (a solenoid or electromagnet releases in 10–30 ms).  During
-  the delay the link turns on by ``φ̇ · 21 ms`` — 20° at the default pace, the
-  ball leaving at 115° — so the ball leaves flatter and, the quintic now
-  decelerating, slower.  The overshoot grows with the speed ``∝ 1/T``: a faster
-  throw loses more height to it.  This is what makes the *true* sensitivity
-  ``∂h/∂T`` 3.2 times smaller than the model's (ratio 0.31 at the first
-  command), the physical cause of slow learning: the model over-estimates how
-  much a change of duration moves the ball, so each correction is too timid.
-  (It also gives the true ``h(T)`` a maximum, about 1.5 m near ``T`` = 0.26 s:
-  faster throws than that land lower.)
-* **The ball's seat**: the ball sits in a cup whose centre is ``ball_offset``
-  beyond the link's end; the model takes it at the end (``r = l2``).  This
-  offset is the calibration knob for the first throw: with the delay above,
-  ``ball_offset`` = 8.75 cm (:func:`calibrate_ball_offset`) puts the first throw
-  ``T_1 = ĥ⁻¹(h_target)`` 28 cm above the target, as in the paper.  The true
-  ball then leaves 17 % faster and 20° flatter than the model believes; the two
-  errors nearly cancel in the first throw's height, but not in its slope —
-  a model can predict one outcome well and still learn slowly.
-* Optional throw-to-throw variability: a Gaussian jitter of the release delay
-  (``variability`` seconds, seeded), off by default.  Each millisecond of
-  jitter moves the ball about 7 cm, so a jitter of more than ~0.2 ms puts the
-  2 cm hit out of reliable reach; the secant of ``refine_model`` amplifies it.
+  ``scipy.integrate.solve_ivp`` up to an event at the plate's distance.
+* Optional throw-to-throw variability: a Gaussian error of the executed duration
+  (``variability`` seconds, seeded), off by default.
+
+The one calibrated quantity
+---------------------------
+The hole tilt ``β`` is not given by the paper.  :data:`THROWING_CALIBRATION` holds
+it, with the condition that fixes it (:func:`calibrate_hole_tilt`): the hole is
+drilled so that, at the first throw's pace ``T_1 = ĥ⁻¹(h_target)``, the ball leaves
+as the link passes 135° — the release the model assumes.  It is fitted to the
+model's assumption, not to a figure of the paper: the first-throw error and the
+number of throws to a hit then come out of the physics
+(:func:`throwing`; the paper reports +28 cm and a hit on the eighth throw).
 
 Learning
 --------
@@ -68,18 +69,14 @@ deciding by how much::
     Δ_i = Δ_{i-1} - γ (h_{i-1} - h_target),   T_i = ĥ⁻¹(h_target + Δ_i),   Δ_1 = 0
 
 (throws are numbered from 1; ``γ = gain`` = 1 is the paper's law).  Linearised,
-``e_{i+1} = (1 - γ h'/ĥ') e_i``: with the calibrated true system the factor is
-0.65–0.69 and the ball lands within its radius (2 cm) of the target on the
-eighth throw, as in the paper — from the physics (the model's wrong slope), not
-from a reduced gain.  The two true-system knobs were chosen for that: the delay
-(21 ms) for the number of throws, then the ball offset for the first error.
+``e_{i+1} = (1 - γ h'/ĥ') e_i``.
 
 ``refine_model=True`` also improves the model during practice: the residual
 ``r_j = h_j - ĥ(T_j)`` of the last two throws is fitted by a line
 ``c(T) = r_k + c_1 (T - T_k)`` (a secant), and the next duration solves
 ``ĥ(T) + c(T) = h_target``.  With one throw, ``c_1 = 0`` and this is exactly the
 output-offset step (``Δ_i = -r_{i-1}``); with two, the corrected model has the
-true slope and learning is Newton-like (the paper's faster open triangles).
+true slope and learning is Newton-like.
 """
 
 from __future__ import annotations
@@ -96,30 +93,19 @@ from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
 
 __all__ = [
-    "BALL_OFFSET",
-    "FIRST_THROW_ERROR",
-    "RELEASE_DELAY",
+    "PAPER_FIRST_THROW_ERROR",
+    "PAPER_THROWS_TO_HIT",
+    "THROWING_CALIBRATION",
     "Ball",
     "Catapult",
+    "Hole",
     "Release",
+    "ThrowingCalibration",
     "ThrowingResult",
     "ThrowingTask",
-    "calibrate_ball_offset",
+    "calibrate_hole_tilt",
     "throwing",
 ]
-
-#: Release latency of the true latch (s), chosen so that the learning needs about eight throws.
-RELEASE_DELAY = 0.021
-
-
-#: Distance of the ball's centre beyond the link's end in the true system (m), from
-#: :func:`calibrate_ball_offset` with the defaults (first throw 28 cm high).
-BALL_OFFSET = 0.0875
-
-
-#: The paper's first throw: 28 cm above the target.
-FIRST_THROW_ERROR = 0.28
-
 
 def _positive(value, name: str) -> float:
     value = float(as_array(value, name, shape=()))
@@ -133,6 +119,45 @@ def _non_negative(value, name: str) -> float:
     if value < 0:
         raise ValueError(f"{name} must be non-negative, got {value}")
     return value
+
+
+#: The paper's first throw: 28 cm above the target (a reference figure, not a parameter).
+PAPER_FIRST_THROW_ERROR = 0.28
+
+
+#: The paper's throw that first hits the target (a reference figure, not a parameter).
+PAPER_THROWS_TO_HIT = 8
+
+
+@dataclass(frozen=True)
+class ThrowingCalibration:
+    """The throwing task's calibrated quantities, kept apart from its physics.
+
+    There is one: the tilt of the hole's axis, which the paper does not give.
+
+    Attributes
+    ----------
+    hole_tilt : float
+        Angle (rad) of the hole's axis from the link's leading normal towards its
+        joint (:class:`Hole`).  Fixed by the condition that the ball leaves the hole
+        as the link passes the model's release angle (135°) on the first throw,
+        ``T_1 = ĥ⁻¹(h_target)`` (:func:`calibrate_hole_tilt`, default task).
+
+    Examples
+    --------
+    >>> round(math.degrees(THROWING_CALIBRATION.hole_tilt), 2)
+    26.55
+    """
+
+    hole_tilt: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "hole_tilt",
+                           float(as_array(self.hole_tilt, "hole_tilt", shape=())))
+
+
+#: The calibrated quantity of the throwing task (see :class:`ThrowingCalibration`).
+THROWING_CALIBRATION = ThrowingCalibration(hole_tilt=0.463373)
 
 
 @dataclass(frozen=True)
@@ -202,8 +227,61 @@ class Release:
 
 
 @dataclass(frozen=True)
+class Hole:
+    """The hole at the link's end in which the ball sits (SI units).
+
+    Parameters
+    ----------
+    diameter : float, default 0.035
+        The hole's diameter (m), smaller than the ball's.
+    tilt : float, default ``THROWING_CALIBRATION.hole_tilt``
+        Angle (rad) of the hole's axis from the link's leading normal (the direction
+        the link's end moves) towards the link's joint.
+
+    Raises
+    ------
+    ValueError
+        If ``diameter`` is not positive or ``tilt`` not within ``(-π/2, π/2)``.
+
+    Examples
+    --------
+    >>> hole = Hole()
+    >>> round(100 * hole.seat_height(Ball()), 4), round(math.degrees(hole.cone_angle(Ball())), 2)
+    (0.9682, 61.04)
+    """
+
+    diameter: float = 0.035
+    tilt: float = THROWING_CALIBRATION.hole_tilt
+
+    def __post_init__(self):
+        object.__setattr__(self, "diameter", _positive(self.diameter, "diameter"))
+        tilt = float(as_array(self.tilt, "tilt", shape=()))
+        if not abs(tilt) < math.pi / 2:
+            raise ValueError(f"tilt must lie within (-pi/2, pi/2) rad, got {tilt}")
+        object.__setattr__(self, "tilt", tilt)
+
+    def _check(self, ball: Ball) -> None:
+        if not self.diameter < ball.diameter:
+            raise ValueError(f"the ball ({ball.diameter} m) must be wider than the hole "
+                             f"({self.diameter} m) to sit on its rim")
+
+    def seat_height(self, ball: Ball) -> float:
+        """Height ``sqrt(R² − a²)`` (m) of the ball's centre above the hole's rim."""
+        self._check(ball)
+        return math.sqrt(ball.radius**2 - (self.diameter / 2) ** 2)
+
+    def cone_angle(self, ball: Ball) -> float:
+        """``α = asin(a / R)`` (rad): the rim's contact normals make this angle with the axis."""
+        self._check(ball)
+        return math.asin(self.diameter / ball.diameter)
+
+
+@dataclass(frozen=True)
 class Catapult:
     """A link swung on a quintic from ``start_angle`` to ``end_angle``, letting a ball go.
+
+    This is the *model's* catapult: the ball leaves at ``radius`` from the joint as
+    the link passes ``release_angle``.
 
     Parameters
     ----------
@@ -213,14 +291,12 @@ class Catapult:
         Distance of the ball's centre from the joint (m).
     start_angle, end_angle, release_angle : float
         Link angles from +x (rad): 225°, 45° and 135° by default.
-    release_delay : float, default 0
-        Time (s) from the link passing ``release_angle`` to the ball's release.
 
     Raises
     ------
     ValueError
-        If ``radius`` is not positive, ``release_delay`` is negative, or
-        ``release_angle`` is not strictly between the start and end angles.
+        If ``radius`` is not positive or ``release_angle`` is not strictly between
+        the start and end angles.
 
     Examples
     --------
@@ -237,7 +313,6 @@ class Catapult:
     start_angle: float = math.radians(225.0)
     end_angle: float = math.radians(45.0)
     release_angle: float = math.radians(135.0)
-    release_delay: float = 0.0
     _phase: float = field(init=False, repr=False, compare=False, default=0.5)
 
     def __post_init__(self):
@@ -246,8 +321,6 @@ class Catapult:
         object.__setattr__(self, "radius", _positive(self.radius, "radius"))
         for name in ("start_angle", "end_angle", "release_angle"):
             object.__setattr__(self, name, float(as_array(getattr(self, name), name, shape=())))
-        object.__setattr__(self, "release_delay",
-                           _non_negative(self.release_delay, "release_delay"))
         lo, hi = sorted((self.start_angle, self.end_angle))
         if not lo < self.release_angle < hi:
             raise ValueError(f"release_angle {self.release_angle} must lie strictly between "
@@ -257,29 +330,38 @@ class Catapult:
                        - self.release_angle, 0.0, 1.0, xtol=1e-15)
         object.__setattr__(self, "_phase", phase)
 
-    def release(self, duration, extra_delay: float = 0.0) -> Release:
-        """The ball's :class:`Release` for a throw of ``duration`` seconds (the command ``T``).
-
-        ``extra_delay`` (s) is added to :attr:`release_delay` (throw-to-throw jitter).
+    def link_motion(self, duration, t):
+        """Link angle, rate and acceleration ``(φ, φ̇, φ̈)`` at times ``t`` of a throw.
 
         Raises
         ------
         ValueError
-            If ``duration`` is not positive and finite, or the total delay puts
-            the release outside the motion ``[0, T)``.
+            If ``duration`` is not positive and finite.
         """
-        T = float(as_array(duration, "duration", shape=(), finite=False))
-        if not (math.isfinite(T) and T > 0):
-            raise ValueError(f"duration must be positive and finite, got {T}")
-        t = self._phase * T + self.release_delay + extra_delay
-        if not 0 <= t < T:
-            raise ValueError(f"the release at t = {t:.4g} s falls outside the throw's motion "
-                             f"[0, {T:.4g}) s: release delay too long for this duration")
-        angle, rate, _ = quintic(self.start_angle, self.end_angle, T, [t])
+        return quintic(self.start_angle, self.end_angle, _duration(duration), t)
+
+    def release(self, duration) -> Release:
+        """The model's :class:`Release` for a throw of ``duration`` seconds (the command ``T``).
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not positive and finite.
+        """
+        T = _duration(duration)
+        t = self._phase * T
+        angle, rate, _ = self.link_motion(T, [t])
         phi, w = float(angle[0]), float(rate[0])
         e = np.array([math.cos(phi), math.sin(phi)])
         n = np.array([-math.sin(phi), math.cos(phi)])
         return Release(t, phi, w, np.array(self.pivot) + self.radius * e, self.radius * w * n)
+
+
+def _duration(duration) -> float:
+    T = float(as_array(duration, "duration", shape=(), finite=False))
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"duration must be positive and finite, got {T}")
+    return T
 
 
 def _integer(value, name: str) -> int:
@@ -290,8 +372,12 @@ def _integer(value, name: str) -> int:
     return int(value)
 
 
+#: Samples of the throw on which the first loss of the ball's seat is bracketed.
+_RELEASE_GRID = 801
+
+
 class ThrowingTask:
-    """The catapult, the gravity-only model and the true (drag, late release) system.
+    """The catapult, the gravity-only model and the true (seated ball, drag) system.
 
     Parameters
     ----------
@@ -305,24 +391,29 @@ class ThrowingTask:
         Height of the plate's centre (m).
     ball : Ball, optional
         Default :class:`Ball` ().
-    release_delay : float, default RELEASE_DELAY
-        The true latch's latency (s).
-    ball_offset : float, default BALL_OFFSET
-        The ball's centre beyond the link's end in the true system (m).
+    hole : Hole, optional
+        Default :class:`Hole` () (3.5 cm, the calibrated tilt).
     drag : bool, default True
         Whether the true flight has air drag.
+    model_length : float, optional
+        The model's radius of the ball from the link's joint (m); default the link's
+        length (a model error when different).
+    model_gravity : float, optional
+        The model's gravitational acceleration; default the arm's.
 
     Attributes
     ----------
-    model_catapult, true_catapult : Catapult
-        The model's (ball at the link's end, no delay) and the true catapult.
-    gravity : float
-        The arm's gravitational acceleration.
+    model_catapult : Catapult
+        The model's catapult (ball at ``model_length``, released at 135°).
+    gravity, model_gravity : float
+        The true and the model's gravitational acceleration.
+    seat : tuple of float
+        The ball centre's coordinates ``(along, across)`` in the link's frame (m).
 
     Raises
     ------
     TypeError
-        If ``arm`` is not a two-link PlanarArm or ``ball`` not a Ball.
+        If ``arm`` is not a two-link PlanarArm, ``ball`` not a Ball or ``hole`` not a Hole.
     ValueError
         If a parameter is out of range or the plate is not beyond the release point.
 
@@ -335,35 +426,46 @@ class ThrowingTask:
     """
 
     def __init__(self, arm=None, *, shoulder_angle=math.pi / 2, plate_distance=5.0,
-                 target_height=0.75, ball=None, release_delay=RELEASE_DELAY,
-                 ball_offset=BALL_OFFSET, drag=True):
+                 target_height=0.75, ball=None, hole=None, drag=True, model_length=None,
+                 model_gravity=None):
         arm = direct_drive_arm() if arm is None else arm
         if not isinstance(arm, PlanarArm) or arm.n != 2:
             raise TypeError(f"arm must be a two-link PlanarArm, got {arm!r}")
         ball = Ball() if ball is None else ball
         if not isinstance(ball, Ball):
             raise TypeError(f"ball must be a Ball, got {type(ball).__name__}")
-        self.arm, self.ball, self.drag = arm, ball, bool(drag)
+        hole = Hole() if hole is None else hole
+        if not isinstance(hole, Hole):
+            raise TypeError(f"hole must be a Hole, got {type(hole).__name__}")
+        self.arm, self.ball, self.hole, self.drag = arm, ball, hole, bool(drag)
         self.shoulder_angle = float(as_array(shoulder_angle, "shoulder_angle", shape=()))
         self.plate_distance = float(as_array(plate_distance, "plate_distance", shape=()))
         self.target_height = float(as_array(target_height, "target_height", shape=()))
         self.gravity = float(arm.gravity)
+        self.model_gravity = (self.gravity if model_gravity is None
+                              else _positive(model_gravity, "model_gravity"))
         pivot = np.array(arm.functions["joint_positions"]([self.shoulder_angle, 0.0]))[:, 1]
         length = float(arm.lengths[-1])
-        self.model_catapult = Catapult(tuple(pivot), length)
-        self.true_catapult = Catapult(tuple(pivot),
-                                      length + _non_negative(ball_offset, "ball_offset"),
-                                      release_delay=release_delay)
-        self._model_release = self.model_catapult.release(1.0)
-        p, v = self._model_release.position, self._model_release.velocity
+        model_length = length if model_length is None else _positive(model_length,
+                                                                      "model_length")
+        self.model_catapult = Catapult(tuple(pivot), model_length)
+        cat = self.model_catapult
+        # the ball's centre, fixed to the link: out of the hole along its axis, which
+        # leans from the leading normal (sign of the motion) towards the joint
+        self._lead = math.copysign(1.0, cat.end_angle - cat.start_angle)
+        h, beta = hole.seat_height(ball), hole.tilt
+        self.seat = (length - h * math.sin(beta), self._lead * h * math.cos(beta))
+        self._cos_cone = math.cos(hole.cone_angle(ball))
+        p, v = (lambda r: (r.position, r.velocity))(cat.release(1.0))
         if not (v[0] > 0 and self.plate_distance > p[0]):
             raise ValueError(f"the plate at {self.plate_distance} m must lie beyond the release "
                              f"point x = {p[0]:.4g} m in the throwing direction")
         d = self.plate_distance - p[0]
         # ĥ(T) = a - b T²: release geometry is independent of T and v = v(1) / T
         self.limit = float(p[1] + d * v[1] / v[0])
-        self._b = float(self.gravity * d**2 / (2 * v[0] ** 2))
+        self._b = float(self.model_gravity * d**2 / (2 * v[0] ** 2))
 
+    # -- the model ------------------------------------------------------------------------
     def model_height(self, duration) -> float:
         """Gravity-only closed-form crossing height at the plate's distance (m).
 
@@ -373,14 +475,19 @@ class ThrowingTask:
             If ``duration`` is not positive and finite.
         """
         rel = self.model_catapult.release(duration)
-        d = self.plate_distance - rel.position[0]
-        vx, vy = rel.velocity
-        return float(rel.position[1] + d * vy / vx - self.gravity * d**2 / (2 * vx**2))
+        return self.ballistic_height(rel.position, rel.velocity)
+
+    def ballistic_height(self, position, velocity) -> float:
+        """The model's flight: drag-free crossing height (m) of a ball released at ``position``
+        with ``velocity``, under the model's gravity."""
+        p = as_array(position, "position", shape=(2,))
+        vx, vy = as_array(velocity, "velocity", shape=(2,))
+        d = self.plate_distance - p[0]
+        return float(p[1] + d * vy / vx - self.model_gravity * d**2 / (2 * vx**2))
 
     def model_slope(self, duration) -> float:
         """``dĥ/dT = -2 b T`` (m/s)."""
-        T = float(as_array(duration, "duration", shape=()))
-        return -2 * self._b * T
+        return -2 * self._b * _duration(duration)
 
     def model_duration(self, height) -> float:
         """``ĥ⁻¹(h)``: the duration the model predicts crosses the plate at ``height``.
@@ -398,17 +505,88 @@ class ThrowingTask:
                              f"(the limit of an infinitely fast throw) for every duration")
         return math.sqrt((self.limit - h) / self._b)
 
-    def flight(self, duration, *, true=True, extra_delay=0.0, drag=None):
-        """Integrate a throw to the plate's distance.
+    # -- the true catapult: the seated ball -----------------------------------------------
+    def _joints(self, duration, t):
+        phi, w, wd = self.model_catapult.link_motion(duration, np.atleast_1d(t))
+        q = np.vstack([np.full_like(phi, self.shoulder_angle), phi - self.shoulder_angle])
+        zero = np.zeros_like(phi)
+        return q, np.vstack([zero, w]), np.vstack([zero, wd]), phi
+
+    def contact(self, duration, t):
+        """The force the rim must give the seated ball, and the hole's axis, at times ``t``.
+
+        Newton's law at the hole: ``F = m (a_b + g ŷ)``, with ``a_b`` the acceleration
+        of the ball's centre as a point of the link
+        (:meth:`~ilc.arm.model.PlanarArm.point_motion`).
 
         Parameters
         ----------
         duration : float
             The command ``T`` (s).
+        t : array_like, shape (M,)
+            Times from the start of the throw (s).
+
+        Returns
+        -------
+        force, axis : numpy.ndarray, shape (2, M)
+            The required contact force (N) and the hole's unit axis (the direction
+            in which the rim pushes when the force is along it).
+        position, velocity : numpy.ndarray, shape (2, M)
+            The ball centre's position (m) and velocity (m/s).
+        """
+        q, qd, qdd, phi = self._joints(duration, t)
+        along, across = self.seat
+        p, v, a = self.arm.point_motion(q, qd, qdd, along=along, across=across)
+        force = self.ball.mass * (a + np.array([[0.0], [self.gravity]]))
+        e = np.vstack([np.cos(phi), np.sin(phi)])
+        n = np.vstack([-np.sin(phi), np.cos(phi)])
+        axis = self._lead * math.cos(self.hole.tilt) * n - math.sin(self.hole.tilt) * e
+        return force, axis, p, v
+
+    def seat_margin(self, duration, t) -> np.ndarray:
+        """``cos∠(F, axis) − cos α`` at times ``t``: positive while the rim holds the ball."""
+        force, axis, _, _ = self.contact(duration, t)
+        size = np.linalg.norm(force, axis=0)
+        # no force asked of the rim (weightless, at rest): the ball is held
+        cos = np.divide(np.sum(force * axis, axis=0), size, out=np.ones_like(size),
+                        where=size > 0)
+        return cos - self._cos_cone
+
+    def true_release(self, duration) -> Release:
+        """The ball's :class:`Release` from the hole: the first loss of its seat.
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not positive and finite, or the ball is not held at
+            the start or never leaves during the motion.
+        """
+        T = _duration(duration)
+        ts = np.linspace(0.0, T, _RELEASE_GRID)
+        margin = self.seat_margin(T, ts)
+        if margin[0] <= 0:
+            raise ValueError(f"the ball is not held in the hole at the start of the throw "
+                             f"(hole tilt {math.degrees(self.hole.tilt):.4g}°)")
+        lost = np.flatnonzero(margin <= 0)
+        if not lost.size:
+            raise ValueError(f"the ball never leaves the hole during a throw of {T:.4g} s "
+                             f"(hole tilt {math.degrees(self.hole.tilt):.4g}°)")
+        k = lost[0]
+        t = brentq(lambda x: float(self.seat_margin(T, [x])[0]), ts[k - 1], ts[k],
+                   xtol=1e-13)
+        _, _, p, v = self.contact(T, [t])
+        phi, w, _ = self.model_catapult.link_motion(T, [t])
+        return Release(float(t), float(phi[0]), float(w[0]), p[:, 0], v[:, 0])
+
+    def flight(self, duration, *, true=True, drag=None):
+        """Integrate a throw to the plate's distance.
+
+        Parameters
+        ----------
+        duration : float
+            The executed duration ``T`` (s).
         true : bool, default True
-            Throw with the true catapult (ball offset, late release) or the model's.
-        extra_delay : float, default 0
-            Release-delay jitter (s).
+            Throw with the true catapult (the ball leaving its seat) or the model's.
         drag : bool, optional
             Air drag on or off; default :attr:`drag` for the true catapult, off for
             the model's.
@@ -426,11 +604,30 @@ class ThrowingTask:
         ValueError
             If ``duration`` is invalid or the ball does not reach the plate.
         """
-        catapult = self.true_catapult if true else self.model_catapult
-        rel = catapult.release(duration, extra_delay)
+        rel = self.true_release(duration) if true else self.model_catapult.release(duration)
         use_drag = (self.drag and true) if drag is None else bool(drag)
-        k = self.ball.drag_constant if use_drag else 0.0
-        g, D = self.gravity, self.plate_distance
+        g = self.gravity if true else self.model_gravity
+        height, sol = self.fly(rel.position, rel.velocity, drag=use_drag, gravity=g,
+                               duration=duration)
+        return height, rel, sol
+
+    def fly(self, position, velocity, *, drag=True, gravity=None, duration=None):
+        """The ball's flight from a release state to the plate's distance.
+
+        Returns
+        -------
+        height : float
+            The crossing height (m).
+        solution : scipy OdeResult
+
+        Raises
+        ------
+        ValueError
+            If the ball does not reach the plate's distance.
+        """
+        k = self.ball.drag_constant if drag else 0.0
+        g = self.gravity if gravity is None else gravity
+        D = self.plate_distance
 
         def rhs(_t, s):
             speed = math.hypot(s[2], s[3])
@@ -440,57 +637,65 @@ class ThrowingTask:
             return s[0] - D
 
         plate.terminal, plate.direction = True, 1
-        sol = solve_ivp(rhs, (0.0, 30.0), [*rel.position, *rel.velocity], events=plate,
+        sol = solve_ivp(rhs, (0.0, 30.0), [*position, *velocity], events=plate,
                         rtol=1e-11, atol=1e-12, dense_output=True)
         if not sol.t_events[0].size:
-            raise ValueError(f"the ball thrown with duration {float(duration):.4g} s does not "
-                             f"reach the plate's distance {D} m")
-        return float(sol.y_events[0][0][1]), rel, sol
+            what = "" if duration is None else f" thrown with duration {float(duration):.4g} s"
+            raise ValueError(f"the ball{what} does not reach the plate's distance {D} m")
+        return float(sol.y_events[0][0][1]), sol
 
-    def true_height(self, duration, extra_delay=0.0) -> float:
+    def true_height(self, duration) -> float:
         """Crossing height of the true throw (m); see :meth:`flight`."""
-        return self.flight(duration, extra_delay=extra_delay)[0]
+        return self.flight(duration)[0]
 
 
-def calibrate_ball_offset(first_error=FIRST_THROW_ERROR, **task_options) -> float:
-    """The ball offset that puts the first throw ``first_error`` above the target.
+def calibrate_hole_tilt(**task_options) -> float:
+    """The hole tilt at which the first throw's ball leaves as the link passes 135°.
+
+    The first throw is ``T_1 = ĥ⁻¹(h_target)``; the tilt is the root of ``φ_r(β) −
+    φ_model`` (the true release angle at ``T_1`` minus the model's release angle).
 
     Parameters
     ----------
-    first_error : float, default 0.28
-        Desired height of the first throw ``T_1 = ĥ⁻¹(h_target)`` above the target (m).
     **task_options
-        Other :class:`ThrowingTask` arguments (not ``ball_offset``).
+        Other :class:`ThrowingTask` arguments (not ``hole``).
 
     Returns
     -------
     float
-        ``ball_offset`` (m), by a scalar root solve on [0, 0.3] m.
+        The tilt (rad), by a scalar root solve on [15°, 40°].
 
     Raises
     ------
     ValueError
-        If no offset in [0, 0.3] m gives that first error.
+        If no tilt in that range releases the ball at the model's angle.
 
     Examples
     --------
-    >>> bool(abs(calibrate_ball_offset() - BALL_OFFSET) < 1e-3)
+    >>> bool(abs(calibrate_hole_tilt() - THROWING_CALIBRATION.hole_tilt) < 1e-4)
     True
     """
-    first_error = float(as_array(first_error, "first_error", shape=()))
-    base = ThrowingTask(**task_options, ball_offset=0.0)
+    if "hole" in task_options:
+        raise TypeError("calibrate_hole_tilt chooses the hole's tilt; do not pass hole")
+    base = ThrowingTask(**task_options)
     T1 = base.model_duration(base.target_height)
+    diameter = base.hole.diameter
 
-    def miss(offset):
-        task = ThrowingTask(**task_options, ball_offset=offset)
-        return task.true_height(T1) - task.target_height - first_error
+    def miss(tilt):
+        task = ThrowingTask(**task_options, hole=Hole(diameter, tilt))
+        return task.true_release(T1).angle - task.model_catapult.release_angle
 
-    lo, hi = miss(0.0), miss(0.3)
-    if lo * hi > 0:
-        raise ValueError(f"no ball offset in [0, 0.3] m puts the first throw {first_error} m "
-                         f"above the target (misses {lo + first_error:.3g} and "
-                         f"{hi + first_error:.3g} m at the ends)")
-    return float(brentq(miss, 0.0, 0.3, xtol=1e-9))
+    lo, hi = math.radians(15.0), math.radians(40.0)
+    try:
+        ends = miss(lo), miss(hi)
+    except ValueError as err:
+        raise ValueError(f"no hole tilt in [15°, 40°] releases the first throw at the model's "
+                         f"angle: {err}") from None
+    if ends[0] * ends[1] > 0:
+        raise ValueError("no hole tilt in [15°, 40°] releases the first throw at the model's "
+                         f"angle (release angle misses {math.degrees(ends[0]):.3g}° and "
+                         f"{math.degrees(ends[1]):.3g}° at the ends)")
+    return float(brentq(miss, lo, hi, xtol=1e-12))
 
 
 @dataclass(frozen=True)
@@ -560,15 +765,16 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     refine_model : bool, default False
         Also correct the model from the last two throws (see the module docstring).
     seed : int, optional
-        Seed of the release-delay jitter.
+        Seed of the duration jitter.
     gain : float, default 1
         ``γ`` of the offset update ``Δ_i = Δ_{i-1} - γ e_{i-1}`` (fixed model only).
     variability : float, default 0
-        Standard deviation (s) of a per-throw jitter of the release delay.
+        Standard deviation (s) of a per-throw error of the executed duration
+        (the arm throws ``T_i + ε_i``).
     **task_options
         :class:`ThrowingTask` arguments: ``arm``, ``shoulder_angle``,
-        ``plate_distance``, ``target_height``, ``ball``, ``release_delay``,
-        ``ball_offset``, ``drag``.
+        ``plate_distance``, ``target_height``, ``ball``, ``hole``, ``drag``,
+        ``model_length``, ``model_gravity``.
 
     Returns
     -------
@@ -585,9 +791,9 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
 
     Examples
     --------
-    >>> res = throwing(10)
-    >>> bool(abs(res.errors[0] - 0.28) < 0.03), res.throws_to_hit
-    (True, 8)
+    >>> res = throwing(6)
+    >>> round(100 * res.errors[0]), res.throws_to_hit   # the paper: +28 cm, eighth throw
+    (-26, 2)
     """
     throws = _integer(throws, "throws")
     gain = _positive(gain, "gain")
@@ -605,7 +811,7 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
                 offset -= gain * (heights[-1] - task.target_height)
             T = task.model_duration(task.target_height + offset)
         jitter = variability * rng.standard_normal() if variability else 0.0
-        h, rel, _ = task.flight(T, extra_delay=jitter)
+        h, rel, _ = task.flight(T + jitter)
         commands.append(T)
         heights.append(h)
         angles.append(rel.angle)
