@@ -24,7 +24,7 @@ from ilc.tasks.ball_throwing import (
     calibrate_hole_tilt,
     throwing,
 )
-from ilc.tasks.modular_throwing import modular_throwing, throwing_robustness
+from ilc.tasks.modular import modular_throwing, throwing_robustness
 
 
 @pytest.fixture(scope="module")
@@ -214,11 +214,11 @@ def test_true_flight_matches_rk4_with_drag_and_energy_falls(task):
     rk4 = rk4_crossing_height(rel.position, rel.velocity, task.plate_distance, task.gravity,
                               dt=1e-4, drag=k)
     assert h == pytest.approx(rk4, abs=1e-5)
-    x, y, vx, vy = sol.sol(np.linspace(0, sol.t[-1], 50))
+    _, y, vx, vy = sol.sol(np.linspace(0, sol.t[-1], 50))
     energy = 0.5 * (vx**2 + vy**2) + task.gravity * y
     assert np.all(np.diff(energy) < 0)  # drag only takes energy away
     _, _, free = task.flight(T, drag=False)
-    x, y, vx, vy = free.sol(np.linspace(0, free.t[-1], 50))
+    _, y, vx, vy = free.sol(np.linspace(0, free.t[-1], 50))
     energy = 0.5 * (vx**2 + vy**2) + task.gravity * y
     np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
 

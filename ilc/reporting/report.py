@@ -331,7 +331,7 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
         THROWING_CALIBRATION,
         throwing,
     )
-    from ilc.tasks.modular_throwing import throwing_robustness
+    from ilc.tasks.modular import throwing_robustness
 
     fixed = throwing(8)
     refined = throwing(8, refine_model=True)

@@ -7,7 +7,7 @@
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
   (eqs. 16–17, Figure 4), the ball leaving its hole by physics;
-  :func:`modular_throwing` (:mod:`~ilc.tasks.modular_throwing`) learns separate
+  :func:`modular_throwing` (:mod:`~ilc.tasks.modular`) learns separate
   motion and flight models from the measured release;
 * :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
   Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
@@ -19,7 +19,7 @@ measure per attempt, attempt 0 first) and the signals of its figures.
 """
 
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
-from ilc.tasks.modular_throwing import (
+from ilc.tasks.modular import (
     ModularThrowingResult,
     ThrowingRobustness,
     modular_throwing,

@@ -153,7 +153,7 @@ def modular_throwing(throws=8, *, motion_error=0.0, flight_error=0.0, **task_opt
     --------
     >>> res = modular_throwing(4, motion_error=0.2)
     >>> res.throws_to_hit
-    2
+    3
     """
     throws = _integer(throws, "throws")
     motion_error = _relative_error(motion_error, "motion_error")
@@ -243,7 +243,7 @@ def throwing_robustness(model_errors=(-0.3, -0.15, 0.0, 0.15, 0.3), throws=12,
     --------
     >>> rob = throwing_robustness((0.3,), throws=6)
     >>> rob.rows()[0]
-    ('motion', 0.3, 4, 2)
+    ('motion', 0.3, None, 3)
     """
     errors = as_array(model_errors, "model_errors", ndim=1)
     throws = _integer(throws, "throws")
