@@ -25,7 +25,16 @@ from ilc._validate import (
 from ilc._version import __version__
 
 # the planar arm
-from ilc.arm import TABLE1, ArmRun, ArmTrial, PlanarArm, PointToPoint, direct_drive_arm, quintic
+from ilc.arm import (
+    TABLE1,
+    ArmRun,
+    ArmTrial,
+    PlanarArm,
+    PointToPoint,
+    direct_drive_arm,
+    quintic,
+    serial_link_arm,
+)
 
 # certificates
 from ilc.certificates import (
@@ -106,6 +115,7 @@ __all__ = [
     "converged_error_covariance",
     "convergence",
     "direct_drive_arm",
+    "serial_link_arm",
     "gain_interval",
     "lift",
     "markov_parameters",

@@ -263,7 +263,13 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
     ({"seed": "zero"}, TypeError, "seed must be an integer"),
     ({"true_arm": "arm"}, TypeError, "true_arm must be a PlanarArm"),
     ({"model_arm": ilc.PlanarArm([1.0], [1.0], [0.5], [0.1])}, DimensionError,
-     "model_arm must have 2 links"),
+     "model_arm must have 2 links for the 2-joint reference trajectory"),
+    ({"reference": "table1"}, TypeError, "reference must be a PointToPoint or a tuple"),
+    ({"reference": (np.zeros((2, 5)),) * 3}, DimensionError, "at least 11 samples"),
+    ({"reference": (np.zeros((2, 20)), np.zeros((2, 20)), np.zeros((2, 19)))},
+     DimensionError, r"reference qdd must have shape \(2, 20\)"),
+    ({"reference": ilc.PointToPoint((0.0, 0.0), (1.0, 1.0), 0.005)}, ValueError,
+     "too coarse for the 0.005 s trajectory"),
     ({"operator": "model", "gains": np.zeros((2, 4))}, ValueError, "gains apply to"),
     ({"operator": "p", "gains": np.zeros((2, 2))}, DimensionError,
      r"gains must have shape \(2, 4\)"),
@@ -436,3 +442,34 @@ def test_a_fixed_run_has_no_refinement_fields(model_run):
 def test_bad_refinement_arguments_of_trajectory_learning(kwargs, error, match):
     with pytest.raises(error, match=match):
         trajectory_learning(**{"movements": 2, **kwargs})
+
+
+# ---------------------------------------------------------------------------------------------
+# any trajectory, any arm
+# ---------------------------------------------------------------------------------------------
+def test_three_link_arm_learns_a_user_trajectory():
+    """A 3-joint arm on a user quintic, and the same motion given as samples."""
+    motion = ilc.PointToPoint((0.3, 0.8, -0.5), (1.5, -0.4, 0.6), 0.6)
+    arm = ilc.serial_link_arm()
+    res = trajectory_learning("model", 3, model_arm=arm, reference=motion, dt=2e-3)
+    assert res.velocity_errors.shape == (3, 3, 300)
+    assert np.all(np.diff(res.error_norms) < 0)
+    _, q, qd, qdd = motion.sample(2e-3)
+    np.testing.assert_allclose(res.desired_velocities, qd[:, 1:])
+    np.testing.assert_allclose(res.model_feedforward,
+                               arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1]))
+    sampled = trajectory_learning("model", 2, model_arm=arm, reference=(q, qd, qdd), dt=2e-3)
+    np.testing.assert_allclose(sampled.error_norms, res.error_norms[:2])
+    # with the exact arm as its model, only the sample-and-hold residual is left
+    exact = trajectory_learning("model", 1, model_arm=arm, true_arm=arm, reference=motion,
+                                dt=2e-3, noise=None)
+    assert exact.error_norms[0] < 0.05 * res.error_norms[0]
+
+
+def test_default_gains_of_other_arms_have_the_documented_character():
+    arm = ilc.serial_link_arm()
+    q = np.array([0.3, 0.8, -0.5])
+    kp, kd = ilc.arm.pd_gains(arm, q)
+    m = np.diag(arm.mass_matrix(q))
+    np.testing.assert_allclose(np.sqrt(kp / m) / (2 * np.pi), 2.0)
+    np.testing.assert_allclose(kd / (2 * np.sqrt(kp * m)), 0.65)

@@ -10,7 +10,7 @@
   :data:`TABLE1`, the paper's test trajectory.
 """
 
-from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.arm.model import PlanarArm, direct_drive_arm, pd_gains, serial_link_arm
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
 from ilc.arm.trajectories import TABLE1, PointToPoint, quintic
 from ilc.arm.trial import ArmRun, ArmTrial
@@ -24,5 +24,7 @@ __all__ = [
     "PointToPoint",
     "RecursiveLeastSquares",
     "direct_drive_arm",
+    "pd_gains",
     "quintic",
+    "serial_link_arm",
 ]

@@ -33,8 +33,11 @@ __all__ = [
     "DEFAULT_KD",
     "DEFAULT_KP",
     "DIRECT_DRIVE_PARAMETERS",
+    "SERIAL_LINK_PARAMETERS",
     "PlanarArm",
     "direct_drive_arm",
+    "pd_gains",
+    "serial_link_arm",
 ]
 
 #: Velocity scale (rad/s) of the smooth Coulomb friction ``coulomb * tanh(qd / eps)``.
@@ -49,6 +52,19 @@ DIRECT_DRIVE_PARAMETERS = MappingProxyType(
         "masses": (9.0, 4.0),
         "com": (0.20, 0.19),
         "inertias": (0.30, 0.08),
+        "gravity": 9.81,
+    }
+)
+
+
+#: Representative (not measured) parameters of a three-joint planar direct-drive arm in
+#: the manner of the MIT Serial Link Direct Drive Arm (shoulder, elbow, wrist): SI units.
+SERIAL_LINK_PARAMETERS = MappingProxyType(
+    {
+        "lengths": (0.40, 0.40, 0.20),
+        "masses": (8.0, 4.0, 1.5),
+        "com": (0.18, 0.17, 0.08),
+        "inertias": (0.25, 0.07, 0.01),
         "gravity": 9.81,
     }
 )
@@ -568,3 +584,77 @@ def direct_drive_arm(**overrides) -> PlanarArm:
         raise TypeError(f"direct_drive_arm got unknown argument(s) {unknown}; "
                         f"allowed: {sorted(allowed)}")
     return PlanarArm(**{**DIRECT_DRIVE_PARAMETERS, **overrides})
+
+
+def serial_link_arm(**overrides) -> PlanarArm:
+    """A three-joint planar direct-drive arm (:data:`SERIAL_LINK_PARAMETERS`, representative).
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`PlanarArm` argument replacing the default.
+
+    Returns
+    -------
+    PlanarArm
+
+    Raises
+    ------
+    TypeError
+        If an override is not a :class:`PlanarArm` argument.
+
+    Examples
+    --------
+    >>> serial_link_arm().n
+    3
+    """
+    allowed = {*SERIAL_LINK_PARAMETERS, "viscous", "coulomb"}
+    unknown = sorted(set(overrides) - allowed)
+    if unknown:
+        raise TypeError(f"serial_link_arm got unknown argument(s) {unknown}; "
+                        f"allowed: {sorted(allowed)}")
+    return PlanarArm(**{**SERIAL_LINK_PARAMETERS, **overrides})
+
+
+def pd_gains(arm: PlanarArm, q, frequency=2.0, damping=0.65):
+    """Joint-by-joint PD gains for a natural frequency and damping ratio at a configuration.
+
+    With ``M_ii`` the diagonal of the mass matrix at ``q``: ``kp_i = M_ii (2π f)²``,
+    ``kd_i = 2 ζ sqrt(kp_i M_ii)``.
+
+    Parameters
+    ----------
+    arm : PlanarArm
+    q : array_like, shape (n,)
+        The configuration (rad).
+    frequency : float, default 2.0
+        Natural frequency (Hz), positive.
+    damping : float, default 0.65
+        Damping ratio, positive.
+
+    Returns
+    -------
+    kp, kd : numpy.ndarray, shape (n,)
+
+    Raises
+    ------
+    TypeError
+        If ``arm`` is not a PlanarArm.
+    ValueError
+        If ``frequency`` or ``damping`` is not positive.
+
+    Examples
+    --------
+    >>> kp, kd = pd_gains(PlanarArm([1.0], [1.0], [0.5], [0.0]), [0.0], frequency=1.0,
+    ...                   damping=0.5)
+    >>> round(float(kp[0] / (0.25 * (2 * np.pi) ** 2)), 12), round(float(kd[0]), 6)
+    (1.0, 0.785398)
+    """
+    if not isinstance(arm, PlanarArm):
+        raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+    for name, value in (("frequency", frequency), ("damping", damping)):
+        if not real_scalar(value, name) > 0:
+            raise ValueError(f"{name} must be positive, got {value}")
+    m = np.diag(arm.mass_matrix(as_array(q, "q", shape=(arm.n,))))
+    kp = m * (2 * np.pi * float(frequency)) ** 2
+    return kp, 2 * float(damping) * np.sqrt(kp * m)

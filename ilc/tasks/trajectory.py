@@ -16,8 +16,8 @@ from types import MappingProxyType
 import numpy as np
 
 from ilc._validate import DimensionError, DivergenceWarning, as_array, as_signal, frozen, per_joint
-from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
-from ilc.arm.trajectories import TABLE1
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm, pd_gains
+from ilc.arm.trajectories import TABLE1, PointToPoint
 from ilc.arm.trial import ArmTrial
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.operators.arimoto import DType, PDType, PType
@@ -65,11 +65,38 @@ _FILTER_ON = ("increment", "command")
 
 
 def _perturbed(model: PlanarArm) -> PlanarArm:
-    """The default true arm: ``model`` with :data:`TRUE_ARM_ERRORS` applied."""
-    e = TRUE_ARM_ERRORS
+    """The default true arm: ``model`` with :data:`TRUE_ARM_ERRORS` applied.
+
+    For an arm of other than two links the per-link values repeat link by link
+    (link 3 as link 1, ...).
+    """
+    e = {k: np.resize(np.asarray(v, dtype=float), model.n) for k, v in TRUE_ARM_ERRORS.items()}
     return PlanarArm(model.lengths, model.masses * e["masses"], model.com * e["com"],
                      model.inertias * e["inertias"], gravity=model.gravity,
                      viscous=e["viscous"], coulomb=e["coulomb"])
+
+
+def _reference(reference, dt: float):
+    """Samples ``q, qd, qdd`` (n, N+1) at ``t_k = k dt`` of a trajectory, and its key."""
+    if reference is None:
+        reference = TABLE1
+    if isinstance(reference, PointToPoint):
+        if dt > reference.duration / 10:
+            raise ValueError(f"dt = {dt:g} s is too coarse for the {reference.duration} s "
+                             "trajectory (at most a tenth of it)")
+        _, q, qd, qdd = reference.sample(dt)
+        return q, qd, qdd, repr(reference)
+    if not isinstance(reference, tuple | list) or len(reference) != 3:
+        raise TypeError("reference must be a PointToPoint or a tuple (q, qd, qdd) of sampled "
+                        f"joint trajectories, got {type(reference).__name__}")
+    q = as_array(reference[0], "reference q", ndim=2)
+    n, samples = q.shape
+    if samples < 11:
+        raise DimensionError(f"reference q must have at least 11 samples (n, N+1), got {samples}")
+    qd = as_array(reference[1], "reference qd", shape=q.shape)
+    qdd = as_array(reference[2], "reference qdd", shape=q.shape)
+    key = (q.shape, hash(q.tobytes()), hash(qd.tobytes()), hash(qdd.tobytes()))
+    return q, qd, qdd, key
 
 
 def _positive(value, name: str) -> float:
@@ -95,26 +122,29 @@ def _arm(arm, name: str, n: int) -> PlanarArm:
     if not isinstance(arm, PlanarArm):
         raise TypeError(f"{name} must be a PlanarArm, got {type(arm).__name__}")
     if arm.n != n:
-        raise DimensionError(f"{name} must have {n} links for the Table 1 trajectory, "
-                             f"got {arm.n}")
+        raise DimensionError(f"{name} must have {n} links for the {n}-joint reference "
+                             f"trajectory, got {arm.n}")
     return arm
+
+
+def _default_noise(n: int):
+    """:data:`DEFAULT_NOISE` for ``n`` joints: the same per-kind deviations on each joint."""
+    return (DEFAULT_NOISE[0],) * n + (DEFAULT_NOISE[-1],) * n
 
 
 class _Task:
     """The validated setting of an experiment: arms, trajectory, filter, noise, seed."""
 
     def __init__(self, true_arm=None, model_arm=None, dt=1e-3, noise=DEFAULT_NOISE, seed=0,
-                 cutoff_hz=8.0, kp=DEFAULT_KP, kd=DEFAULT_KD, filter_order=2,
-                 filter_on="increment"):
-        n = self.n = TABLE1.n
+                 cutoff_hz=8.0, kp=None, kd=None, filter_order=2,
+                 filter_on="increment", reference=None):
+        self.dt = _positive(dt, "dt")
+        q, qd, qdd, self._reference_key = _reference(reference, self.dt)
+        n = self.n = q.shape[0]
         self.model_arm = _arm(direct_drive_arm() if model_arm is None else model_arm,
                               "model_arm", n)
         self.true_arm = _arm(_perturbed(self.model_arm) if true_arm is None else true_arm,
                              "true_arm", n)
-        self.dt = _positive(dt, "dt")
-        if self.dt > TABLE1.duration / 10:
-            raise ValueError(f"dt = {self.dt:g} s is too coarse for the {TABLE1.duration} s "
-                             "trajectory (at most a tenth of it)")
         self.cutoff_hz = _positive(cutoff_hz, "cutoff_hz")
         if self.cutoff_hz >= 0.5 / self.dt:
             raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
@@ -122,12 +152,20 @@ class _Task:
         self.filter_order = _count(filter_order, "filter_order", 1)
         self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order)
         self.filter_on = _choice(filter_on, "filter_on", _FILTER_ON)
+        if noise is DEFAULT_NOISE and n != 2:
+            noise = _default_noise(n)
         self.noise = None if noise is None else per_joint(noise, "noise", 2 * n)
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
             raise TypeError(f"seed must be an integer or None, got {type(seed).__name__}")
         self.seed = seed
+        if kp is None or kd is None:
+            # the 2-link defaults belong to direct_drive_arm; other arms get gains of the
+            # same character (about 2 Hz, damping 0.65) from their own inertia
+            auto_kp, auto_kd = ((DEFAULT_KP, DEFAULT_KD) if n == 2
+                                else pd_gains(self.model_arm, q[:, 0]))
+            kp = auto_kp if kp is None else kp
+            kd = auto_kd if kd is None else kd
         self.kp, self.kd = per_joint(kp, "kp", n), per_joint(kd, "kd", n)
-        _, q, qd, qdd = TABLE1.sample(self.dt)
         self.q_d, self.qd_d, self.qdd_d = q, qd, qdd  # samples 0..N
         self.N = q.shape[1] - 1
         self.u0 = self.model_arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])  # eq. 19
@@ -138,7 +176,7 @@ class _Task:
         noise = None if self.noise is None else tuple(self.noise.tolist())
         return (repr(self.true_arm), repr(self.model_arm), self.dt, noise, self.seed,
                 self.cutoff_hz, self.filter_order, self.filter_on, tuple(self.kp.tolist()),
-                tuple(self.kd.tolist()))
+                tuple(self.kd.tolist()), self._reference_key)
 
     def filt(self, x):
         return self.lowpass.filter(x, self.dt)
@@ -568,9 +606,15 @@ class TrajectoryResult:
 
 def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_arm=None,
                         dt=1e-3, noise=DEFAULT_NOISE, seed=0, cutoff_hz=8.0, gains=None,
-                        kp=DEFAULT_KP, kd=DEFAULT_KD, filter_order=2,
-                        filter_on="increment", refine_model=False) -> TrajectoryResult:
-    """Learn the Table 1 quintic on a direct-drive arm whose model is wrong.
+                        kp=None, kd=None, filter_order=2, filter_on="increment",
+                        refine_model=False, reference=None) -> TrajectoryResult:
+    """Learn a joint trajectory (default: the Table 1 quintic) on an arm whose model is wrong.
+
+    Any trajectory, any arm: ``reference`` is a :class:`~ilc.arm.trajectories.PointToPoint`
+    or a sampled joint trajectory with its derivatives, and the arms may have any
+    number of links (e.g. :func:`ilc.serial_link_arm`, three joints).  The paper's
+    correction of an inconsistency between its velocity and position sensors is not
+    modelled: the simulated sensors are consistent (Gaussian noise only).
 
     Parameters
     ----------
@@ -598,9 +642,10 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         ``"p"`` or ``"d"``: an ``(n, 2n)`` matrix (of ``PType`` or ``DType``); ``"pd"``: a
         pair ``(kp, kd)`` of them; or an :class:`ArimotoGains`.  Default:
         :func:`arimoto_gains` for this setting.  Must be ``None`` for ``"model"``.
-    kp, kd : array_like, shape (n,)
-        PD feedback gains (defaults :data:`~ilc.arm.model.DEFAULT_KP` and
-        :data:`~ilc.arm.model.DEFAULT_KD`).
+    kp, kd : array_like, shape (n,), optional
+        PD feedback gains; defaults :data:`~ilc.arm.model.DEFAULT_KP` and
+        :data:`~ilc.arm.model.DEFAULT_KD` for two links, else
+        :func:`ilc.arm.model.pd_gains` of the model arm at the start (2 Hz, damping 0.65).
     filter_order : int, default 2
         Butterworth order of each pass of the low-pass.
     filter_on : {"increment", "command"}, default "increment"
@@ -609,6 +654,11 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         ``"model"`` only: refine the model's inertial and friction parameters by
         recursive least squares after each movement, adopting an estimate only if it
         passes the safeguard (:mod:`ilc.tasks.refinement`).
+    reference : PointToPoint or tuple of array_like, optional
+        The trajectory: a :class:`~ilc.arm.trajectories.PointToPoint` (sampled at
+        ``dt``), or ``(q, qd, qdd)``, each ``(n, N+1)``, sampled at ``t_k = k dt``
+        (``N + 1 >= 11``); default :data:`~ilc.arm.trajectories.TABLE1`.  ``n`` sets
+        the number of links the arms must have.
 
     Returns
     -------
@@ -648,6 +698,7 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
                          "the P-, D- and PD-type operators have no model to refine")
     setting = {"true_arm": true_arm, "model_arm": model_arm, "dt": dt, "noise": noise,
                "seed": seed, "cutoff_hz": cutoff_hz, "kp": kp, "kd": kd,
+               "reference": reference,
                "filter_order": filter_order, "filter_on": filter_on}
     task = _Task(**setting)
     if operator == "model":
