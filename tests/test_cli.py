@@ -27,6 +27,10 @@ def test_quick_report_writes_tables_and_figures(quick_report):
     assert "nan" not in text.lower()
     # the findings are generated from the numbers; these are the paper's claims
     assert "a better model learns faster" in text
+    # the throwing section discloses its one calibrated quantity beside the paper's figures
+    assert "**Calibrated:** one physical quantity, the tilt of the hole's axis" in text
+    assert "(the paper: +28 cm)" in text and "(the paper: throw 8)" in text
+    assert "| unseen trajectory | fixed model | refined model | command-error model |" in text
     agree = float(re.search(r"rates agree within ([\d.e+-]+) %", text).group(1))
     assert agree < 5
     numbers = [float(x) for x in re.findall(r"(?<![\w.])-?\d+\.?\d*(?:e[+-]?\d+)?(?![\w.])",

@@ -500,6 +500,7 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
     from ilc.tasks.ball_throwing import throwing
     from ilc.tasks.camera import Camera, default_camera
     from ilc.tasks.target_positioning import positioning, positioning_rate
+    from ilc.tasks.task_transfer import transfer
     from ilc.tasks.trajectory import trajectory_learning
 
     rows = ["| task | model | tolerance | fixed model | refined during practice |",
@@ -531,7 +532,7 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
                     f"{count(fixed.movements_to(tol), ' practice movements')} | "
                     f"{count(refined.movements_to(tol), ' practice movements')} |")
     progress.step("refinement: trajectory")
-    t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
+    t_fixed, t_refined = throwing(8), throwing(8, refine_model=True)
     rows.append(f"| throwing | gravity only | ball radius | "
                 f"{_throw(t_fixed.throws_to_hit)} | {_throw(t_refined.throws_to_hit)} |")
     err = np.abs(refined.parameters[-1] / refined.true_parameters - 1)
@@ -551,7 +552,17 @@ def refinement_section(quick: bool, seed: int, progress) -> Section:
         f"up to {100 * np.abs(prior / true - 1)[true_inertial].max():.2g} % and it has no "
         "friction."
     )
-    return Section("Learning the model during practice", text, {}, {"trajectory": refined})
+    moved = transfer(movements=movements, seed=seed, dt=2e-3 if quick else 1e-3)
+    progress.step("refinement: transfer")
+    text += (
+        "\n\nTransfer to new tasks: after the practice on Table 1, the first attempt at "
+        "trajectories never practised (noise-free RMS velocity error, rad/s), with the "
+        "fixed model, the model refined during practice, and the fixed model plus a "
+        "command-error model regressed on features of the desired state from the "
+        "practised command:\n\n" + moved.table()
+    )
+    return Section("Learning the model during practice", text, {},
+                   {"trajectory": refined, "transfer": moved})
 
 
 def _throw(k) -> str:

@@ -12,7 +12,10 @@
 * :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
   Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
   model (eqs. 18–22, Figures 6 and 7), beside Arimoto-style P-, D- and PD-type
-  learning.
+  learning, for any reference trajectory and any number of links;
+* :func:`transfer` (:mod:`~ilc.tasks.task_transfer`) — the first attempt at
+  unseen trajectories after practice, with the fixed, the refined and a learned
+  command-error model.
 
 Each returns a frozen result with ``error_norms`` (the task's performance
 measure per attempt, attempt 0 first) and the signals of its figures.
@@ -26,6 +29,7 @@ from ilc.tasks.modular import (
     throwing_robustness,
 )
 from ilc.tasks.target_positioning import PositioningResult, positioning, positioning_rate
+from ilc.tasks.task_transfer import CommandErrorModel, TransferResult, transfer
 from ilc.tasks.trajectory import (
     TrajectoryResult,
     arimoto_gains,
@@ -34,11 +38,13 @@ from ilc.tasks.trajectory import (
 )
 
 __all__ = [
+    "CommandErrorModel",
     "ModularThrowingResult",
     "PositioningResult",
     "ThrowingResult",
     "ThrowingRobustness",
     "TrajectoryResult",
+    "TransferResult",
     "arimoto_gains",
     "modular_throwing",
     "movements_to_reach",
@@ -47,4 +53,5 @@ __all__ = [
     "throwing",
     "throwing_robustness",
     "trajectory_learning",
+    "transfer",
 ]

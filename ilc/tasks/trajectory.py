@@ -90,7 +90,7 @@ def _reference(reference, dt: float):
         raise TypeError("reference must be a PointToPoint or a tuple (q, qd, qdd) of sampled "
                         f"joint trajectories, got {type(reference).__name__}")
     q = as_array(reference[0], "reference q", ndim=2)
-    n, samples = q.shape
+    samples = q.shape[1]
     if samples < 11:
         raise DimensionError(f"reference q must have at least 11 samples (n, N+1), got {samples}")
     qd = as_array(reference[1], "reference qd", shape=q.shape)
