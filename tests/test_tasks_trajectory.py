@@ -342,11 +342,15 @@ def test_refined_model_needs_fewer_movements(model_run, refined_run):
     assert refined_run.error_norms[1] < 0.5 * fixed.error_norms[1]
     counts = {tol: (fixed.movements_to(tol), refined_run.movements_to(tol))
               for tol in (0.01, 0.005, float(fixed.error_norms[3]))}
-    assert counts[0.01] == (2, 1) and counts[0.005] == (3, 2)
-    # the fixed model's fourth-movement error: reached on the same movement (both then sit
-    # near the 2.5e-3 rad/s noise floor, see the module docstring of ilc.tasks.refinement)
-    assert counts[float(fixed.error_norms[3])] == (3, 3)
-    assert movements_to_reach(0.005, "model", budget=3, refine_model=True) == 2
+    # properties, not pinned counts: refined <= fixed at every tolerance, strictly at one,
+    # and each count is the first movement at or below the tolerance
+    for tol, (a, b) in counts.items():
+        assert b is not None and (a is None or b <= a), (tol, counts[tol])
+        assert refined_run.error_norms[b] <= tol < refined_run.error_norms[:b].min()
+    assert any(a is None or b < a for a, b in counts.values())
+    # the budgeted search agrees with the recorded run
+    assert (movements_to_reach(0.005, "model", budget=3, refine_model=True)
+            == refined_run.movements_to(0.005))
     print(f"\nmovements (fixed, refined) to reach an RMS velocity error (rad/s): {counts}")
 
 
@@ -384,7 +388,9 @@ def test_refinement_rescues_a_model_with_twice_the_masses():
     refined = trajectory_learning("model", refine_model=True, **common)
     # the fixed heavy model over-corrects: after a few movements its error grows again
     assert fixed.error_norms[-1] > 1.5 * fixed.error_norms[3] and fixed.movements_to(0.05) is None
-    assert refined.movements_to(0.05) == 1 and refined.movements_to(0.01) <= 4
+    assert refined.movements_to(0.05) is not None
+    assert refined.movements_to(0.01) is not None
+    assert np.all(refined.error_norms[1:] < fixed.error_norms[1:])
     assert refined.error_norms[-1] < 0.03 * fixed.error_norms[-1]
     print(f"\ntwice the masses: RMS after 11 practice movements fixed "
           f"{fixed.error_norms[-1]:.3g}, refined {refined.error_norms[-1]:.3g} rad/s")

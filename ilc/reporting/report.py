@@ -335,7 +335,8 @@ def throwing_section(quick: bool, seed: int, progress) -> Section:
 
     fixed = throwing(8)
     refined = throwing(8, refine_model=True)
-    robust = throwing_robustness((-0.3, 0.0, 0.3), throws=8)
+    robust = throwing_robustness((-0.3, 0.3) if quick else (-0.3, -0.15, 0.0, 0.15, 0.3),
+                                 throws=8)
     progress.step("throwing")
     fig, ax = plt.subplots(figsize=(6, 3.5))
     plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
