@@ -164,6 +164,30 @@ def test_calibration_hole_tilt_releases_the_first_throw_at_135_degrees(task):
     assert math.degrees(task.true_release(T1).angle) == pytest.approx(135.0, abs=1e-3)
 
 
+def test_executed_throw_follows_the_arm_dynamics(task):
+    """tracking=True: the arm's PD loop with its own feedforward, carrying the ball."""
+    T = task.model_duration(task.target_height)
+    tracked = ThrowingTask(tracking=True)
+    # a (nearly) massless ball: the feedforward is exact, the executed motion is the quintic
+    light = ThrowingTask(tracking=True, ball=Ball(mass=1e-9))
+    ts = np.linspace(0.05, 0.95, 7) * T
+    q, qd, qdd, _ = light._joints(T, ts)
+    q0, qd0, qdd0, _ = task._joints(T, ts)
+    np.testing.assert_allclose(q, q0, atol=5e-5)
+    np.testing.assert_allclose(qd, qd0, atol=1e-3)
+    # the held torque makes the acceleration step at each sample: within 1 % of its peak
+    np.testing.assert_allclose(qdd, qdd0, atol=0.01 * np.abs(qdd0).max())
+    # the real ball's load: the loaded arm's inertia about the elbow grows by m r²
+    loaded = tracked.loaded_arm()
+    extra = (loaded.mass_matrix([math.pi / 2, 0.3])[1, 1]
+             - task.arm.mass_matrix([math.pi / 2, 0.3])[1, 1])
+    assert extra == pytest.approx(task.ball.mass * tracked.seat[0] ** 2, rel=1e-9)
+    # and moves the release a little (the direct-drive arm tracks well)
+    moved = tracked.true_release(T).angle - task.true_release(T).angle
+    assert 0 < abs(math.degrees(moved)) < 1.0
+    assert 0 < abs(tracked.true_height(T) - task.true_height(T)) < 0.1
+
+
 def test_hole_geometry():
     hole, ball = Hole(), Ball()
     assert hole.seat_height(ball) == pytest.approx(math.sqrt(0.02**2 - 0.0175**2))

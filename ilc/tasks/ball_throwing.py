@@ -48,6 +48,13 @@ The true system (physics, no fitted delay or offset)
   ``k = ρ c_d A / (2 m)``, ``c_d = 0.47`` (a sphere at Re ≈ 2·10⁴, subcritical),
   ``ρ = 1.2 kg/m³``, ``m = 45 g`` (solid rubber, 1.3 g/cm³), integrated with
   ``scipy.integrate.solve_ivp`` up to an event at the plate's distance.
+* **The arm's dynamics** (``tracking=True``, off by default): the link then does
+  not follow the commanded quintic exactly but is driven by the arm's PD loop with
+  the feedforward of the arm's own inverse dynamics, carrying the ball it does not
+  know about; the release comes from the executed motion (link masses, inertias,
+  the ball's load, the tracking error).  On the default direct-drive arm this moves
+  the first throw's release by a fraction of a degree and its height at the plate by
+  a few centimetres.  By default the link follows the quintic exactly.
 * Optional throw-to-throw variability: a Gaussian error of the executed duration
   (``variability`` seconds, seeded), off by default.
 
@@ -86,11 +93,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
 from ilc._validate import as_array
-from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
 from ilc.arm.trajectories import quintic
+from ilc.arm.trial import ArmTrial
 
 __all__ = [
     "PAPER_FIRST_THROW_ERROR",
@@ -400,6 +409,17 @@ class ThrowingTask:
         length (a model error when different).
     model_gravity : float, optional
         The model's gravitational acceleration; default the arm's.
+    tracking : bool, default False
+        ``False``: the link follows the commanded quintic exactly.  ``True``: the arm
+        executes the throw under its PD loop (:data:`~ilc.arm.model.DEFAULT_KP`,
+        :data:`~ilc.arm.model.DEFAULT_KD`) with the feedforward of its own inverse
+        dynamics, which does not know the ball; the true arm carries the ball as a
+        point mass on its last link (at the seat's distance along the link; the seat's
+        0.9 cm off the link's line is left out of the load) until the release.  The
+        link's motion, and so the release, then comes from the arm's dynamics: its
+        link masses and inertias, the ball's load and the loop's tracking error.
+    tracking_dt : float, default 1e-3
+        Sample time (s) of the executed throw when ``tracking``.
 
     Attributes
     ----------
@@ -427,7 +447,7 @@ class ThrowingTask:
 
     def __init__(self, arm=None, *, shoulder_angle=math.pi / 2, plate_distance=5.0,
                  target_height=0.75, ball=None, hole=None, drag=True, model_length=None,
-                 model_gravity=None):
+                 model_gravity=None, tracking=False, tracking_dt=1e-3):
         arm = direct_drive_arm() if arm is None else arm
         if not isinstance(arm, PlanarArm) or arm.n != 2:
             raise TypeError(f"arm must be a two-link PlanarArm, got {arm!r}")
@@ -438,6 +458,9 @@ class ThrowingTask:
         if not isinstance(hole, Hole):
             raise TypeError(f"hole must be a Hole, got {type(hole).__name__}")
         self.arm, self.ball, self.hole, self.drag = arm, ball, hole, bool(drag)
+        self.tracking = bool(tracking)
+        self.tracking_dt = _positive(tracking_dt, "tracking_dt")
+        self._executed: dict = {}
         self.shoulder_angle = float(as_array(shoulder_angle, "shoulder_angle", shape=()))
         self.plate_distance = float(as_array(plate_distance, "plate_distance", shape=()))
         self.target_height = float(as_array(target_height, "target_height", shape=()))
@@ -507,10 +530,61 @@ class ThrowingTask:
 
     # -- the true catapult: the seated ball -----------------------------------------------
     def _joints(self, duration, t):
-        phi, w, wd = self.model_catapult.link_motion(duration, np.atleast_1d(t))
+        """Joint angles, rates, accelerations ``(2, M)`` and link angle ``(M,)`` at ``t``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.tracking:
+            return self._executed_motion(duration)(t)
+        phi, w, wd = self.model_catapult.link_motion(duration, t)
         q = np.vstack([np.full_like(phi, self.shoulder_angle), phi - self.shoulder_angle])
         zero = np.zeros_like(phi)
         return q, np.vstack([zero, w]), np.vstack([zero, wd]), phi
+
+    def loaded_arm(self) -> PlanarArm:
+        """The arm with the seated ball as a point mass on its last link (see ``tracking``)."""
+        arm, mb, along = self.arm, self.ball.mass, self.seat[0]
+        m2, c2, i2 = arm.masses[-1], arm.com[-1], arm.inertias[-1]
+        m = m2 + mb
+        c = (m2 * c2 + mb * along) / m
+        inertia = i2 + m2 * (c2 - c) ** 2 + mb * (along - c) ** 2
+        return PlanarArm(arm.lengths, [*arm.masses[:-1], m], [*arm.com[:-1], c],
+                         [*arm.inertias[:-1], inertia], gravity=arm.gravity,
+                         viscous=arm.viscous, coulomb=arm.coulomb)
+
+    def _executed_motion(self, duration):
+        """The throw executed by the loaded arm: a function ``t -> (q, qd, qdd, phi)``."""
+        T = _duration(duration)
+        if T not in self._executed:
+            dt = self.tracking_dt
+            N = max(math.ceil(T / dt), 10)
+            ts = dt * np.arange(N + 1)
+            phi, w, _ = self.model_catapult.link_motion(T, ts)
+            q = np.vstack([np.full_like(phi, self.shoulder_angle), phi - self.shoulder_angle])
+            zero = np.zeros_like(phi)
+            qd = np.vstack([zero, w])
+            # the feedforward held over each sample interval: the commanded motion's
+            # inverse dynamics at the interval's midpoint (second-order accurate hold)
+            pm, wm, wdm = self.model_catapult.link_motion(T, ts[:-1] + dt / 2)
+            qm = np.vstack([np.full_like(pm, self.shoulder_angle), pm - self.shoulder_angle])
+            u = self.arm.inverse_dynamics(qm, np.vstack([zero[:-1], wm]),
+                                          np.vstack([zero[:-1], wdm]))
+            loaded = self.loaded_arm()
+            trial = ArmTrial(loaded, q[:, :-1], qd[:, :-1], kp=DEFAULT_KP, kd=DEFAULT_KD,
+                             dt=dt, substeps=4)
+            run = trial.run(u, noise=False)
+            # accelerations at the samples under the torque held from each sample on
+            tau = np.hstack([run.tau, run.tau[:, -1:]])
+            acc = loaded.forward_dynamics(run.q, run.qd, tau)
+            spline_q = CubicHermiteSpline(ts, run.q, run.qd, axis=1)
+            spline_qd = CubicHermiteSpline(ts, run.qd, acc, axis=1)
+
+            def motion(t, spline_q=spline_q, spline_qd=spline_qd):
+                qt, qdt, qddt = spline_q(t), spline_qd(t), spline_qd(t, 1)
+                return qt, qdt, qddt, qt.sum(axis=0)
+
+            if len(self._executed) >= 32:
+                self._executed.pop(next(iter(self._executed)))
+            self._executed[T] = motion
+        return self._executed[T]
 
     def contact(self, duration, t):
         """The force the rim must give the seated ball, and the hole's axis, at times ``t``.
@@ -575,8 +649,8 @@ class ThrowingTask:
         t = brentq(lambda x: float(self.seat_margin(T, [x])[0]), ts[k - 1], ts[k],
                    xtol=1e-13)
         _, _, p, v = self.contact(T, [t])
-        phi, w, _ = self.model_catapult.link_motion(T, [t])
-        return Release(float(t), float(phi[0]), float(w[0]), p[:, 0], v[:, 0])
+        _, qd, _, phi = self._joints(T, [t])
+        return Release(float(t), float(phi[0]), float(qd.sum(axis=0)[0]), p[:, 0], v[:, 0])
 
     def flight(self, duration, *, true=True, drag=None):
         """Integrate a throw to the plate's distance.
