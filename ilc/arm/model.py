@@ -648,7 +648,7 @@ def pd_gains(arm: PlanarArm, q, frequency=2.0, damping=0.65):
     >>> kp, kd = pd_gains(PlanarArm([1.0], [1.0], [0.5], [0.0]), [0.0], frequency=1.0,
     ...                   damping=0.5)
     >>> round(float(kp[0] / (0.25 * (2 * np.pi) ** 2)), 12), round(float(kd[0]), 6)
-    (1.0, 0.785398)
+    (1.0, 1.570796)
     """
     if not isinstance(arm, PlanarArm):
         raise TypeError(f"arm must be a PlanarArm, got {type(arm).__name__}")
