@@ -479,3 +479,30 @@ def test_default_gains_of_other_arms_have_the_documented_character():
     m = np.diag(arm.mass_matrix(q))
     np.testing.assert_allclose(np.sqrt(kp / m) / (2 * np.pi), 2.0)
     np.testing.assert_allclose(kd / (2 * np.sqrt(kp * m)), 0.65)
+
+
+def test_velocity_sensor_scale_and_the_reference_adjustment():
+    """A 5 % tachometer scale: learning without the adjustment drives the measured velocity
+    to the reference and the true one away from it; the adjustment restores learning."""
+    common = {"movements": 4, "dt": 2e-3}
+    consistent = trajectory_learning("model", **common)
+    biased = trajectory_learning("model", velocity_scale=1.05, **common)
+    adjusted = trajectory_learning("model", velocity_scale=1.05, adjust_reference=True,
+                                   **common)
+    assert biased.true_error_norms[-1] > 5 * adjusted.true_error_norms[-1]
+    assert adjusted.true_error_norms[-1] < 1.5 * consistent.true_error_norms[-1]
+    # the estimate of the scale, against the differentiated position sensor
+    from ilc.tasks.trajectory import _Task
+    task = _Task(dt=2e-3, velocity_scale=(1.05, 0.97), noise=None)
+    run = task.trial().run(task.u0)
+    np.testing.assert_allclose(task.estimate_scale(run), (1.05, 0.97), rtol=5e-3)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"velocity_scale": -1.0}, ValueError, "velocity_scale must be non-negative"),
+    ({"velocity_scale": 0.0}, ValueError, "velocity_scale must be positive"),
+    ({"adjust_reference": "yes"}, TypeError, "adjust_reference must be a bool, got str"),
+])
+def test_bad_sensor_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        trajectory_learning("model", 1, **kwargs)

@@ -1,8 +1,8 @@
 """Transfer of practice to new tasks: the first attempt on trajectories never practised.
 
-Atkeson et al. (1988) note that learning a single trajectory does not generalise,
-and that "an estimate of the command error on one task will be useful for
-improving the command for other tasks that share features".  :func:`transfer`
+Atkeson et al. (1988) name learning for non-repetitive tasks as open: "an estimate
+of the command error on one task will be useful for improving the command for
+other tasks that share features".  :func:`transfer`
 measures it: after practice on the Table 1 trajectory
 (:func:`ilc.tasks.trajectory.trajectory_learning`, model-based operator), the
 *first* attempt at each of a set of unseen trajectories is run with

@@ -8,6 +8,7 @@ operators (:mod:`ilc.tasks.trajectory`, :mod:`ilc.tasks.trajectory`,
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 import warnings
 from dataclasses import dataclass
@@ -137,7 +138,8 @@ class _Task:
 
     def __init__(self, true_arm=None, model_arm=None, dt=1e-3, noise=DEFAULT_NOISE, seed=0,
                  cutoff_hz=8.0, kp=None, kd=None, filter_order=2,
-                 filter_on="increment", reference=None):
+                 filter_on="increment", reference=None, velocity_scale=None,
+                 adjust_reference=False):
         self.dt = _positive(dt, "dt")
         q, qd, qdd, self._reference_key = _reference(reference, self.dt)
         n = self.n = q.shape[0]
@@ -166,6 +168,15 @@ class _Task:
             kp = auto_kp if kp is None else kp
             kd = auto_kd if kd is None else kd
         self.kp, self.kd = per_joint(kp, "kp", n), per_joint(kd, "kd", n)
+        scale = np.ones(n) if velocity_scale is None else per_joint(velocity_scale,
+                                                                    "velocity_scale", n)
+        if np.any(scale <= 0):
+            raise ValueError(f"velocity_scale must be positive, got {scale}")
+        if not isinstance(adjust_reference, bool):
+            raise TypeError(f"adjust_reference must be a bool, got "
+                            f"{type(adjust_reference).__name__}")
+        self.velocity_scale, self.adjust_reference = scale, adjust_reference
+        self.scale_estimate = np.ones(n)  # the velocity sensor's scale as the learner knows it
         self.q_d, self.qd_d, self.qdd_d = q, qd, qdd  # samples 0..N
         self.N = q.shape[1] - 1
         self.u0 = self.model_arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])  # eq. 19
@@ -176,7 +187,8 @@ class _Task:
         noise = None if self.noise is None else tuple(self.noise.tolist())
         return (repr(self.true_arm), repr(self.model_arm), self.dt, noise, self.seed,
                 self.cutoff_hz, self.filter_order, self.filter_on, tuple(self.kp.tolist()),
-                tuple(self.kd.tolist()), self._reference_key)
+                tuple(self.kd.tolist()), self._reference_key,
+                tuple(self.velocity_scale.tolist()), self.adjust_reference)
 
     def filt(self, x):
         return self.lowpass.filter(x, self.dt)
@@ -194,10 +206,41 @@ class _Task:
         dynamics = self.model_arm.inverse_dynamics if dynamics is None else dynamics
         return dynamics(*self.filtered_states(q, qd))[:, :-1]
 
-    def trial(self) -> ArmTrial:
-        """A fresh trial of the true arm (the same seed draws the same noise)."""
-        return ArmTrial(self.true_arm, self.q_d[:, :-1], self.qd_d[:, :-1], kp=self.kp,
-                        kd=self.kd, dt=self.dt, noise=self.noise, seed=self.seed)
+    def trial(self, seed_offset: int = 0) -> ArmTrial:
+        """A fresh trial of the true arm (the same seed draws the same noise).
+
+        ``seed_offset`` > 0 draws another noise sequence of the same seed (the trial
+        rebuilt after the reference adjustment).
+
+        A velocity sensor reading ``s qd`` (:attr:`velocity_scale`) makes the PD loop's
+        ``kd (r − s qd − w)`` equal to ``(s kd) (r / s − qd − w / s)``: the trial of the
+        true state with those gains, reference and noise.  The velocity reference ``r``
+        is ``ŝ qd_d`` in the sensor's units (:attr:`scale_estimate`, 1 until adjusted).
+        """
+        s, n = self.velocity_scale, self.n
+        noise = self.noise
+        if noise is not None:
+            noise = np.concatenate([noise[:n], noise[n:] / s])
+        reference = self.qd_d[:, :-1] * (self.scale_estimate / s)[:, None]
+        seed = self.seed
+        if seed_offset and seed is not None:
+            seed = np.random.SeedSequence([seed, seed_offset])
+        return ArmTrial(self.true_arm, self.q_d[:, :-1], reference, kp=self.kp,
+                        kd=self.kd * s, dt=self.dt, noise=noise, seed=seed)
+
+    def measured(self, run):
+        """``run`` with the velocity sensor's reading, corrected by the learner's ``1 / ŝ``."""
+        if np.all(self.velocity_scale == 1) and np.all(self.scale_estimate == 1):
+            return run
+        factor = (self.velocity_scale / self.scale_estimate)[:, None]
+        return dataclasses.replace(run, qd_meas=factor * run.qd_meas)
+
+    def estimate_scale(self, run) -> np.ndarray:
+        """The velocity sensor's scale from one movement: its reading against the derivative
+        of the position sensor, both low-passed, by least squares per joint."""
+        reading = self.filt(self.velocity_scale[:, None] * run.qd_meas)
+        rate = self.filt(np.gradient(self.filt(run.q_meas), self.dt, axis=1))
+        return np.sum(reading * rate, axis=1) / np.sum(rate * rate, axis=1)
 
     def model_step(self, trial, u, run, dynamics=None, desired=None):
         """Eqs. 21–22, the model-based correction (``dynamics``: another ``F̂``, whose
@@ -224,12 +267,14 @@ class _Task:
 
         ``observe(k, run, rms)``, if given, sees each recorded movement before ``step``.
         """
+        self.scale_estimate = np.ones(self.n)
         trial, u = self.trial(), self.u0
         rec = {k: [] for k in ("ff", "fb", "q", "qd", "qd_true")}
         diverged, first = False, None
         with np.errstate(over="ignore", invalid="ignore"):
             for k in range(movements):
-                run = trial.run(u)
+                raw = trial.run(u)
+                run = self.measured(raw)
                 rms = float(np.sqrt(np.mean((self.qd_d[:, 1:] - run.qd_meas[:, 1:]) ** 2)))
                 first = rms if first is None else first
                 if not np.isfinite(rms) or rms > DIVERGENCE_FACTOR * first:
@@ -238,6 +283,12 @@ class _Task:
                 for key, val in (("ff", u), ("fb", run.tau_fb), ("q", run.q_meas[:, 1:]),
                                  ("qd", run.qd_meas[:, 1:]), ("qd_true", run.qd[:, 1:])):
                     rec[key].append(val)
+                if k == 0 and self.adjust_reference and movements > 1:
+                    # the reference adjustment: the velocity reference in the sensor's
+                    # units, and the readings corrected, from the first movement on
+                    self.scale_estimate = self.estimate_scale(raw)
+                    trial = self.trial(seed_offset=1)
+                    run = self.measured(raw)
                 if observe is not None:
                     observe(k, run, rms)
                 if k < movements - 1:
@@ -607,14 +658,24 @@ class TrajectoryResult:
 def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_arm=None,
                         dt=1e-3, noise=DEFAULT_NOISE, seed=0, cutoff_hz=8.0, gains=None,
                         kp=None, kd=None, filter_order=2, filter_on="increment",
-                        refine_model=False, reference=None) -> TrajectoryResult:
+                        refine_model=False, reference=None, velocity_scale=None,
+                        adjust_reference=False) -> TrajectoryResult:
     """Learn a joint trajectory (default: the Table 1 quintic) on an arm whose model is wrong.
 
     Any trajectory, any arm: ``reference`` is a :class:`~ilc.arm.trajectories.PointToPoint`
     or a sampled joint trajectory with its derivatives, and the arms may have any
-    number of links (e.g. :func:`ilc.serial_link_arm`, three joints).  The paper's
-    correction of an inconsistency between its velocity and position sensors is not
-    modelled: the simulated sensors are consistent (Gaussian noise only).
+    number of links (e.g. :func:`ilc.serial_link_arm`, three joints).
+
+    The paper corrects an inconsistency between its velocity and position sensors.
+    Here it is modelled as a scale error of the velocity sensor (``velocity_scale``:
+    the sensor reads ``s qd``) and corrected by a reference adjustment
+    (``adjust_reference``): from the first movement the sensor's scale ``ŝ`` is
+    estimated against the differentiated position sensor, the velocity reference is
+    then given in the sensor's units (``ŝ qd_d``) and the readings the learning uses
+    are divided by ``ŝ``.  Without it, learning drives the *measured* velocity to
+    ``qd_d`` and the true one to ``qd_d / s``; ``true_error_norms`` shows it.  (The
+    paper's own procedure is not reproduced in detail; this is its effect on the
+    simulated arm.)  By default the sensors are consistent.
 
     Parameters
     ----------
@@ -659,6 +720,11 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         ``dt``), or ``(q, qd, qdd)``, each ``(n, N+1)``, sampled at ``t_k = k dt``
         (``N + 1 >= 11``); default :data:`~ilc.arm.trajectories.TABLE1`.  ``n`` sets
         the number of links the arms must have.
+    velocity_scale : float or array_like of shape (n,), optional
+        Scale of the true velocity sensor (reads ``s qd``); default 1 (consistent).
+    adjust_reference : bool, default False
+        Estimate the sensor's scale from the first movement and adjust the velocity
+        reference to it (see above).
 
     Returns
     -------
@@ -698,7 +764,8 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
                          "the P-, D- and PD-type operators have no model to refine")
     setting = {"true_arm": true_arm, "model_arm": model_arm, "dt": dt, "noise": noise,
                "seed": seed, "cutoff_hz": cutoff_hz, "kp": kp, "kd": kd,
-               "reference": reference,
+               "reference": reference, "velocity_scale": velocity_scale,
+               "adjust_reference": adjust_reference,
                "filter_order": filter_order, "filter_on": filter_on}
     task = _Task(**setting)
     if operator == "model":
