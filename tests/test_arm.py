@@ -532,3 +532,31 @@ def test_trial_does_not_freeze_caller_arrays(arm):
     q_ref[0, 0] = lengths[0] = 1.0  # still writable, and the trial kept its own copy
     assert trial.q_ref[0, 0] == 0.0
     assert not trial.q_ref.flags.writeable
+
+
+def test_point_motion_matches_the_tip_jacobian_and_finite_differences():
+    """A point fixed to a link: at the tip it is forward_kinematics and J qd; its
+    acceleration equals the second central difference along a motion."""
+    from ilc.arm.model import serial_link_arm
+
+    arm = serial_link_arm()
+    rng = np.random.default_rng(4)
+    q, qd, qdd = rng.uniform(-1.0, 1.0, (3, 3))
+    p, v, _ = arm.point_motion(q, qd, qdd, along=arm.lengths[-1])
+    np.testing.assert_allclose(p, arm.forward_kinematics(q), atol=1e-12)
+    np.testing.assert_allclose(v, arm.jacobian(q) @ qd, atol=1e-12)
+    h = 1e-4
+
+    def at(t):  # the motion q(t) = q + qd t + qdd t²/2, a point off link 2's line
+        return arm.point_motion(q + qd * t + qdd * t**2 / 2, qd + qdd * t, qdd,
+                                along=0.3, across=-0.02, link=1)[0]
+
+    _, v, a = arm.point_motion(q, qd, qdd, along=0.3, across=-0.02, link=1)
+    np.testing.assert_allclose(v, (at(h) - at(-h)) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(a, (at(h) - 2 * at(0.0) + at(-h)) / h**2, atol=1e-4)
+    # several configurations at once, and a bad link index
+    Q = np.stack([q, 2 * q], axis=1)
+    P, _, _ = arm.point_motion(Q, Q, Q, along=0.1, link=0)
+    np.testing.assert_allclose(P[:, 0], arm.point_motion(q, q, q, along=0.1, link=0)[0])
+    with pytest.raises(ValueError, match=r"link must be an integer in \[-3, 2\], got 3"):
+        arm.point_motion(q, qd, qdd, along=0.1, link=3)

@@ -554,6 +554,16 @@ class PlanarArm:
         return np.stack([q1, q2])
 
 
+def _arm_of(name: str, parameters, overrides: dict) -> PlanarArm:
+    """A :class:`PlanarArm` of a parameter set, some parameters overridden."""
+    allowed = {*parameters, "viscous", "coulomb"}
+    unknown = sorted(set(overrides) - allowed)
+    if unknown:
+        raise TypeError(f"{name} got unknown argument(s) {unknown}; "
+                        f"allowed: {sorted(allowed)}")
+    return PlanarArm(**{**parameters, **overrides})
+
+
 def direct_drive_arm(**overrides) -> PlanarArm:
     """A plausible two-link direct-drive arm (representative values, not measured).
 
@@ -578,12 +588,7 @@ def direct_drive_arm(**overrides) -> PlanarArm:
     >>> direct_drive_arm(viscous=0.5).viscous
     array([0.5, 0.5])
     """
-    allowed = {*DIRECT_DRIVE_PARAMETERS, "viscous", "coulomb"}
-    unknown = sorted(set(overrides) - allowed)
-    if unknown:
-        raise TypeError(f"direct_drive_arm got unknown argument(s) {unknown}; "
-                        f"allowed: {sorted(allowed)}")
-    return PlanarArm(**{**DIRECT_DRIVE_PARAMETERS, **overrides})
+    return _arm_of("direct_drive_arm", DIRECT_DRIVE_PARAMETERS, overrides)
 
 
 def serial_link_arm(**overrides) -> PlanarArm:
@@ -608,12 +613,7 @@ def serial_link_arm(**overrides) -> PlanarArm:
     >>> serial_link_arm().n
     3
     """
-    allowed = {*SERIAL_LINK_PARAMETERS, "viscous", "coulomb"}
-    unknown = sorted(set(overrides) - allowed)
-    if unknown:
-        raise TypeError(f"serial_link_arm got unknown argument(s) {unknown}; "
-                        f"allowed: {sorted(allowed)}")
-    return PlanarArm(**{**SERIAL_LINK_PARAMETERS, **overrides})
+    return _arm_of("serial_link_arm", SERIAL_LINK_PARAMETERS, overrides)
 
 
 def pd_gains(arm: PlanarArm, q, frequency=2.0, damping=0.65):

@@ -38,12 +38,16 @@ The true system (physics, no fitted delay or offset)
   tangential parts); Newton's law at the hole asks the rim for the force
   ``F = m (a_b + g ŷ)``.  The ball stays seated while ``F`` lies inside the rim's
   cone (angle between ``F`` and the axis at most ``α``) and leaves the first time
-  it does not: when the decelerating link can no longer hold it against the
-  centripetal pull.  Friction at the rim is left out: the seated ball turns with the
-  link, so the rim's frictional moments about its centre must sum to its own small
-  ``(2/5) m R² φ̈`` and cannot widen the cone.  From then on the ball flies with the
-  velocity its centre had (the roll over the rim, a fraction of a millisecond, is
-  neglected).
+  it does not: as the link's push fades towards the quintic's midpoint (where it
+  stops accelerating and starts to decelerate), the rim can no longer supply the
+  centripetal pull.  At that moment the near side of the rim lifts off and the ball
+  rolls out about the far rim point; touching the rim at that single point, the
+  ball's moment balance about its centre leaves the contact's friction only its own
+  small ``(2/5) m R φ̈``, so the force there is along the contact normal and the
+  frictionless cone is the criterion (friction, which rolling needs, is taken as
+  sufficient).  From then on the ball flies with the velocity its centre had at
+  that moment; the roll over the rim, during which the rim still pushes it, is
+  neglected.
 * **Air drag** on the 4 cm rubber ball: ``a = -g ŷ - k |v| v``,
   ``k = ρ c_d A / (2 m)``, ``c_d = 0.47`` (a sphere at Re ≈ 2·10⁴, subcritical),
   ``ρ = 1.2 kg/m³``, ``m = 45 g`` (solid rubber, 1.3 g/cm³), integrated with
@@ -115,6 +119,7 @@ __all__ = [
     "calibrate_hole_tilt",
     "throwing",
 ]
+
 
 def _positive(value, name: str) -> float:
     value = float(as_array(value, name, shape=()))
