@@ -33,7 +33,16 @@ from ilc._validate import (
     UnsafeUpdateError,
 )
 from ilc._version import __version__
-from ilc.arm import TABLE1, ArmRun, ArmTrial, PlanarArm, PointToPoint, direct_drive_arm, quintic
+from ilc.arm import (
+    TABLE1,
+    ArmRun,
+    ArmTrial,
+    PlanarArm,
+    PointToPoint,
+    direct_drive_arm,
+    quintic,
+    serial_link_arm,
+)
 from ilc.certificates import (
     ConvergenceReport,
     GainInterval,
@@ -150,6 +159,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "PointToPoint",
     "direct_drive_arm",
     "quintic",
+    "serial_link_arm",
     # the paper's experiments
     "tasks",
     # practice on a machine

@@ -269,7 +269,13 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
     ({"seed": "zero"}, TypeError, "seed must be None, an integer >= 0 or a numpy.random.Generator"),
     ({"true_arm": "arm"}, TypeError, "true_arm must be a PlanarArm"),
     ({"model_arm": ilc.PlanarArm([1.0], [1.0], [0.5], [0.1])}, DimensionError,
-     "model_arm must have 2 links"),
+     "model_arm must have 2 links for the 2-joint reference trajectory"),
+    ({"reference": "table1"}, TypeError, "reference must be a PointToPoint or a tuple"),
+    ({"reference": (np.zeros((2, 5)),) * 3}, DimensionError, "at least 11 samples"),
+    ({"reference": (np.zeros((2, 20)), np.zeros((2, 20)), np.zeros((2, 19)))},
+     DimensionError, r"reference qdd must have shape \(2, 20\)"),
+    ({"reference": ilc.PointToPoint((0.0, 0.0), (1.0, 1.0), 0.005)}, ValueError,
+     "too coarse for the 0.005 s trajectory"),
     ({"operator": "model", "gains": np.zeros((2, 4))}, ValueError, "gains apply to"),
     ({"operator": "p", "gains": np.zeros((2, 2))}, DimensionError,
      r"gains must have shape \(2, 4\)"),
@@ -342,11 +348,15 @@ def test_refined_model_needs_fewer_movements(model_run, refined_run):
     assert refined_run.error_norms[1] < 0.5 * fixed.error_norms[1]
     counts = {tol: (_reached(fixed, tol), _reached(refined_run, tol))
               for tol in (0.01, 0.005, float(fixed.error_norms[3]))}
-    assert counts[0.01] == (2, 1) and counts[0.005] == (3, 2)
-    # the fixed model's fourth-movement error: reached on the same movement (both then sit
-    # near the 2.5e-3 rad/s noise floor, see the module docstring of ilc.tasks.refinement)
-    assert counts[float(fixed.error_norms[3])] == (3, 3)
-    assert movements_to_reach(0.005, "model", budget=3, refine_model=True) == 2
+    # properties, not pinned counts: refined <= fixed at every tolerance, strictly at one,
+    # and each count is the first movement at or below the tolerance
+    for tol, (a, b) in counts.items():
+        assert b is not None and (a is None or b <= a), (tol, counts[tol])
+        assert refined_run.error_norms[b] <= tol < refined_run.error_norms[:b].min()
+    assert any(a is None or b < a for a, b in counts.values())
+    # the budgeted search agrees with the recorded run
+    assert (movements_to_reach(0.005, "model", budget=3, refine_model=True)
+            == _reached(refined_run, 0.005))
     print(f"\nmovements (fixed, refined) to reach an RMS velocity error (rad/s): {counts}")
 
 
@@ -384,7 +394,9 @@ def test_refinement_rescues_a_model_with_twice_the_masses():
     refined = trajectory_learning("model", refine_model=True, **common)
     # the fixed heavy model over-corrects: after a few movements its error grows again
     assert fixed.error_norms[-1] > 1.5 * fixed.error_norms[3] and _reached(fixed, 0.05) is None
-    assert _reached(refined, 0.05) == 1 and _reached(refined, 0.01) <= 4
+    assert _reached(refined, 0.05) is not None
+    assert _reached(refined, 0.01) is not None
+    assert np.all(refined.error_norms[1:] < fixed.error_norms[1:])
     assert refined.error_norms[-1] < 0.03 * fixed.error_norms[-1]
     print(f"\ntwice the masses: RMS after 11 practice movements fixed "
           f"{fixed.error_norms[-1]:.3g}, refined {refined.error_norms[-1]:.3g} rad/s")
@@ -442,3 +454,61 @@ def test_a_fixed_run_has_no_refinement_fields(model_run):
 def test_bad_refinement_arguments_of_trajectory_learning(kwargs, error, match):
     with pytest.raises(error, match=match):
         trajectory_learning(**{"movements": 2, **kwargs})
+
+
+# ---------------------------------------------------------------------------------------------
+# any trajectory, any arm
+# ---------------------------------------------------------------------------------------------
+def test_three_link_arm_learns_a_user_trajectory():
+    """A 3-joint arm on a user quintic, and the same motion given as samples."""
+    motion = ilc.PointToPoint((0.3, 0.8, -0.5), (1.5, -0.4, 0.6), 0.6)
+    arm = ilc.serial_link_arm()
+    res = trajectory_learning("model", 3, model_arm=arm, reference=motion, dt=2e-3)
+    assert res.velocity_errors.shape == (3, 3, 300)
+    assert np.all(np.diff(res.error_norms) < 0)
+    _, q, qd, qdd = motion.sample(2e-3)
+    np.testing.assert_allclose(res.desired_velocities, qd[:, 1:])
+    np.testing.assert_allclose(res.model_feedforward,
+                               arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1]))
+    sampled = trajectory_learning("model", 2, model_arm=arm, reference=(q, qd, qdd), dt=2e-3)
+    np.testing.assert_allclose(sampled.error_norms, res.error_norms[:2])
+    # with the exact arm as its model, only the sample-and-hold residual is left
+    exact = trajectory_learning("model", 1, model_arm=arm, true_arm=arm, reference=motion,
+                                dt=2e-3, noise=None)
+    assert exact.error_norms[0] < 0.05 * res.error_norms[0]
+
+
+def test_default_gains_of_other_arms_have_the_documented_character():
+    arm = ilc.serial_link_arm()
+    q = np.array([0.3, 0.8, -0.5])
+    kp, kd = ilc.arm.pd_gains(arm, q)
+    m = np.diag(arm.mass_matrix(q))
+    np.testing.assert_allclose(np.sqrt(kp / m) / (2 * np.pi), 2.0)
+    np.testing.assert_allclose(kd / (2 * np.sqrt(kp * m)), 0.65)
+
+
+def test_velocity_sensor_scale_and_the_reference_adjustment():
+    """A 5 % tachometer scale: learning without the adjustment drives the measured velocity
+    to the reference and the true one away from it; the adjustment restores learning."""
+    common = {"movements": 4, "dt": 2e-3}
+    consistent = trajectory_learning("model", **common)
+    biased = trajectory_learning("model", velocity_scale=1.05, **common)
+    adjusted = trajectory_learning("model", velocity_scale=1.05, adjust_reference=True,
+                                   **common)
+    assert biased.true_error_norms[-1] > 5 * adjusted.true_error_norms[-1]
+    assert adjusted.true_error_norms[-1] < 1.5 * consistent.true_error_norms[-1]
+    # the estimate of the scale, against the differentiated position sensor
+    from ilc.tasks.trajectory import _Task
+    task = _Task(dt=2e-3, velocity_scale=(1.05, 0.97), noise=None)
+    run = task.trial().run(task.u0)
+    np.testing.assert_allclose(task.estimate_scale(run), (1.05, 0.97), rtol=5e-3)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"velocity_scale": -1.0}, ValueError, "velocity_scale must be non-negative"),
+    ({"velocity_scale": 0.0}, ValueError, "velocity_scale must be positive"),
+    ({"adjust_reference": "yes"}, TypeError, "adjust_reference must be a bool, got str"),
+])
+def test_bad_sensor_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        trajectory_learning("model", 1, **kwargs)

@@ -34,7 +34,9 @@ from ilc._validate import (
     as_array,
     choice,
     frozen,
+    instance,
     per_joint,
+    positive,
     real_scalar,
     shape_text,
 )
@@ -45,8 +47,11 @@ __all__ = [
     "DEFAULT_KP",
     "DIRECT_DRIVE_PARAMETERS",
     "MASS_RTOL",
+    "SERIAL_LINK_PARAMETERS",
     "PlanarArm",
     "direct_drive_arm",
+    "pd_gains",
+    "serial_link_arm",
 ]
 
 #: Velocity scale (rad/s) of the smooth Coulomb friction ``coulomb * tanh(qd / eps)``.
@@ -65,6 +70,19 @@ DIRECT_DRIVE_PARAMETERS = MappingProxyType(
         "masses": (9.0, 4.0),
         "com": (0.20, 0.19),
         "inertias": (0.30, 0.08),
+        "gravity": 9.81,
+    }
+)
+
+
+#: Representative (not measured) parameters of a three-joint planar direct-drive arm in
+#: the manner of the MIT Serial Link Direct Drive Arm (shoulder, elbow, wrist): SI units.
+SERIAL_LINK_PARAMETERS = MappingProxyType(
+    {
+        "lengths": (0.40, 0.40, 0.20),
+        "masses": (8.0, 4.0, 1.5),
+        "com": (0.18, 0.17, 0.08),
+        "inertias": (0.25, 0.07, 0.01),
         "gravity": 9.81,
     }
 )
@@ -174,7 +192,7 @@ class PlanarArm:
         self.lengths, self.masses, self.com, self.inertias, self.viscous, self.coulomb = (
             frozen(a) for a in (lengths, masses, com, inertias, viscous, coulomb))
         self.functions = MappingProxyType(self._build())
-        self._mapped: dict[tuple[str, int], ca.Function] = {}
+        self._mapped: dict[tuple, ca.Function] = {}
         self._check_mass_matrix()
 
     def _check_mass_matrix(self) -> None:
@@ -430,6 +448,88 @@ class PlanarArm:
         """
         return self._evaluate("energy", q=q, qd=qd)
 
+    def _point_function(self, link: int) -> ca.Function:
+        """``(q, qd, qdd, along, across) -> (p, v, a)`` of a point fixed to ``link``."""
+        key = ("point", link)
+        if key not in self._mapped:  # cached beside the mapped Functions
+            n = self.n
+            q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+            along, across = ca.SX.sym("along"), ca.SX.sym("across")
+            joint, phi = ca.SX.zeros(2, 1), 0
+            for i in range(link + 1):
+                phi = phi + q[i]
+                axis = ca.vertcat(ca.cos(phi), ca.sin(phi))
+                normal = ca.vertcat(-ca.sin(phi), ca.cos(phi))
+                point = joint + along * axis + across * normal
+                joint = joint + self.lengths[i] * axis
+            v = ca.jtimes(point, q, qd)
+            a = ca.jtimes(v, q, qd) + ca.jtimes(v, qd, qdd)
+            self._mapped[key] = ca.Function("point_motion", [q, qd, qdd, along, across],
+                                            [point, v, a],
+                                            ["q", "qd", "qdd", "along", "across"],
+                                            ["p", "v", "a"])
+        return self._mapped[key]
+
+    def point_motion(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, along: float,
+                     across: float = 0.0,
+                     link: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration of a point fixed to a link.
+
+        The point lies ``along`` from the link's joint along the link and ``across``
+        perpendicular to it (counter-clockwise positive).  Its velocity is
+        ``J_p(q) qd`` and its acceleration ``J_p(q) qdd + J̇_p(q, qd) qd``, both by
+        CasADi automatic differentiation of its position.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,) or (n, N)
+            Joint angles, velocities and accelerations, all of one shape.
+        along, across : float
+            The point's coordinates in the link's frame (m).
+        link : int, default -1
+            Index of the link (negative counts from the last).
+
+        Returns
+        -------
+        p, v, a : numpy.ndarray, shape (2,) or (2, N)
+
+        Raises
+        ------
+        DimensionError
+            If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
+        ValueError
+            If an argument holds NaN or infinite values or ``link`` is out of range.
+
+        Examples
+        --------
+        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0])
+        >>> p, v, a = arm.point_motion([0.0], [2.0], [0.0], along=0.5)
+        >>> p.round(12) + 0.0, v.round(12) + 0.0, a.round(12) + 0.0
+        (array([0.5, 0. ]), array([0., 1.]), array([-2.,  0.]))
+        """
+        if isinstance(link, bool) or not isinstance(link, int | np.integer) \
+                or not -self.n <= link < self.n:
+            raise ValueError(f"link must be an integer in [{-self.n}, {self.n - 1}], "
+                             f"got {link!r}")
+        along, across = real_scalar(along, "along"), real_scalar(across, "across")
+        arrays = [self._states(v, k) for k, v in (("q", q), ("qd", qd), ("qdd", qdd))]
+        for name, arr in zip(("qd", "qdd"), arrays[1:], strict=True):
+            if arr.shape != arrays[0].shape:
+                raise DimensionError(f"{name} must have the shape of q, "
+                                     f"{shape_text(arrays[0].shape)}, "
+                                     f"got {shape_text(arr.shape)}")
+        link = int(link) % self.n
+        f = self._point_function(link)
+        if arrays[0].ndim == 1:
+            out = f(*arrays, along, across)
+            return tuple(np.array(o, dtype=float)[:, 0] for o in out)
+        N = arrays[0].shape[1]
+        key = ("point", link, N)
+        if key not in self._mapped:
+            self._mapped[key] = f.map(N)
+        out = self._mapped[key](*arrays, np.full((1, N), along), np.full((1, N), across))
+        return tuple(np.array(o, dtype=float) for o in out)
+
     def inverse_kinematics(self, x: ArrayLike, elbow: str = "up") -> np.ndarray:
         """Joint angles that put the tip at ``x`` (analytic, two links only).
 
@@ -490,6 +590,16 @@ class PlanarArm:
         return np.stack([q1, q2])
 
 
+def _arm_of(name: str, parameters, overrides: dict) -> PlanarArm:
+    """A :class:`PlanarArm` of a parameter set, some parameters overridden."""
+    allowed = {*parameters, "viscous", "coulomb"}
+    unknown = sorted(set(overrides) - allowed)
+    if unknown:
+        raise TypeError(f"{name} got unknown argument(s) {unknown}; "
+                        f"allowed: {sorted(allowed)}")
+    return PlanarArm(**{**parameters, **overrides})
+
+
 def direct_drive_arm(**overrides) -> PlanarArm:
     """A plausible two-link direct-drive arm (representative values, not measured).
 
@@ -514,9 +624,71 @@ def direct_drive_arm(**overrides) -> PlanarArm:
     >>> direct_drive_arm(viscous=0.5).viscous
     array([0.5, 0.5])
     """
-    allowed = {*DIRECT_DRIVE_PARAMETERS, "viscous", "coulomb"}
-    unknown = sorted(set(overrides) - allowed)
-    if unknown:
-        raise TypeError(f"direct_drive_arm got unknown argument(s) {unknown}; "
-                        f"allowed: {sorted(allowed)}")
-    return PlanarArm(**{**DIRECT_DRIVE_PARAMETERS, **overrides})
+    return _arm_of("direct_drive_arm", DIRECT_DRIVE_PARAMETERS, overrides)
+
+
+def serial_link_arm(**overrides) -> PlanarArm:
+    """A three-joint planar direct-drive arm (:data:`SERIAL_LINK_PARAMETERS`, representative).
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`PlanarArm` argument replacing the default.
+
+    Returns
+    -------
+    PlanarArm
+
+    Raises
+    ------
+    TypeError
+        If an override is not a :class:`PlanarArm` argument.
+
+    Examples
+    --------
+    >>> serial_link_arm().n
+    3
+    """
+    return _arm_of("serial_link_arm", SERIAL_LINK_PARAMETERS, overrides)
+
+
+def pd_gains(arm: PlanarArm, q: ArrayLike, frequency: float = 2.0,
+             damping: float = 0.65) -> tuple[np.ndarray, np.ndarray]:
+    """Joint-by-joint PD gains for a natural frequency and damping ratio at a configuration.
+
+    With ``M_ii`` the diagonal of the mass matrix at ``q``: ``kp_i = M_ii (2π f)²``,
+    ``kd_i = 2 ζ sqrt(kp_i M_ii)``.
+
+    Parameters
+    ----------
+    arm : PlanarArm
+    q : array_like, shape (n,)
+        The configuration (rad).
+    frequency : float, default 2.0
+        Natural frequency (Hz), positive.
+    damping : float, default 0.65
+        Damping ratio, positive.
+
+    Returns
+    -------
+    kp, kd : numpy.ndarray, shape (n,)
+
+    Raises
+    ------
+    TypeError
+        If ``arm`` is not a PlanarArm.
+    ValueError
+        If ``frequency`` or ``damping`` is not positive and finite.
+
+    Examples
+    --------
+    >>> kp, kd = pd_gains(PlanarArm([1.0], [1.0], [0.5], [0.0]), [0.0], frequency=1.0,
+    ...                   damping=0.5)
+    >>> round(float(kp[0] / (0.25 * (2 * np.pi) ** 2)), 12), round(float(kd[0]), 6)
+    (1.0, 1.570796)
+    """
+    instance(arm, "arm", PlanarArm)
+    frequency, damping = positive(frequency, "frequency"), positive(damping, "damping")
+    m = np.diag(arm.mass_matrix(as_array(q, "q", shape=(arm.n,))))
+    kp = m * (2 * np.pi * frequency) ** 2
+    return kp, 2 * damping * np.sqrt(kp * m)

@@ -102,10 +102,17 @@ class PositioningStudy:
 
 @dataclass(frozen=True)
 class ThrowingStudy:
-    """Throwing with a gravity-only model (Figure 4): ``fixed`` and ``refined`` runs."""
+    """Throwing with a gravity-only model (Figure 4): ``fixed`` and ``refined`` runs.
+
+    ``robustness``: the single output offset against the modular learner with a model
+    error in the motion or the flight part (:func:`ilc.tasks.throwing_robustness`);
+    ``hole_tilt``: the task's one calibrated quantity (rad).
+    """
 
     fixed: Any
     refined: Any
+    robustness: Any
+    hole_tilt: float
 
 
 @dataclass(frozen=True)
@@ -139,12 +146,15 @@ class RefinementStudy:
 
     ``rows``: (task, model, tolerance, fixed count, refined count, unit) with counts
     ``None`` when not reached; ``trajectory``: the refined trajectory run (its
-    parameter estimates); ``movements`` of the trajectory runs.
+    parameter estimates); ``movements`` of the trajectory runs; ``transfer``: the
+    first attempts at unseen trajectories after the practice
+    (:func:`ilc.tasks.transfer`).
     """
 
     rows: list
     trajectory: Any
     movements: int
+    transfer: Any
 
 
 @dataclass(frozen=True)
@@ -366,13 +376,16 @@ def positioning_study(quick: bool, seed: int, progress: Progress = _silent) -> P
 
 
 def throwing_study(quick: bool, seed: int, progress: Progress = _silent) -> ThrowingStudy:
-    """Twelve throws with the fixed and with the refined model."""
-    from ilc.tasks.ball_throwing import throwing
+    """Eight throws with the fixed and with the refined model; single against modular."""
+    from ilc.tasks.ball_throwing import THROWING_CALIBRATION, throwing
+    from ilc.tasks.modular import throwing_robustness
 
-    fixed = throwing(12)
-    refined = throwing(12, refine_model=True)
+    fixed = throwing(8)
+    refined = throwing(8, refine_model=True)
+    robust = throwing_robustness((-0.3, 0.3) if quick else (-0.3, -0.15, 0.0, 0.15, 0.3),
+                                 throws=8)
     progress("throwing")
-    return ThrowingStudy(fixed, refined)
+    return ThrowingStudy(fixed, refined, robust, THROWING_CALIBRATION.hole_tilt)
 
 
 def robustness_study(quick: bool, seed: int, progress: Progress = _silent) -> RobustnessStudy:
@@ -453,6 +466,7 @@ def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> Re
     """Every task with a fixed model and with the model refined during practice."""
     from ilc.tasks.ball_throwing import throwing
     from ilc.tasks.target_positioning import positioning, positioning_rate
+    from ilc.tasks.task_transfer import transfer
     from ilc.tasks.trajectory import trajectory_learning
 
     rows = []
@@ -478,17 +492,19 @@ def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> Re
                      fixed.first_below(tol, relative=False),
                      refined.first_below(tol, relative=False), "practice movements"))
     progress("refinement: trajectory")
-    t_fixed, t_refined = throwing(12), throwing(12, refine_model=True)
+    t_fixed, t_refined = throwing(8), throwing(8, refine_model=True)
     rows.append(("throwing", "gravity only", "ball radius", t_fixed.first_hit,
                  t_refined.first_hit, "throw"))
-    return RefinementStudy(rows, refined, movements)
+    moved = transfer(movements=movements, seed=seed, dt=2e-3 if quick else 1e-3)
+    progress("refinement: transfer")
+    return RefinementStudy(rows, refined, movements, moved)
 
 
 def study_steps(quick: bool, user: bool = False) -> int:
     """How many times :func:`run_study` calls ``progress``."""
     if user:
         return 1 + 11
-    return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 2 + 1
+    return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 3 + 1
 
 
 def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None,

@@ -6,11 +6,16 @@
   eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
-  (eqs. 16–17, Figure 4);
+  (eqs. 16–17, Figure 4), the ball leaving its hole by physics;
+  :func:`modular_throwing` (:mod:`~ilc.tasks.modular`) learns separate
+  motion and flight models from the measured release;
 * :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
   Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
   model (eqs. 18–22, Figures 6 and 7), beside Arimoto-style P-, D- and PD-type
-  learning.
+  learning, for any reference trajectory and any number of links;
+* :func:`transfer` (:mod:`~ilc.tasks.task_transfer`) — the first attempt at
+  unseen trajectories after practice, with the fixed, the refined and a learned
+  command-error model.
 
 Each returns a frozen result with ``error_norms`` (the task's performance
 measure per attempt, attempt 0 first) and the signals of its figures, following
@@ -19,12 +24,19 @@ a short repr, ``to_dict`` and ``to_frame``.
 """
 
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
+from ilc.tasks.modular import (
+    ModularThrowingResult,
+    ThrowingRobustness,
+    modular_throwing,
+    throwing_robustness,
+)
 from ilc.tasks.target_positioning import (
     PositioningRate,
     PositioningResult,
     positioning,
     positioning_rate,
 )
+from ilc.tasks.task_transfer import CommandErrorModel, TransferResult, transfer
 from ilc.tasks.trajectory import (
     ArimotoGains,
     TrajectoryResult,
@@ -35,14 +47,21 @@ from ilc.tasks.trajectory import (
 
 __all__ = [
     "ArimotoGains",
+    "CommandErrorModel",
+    "ModularThrowingResult",
     "PositioningRate",
     "PositioningResult",
     "ThrowingResult",
+    "ThrowingRobustness",
     "TrajectoryResult",
+    "TransferResult",
     "arimoto_gains",
+    "modular_throwing",
     "movements_to_reach",
     "positioning",
     "positioning_rate",
     "throwing",
+    "throwing_robustness",
     "trajectory_learning",
+    "transfer",
 ]

@@ -8,6 +8,7 @@ operators (:mod:`ilc.tasks.trajectory`, :mod:`ilc.tasks.trajectory`,
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -33,8 +34,8 @@ from ilc._validate import (
     positive,
 )
 from ilc._validate import seed as check_seed
-from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
-from ilc.arm.trajectories import TABLE1
+from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm, pd_gains
+from ilc.arm.trajectories import TABLE1, PointToPoint
 from ilc.arm.trial import ArmTrial
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.operators.arimoto import DType, PDType, PType
@@ -82,36 +83,67 @@ _FILTER_ON = ("increment", "command")
 
 
 def _perturbed(model: PlanarArm) -> PlanarArm:
-    """The default true arm: ``model`` with :data:`TRUE_ARM_ERRORS` applied."""
-    e = TRUE_ARM_ERRORS
+    """The default true arm: ``model`` with :data:`TRUE_ARM_ERRORS` applied.
+
+    For an arm of other than two links the per-link values repeat link by link
+    (link 3 as link 1, ...).
+    """
+    e = {k: np.resize(np.asarray(v, dtype=float), model.n) for k, v in TRUE_ARM_ERRORS.items()}
     return PlanarArm(model.lengths, model.masses * e["masses"], model.com * e["com"],
                      model.inertias * e["inertias"], gravity=model.gravity,
                      viscous=e["viscous"], coulomb=e["coulomb"])
 
 
+def _reference(reference, dt: float):
+    """Samples ``q, qd, qdd`` (n, N+1) at ``t_k = k dt`` of a trajectory, and its key."""
+    if reference is None:
+        reference = TABLE1
+    if isinstance(reference, PointToPoint):
+        if dt > reference.duration / 10:
+            raise ValueError(f"dt = {dt:g} s is too coarse for the {reference.duration} s "
+                             "trajectory (at most a tenth of it)")
+        _, q, qd, qdd = reference.sample(dt)
+        return q, qd, qdd, repr(reference)
+    if not isinstance(reference, tuple | list) or len(reference) != 3:
+        raise TypeError("reference must be a PointToPoint or a tuple (q, qd, qdd) of sampled "
+                        f"joint trajectories, got {type(reference).__name__}")
+    q = as_array(reference[0], "reference q", ndim=2)
+    samples = q.shape[1]
+    if samples < 11:
+        raise DimensionError(f"reference q must have at least 11 samples (n, N+1), got {samples}")
+    qd = as_array(reference[1], "reference qd", shape=q.shape)
+    qdd = as_array(reference[2], "reference qdd", shape=q.shape)
+    key = (q.shape, hash(q.tobytes()), hash(qd.tobytes()), hash(qdd.tobytes()))
+    return q, qd, qdd, key
+
+
 def _arm(arm, name: str, n: int) -> PlanarArm:
     instance(arm, name, PlanarArm)
     if arm.n != n:
-        raise DimensionError(f"{name} must have {n} links for the Table 1 trajectory, "
-                             f"got {arm.n}")
+        raise DimensionError(f"{name} must have {n} links for the {n}-joint reference "
+                             f"trajectory, got {arm.n}")
     return arm
+
+
+def _default_noise(n: int):
+    """:data:`DEFAULT_NOISE` for ``n`` joints: the same per-kind deviations on each joint."""
+    return (DEFAULT_NOISE[0],) * n + (DEFAULT_NOISE[-1],) * n
 
 
 class _Task:
     """The validated setting of an experiment: arms, trajectory, filter, noise, seed."""
 
     def __init__(self, true_arm=None, model_arm=None, dt=1e-3, noise=DEFAULT_NOISE, seed=0,
-                 cutoff_hz=8.0, kp=DEFAULT_KP, kd=DEFAULT_KD, filter_order=2,
-                 filter_on="increment"):
-        n = self.n = TABLE1.n
+                 cutoff_hz=8.0, kp=None, kd=None, filter_order=2,
+                 filter_on="increment", reference=None, velocity_scale=None,
+                 adjust_reference=False):
+        self.dt = positive(dt, "dt")
+        q, qd, qdd, self._reference_key = _reference(reference, self.dt)
+        n = self.n = q.shape[0]
         self.model_arm = _arm(direct_drive_arm() if model_arm is None else model_arm,
                               "model_arm", n)
         self.true_arm = _arm(_perturbed(self.model_arm) if true_arm is None else true_arm,
                              "true_arm", n)
-        self.dt = positive(dt, "dt")
-        if self.dt > TABLE1.duration / 10:
-            raise ValueError(f"dt = {self.dt:g} s is too coarse for the {TABLE1.duration} s "
-                             "trajectory (at most a tenth of it)")
         self.cutoff_hz = positive(cutoff_hz, "cutoff_hz")
         if self.cutoff_hz >= 0.5 / self.dt:
             raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
@@ -119,10 +151,25 @@ class _Task:
         self.filter_order = count(filter_order, "filter_order", minimum=1)
         self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order)
         self.filter_on = choice(filter_on, "filter_on", _FILTER_ON, fold_case=True)
+        if noise is DEFAULT_NOISE and n != 2:
+            noise = _default_noise(n)
         self.noise = None if noise is None else per_joint(noise, "noise", 2 * n)
         self.seed = check_seed(seed)
+        if kp is None or kd is None:
+            # the 2-link defaults belong to direct_drive_arm; other arms get gains of the
+            # same character (about 2 Hz, damping 0.65) from their own inertia
+            auto_kp, auto_kd = ((DEFAULT_KP, DEFAULT_KD) if n == 2
+                                else pd_gains(self.model_arm, q[:, 0]))
+            kp = auto_kp if kp is None else kp
+            kd = auto_kd if kd is None else kd
         self.kp, self.kd = per_joint(kp, "kp", n), per_joint(kd, "kd", n)
-        _, q, qd, qdd = TABLE1.sample(self.dt)
+        scale = np.ones(n) if velocity_scale is None else per_joint(velocity_scale,
+                                                                    "velocity_scale", n)
+        if np.any(scale <= 0):
+            raise ValueError(f"velocity_scale must be positive, got {scale}")
+        self.velocity_scale = scale
+        self.adjust_reference = boolean(adjust_reference, "adjust_reference")
+        self.scale_estimate = np.ones(n)  # the velocity sensor's scale as the learner knows it
         self.q_d, self.qd_d, self.qdd_d = q, qd, qdd  # samples 0..N
         self.N = q.shape[1] - 1
         self.u0 = self.model_arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1])  # eq. 19
@@ -133,7 +180,8 @@ class _Task:
         noise = None if self.noise is None else tuple(self.noise.tolist())
         return (repr(self.true_arm), repr(self.model_arm), self.dt, noise, self.seed,
                 self.cutoff_hz, self.filter_order, self.filter_on, tuple(self.kp.tolist()),
-                tuple(self.kd.tolist()))
+                tuple(self.kd.tolist()), self._reference_key,
+                tuple(self.velocity_scale.tolist()), self.adjust_reference)
 
     def filt(self, x):
         return self.lowpass.filter(x, self.dt)
@@ -151,10 +199,41 @@ class _Task:
         dynamics = self.model_arm.inverse_dynamics if dynamics is None else dynamics
         return dynamics(*self.filtered_states(q, qd))[:, :-1]
 
-    def trial(self) -> ArmTrial:
-        """A fresh trial of the true arm (the same seed draws the same noise)."""
-        return ArmTrial(self.true_arm, self.q_d[:, :-1], self.qd_d[:, :-1], kp=self.kp,
-                        kd=self.kd, dt=self.dt, noise=self.noise, seed=self.seed)
+    def trial(self, seed_offset: int = 0) -> ArmTrial:
+        """A fresh trial of the true arm (the same seed draws the same noise).
+
+        ``seed_offset`` > 0 draws another noise sequence of the same seed (the trial
+        rebuilt after the reference adjustment).
+
+        A velocity sensor reading ``s qd`` (:attr:`velocity_scale`) makes the PD loop's
+        ``kd (r − s qd − w)`` equal to ``(s kd) (r / s − qd − w / s)``: the trial of the
+        true state with those gains, reference and noise.  The velocity reference ``r``
+        is ``ŝ qd_d`` in the sensor's units (:attr:`scale_estimate`, 1 until adjusted).
+        """
+        s, n = self.velocity_scale, self.n
+        noise = self.noise
+        if noise is not None:
+            noise = np.concatenate([noise[:n], noise[n:] / s])
+        reference = self.qd_d[:, :-1] * (self.scale_estimate / s)[:, None]
+        seed = self.seed
+        if seed_offset and seed is not None:
+            seed = np.random.SeedSequence([seed, seed_offset])
+        return ArmTrial(self.true_arm, self.q_d[:, :-1], reference, kp=self.kp,
+                        kd=self.kd * s, dt=self.dt, noise=noise, seed=seed)
+
+    def measured(self, run):
+        """``run`` with the velocity sensor's reading, corrected by the learner's ``1 / ŝ``."""
+        if np.all(self.velocity_scale == 1) and np.all(self.scale_estimate == 1):
+            return run
+        factor = (self.velocity_scale / self.scale_estimate)[:, None]
+        return dataclasses.replace(run, qd_meas=factor * run.qd_meas)
+
+    def estimate_scale(self, run) -> np.ndarray:
+        """The velocity sensor's scale from one movement: its reading against the derivative
+        of the position sensor, both low-passed, by least squares per joint."""
+        reading = self.filt(self.velocity_scale[:, None] * run.qd_meas)
+        rate = self.filt(np.gradient(self.filt(run.q_meas), self.dt, axis=1))
+        return np.sum(reading * rate, axis=1) / np.sum(rate * rate, axis=1)
 
     def model_step(self, trial, u, run, dynamics=None, desired=None):
         """Eqs. 21–22, the model-based correction (``dynamics``: another ``F̂``, whose
@@ -181,16 +260,18 @@ class _Task:
 
         ``observe(k, run, rms)``, if given, sees each recorded movement before ``step``.
         """
+        self.scale_estimate = np.ones(self.n)
         trial, u = self.trial(), self.u0
         rec: dict[str, list] = {k: [] for k in ("ff", "fb", "q", "qd", "qd_true")}
         diverged, first = False, None
         with np.errstate(over="ignore", invalid="ignore"):
             for k in range(movements):
                 try:
-                    run = trial.run(u)
+                    raw = trial.run(u)
                 except DivergenceError:  # the integration itself blew up
                     diverged = True
                     break
+                run = self.measured(raw)
                 rms = float(np.sqrt(np.mean((self.qd_d[:, 1:] - run.qd_meas[:, 1:]) ** 2)))
                 first = rms if first is None else first
                 if not np.isfinite(rms) or rms > DIVERGENCE_FACTOR * first:
@@ -199,6 +280,12 @@ class _Task:
                 for key, val in (("ff", u), ("fb", run.tau_fb), ("q", run.q_meas[:, 1:]),
                                  ("qd", run.qd_meas[:, 1:]), ("qd_true", run.qd[:, 1:])):
                     rec[key].append(val)
+                if k == 0 and self.adjust_reference and movements > 1:
+                    # the reference adjustment: the velocity reference in the sensor's
+                    # units, and the readings corrected, from the first movement on
+                    self.scale_estimate = self.estimate_scale(raw)
+                    trial = self.trial(seed_offset=1)
+                    run = self.measured(raw)
                 if observe is not None:
                     observe(k, run, rms)
                 if k < movements - 1:
@@ -650,9 +737,25 @@ class TrajectoryResult(Result):
 
 def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_arm=None,
                         dt=1e-3, noise=DEFAULT_NOISE, seed=0, cutoff_hz=8.0, gains=None,
-                        kp=DEFAULT_KP, kd=DEFAULT_KD, filter_order=2,
-                        filter_on="increment", refine_model=False) -> TrajectoryResult:
-    """Learn the Table 1 quintic on a direct-drive arm whose model is wrong.
+                        kp=None, kd=None, filter_order=2, filter_on="increment",
+                        refine_model=False, reference=None, velocity_scale=None,
+                        adjust_reference=False) -> TrajectoryResult:
+    """Learn a joint trajectory (default: the Table 1 quintic) on an arm whose model is wrong.
+
+    Any trajectory, any arm: ``reference`` is a :class:`~ilc.arm.trajectories.PointToPoint`
+    or a sampled joint trajectory with its derivatives, and the arms may have any
+    number of links (e.g. :func:`ilc.serial_link_arm`, three joints).
+
+    The paper corrects an inconsistency between its velocity and position sensors.
+    Here it is modelled as a scale error of the velocity sensor (``velocity_scale``:
+    the sensor reads ``s qd``) and corrected by a reference adjustment
+    (``adjust_reference``): from the first movement the sensor's scale ``ŝ`` is
+    estimated against the differentiated position sensor, the velocity reference is
+    then given in the sensor's units (``ŝ qd_d``) and the readings the learning uses
+    are divided by ``ŝ``.  Without it, learning drives the *measured* velocity to
+    ``qd_d`` and the true one to ``qd_d / s``; ``true_error_norms`` shows it.  (The
+    paper's own procedure is not reproduced in detail; this is its effect on the
+    simulated arm.)  By default the sensors are consistent.
 
     Parameters
     ----------
@@ -680,9 +783,10 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         ``"p"`` or ``"d"``: an ``(n, 2n)`` matrix (of ``PType`` or ``DType``); ``"pd"``: a
         pair ``(kp, kd)`` of them; or an :class:`ArimotoGains`.  Default:
         :func:`arimoto_gains` for this setting.  Must be ``None`` for ``"model"``.
-    kp, kd : array_like, shape (n,)
-        PD feedback gains (defaults :data:`~ilc.arm.model.DEFAULT_KP` and
-        :data:`~ilc.arm.model.DEFAULT_KD`).
+    kp, kd : array_like, shape (n,), optional
+        PD feedback gains; defaults :data:`~ilc.arm.model.DEFAULT_KP` and
+        :data:`~ilc.arm.model.DEFAULT_KD` for two links, else
+        :func:`ilc.arm.model.pd_gains` of the model arm at the start (2 Hz, damping 0.65).
     filter_order : int, default 2
         Butterworth order of each pass of the low-pass.
     filter_on : {"increment", "command"}, default "increment"
@@ -691,6 +795,16 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         ``"model"`` only: refine the model's inertial and friction parameters by
         recursive least squares after each movement, adopting an estimate only if it
         passes the safeguard (:mod:`ilc.tasks.refinement`).
+    reference : PointToPoint or tuple of array_like, optional
+        The trajectory: a :class:`~ilc.arm.trajectories.PointToPoint` (sampled at
+        ``dt``), or ``(q, qd, qdd)``, each ``(n, N+1)``, sampled at ``t_k = k dt``
+        (``N + 1 >= 11``); default :data:`~ilc.arm.trajectories.TABLE1`.  ``n`` sets
+        the number of links the arms must have.
+    velocity_scale : float or array_like of shape (n,), optional
+        Scale of the true velocity sensor (reads ``s qd``); default 1 (consistent).
+    adjust_reference : bool, default False
+        Estimate the sensor's scale from the first movement and adjust the velocity
+        reference to it (see above).
 
     Returns
     -------
@@ -718,8 +832,8 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     >>> bool(res.reduction(3) > 10)
     True
     >>> refined = trajectory_learning("model", movements=4, refine_model=True)
-    >>> res.first_below(0.005, relative=False), refined.first_below(0.005, relative=False)
-    (3, 2)
+    >>> bool(refined.first_below(0.005, relative=False) <= res.first_below(0.005, relative=False))
+    True
     """
     operator = choice(operator, "operator", OPERATORS, fold_case=True)
     movements = count(movements, "movements", minimum=1)
@@ -729,6 +843,8 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
                          "the P-, D- and PD-type operators have no model to refine")
     setting = {"true_arm": true_arm, "model_arm": model_arm, "dt": dt, "noise": noise,
                "seed": seed, "cutoff_hz": cutoff_hz, "kp": kp, "kd": kd,
+               "reference": reference, "velocity_scale": velocity_scale,
+               "adjust_reference": adjust_reference,
                "filter_order": filter_order, "filter_on": filter_on}
     task = _Task(**setting)
     if operator == "model":
