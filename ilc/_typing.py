@@ -30,7 +30,7 @@ LTI: TypeAlias = Any
 Axes: TypeAlias = Any
 
 #: A random seed: ``None``, an integer or a :class:`numpy.random.Generator`.
-Seed: TypeAlias = "int | np.random.Generator | None"
+Seed: TypeAlias = "int | np.random.Generator | np.random.SeedSequence | None"
 
 
 class Trial(Protocol):

@@ -164,6 +164,7 @@ def _lti_kernel(n: int, nu: int, ny: int):
                 os.replace(tmp, path)
             module_name = f"_ilc_kernel_{name}"  # numba's disk cache re-imports it by name
             spec = importlib.util.spec_from_file_location(module_name, path)
+            assert spec is not None and spec.loader is not None, path
             module = importlib.util.module_from_spec(spec)
             sys.modules[module_name] = module
             spec.loader.exec_module(module)

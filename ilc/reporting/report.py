@@ -618,8 +618,6 @@ def nonlinear_section(data: NonlinearStudy) -> Section:
     return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": data.table})
 
 
-def _throw(k) -> str:
-    return "not reached" if k is None else f"throw {k}"
 
 
 def _tradeoff_finding(rows) -> str:

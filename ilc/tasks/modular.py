@@ -201,7 +201,7 @@ def modular_throwing(throws: int = 8, *, motion_error: float = 0.0, flight_error
     motion_error = _relative_error(motion_error, "motion_error")
     flight_error = _relative_error(flight_error, "flight_error")
     task = ThrowingTask(**_model_options(task_options, motion_error, flight_error))
-    record = {k: [] for k in ("T", "h", "t", "p", "v", "r")}
+    record: dict[str, list] = {k: [] for k in ("T", "h", "t", "p", "v", "r")}
     T = task.model_duration(task.target_height)
     for i in range(throws):
         if i:
@@ -289,7 +289,7 @@ def throwing_robustness(model_errors: ArrayLike = (-0.3, -0.15, 0.0, 0.15, 0.3),
     """
     errors = as_array(model_errors, "model_errors", ndim=1)
     throws = count(throws, "throws")
-    out = {k: [] for k in ("single_motion", "modular_motion", "single_flight",
+    out: dict[str, list] = {k: [] for k in ("single_motion", "modular_motion", "single_flight",
                            "modular_flight")}
     for e in errors:
         for part in ("motion", "flight"):

@@ -240,7 +240,7 @@ def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movemen
         for name, u in commands.items():
             run = new.trial().run(u)
             rows[name].append(float(np.sqrt(np.mean((new.qd_d[:, 1:] - run.qd[:, 1:]) ** 2))))
-    return TransferResult(trajectories, *(frozen(np.array(rows[k])) for k in rows),
+    return TransferResult(trajectories, *(frozen(np.array(rows[k])) for k in rows),  # type: ignore[misc]
                           practice_errors=frozen(practice),
                           refined_parameters=frozen(np.array(pi)),
                           prior_parameters=frozen(refiner.estimator.prior))
