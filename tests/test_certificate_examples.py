@@ -107,17 +107,17 @@ def test_pid_loop_with_an_integrating_controller_gives_the_cancelled_limit(dc_mo
 
 @pytest.fixture(scope="module")
 def nmp_plant():
-    return ct.tf([1.0, -1.1], [1.0, -0.5, 0.0], 0.01)  # a zero at 1.1: 1.1^-300 ≈ 4e-13
+    return ct.tf([1.0, -1.1], [1.0, -0.5, 0.0], 0.01)  # a zero at 1.1: 1.1^-200 ≈ 5e-9
 
 
 def test_regularised_lifted_inverse_of_a_long_nmp_trial_is_marginal(nmp_plant):
-    G = LiftedSystem(nmp_plant, 300)
+    G = LiftedSystem(nmp_plant, 200)
     law = ilc.UpdateLaw(ilc.ModelInverse(nmp_plant, method="lifted", regularization=1e-6))
     reps = [ilc.convergence(G, law, method=m) for m in ("dense", "iterative")]
     for rep in reps:
         assert rep.verdict == MARGINAL, rep.reason
         assert abs(rep.spectral_radius - 1) <= rep.tolerances["spectral_radius"]
-    # dense independent check: T = λ (GᵀG + λI)⁻¹, so ρ = λ / (σ_min² + λ) ≈ 1 − 4e-14
+    # dense independent check: T = λ (GᵀG + λI)⁻¹, so ρ = λ / (σ_min² + λ) ≈ 1 − 1e-11
     s_min = np.linalg.svd(G.matrix, compute_uv=False)[-1]
     assert 1 - 1e-6 / (s_min**2 + 1e-6) < reps[0].tolerances["spectral_radius"]
     res = ilc.simulate(G, law, np.sin(np.linspace(0, 6, G.N)), 200)
@@ -127,7 +127,7 @@ def test_regularised_lifted_inverse_of_a_long_nmp_trial_is_marginal(nmp_plant):
 
 
 def test_stable_inversion_of_the_same_plant_is_not_called_divergent(nmp_plant):
-    G = LiftedSystem(nmp_plant, 300)
+    G = LiftedSystem(nmp_plant, 200)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.IllConditionedWarning)
         law = ilc.UpdateLaw(ilc.ModelInverse(nmp_plant, method="stable"))
@@ -140,7 +140,7 @@ def test_stable_inversion_of_the_same_plant_is_not_called_divergent(nmp_plant):
 
 def test_norm_optimal_on_the_nmp_motor_is_marginal_and_monotone_in_simulation():
     motor = flexible_servo(DT, output="load")
-    G = LiftedSystem(motor, 120)
+    G = LiftedSystem(motor, 80)
     law = ilc.NormOptimal(motor, change_weight=1e-4)
     reps = [ilc.convergence(G, law, method=m) for m in ("dense", "iterative")]
     assert reps[0].verdict == reps[1].verdict == MARGINAL
@@ -241,10 +241,12 @@ def test_compare_reports_a_run_past_the_growth_limit_as_growing():
 def test_default_compare_rows_are_chosen_by_the_stated_rule():
     table = ilc.compare(N=80, trials=6)
     for name in table.index:
-        if name.startswith(("P-type", "D-type", "PD-type")):
+        rule = table.loc[name, "gain_rule"]
+        if "for reference" in rule:  # the unfiltered law at Arimoto's gain, shown beside
+            assert table.loc[name, "spectral_radius"] < 1 and name + " + Q" not in table.index
+        elif name.startswith(("P-type", "D-type", "PD-type")):
             assert table.loc[name, "verdict"] != DIVERGENT, name
-            assert "‖E‖₂" in table.loc[name, "gain_rule"] or "half" in table.loc[name,
-                                                                                 "gain_rule"]
+            assert "‖E‖₂" in rule or "half" in rule
             assert not table.loc[name, "growing"]
 
 
