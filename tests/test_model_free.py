@@ -78,7 +78,7 @@ def test_model_free_errors():
         ilc.ModelFree(0.1).bind(G).update(np.zeros((1, 10)), np.ones((1, 10)))
     with pytest.raises(ValueError, match="step must be positive and finite"):
         ilc.ModelFree(0.0)
-    with pytest.raises(ValueError, match="perturbation must be a positive finite number"):
+    with pytest.raises(ValueError, match="perturbation must be positive and finite"):
         ilc.ModelFree(0.1, perturbation=-1)
     with pytest.raises(ValueError, match=r"experiment returned an output of shape \(3,\)"):
         ilc.ModelFree(0.1).update(G, np.zeros(10), np.ones(10), experiment=lambda v: np.ones(3))
@@ -174,5 +174,5 @@ def test_zero_phase_pass_orders():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert ilc.LTIFilter(F).zero_phase is None
-    with pytest.raises(ValueError, match="zero_phase must be None, 'forward-backward' or"):
+    with pytest.raises(ValueError, match="zero_phase must be one of None, 'forward-backward'"):
         ilc.LTIFilter(F, zero_phase="both")

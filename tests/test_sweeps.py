@@ -46,7 +46,7 @@ def test_run_tasks_keeps_order_and_reissues_worker_warnings(pool):
                                                     "task 2 warns"]
     with pytest.raises(TypeError, match="executor must be None or a concurrent.futures"):
         run_tasks(_warn_and_square, [(1,)], "pool")
-    with pytest.raises(TypeError, match="seed must be None, a non-negative integer"):
+    with pytest.raises(ValueError, match="seed must be None, an integer >= 0 or a numpy"):
         task_seeds(-1, 2)
     assert [s.entropy for s in task_seeds(np.random.SeedSequence(4), 2)] == [4, 4]
 

@@ -27,12 +27,11 @@ in ``p`` for a nonlinear plant.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from ilc._validate import as_signal
+from ilc._validate import as_signal, positive
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import _matrix_by_columns
@@ -41,13 +40,6 @@ from ilc.core.signals import LiftedBase, restore_shape
 __all__ = [
     "ModelFree",
 ]
-
-
-def _positive(value, name):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
-            np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,8 +83,8 @@ class ModelFree(Law):
     uses_experiments = True
 
     def __post_init__(self):
-        object.__setattr__(self, "step", _positive(self.step, "step"))
-        object.__setattr__(self, "perturbation", _positive(self.perturbation, "perturbation"))
+        object.__setattr__(self, "step", positive(self.step, "step"))
+        object.__setattr__(self, "perturbation", positive(self.perturbation, "perturbation"))
 
     def __repr__(self) -> str:
         return f"ModelFree(step={self.step:g}, perturbation={self.perturbation:g})"
