@@ -522,13 +522,15 @@ class PlanarArm:
         f = self._point_function(link)
         if arrays[0].ndim == 1:
             out = f(*arrays, along, across)
-            return tuple(np.array(o, dtype=float)[:, 0] for o in out)
+            p, v, a = (np.array(o, dtype=float)[:, 0] for o in out)
+            return p, v, a
         N = arrays[0].shape[1]
         key = ("point", link, N)
         if key not in self._mapped:
             self._mapped[key] = f.map(N)
         out = self._mapped[key](*arrays, np.full((1, N), along), np.full((1, N), across))
-        return tuple(np.array(o, dtype=float) for o in out)
+        p, v, a = (np.array(o, dtype=float) for o in out)
+        return p, v, a
 
     def inverse_kinematics(self, x: ArrayLike, elbow: str = "up") -> np.ndarray:
         """Joint angles that put the tip at ``x`` (analytic, two links only).

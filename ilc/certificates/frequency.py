@@ -199,7 +199,7 @@ class _Curve:
         hs = self.h0 / 2.0 ** np.arange(4)
         # at 0 and π/dt the curve of a real system is even: one side is the mean
         sides = [side for side in (ws + hs, ws - hs) if side.min() >= 0 and side.max() <= self.wmax]
-        vals = self.raw(np.concatenate(sides)).reshape(len(sides), 4)
+        vals = np.asarray(self.raw(np.concatenate(sides))).reshape(len(sides), 4)
         g = vals.mean(axis=0)
         pole = g[3] > 1.8 * g[2] > 1.8**2 * g[1] and g[3] > _POLE_FLOOR
         if not np.all(np.isfinite(g)) or pole:
@@ -253,7 +253,8 @@ class _Curve:
             if not hi > lo:
                 continue
             res = opt.minimize_scalar(
-                lambda w: -float(self(np.array([w]))[0]), bounds=(lo, hi), method="bounded",
+                lambda w: -float(np.asarray(self(np.array([w])))[0]), bounds=(lo, hi),
+                method="bounded",
                 options={"xatol": FREQUENCY_RTOL * self.wmax})
             if np.isfinite(res.fun):
                 best = max(best, float(-res.fun))

@@ -219,7 +219,7 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         G = plant if lifted is None else check_lifted(lifted, "lifted")
         if G.shape != plant.shape:
             raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
-        run = plant._apply2d
+        run = plant._apply2d  # type: ignore[attr-defined]
     elif callable(plant):
         if lifted is None:
             if not all(hasattr(plant, a) for a in TRIAL_ATTRIBUTES):
@@ -262,7 +262,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
         return y_true, y
 
-    bound = law.bind(G, reference=r) if getattr(law, "uses_reference", False) else law.bind(G)
+    bound = (law.bind(G, reference=r)  # type: ignore[call-arg]
+             if getattr(law, "uses_reference", False) else law.bind(G))
     measures = getattr(law, "uses_experiments", False)
     extra = 0
     inputs, outputs, errors, true_errors = [], [], [], []

@@ -48,6 +48,7 @@ from ilc.core.sweeps import run_tasks
 __all__ = [
     "CERTIFICATE_COLUMNS",
     "GAIN_CANDIDATES",
+    "GLOSSARY",
     "GROWTH_LIMIT",
     "SIMULATION_COLUMNS",
     "TITLES",
@@ -58,6 +59,7 @@ __all__ = [
     "default_laws",
     "default_rows",
     "frequency_curves",
+    "glossary",
     "q_cutoff",
     "to_markdown",
 ]
@@ -483,6 +485,35 @@ TITLES = {
 }
 
 
+#: What each column of a comparison table means: the glossary line under a table.
+GLOSSARY = {
+    "verdict": "verdict of `ilc.convergence` (monotone: the error norm never rises; asymptotic "
+               "with transient growth: it converges after growing; marginal: ρ = 1 within the "
+               "stated tolerance; divergent; not certified: a bound could not be computed)",
+    "spectral_radius": "ρ(T): spectral radius of the input iteration T = A_u − B_e G "
+                       "(< 1: converges)",
+    "monotone_bound": "‖T‖₂: the input error shrinks every trial when below 1",
+    "error_monotone_bound": "‖E‖₂: 2-norm of the error iteration E (the tracking error "
+                            "shrinks every trial when below 1)",
+    "frequency_bound": "sup σ(T(e^jω)): the frequency-domain bound, monotone for every trial "
+                       "length when below 1",
+    "transient_growth": "max‖E^k‖: the most the error can grow before it converges",
+    "trials_to_tolerance": "trials to tol.: simulated trials until ‖e_k‖/‖e₀‖ ≤ 1e-3 "
+                           "(– if not within the run)",
+    "final_error": "final and worst ‖e‖/‖e₀‖: relative error norm after the last trial and "
+                   "its largest value",
+    "noise_gain": "noise gain: RMS of the noise-driven part of the converged error over the "
+                  "measurement noise's standard deviation",
+    "gain_rule": "gain rule: how the Arimoto gain was chosen",
+}
+
+
+def glossary(columns) -> str:
+    """The glossary line of a table with these columns (those :data:`GLOSSARY` knows)."""
+    parts = [GLOSSARY[c] for c in columns if c in GLOSSARY]
+    return "" if not parts else "*Columns*: " + "; ".join(parts) + "."
+
+
 def to_markdown(table: pd.DataFrame, columns=None) -> str:
     """Render a comparison table as markdown (no extra dependency).
 
@@ -498,4 +529,5 @@ def to_markdown(table: pd.DataFrame, columns=None) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for name, row in table.iterrows():
         lines.append("| " + " | ".join([str(name)] + [_fmt(row[c]) for c in cols]) + " |")
-    return "\n".join(lines)
+    note = glossary(cols)
+    return "\n".join(lines) + ("\n\n" + note if note else "")

@@ -359,6 +359,45 @@ def positioning_section(data: PositioningStudy) -> Section:
                    {"cases": cases})
 
 
+#: The glossary line under the noise table.
+NOISE_GLOSSARY = (
+    "*Columns*: ρ: spectral radius of the learning iteration; predicted RMS error: the "
+    "stationary RMS of the true error from the lifted covariance (`ilc."
+    "converged_error_covariance`); Monte Carlo RMS error: the same measured over independent "
+    "noisy runs of the given number of trials; noise gain: predicted RMS over the noise's σ.")
+
+#: Relative difference above which the report explains a prediction–Monte Carlo gap.
+MC_AGREEMENT = 0.25
+
+
+def _noise_disagreements(rows) -> list[str]:
+    """A sentence for each law whose Monte Carlo RMS differs from the prediction.
+
+    The prediction is the *stationary* covariance, reached as ``ρ^k → 0``; a run of
+    ``k`` trials still carries the share ``ρ^k`` of its start and has not yet
+    accumulated the share of the noise that the remaining trials add, so a slow law
+    (ρ near 1) measures below its prediction.
+    """
+    out = []
+    for r in rows:
+        if not r["stable"] or not r["predicted_rms"] > 0:
+            continue
+        gap = r["monte_carlo_rms"] / r["predicted_rms"] - 1.0
+        if abs(gap) <= MC_AGREEMENT:
+            continue
+        left = r["spectral_radius"] ** r["trials"]
+        why = (f"after {r['trials']} trials a share ρ^k = {left:.2g} of the transient is left "
+               "and the noise has not yet built up to its stationary level" if left > 1e-3
+               else "the difference exceeds what the finite number of runs explains; treat the "
+               "prediction for this law with care")
+        out.append(f"- {r['law']}: Monte Carlo {100 * gap:+.0f} % from the prediction "
+                   f"(ρ = {r['spectral_radius']:.3g}): {why}.")
+    if not out:
+        out.append(f"- Monte Carlo agrees with every prediction within "
+                   f"{100 * MC_AGREEMENT:.0f} %.")
+    return out
+
+
 def _throw(k) -> str:
     return "not reached" if k is None else f"throw {k}"
 
@@ -449,6 +488,7 @@ def robustness_section(data: RobustnessStudy) -> Section:
         noise_rows.append(f"| {r['law']} | {r['spectral_radius']:.4g} | "
                           f"{r['predicted_rms']:.3g} | {r['monte_carlo_rms']:.3g} "
                           f"({r['trials']}) | {r['noise_gain']:.3g} |")
+    noise_rows += ["", NOISE_GLOSSARY, "", *_noise_disagreements(data.noise_rows)]
     gains = data.noise_gains
     most = max(gains, key=lambda law: gains[law])
     text = (
