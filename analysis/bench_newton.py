@@ -2,10 +2,11 @@
 
 Run ``python analysis/bench_newton.py [N_small N_large]`` (default 10 000 and 100 000).
 Each N runs in a fresh child process: it builds a nonlinear trial (a stable
-first-order plant with a saturating nonlinearity, ``x⁺ = 0.9 x + 0.05 tanh(3x) +
+first-order plant with a saturating nonlinearity, ``x⁺ = 0.5 x + 0.05 tanh(3x) +
 0.1 u``, ``y = x``) and its model (coefficients 5 % off), runs one trial and one
 Newton update (LSQR on ``jvp``/``vjp``), and reports the growth of its peak
-resident memory during the update (``ru_maxrss``).  The ratio of the two
+resident memory during the update (``ru_maxrss`` after the update minus before
+it; the trials are built and run once before).  The ratio of the two
 growths is the result: about the ratio of the N's (10) for O(N) memory, its
 square (100) for a dense Jacobian.  Writes
 ``analysis/results/bench_newton.md``.
@@ -33,14 +34,13 @@ def _trial(N, a, b):
 
 
 def _child(N, queue):
-    plant, model = _trial(N, 0.9, 0.05), _trial(N, 0.9 * 1.05, 0.05 * 0.95)
+    plant, model = _trial(N, 0.5, 0.05), _trial(N, 0.5 * 1.05, 0.05 * 0.95)
     t = np.arange(N) * 1e-3
     reference = np.sin(2 * np.pi * t / (N * 1e-3)) * 0.5
     law = ilc.NewtonILC(model, tol=1e-10)
     u = np.zeros(N)
     e = reference - plant(u)
-    law.update(plant, u, e)  # warm-up: CasADi's derivative functions are built once
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # trials built and run
     t0 = time.perf_counter()
     u1 = law.update(plant, u, e)
     seconds = time.perf_counter() - t0

@@ -28,7 +28,7 @@ import scipy.linalg as sla
 import scipy.optimize as sopt
 import scipy.sparse.linalg as spla
 
-from ilc._validate import DimensionError, bound_pair, real_scalar
+from ilc._validate import DimensionError, as_signal, bound_pair, real_scalar
 from ilc.core.laws.base import Law
 from ilc.nonlinear.sparse_step import gauss_newton_step
 from ilc.nonlinear.trial import check_nonlinear_trial
@@ -179,12 +179,15 @@ class NewtonILC(_Logged, Law):
         -------
         numpy.ndarray, shape (nu, N)
             Unbounded laws: ``(ĴᵀĴ + λI)⁻¹ Ĵᵀ e``; bounded ones: the bounded least-squares step.
+
+        Raises
+        ------
+        DimensionError
+            If ``u`` or ``e`` has the wrong shape.
         """
         return self.bind(self.model_trial).direction(*self._signals(u, e))[0]
 
     def _signals(self, u, e):
-        from ilc._validate import as_signal
-
         m = self.model_trial
         return as_signal(u, "u", m.n_inputs, m.N)[0], as_signal(e, "e", m.n_outputs, m.N)[0]
 

@@ -467,7 +467,7 @@ class NonlinearTrial:
         """
         u2, _ = self._inputs(u)
         v2, _ = self._inputs(v, "v")
-        return self._jvp(u2, v2)
+        return self._products(u2)[0](v2)
 
     def products(self, u):
         """Matrix-free ``v -> J(u) v`` and ``w -> J(u)ᵀ w`` with the trial of ``u`` run once.
@@ -508,14 +508,6 @@ class NonlinearTrial:
 
         return jvp, vjp
 
-    def _jvp(self, u2, v2, P=None):
-        P = self._P if P is None else P
-        if self._forward is None:
-            self._forward = self._trial.forward(1)
-        outs = self._trial(self.x0, u2, P)
-        return np.array(self._forward(self.x0, u2, P, *outs, np.zeros(self.n_states), v2,
-                                      np.zeros(P.shape))[0])
-
     def vjp(self, u, w) -> np.ndarray:
         """Vector-Jacobian product ``J(u)ᵀ w`` by CasADi reverse mode, O(N), no matrix.
 
@@ -539,12 +531,4 @@ class NonlinearTrial:
         """
         u2, _ = self._inputs(u)
         w2, _ = as_signal(w, "w", self.n_outputs, self.N)
-        return self._vjp(u2, w2)
-
-    def _vjp(self, u2, w2, P=None):
-        P = self._P if P is None else P
-        if self._reverse is None:
-            self._reverse = self._trial.reverse(1)
-        outs = self._trial(self.x0, u2, P)
-        return np.array(self._reverse(self.x0, u2, P, *outs, w2,
-                                      np.zeros((self.n_states, self.N)))[1])
+        return self._products(u2)[1](w2)
