@@ -35,7 +35,8 @@ def offline_input(setting) -> np.ndarray:
 
 
 def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-3,
-                        bound: float = 2.0, certify: bool = True) -> dict:
+                        bound: float = 2.0, certify: bool = True,
+                        bounded: bool = True) -> dict:
     """Learn the swing-up with each nonlinear law and a P-type law; the numbers per law.
 
     Parameters
@@ -51,6 +52,8 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
         The torque bound ``|u| ≤ bound`` (N m) of the bounded laws.
     certify : bool, default True
         Compute the predicted local rate of the linearisable laws (dense, O(N³)).
+    bounded : bool, default True
+        Include the laws with the torque bound.
 
     Returns
     -------
@@ -76,15 +79,17 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
     if h_r is not None:
         laws["P-type (g = 0.5 / h_r)"] = (UpdateLaw(PType(0.5 / h_r)), False)
     rows = {}
-    for name, (law, bounded) in laws.items():
-        u0 = np.clip(u_model, -bound, bound) if bounded else u_model
+    for name, (law, with_bound) in laws.items():
+        if with_bound and not bounded:
+            continue
+        u0 = np.clip(u_model, -bound, bound) if with_bound else u_model
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DivergenceWarning)
             res = simulate(plant, law, r, trials, initial_input=u0)
-        tol = 10 * tolerance if bounded else tolerance
+        tol = 10 * tolerance if with_bound else tolerance
         seconds = getattr(law, "seconds_per_update", None)
         rho = err = None
-        if certify and not bounded and not isinstance(law, OptimalNonlinearILC):
+        if certify and not with_bound and not isinstance(law, OptimalNonlinearILC):
             rep = convergence(plant, law, operating_input=res.inputs[-1], max_power=30)
             rho, err = rep.spectral_radius, rep.error_monotone_bound
         rows[name] = {

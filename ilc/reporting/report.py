@@ -536,8 +536,9 @@ def nonlinear_section(quick: bool, seed: int, progress) -> Section:
     from ilc.nonlinear.study import swing_up_comparison
     from ilc.reporting.comparison import to_markdown
 
-    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, whose torque exceeds the bound
-    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick)
+    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, without the bounded laws
+    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick,
+                               bounded=not quick)
     progress.step("nonlinear: swing-up")
     table = pd.DataFrame.from_dict({
         name: {"first error": row["error_norms"][0], "last error": row["error_norms"][-1],
@@ -553,7 +554,8 @@ def nonlinear_section(quick: bool, seed: int, progress) -> Section:
         "Each law starts from the input learned offline on the model and runs 5 plant "
         "experiments; ‖e‖₂ in rad.  The local rate is the spectral radius of the linearised "
         "learning iteration at the last input (`ilc.convergence` with `operating_input`)"
-        + (" (skipped in the quick report)" if quick else "") + ".\n\n" + to_markdown(table)
+        + (" (skipped in the quick report, as are the torque-bounded laws)" if quick else "")
+        + ".\n\n" + to_markdown(table)
     )
     return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": table})
 
