@@ -652,8 +652,8 @@ def nonlinear_section(data: NonlinearStudy) -> Section:
         "Each law starts from the input learned offline on the model and runs 5 plant "
         "experiments; ‖e‖₂ in rad.  The local rate is the spectral radius of the linearised "
         "learning iteration at the last input (`ilc.convergence` with `operating_input`)"
-        + (" (skipped in the quick report)" if data.quick else "") + ".\n\n"
-        + to_markdown(data.table)
+        + (" (skipped in the quick report, as are the torque-bounded laws)" if data.quick
+           else "") + ".\n\n" + to_markdown(data.table)
     )
     return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": data.table})
 

@@ -244,8 +244,9 @@ def nonlinear_study(quick: bool, seed: int, progress: Progress = _silent) -> Non
     from ilc.nonlinear.examples import pendulum_swing_up
     from ilc.nonlinear.study import swing_up_comparison
 
-    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, whose torque exceeds the bound
-    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick)
+    duration = 1.0 if quick else 4.0  # quick: a 1 s swing, without the bounded laws
+    rows = swing_up_comparison(pendulum_swing_up(duration=duration), certify=not quick,
+                               bounded=not quick)
     progress("nonlinear: swing-up")
     table = pd.DataFrame.from_dict({
         name: {"first error": row["error_norms"][0], "last error": row["error_norms"][-1],
