@@ -83,7 +83,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from ilc._results import Result, geometric_bounds
-from ilc._typing import ArrayLike, Axes
+from ilc._typing import ArrayLike, Axes, Trial
 from ilc._validate import (
     DimensionError,
     IllConditionedWarning,
@@ -535,7 +535,7 @@ class _ToeplitzPowers:
         return 0.0
 
 
-def convergence(G: Lifted, law: Law, reference: ArrayLike | None = None, *,
+def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None, *,
                 disturbance: ArrayLike | None = None, max_power: int = 2000,
                 n_freq: int = 2048, method: str = "auto",
                 operating_input: ArrayLike | None = None) -> ConvergenceReport:

@@ -60,6 +60,8 @@ class UpdateRecord:
 class _Logged:
     """A frozen law that keeps the :class:`UpdateRecord` of every update it made."""
 
+    _log: list[UpdateRecord]
+
     @property
     def records(self) -> tuple[UpdateRecord, ...]:
         """One :class:`UpdateRecord` per update made so far (all trials, all bindings)."""
