@@ -498,13 +498,11 @@ class _ConstrainedBound:
             fine = self._refine(**start)  # exact, from OSQP's active set
             if self._refine.stats()["success"]:
                 return fine, True, status if ok else "solved by the active-set solver"
-            if ok:
-                return sol, ok, status
             args = start
-        fine = self._refine(**cold)
+        fine = self._refine(**cold)  # exact, from scratch
         if self._refine.stats()["success"]:
             return fine, True, "solved by the active-set solver"
-        return sol, ok, status
+        return sol, ok, status  # OSQP's own solution (to its tolerance), or its failure
 
     def update(self, u, e):
         g = -(self.LyTWe @ e.T.reshape(-1))
