@@ -171,7 +171,7 @@ def test_errors_name_the_argument():
         LTVSystem(A, B[:4], C, D, 0.1)
     with pytest.raises(ilc.DimensionError, match=r"A_t must have shape \(T, nx, nx\)"):
         LTVSystem(A[:, :, :1], B, C, D, 0.1)
-    with pytest.raises(ValueError, match="dt must be a positive sample time"):
+    with pytest.raises(ValueError, match="dt must be positive and finite"):
         LTVSystem(A, B, C, D, 0.0)
     with pytest.raises(ValueError, match=r"delay must be an integer in \[0, 4\]"):
         LTVSystem(A, B, C, D, 0.1, delay=5)

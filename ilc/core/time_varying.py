@@ -22,11 +22,11 @@ sweeps.  The dense ``G.matrix`` is built only on demand.
 from __future__ import annotations
 
 import functools
-import numbers
 
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, check_dense
+from ilc._typing import ArrayLike
+from ilc._validate import DimensionError, as_array, check_dense, count, positive
 from ilc.core.riccati import _TimeVaryingRecursion
 from ilc.core.signals import DELAY_RTOL, LiftedBase, restore_shape
 
@@ -126,8 +126,15 @@ class LTVSystem(LiftedBase):
     """
 
     is_lti = False
+    A_t: np.ndarray
+    B_t: np.ndarray
+    C_t: np.ndarray
+    D_t: np.ndarray
+    n_states: int
+    _T: int
 
-    def __init__(self, A_t, B_t, C_t, D_t, dt: float, *, x0=None, delay: int | None = None):
+    def __init__(self, A_t: ArrayLike, B_t: ArrayLike, C_t: ArrayLike, D_t: ArrayLike,
+                 dt: float, *, x0: ArrayLike | None = None, delay: int | None = None):
         A = as_array(A_t, "A_t", ndim=3)
         T, nx = A.shape[0], A.shape[1]
         if A.shape[2] != nx:
@@ -145,10 +152,7 @@ class LTVSystem(LiftedBase):
         if min(T, nx, nu, ny) < 1:
             raise DimensionError(f"the system needs at least one sample, state, input and output; "
                                  f"got T={T}, {nx} states, {nu} inputs, {ny} outputs")
-        if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not (
-                np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive sample time, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = positive(dt, "dt")
         for name, arr in (("A_t", A), ("B_t", B), ("C_t", C), ("D_t", D)):
             arr.setflags(write=False)
             setattr(self, name, arr)
@@ -158,11 +162,11 @@ class LTVSystem(LiftedBase):
         if delay is None:
             self.delay = self._detect_delay()
         else:
-            if isinstance(delay, bool) or not isinstance(delay, numbers.Integral) or not (
-                    0 <= delay < T):
+            delay = count(delay, "delay")
+            if delay >= T:
                 raise ValueError(f"delay must be an integer in [0, {T - 1}] (T = {T} samples), "
                                  f"got {delay!r}")
-            self.delay = int(delay)
+            self.delay = delay
         self.N = T - self.delay
 
     def _detect_delay(self) -> int:
