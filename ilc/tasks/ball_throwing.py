@@ -121,6 +121,7 @@ __all__ = [
     "ThrowingResult",
     "ThrowingTask",
     "calibrate_hole_tilt",
+    "plot_heights",
     "throwing",
 ]
 
@@ -828,16 +829,7 @@ class ThrowingResult(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
-
-        n = np.arange(1, len(self.heights) + 1)
-        ax = plot_sequence(self.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
-                           log=False, label="height", **kwargs)
-        ax.axhspan(self.target_height - self.hit_radius, self.target_height + self.hit_radius,
-                   color="C2", alpha=0.2, label="hit")
-        ax.axhline(self.target_height, color="C2", lw=0.8)
-        ax.legend(fontsize=8)
-        return ax
+        return plot_heights(self, ax, **kwargs)
 
     def __post_init__(self):
         freeze_fields(self)
@@ -933,3 +925,20 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
         offsets=np.array(offsets), target_height=task.target_height,
         plate_distance=task.plate_distance, hit_radius=task.ball.radius,
         refine_model=bool(refine_model))
+
+
+def plot_heights(result, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """Height at the plate per throw of a throwing result, the target and its hit band.
+
+    Shared by :class:`ThrowingResult` and the modular learner's result.
+    """
+    from ilc._plotting import plot_sequence
+
+    n = np.arange(1, len(result.heights) + 1)
+    ax = plot_sequence(result.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
+                       log=False, label="height", **kwargs)
+    ax.axhspan(result.target_height - result.hit_radius, result.target_height + result.hit_radius,
+               color="C2", alpha=0.2, label="hit")
+    ax.axhline(result.target_height, color="C2", lw=0.8)
+    ax.legend(fontsize=8)
+    return ax

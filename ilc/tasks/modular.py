@@ -46,7 +46,7 @@ import numpy as np
 from ilc._results import Result
 from ilc._typing import ArrayLike, Axes
 from ilc._validate import as_array, count, freeze_fields, frozen
-from ilc.tasks.ball_throwing import ThrowingTask, throwing
+from ilc.tasks.ball_throwing import ThrowingTask, plot_heights, throwing
 
 __all__ = [
     "ModularThrowingResult",
@@ -136,16 +136,7 @@ class ModularThrowingResult(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
-
-        n = np.arange(1, len(self.heights) + 1)
-        ax = plot_sequence(self.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
-                           log=False, label="height", **kwargs)
-        ax.axhspan(self.target_height - self.hit_radius, self.target_height + self.hit_radius,
-                   color="C2", alpha=0.2, label="hit")
-        ax.axhline(self.target_height, color="C2", lw=0.8)
-        ax.legend(fontsize=8)
-        return ax
+        return plot_heights(self, ax, **kwargs)
 
     def __post_init__(self):
         freeze_fields(self)
