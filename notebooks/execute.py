@@ -7,7 +7,8 @@
 A stored notebook is *current* when executing it now reproduces its stored
 outputs: the same cells with the same sources, the same text outputs (numbers
 compared to a relative :data:`RTOL`, so that the last digit of a float printed by
-a different BLAS does not count as a change) and the same number of figures.
+a different BLAS does not count as a change; wall-clock times and the warnings on
+stderr are not compared) and the same number of figures.
 Figures themselves are not compared byte for byte (a new matplotlib changes
 their pixels, not what they show).  The test suite runs the check
 (``tests/test_notebooks.py``), so a notebook whose code or whose package
@@ -37,6 +38,9 @@ RTOL = 1e-6
 CELL_TIMEOUT = 600
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+
+#: Wall-clock times ("0.45 s per update") change from run to run: not compared.
+_TIME = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?\s*(?:s|ms|µs)\b")
 
 
 def notebooks() -> list[Path]:
@@ -71,17 +75,41 @@ def _normalise(nb) -> None:
                     out.execution_count = count
 
 
-def _text(output) -> str | None:
-    if output.output_type == "stream":
-        return f"{output.name}:{output.text}"
-    if output.output_type in ("execute_result", "display_data"):
-        data = output.get("data", {})
-        if "image/png" in data:
-            return "<figure>"
-        return data.get("text/markdown") or data.get("text/plain")
-    if output.output_type == "error":
-        return f"error:{output.ename}"
-    return None
+_VOLATILE = [
+    (re.compile(r"(?:/tmp|/var/folders)/[\w./-]+"), "<tmp path>"),
+    (re.compile(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(?:\.\d+)?(?:[+-]\d\d:\d\d|Z)?"), "<time>"),
+    (_TIME, "<time>"),
+]
+
+
+def _stable(text: str) -> str:
+    """``text`` without what changes from run to run: temporary paths, time stamps, timings."""
+    for pattern, repl in _VOLATILE:
+        text = pattern.sub(repl, text)
+    return text
+
+
+def _texts(cell) -> list[str]:
+    """The comparable outputs of a code cell: its stdout (joined: Jupyter splits streams
+    arbitrarily), then each result or display (a figure counts as ``<figure>``), then
+    errors.  Warnings on stderr are diagnostics and are not compared."""
+    out = []
+    stdout = "".join(o.text for o in cell.outputs
+                     if o.output_type == "stream" and o.name == "stdout")
+    if stdout:
+        out.append("stdout:" + _stable(stdout))
+    for o in cell.outputs:
+        if o.output_type in ("execute_result", "display_data"):
+            data = o.get("data", {})
+            if "image/png" in data:
+                out.append("<figure>")
+            else:
+                text = data.get("text/markdown") or data.get("text/plain")
+                if text is not None:
+                    out.append(_stable(text))
+        elif o.output_type == "error":
+            out.append(f"error:{o.ename}")
+    return out
 
 
 def _same_text(a: str, b: str) -> bool:
@@ -105,8 +133,7 @@ def stale_reasons(stored, fresh) -> list[str]:
         if s.source != f.source:
             reasons.append(f"cell {i}: source differs")
             continue
-        st = [t for t in map(_text, s.outputs) if t is not None]
-        ft = [t for t in map(_text, f.outputs) if t is not None]
+        st, ft = _texts(s), _texts(f)
         if not st and ft:
             reasons.append(f"cell {i}: stored without outputs")
         elif len(st) != len(ft) or not all(_same_text(a, b) for a, b in zip(st, ft, strict=True)):
