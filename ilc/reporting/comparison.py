@@ -272,16 +272,13 @@ class ComparisonTable(pd.DataFrame):
         -------
         matplotlib.axes.Axes
         """
-        import matplotlib.pyplot as plt
-
-        from ilc._plotting import axes_or_new, plot_error_norms
+        from ilc._plotting import axes_or_new, curve_style, legend_outside, plot_error_norms
 
         norms = self.attrs["error_norms"]
         ax = axes_or_new(ax)
-        ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, max(len(norms), 1))))
-        for name, seq in norms.items():
-            plot_error_norms(seq, ax=ax, label=name, relative=relative)
-        ax.legend(fontsize=6, ncol=2)
+        for i, (name, seq) in enumerate(norms.items()):
+            plot_error_norms(seq, ax=ax, label=name, relative=relative, **curve_style(i))
+        legend_outside(ax)
         return ax
 
     def to_frame(self) -> pd.DataFrame:

@@ -8,16 +8,96 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilc._plotting import axes_or_new, plot_error_norms
+from ilc._plotting import (
+    axes_or_new,
+    clip_log_floor,
+    curve_style,
+    families,
+    legend_outside,
+    panels,
+    plot_error_norms,
+)
 
 __all__ = [
+    "LAW_FAMILIES",
     "plot_eigenvalues",
+    "plot_error_norm_panels",
     "plot_error_norms",
     "plot_feedforward",
     "plot_frequency_curves",
+    "plot_frequency_panels",
     "plot_throws",
     "plot_velocity_errors",
 ]
+
+
+#: How the comparison's rows are grouped into panels: Arimoto-type, model-based, the rest.
+LAW_FAMILIES = (
+    ("P-, D- and PD-type (Arimoto)", lambda n: n.split()[0] in ("P-type", "D-type", "PD-type")),
+    ("model inverse", lambda n: n.startswith("model inverse")),
+    ("gradient and norm-optimal", lambda n: n.startswith(("gradient", "norm-optimal"))),
+)
+
+
+def plot_error_norm_panels(error_norms: dict, *, tolerance: float | None = None):
+    """Relative error norm per trial of every law, one panel per family of laws.
+
+    At most six curves per panel, each with its own colour and line style, the
+    legend beside the panel, the line 1 (the first trial's error) and the
+    tolerance labelled, integer trial ticks, and the log axis clipped at the
+    rounding floor.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    fig, cells = panels(families(list(error_norms), LAW_FAMILIES))
+    for title, names, ax in cells:
+        for i, name in enumerate(names):
+            seq = np.asarray(error_norms[name], dtype=float)
+            rel = seq / seq[0] if seq.size and seq[0] > 0 else seq
+            k = np.arange(len(rel))
+            ax.semilogy(k, np.where(np.isfinite(rel), rel, np.nan), marker="o", ms=3,
+                        label=name, **curve_style(i))
+        ax.axhline(1.0, color="0.3", lw=0.8, ls="--", label="first trial's error")
+        if tolerance is not None:
+            ax.axhline(tolerance, color="0.5", lw=0.8, ls=":", label=f"tolerance {tolerance:g}")
+        clip_log_floor(ax)
+        ax.set_title(title, fontsize="medium")
+        ax.set_ylabel("‖e_k‖ / ‖e_0‖")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        legend_outside(ax)
+    cells[-1][2].set_xlabel("trial")
+    fig.tight_layout()
+    return fig
+
+
+def plot_frequency_panels(omega, curves: dict):
+    """``σ_max(T(e^{jω}))`` of every law, one panel per family, the line 1 labelled.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, cells = panels(families([k for k, v in curves.items() if v is not None],
+                                 LAW_FAMILIES))
+    f = np.asarray(omega, dtype=float) / (2 * np.pi)
+    for title, names, ax in cells:
+        for i, name in enumerate(names):
+            ax.loglog(f, np.asarray(curves[name], dtype=float), label=name, lw=1.2,
+                      **curve_style(i))
+        ax.axhline(1.0, color="0.3", lw=0.8, ls="--", label="1: monotone below")
+        clip_log_floor(ax)
+        ax.set_title(title, fontsize="medium")
+        ax.set_ylabel(r"$\sigma_{max}(T(e^{j\omega}))$")
+        ax.grid(True, which="both", alpha=0.3)
+        legend_outside(ax)
+    cells[-1][2].set_xlabel("frequency (Hz)")
+    fig.tight_layout()
+    return fig
 
 
 def plot_frequency_curves(omega, curves: dict, ax=None):

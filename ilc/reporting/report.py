@@ -189,19 +189,16 @@ def prepare_directory(out, *, force: bool = False) -> Path:
 
 def linear_section(data: LinearStudy) -> Section:
     """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %)."""
-    import matplotlib.pyplot as plt
 
     from ilc.reporting.comparison import to_markdown
-    from ilc.reporting.figures import plot_frequency_curves
+    from ilc.reporting.figures import plot_error_norm_panels, plot_frequency_panels
 
     table, trials = data.table, data.trials
     G = table.attrs["lifted"]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    table.plot_error_norms(ax=ax)
-    ax.set_title("Flexible servo: error norm per trial")
-    fig2, ax2 = plt.subplots(figsize=(7, 4))
-    plot_frequency_curves(data.omega, data.curves, ax=ax2)
-    ax2.set_title(r"$\sigma_{max}(Q(I - L z^r G))$ per operator")
+    fig = plot_error_norm_panels(table.attrs["error_norms"], tolerance=1e-3)
+    fig.suptitle("Flexible servo: error norm per trial")
+    fig2 = plot_frequency_panels(data.omega, data.curves)
+    fig2.suptitle(r"$\sigma_{max}(Q(I - L z^r G))$ per operator")
 
     best = table[~table["diverged"].astype(bool)]
     fastest = best["trials_to_tolerance"].dropna()
