@@ -189,3 +189,20 @@ def test_report_plant_errors(tmp_path, capsys, args, match):
 
     assert main(["report", "--quick", "--out", str(tmp_path / "r"), *args]) == 2
     assert match in capsys.readouterr().err
+
+
+def test_non_minimum_phase_servo_gets_a_law_whose_error_never_grows():
+    from ilc.reporting.assistant import NON_EXPANSIVE
+
+    plant = flexible_servo(output="load")  # the sampled load angle: a zero outside the circle
+    G = ilc.LiftedSystem(plant, 60)
+    norm2 = float(np.linalg.norm(G.matrix, 2) ** 2)
+    laws = {"norm-optimal": ilc.NormOptimal(plant, change_weight=0.01 * norm2),
+            "P-type": ilc.UpdateLaw(ilc.PType(0.5 / G.markov[0, 0, 0]))}
+    res = design(plant, uncertainty=0.3, N=60, trials=10, candidates=laws)
+    assert res.recommended == "norm-optimal"
+    assert res.table.loc["norm-optimal", "status"] in (CERTIFIED, NON_EXPANSIVE)
+    ref = ilc.smooth_step(60, plant.dt)
+    for k in (0.7, 1.0, 1.3):
+        norms = ilc.simulate(ilc.LiftedSystem(k * plant, 60), res.law, ref, 10).error_norms
+        assert np.all(np.diff(norms) <= 1e-6 * norms[0]), k

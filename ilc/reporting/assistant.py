@@ -61,6 +61,7 @@ __all__ = [
     "CERTIFIED",
     "CONVERGENT",
     "MARGIN_TOL",
+    "NON_EXPANSIVE",
     "REJECTED",
     "DesignResult",
     "ParameterBox",
@@ -75,12 +76,16 @@ MARGIN_TOL = 1e-6
 
 #: Status of a law certified monotone for every plant of the set.
 CERTIFIED = "certified"
+#: Status of a law whose error-iteration norm is at most 1 within :data:`MARGIN_TOL` for
+#: every plant of the set: the error never grows (by more than that factor) from one
+#: trial to the next, though its slowest components may not reach zero.
+NON_EXPANSIVE = "certified non-expansive"
 #: Status of a law that converges for every plant of the set but may grow first.
 CONVERGENT = "convergent, not monotone"
 #: Status of a law that is not certified for the set.
 REJECTED = "rejected"
 
-_STATUS_ORDER = {CERTIFIED: 0, CONVERGENT: 1, REJECTED: 2}
+_STATUS_ORDER = {CERTIFIED: 0, NON_EXPANSIVE: 1, CONVERGENT: 2, REJECTED: 3}
 
 
 @dataclass(frozen=True)
@@ -330,10 +335,10 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
     else:
         status = CONVERGENT
         bound = max(_bound(r) for r in reps)
-        if bound <= 1.0 + MARGIN_TOL:
-            reasons.append(f"converges for {uset.text}, non-expansive but not certified "
-                           f"monotone (its error-iteration norm is 1 within {MARGIN_TOL:g}: "
-                           "its slowest components barely move)")
+        if bound <= 1.0 + MARGIN_TOL and uset.kind != "weight":
+            status = NON_EXPANSIVE
+            reasons.append(f"its error never grows, for {uset.text} (error-iteration norm 1 "
+                           f"within {MARGIN_TOL:g}); its slowest components barely move")
         else:
             reasons.append(f"converges for {uset.text} but not monotonically (one trial may "
                            f"multiply the error by up to {bound:.3g})")
@@ -381,7 +386,8 @@ class DesignResult:
         ``reason``.
     recommended : str or None
         The best certified law that reaches the tolerance (else the best
-        certified one), ``None`` if none is certified.
+        certified one, else the best certified non-expansive one), ``None`` if
+        none is certified.
     laws : dict of str to Law
         The candidates, by name.
     uncertainty : str
@@ -563,7 +569,8 @@ def design(plant, *, model=None, uncertainty=None, noise: float | None = None,
         index=pd.Index([r.name for r in rows], name="law"))
     certified = [r for r in rows if r.status == CERTIFIED]
     reaching = [r for r in certified if r.trials is not None]
-    best = (reaching or certified or [None])[0]
+    non_expansive = [r for r in rows if r.status == NON_EXPANSIVE]
+    best = (reaching or certified or non_expansive or [None])[0]
     return DesignResult(table=table, recommended=None if best is None else best.name,
                         laws={r.name: laws[r.name] for r in rows}, uncertainty=uset.text,
                         tolerance=float(tolerance), trials=int(trials),

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
 from ilc.reporting.comparison import _fmt
 from ilc.reporting.study import (
     ArmStudy,
@@ -553,12 +554,13 @@ def refinement_section(data: RefinementStudy) -> Section:
 
 #: The glossary line under every design table.
 DESIGN_GLOSSARY = (
-    "*status*: *certified* — the error norm provably never rises for any plant of the "
-    "uncertainty set; *convergent, not monotone* — it converges for every plant but may grow "
-    "first (or only non-expansively); *rejected* — not certified for the set.  *trials*: "
-    "simulated trials until ‖e_k‖/‖e_0‖ ≤ tolerance on the worst plant simulated (— if not "
-    "within the budget).  *noise floor*: RMS of the converged error over the measurement "
-    "noise's, predicted from the lifted covariance.")
+    "*status*: *certified* — the error norm provably shrinks every trial for any plant of "
+    "the uncertainty set; *certified non-expansive* — it provably never grows (norm 1 within "
+    "1e-6), though its slowest components may not reach zero; *convergent, not monotone* — "
+    "it converges for every plant but may grow first; *rejected* — not certified for the "
+    "set.  *trials*: simulated trials until ‖e_k‖/‖e_0‖ ≤ tolerance on the worst plant "
+    "simulated (— if not within the budget).  *noise floor*: RMS of the converged error "
+    "over the measurement noise's, predicted from the lifted covariance.")
 
 
 def _design_table(result) -> str:
@@ -581,7 +583,7 @@ def design_section(data: DesignStudy) -> Section:
     cases = {data.name: data.result, **data.cases}
     parts, figures = [], {}
     for i, (name, result) in enumerate(cases.items()):
-        n_cert = int((result.table["status"] == "certified").sum())
+        n_cert = int(result.table["status"].isin([CERTIFIED, NON_EXPANSIVE]).sum())
         if result.recommended is None:
             head = (f"**{name}**: no candidate is certified for {result.uncertainty} "
                     f"({len(result.table)} tried); the table says why each was rejected.")
