@@ -43,6 +43,7 @@ import pandas as pd
 
 from ilc._validate import DivergenceWarning, IllConditionedWarning, as_signal
 from ilc.certificates.bounds import DIVERGENT, NOT_CERTIFIED, convergence
+from ilc.certificates.matrix_free import operator_norm
 from ilc.certificates.noise import converged_error_covariance
 from ilc.certificates.robust import robust_margin
 from ilc.core.laws.base import Law
@@ -195,13 +196,8 @@ def candidate_laws(G: LiftedSystem, model, *, cutoffs_hz: Sequence[float] = ()) 
         Q-filter bandwidths (Hz) of the filtered variants.
     """
     Gm = G.lifted_like(model)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", IllConditionedWarning)
-        norm2 = float(np.linalg.norm(Gm.matrix, 2) ** 2) if Gm.lifted_dimension <= 1500 else \
-            float(np.max(np.abs(Gm.frequency_response(np.linspace(0, np.pi / G.dt, 2048))))
-                  ** 2)
-    Gmodel = Gm
-    gp, gd = arimoto_gain(Gmodel, "p"), arimoto_gain(Gmodel, "d")
+    norm2 = operator_norm(Gm.as_linear_operator()) ** 2  # matrix-free, any trial length
+    gp, gd = arimoto_gain(Gm, "p"), arimoto_gain(Gm, "d")
     filters = [(f"Q {c:.3g} Hz", ZeroPhaseLowPass(c)) for c in cutoffs_hz]
     laws: dict[str, Law] = {}
     first_q = filters[:1]
@@ -259,13 +255,6 @@ def _bound(report) -> float:
     """The smaller of the two monotone bounds of a report (inf when neither was computed)."""
     values = [v for v in (report.monotone_bound, report.error_monotone_bound) if v is not None]
     return min(values, default=math.inf)
-
-
-def _first_below(norms: np.ndarray, tolerance: float) -> int | None:
-    if not np.isfinite(norms[0]) or norms[0] == 0:
-        return 0 if norms[0] == 0 else None
-    hit = np.flatnonzero(norms / norms[0] <= tolerance)
-    return int(hit[0]) if hit.size else None
 
 
 @dataclass(frozen=True)
@@ -342,7 +331,7 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
         else:
             reasons.append(f"converges for {uset.text} but not monotonically (one trial may "
                            f"multiply the error by up to {bound:.3g})")
-    hits = [None if r.diverged else _first_below(r.error_norms, tolerance) for r in runs]
+    hits = [None if r.diverged else r.first_below(tolerance) for r in runs]
     worst = None if any(h is None for h in hits) else max(hits)
     floors = [r.error_norms[-1] / r.error_norms[0] if r.error_norms[0] > 0 and not r.diverged
               else math.inf for r in runs]
