@@ -117,11 +117,11 @@ __all__ = [
     "Catapult",
     "Hole",
     "Release",
+    "ThrowSeries",
     "ThrowingCalibration",
     "ThrowingResult",
     "ThrowingTask",
     "calibrate_hole_tilt",
-    "plot_heights",
     "throwing",
 ]
 
@@ -756,8 +756,55 @@ def calibrate_hole_tilt(**task_options) -> float:
     return float(brentq(miss, lo, hi, xtol=1e-12))
 
 
+class ThrowSeries(Result):
+    """What every throwing learner's result shares: its throws against one plate.
+
+    Subclasses are frozen dataclasses with ``heights``, ``errors``,
+    ``error_norms``, ``target_height`` and ``hit_radius``.
+    """
+
+    index_name = "throw"
+    heights: np.ndarray
+    errors: np.ndarray
+    target_height: float
+    hit_radius: float
+
+    def __post_init__(self):
+        freeze_fields(self)
+
+    @property
+    def first_hit(self) -> int | None:
+        """Number of the first throw within ``hit_radius`` of the target (1 = the first) or None."""
+        k = self.first_below(self.hit_radius, relative=False)
+        return None if k is None else k + 1
+
+    def _miss_numbers(self) -> dict:
+        return {"throws": len(self.errors), "first_hit": self.first_hit,
+                "first miss (m)": float(self.errors[0]) if len(self.errors) else None,
+                "final miss (m)": float(self.errors[-1]) if len(self.errors) else None,
+                "target_height": self.target_height, "hit_radius": self.hit_radius}
+
+    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
+        """Height at the plate per throw, the target and the hit band.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import plot_sequence
+
+        n = np.arange(1, len(self.heights) + 1)
+        ax = plot_sequence(self.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
+                           log=False, label="height", **kwargs)
+        ax.axhspan(self.target_height - self.hit_radius, self.target_height + self.hit_radius,
+                   color="C2", alpha=0.2, label="hit")
+        ax.axhline(self.target_height, color="C2", lw=0.8)
+        ax.legend(fontsize=8)
+        return ax
+
+
 @dataclass(frozen=True, repr=False)
-class ThrowingResult(Result):
+class ThrowingResult(ThrowSeries):
     """A throwing run; throw ``k`` (numbered from 1) is entry ``k - 1``.
 
     A :class:`~ilc._results.Result`: its performance sequence is :attr:`error_norms`
@@ -795,14 +842,7 @@ class ThrowingResult(Result):
     hit_radius: float
     refine_model: bool
 
-    index_name = "throw"
     frame_columns = ("commands", "heights", "predicted_heights", "errors", "offsets")
-
-    @property
-    def first_hit(self) -> int | None:
-        """Number of the first throw within ``hit_radius`` of the target (1 = the first) or None."""
-        k = self.first_below(self.hit_radius, relative=False)
-        return None if k is None else k + 1
 
     @property
     def throws_to_hit(self) -> int | None:
@@ -816,23 +856,8 @@ class ThrowingResult(Result):
                 + (f"hit on throw {hit}" if hit else "no hit"))
 
     def _numbers(self) -> dict:
-        return {"throws": len(self.errors), "first_hit": self.first_hit,
-                "first miss (m)": float(self.errors[0]) if len(self.errors) else None,
-                "final miss (m)": float(self.errors[-1]) if len(self.errors) else None,
-                "target_height": self.target_height, "plate_distance": self.plate_distance,
-                "hit_radius": self.hit_radius, "refine_model": self.refine_model}
-
-    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
-        """Height at the plate per throw, the target and the hit band.
-
-        Returns
-        -------
-        matplotlib.axes.Axes
-        """
-        return plot_heights(self, ax, **kwargs)
-
-    def __post_init__(self):
-        freeze_fields(self)
+        return {**self._miss_numbers(), "plate_distance": self.plate_distance,
+                "refine_model": self.refine_model}
 
 
 def _refined_duration(task: ThrowingTask, commands, heights) -> float:
@@ -925,20 +950,3 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
         offsets=np.array(offsets), target_height=task.target_height,
         plate_distance=task.plate_distance, hit_radius=task.ball.radius,
         refine_model=bool(refine_model))
-
-
-def plot_heights(result, ax: Axes | None = None, **kwargs: Any) -> Axes:
-    """Height at the plate per throw of a throwing result, the target and its hit band.
-
-    Shared by :class:`ThrowingResult` and the modular learner's result.
-    """
-    from ilc._plotting import plot_sequence
-
-    n = np.arange(1, len(result.heights) + 1)
-    ax = plot_sequence(result.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
-                       log=False, label="height", **kwargs)
-    ax.axhspan(result.target_height - result.hit_radius, result.target_height + result.hit_radius,
-               color="C2", alpha=0.2, label="hit")
-    ax.axhline(result.target_height, color="C2", lw=0.8)
-    ax.legend(fontsize=8)
-    return ax

@@ -43,10 +43,9 @@ from typing import Any
 
 import numpy as np
 
-from ilc._results import Result
-from ilc._typing import ArrayLike, Axes
-from ilc._validate import as_array, count, freeze_fields, frozen
-from ilc.tasks.ball_throwing import ThrowingTask, plot_heights, throwing
+from ilc._typing import ArrayLike
+from ilc._validate import as_array, count, frozen
+from ilc.tasks.ball_throwing import ThrowingTask, ThrowSeries, throwing
 
 __all__ = [
     "ModularThrowingResult",
@@ -73,7 +72,7 @@ def _model_options(task_options: dict, motion_error: float, flight_error: float)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class ModularThrowingResult(Result):
+class ModularThrowingResult(ThrowSeries):
     """A run of the modular learner (:func:`modular_throwing`); throw ``k`` is entry ``k − 1``.
 
     A :class:`~ilc._results.Result`: its performance sequence is :attr:`error_norms`
@@ -109,37 +108,15 @@ class ModularThrowingResult(Result):
     motion_error: float
     flight_error: float
 
-    index_name = "throw"
     frame_columns = ("commands", "heights", "errors", "release_times", "flight_offsets")
-
-    @property
-    def first_hit(self) -> int | None:
-        """Number of the first throw within ``hit_radius`` of the target (1 = the first) or None."""
-        k = self.first_below(self.hit_radius, relative=False)
-        return None if k is None else k + 1
 
     def _headline(self) -> str:
         hit = self.first_hit
         return "modular learner, " + (f"hit on throw {hit}" if hit else "no hit")
 
     def _numbers(self) -> dict:
-        return {"throws": len(self.errors), "first_hit": self.first_hit,
-                "first miss (m)": float(self.errors[0]) if len(self.errors) else None,
-                "final miss (m)": float(self.errors[-1]) if len(self.errors) else None,
-                "target_height": self.target_height, "hit_radius": self.hit_radius,
-                "motion_error": self.motion_error, "flight_error": self.flight_error}
-
-    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
-        """Height at the plate per throw, the target and the hit band.
-
-        Returns
-        -------
-        matplotlib.axes.Axes
-        """
-        return plot_heights(self, ax, **kwargs)
-
-    def __post_init__(self):
-        freeze_fields(self)
+        return {**self._miss_numbers(), "motion_error": self.motion_error,
+                "flight_error": self.flight_error}
 
 
 def _next_duration(task: ThrowingTask, position, pace, offset) -> float:
