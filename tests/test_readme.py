@@ -44,3 +44,30 @@ def test_readme_benchmark_table_is_the_one_the_results_file_gives():
     targets = [r["target"] for r in rows]
     assert len(rows) >= 6 and all(t.endswith(("✓", "✗")) for t in targets)
     assert any("lfilter" in r["benchmark"] for r in rows)
+
+
+_ORDINAL = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
+            7: "seventh", 8: "eighth"}
+
+
+def test_readme_and_notebook_throwing_numbers_are_what_the_task_gives():
+    """The hole tilt, the first throw's miss and the hitting throw, as typed in the prose."""
+    import json
+    import math
+
+    import ilc
+    from ilc.tasks.ball_throwing import THROWING_CALIBRATION
+
+    res = ilc.tasks.throwing(8)
+    tilt = f"{math.degrees(THROWING_CALIBRATION.hole_tilt):.2f}°"
+    miss = f"{round(-100 * res.errors[0])} cm low" if res.errors[0] < 0 else \
+        f"{round(100 * res.errors[0])} cm high"
+    hit = _ORDINAL[res.first_hit]
+    readme = " ".join(README.read_text().split())
+    assert tilt in readme and f"lands {miss} and the {hit} hits" in readme
+    nb = json.loads((README.parent / "notebooks" / "03_planar_arm_and_the_paper.ipynb")
+                    .read_text())
+    prose = " ".join(" ".join("".join(c["source"]) for c in nb["cells"]
+                              if c["cell_type"] == "markdown").split())
+    assert tilt in prose and f"lands about {miss.replace('low', '*low*')}" in prose
+    assert f"{hit} throw hits" in prose
