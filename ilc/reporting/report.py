@@ -642,10 +642,12 @@ def render_study(study: Study) -> list[Section]:
 
 def nonlinear_section(data: NonlinearStudy) -> Section:
     """The swing-up learned by the nonlinear laws: trials to tolerance, time, local rate."""
+    from ilc.nonlinear.examples import PENDULUM
     from ilc.reporting.comparison import to_markdown
 
     text = (
-        "A pendulum (0.38 kg, 0.5 m, viscous friction) under PD feedback swings 0 → 180° → 0 "
+        f"A pendulum ({PENDULUM['mass']:g} kg, {PENDULUM['length']:g} m, viscous friction) "
+        "under PD feedback swings 0 → 180° → 0 "
         f"in {data.duration:g} s at 500 Hz (forward Euler); the model's mass is 1 % and its "
         "friction 5 % off. "
         "Each law starts from the input learned offline on the model and runs 5 plant "
