@@ -115,7 +115,8 @@ class ZeroPhaseLowPass(Operator):
             _f = None
 
             def apply(self, x):
-                return this.filter(x, dt)
+                # the sections designed once at binding, not per trial
+                return sig.sosfiltfilt(sos, x, axis=-1, padlen=this._padlen(sos, x.shape[-1]))
 
             def apply_adjoint(self, y):
                 p = this._padlen(sos, N)
