@@ -92,7 +92,7 @@ def test_nonlinear_trial_errors():
     cases = [
         (("f", None, [0.0], 3, 0.1), {}, TypeError, "f must be a casadi.Function or a callable"),
         ((f, None, [0.0], 3, 0.0), {}, ValueError, "dt must be positive, got 0.0"),
-        ((f, None, [0.0], 0, 0.1), {}, ValueError, "N must be at least 1, got 0"),
+        ((f, None, [0.0], 0, 0.1), {}, ValueError, "N must be an integer >= 1, got 0"),
         ((f, None, [0.0, 1.0], 3, 0.1), {}, DimensionError, "f takes a state of size 1"),
         ((f, None, [0.0], 3, 0.1), {"integrator": "rk5"}, ValueError, "integrator must be"),
         ((_pendulum_rate(), None, [0.0, 0.0], 3, 0.1), {}, ValueError,

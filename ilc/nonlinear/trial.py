@@ -15,13 +15,20 @@ the linearisation), the inputs ``u(0..N-1)`` map to the outputs ``y(r..r+N-1)``.
 
 from __future__ import annotations
 
-import numbers
 from types import MappingProxyType
 
 import casadi as ca
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, as_signal, check_dense, frozen, real_scalar
+from ilc._validate import (
+    DimensionError,
+    as_array,
+    as_signal,
+    check_dense,
+    count,
+    frozen,
+    real_scalar,
+)
 from ilc.core.time_varying import LTVSystem
 
 __all__ = [
@@ -33,14 +40,6 @@ __all__ = [
 
 #: The ``integrator`` values of :class:`NonlinearTrial` (continuous dynamics).
 INTEGRATORS = ("rk4", "euler")
-
-
-def _count(value, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
-    if value < minimum:
-        raise ValueError(f"{name} must be at least {minimum}, got {value}")
-    return int(value)
 
 
 def _as_sx_function(fn, name: str, n_args: tuple[int, ...]):
@@ -175,7 +174,7 @@ class NonlinearTrial:
 
     def __init__(self, f, h, x0, N, dt, *, continuous=False, integrator="rk4", parameters=None,
                  substeps=1, n_inputs=None):
-        self.N = _count(N, "N", 1)
+        self.N = count(N, "N", minimum=1)
         self.dt = real_scalar(dt, "dt")
         if not self.dt > 0:
             raise ValueError(f"dt must be positive, got {self.dt}")
@@ -184,7 +183,7 @@ class NonlinearTrial:
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
         self.continuous, self.integrator = bool(continuous), integrator
-        self.substeps = _count(substeps, "substeps", 1)
+        self.substeps = count(substeps, "substeps", minimum=1)
         f = _as_sx_function(f, "f", (2, 3))
         h = None if h is None else _as_sx_function(h, "h", (2, 3))
         if isinstance(f, ca.Function):
@@ -194,7 +193,7 @@ class NonlinearTrial:
         elif n_inputs is None:
             raise ValueError("n_inputs must be given when f is a Python callable")
         else:
-            nu = _count(n_inputs, "n_inputs", 1)
+            nu = count(n_inputs, "n_inputs", minimum=1)
         self.n_inputs = nu
         self._P = self._parameters(parameters, f, h)
         built = self._build(f, h)

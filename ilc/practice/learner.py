@@ -19,7 +19,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from ilc._validate import DimensionError, UnsafeUpdateError, as_array, as_signal
+from ilc._validate import DimensionError, UnsafeUpdateError, as_array, as_signal, count
 from ilc.certificates.bounds import convergence
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
@@ -66,12 +66,6 @@ def _gain_rows(law):
         if name in ("gain", "kp", "kd") and np.ndim(value) == 2:
             return np.shape(value)[0]
     return None
-
-
-def _positive_int(value, name):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
 
 
 def _lift(system, N, delay, name):
@@ -155,7 +149,7 @@ class Learner:
             raise TypeError(f"law must be an ilc update law (UpdateLaw, NormOptimal, ...), got "
                             f"{type(law).__name__}")
         ref = as_array(reference, "reference", ndim=(1, 2))
-        N = ref.shape[-1] if N is None else _positive_int(N, "N")
+        N = ref.shape[-1] if N is None else count(N, "N", minimum=1)
         if ref.shape[-1] != N:
             raise DimensionError(f"reference has {ref.shape[-1]} samples, but N is {N}")
         if delay is not None and (isinstance(delay, bool) or not isinstance(
