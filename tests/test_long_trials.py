@@ -299,7 +299,8 @@ def test_iterative_certificate_agrees_with_the_dense_one(rng, name):
     assert it.frequency_bound == d.frequency_bound
     if d.verdict == ilc.certificates.bounds.ASYMPTOTIC:
         assert not it.transient_exact
-        assert d.transient_growth * 1e-3 <= it.transient_growth <= d.transient_growth * (1 + 1e-9)
+        assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
+        assert it.transient_peak == d.transient_peak
     else:
         assert it.transient_growth == d.transient_growth
     if d.converged_error is not None and it.converged_error is not None:
@@ -318,8 +319,66 @@ def test_iterative_transient_growth_of_the_classic_example_is_a_tight_lower_esti
     it = ilc.convergence(G, law, method="iterative")
     assert d.verdict == it.verdict == ilc.certificates.bounds.ASYMPTOTIC
     assert d.transient_growth > 1e9 and not it.transient_exact
-    assert 0.5 * d.transient_growth <= it.transient_growth <= d.transient_growth * (1 + 1e-9)
-    assert abs(it.transient_peak - d.transient_peak) <= 0.2 * d.transient_peak
+    assert it.transient_growth <= d.transient_growth * (1 + 1e-9)  # a lower estimate
+    assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
+    assert it.transient_peak == d.transient_peak
+
+
+@pytest.fixture(scope="module")
+def servo_300():
+    plant, model = flexible_servo(0.001), flexible_servo(0.001, MODEL_PARAMETERS)
+    return plant, model, LiftedSystem(plant, 300)
+
+
+def test_transient_growth_that_oscillates_from_trial_to_trial_is_found_at_its_peak(servo_300):
+    # P-type on the servo: ‖E^k‖ alternates between odd and even k, and the start
+    # vectors' own curves peak four trials early; Lanczos on the peak power and the
+    # growth curve of its Ritz vector reach the dense maximum
+    _, _, G = servo_300
+    law = UpdateLaw(PType(0.5 / G.shifted[3][0, 0]))
+    d = ilc.convergence(G, law, method="dense")
+    it = ilc.convergence(G, law, method="iterative")
+    assert d.transient_growth > 1e100
+    assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-9)
+    assert it.transient_peak == d.transient_peak
+
+
+def test_a_norm_within_its_lanczos_accuracy_of_1_gets_the_dense_verdict():
+    # exact-model norm-optimal on a long trial: ‖T‖ = 1 − 2e-11, below which the spectrum
+    # is continuous; Lanczos creeps up like 1/k² and stops 1.2e-7 short, further than the
+    # verdict's tolerance.  The iterative path must not call that "monotone": it says
+    # "marginal", as the dense path does
+    plant = flexible_servo(0.001)
+    G = LiftedSystem(plant, 500)
+    law = NormOptimal(plant, change_weight=1e-3)
+    d = ilc.convergence(G, law, method="dense")
+    it = ilc.convergence(G, law, method="iterative")
+    assert 1 - d.monotone_bound < 1e-9
+    assert d.verdict == it.verdict == ilc.certificates.bounds.MARGINAL
+    # without its accuracy the estimate would certify ‖E‖ < 1 − tolerance ...
+    assert 1 - it.error_monotone_bound > ilc.certificates.bounds.NORM_VERDICT_TOL
+    # ... and the accuracy covers how far it is short
+    short = (d.monotone_bound - it.monotone_bound) / it.monotone_bound
+    assert it.tolerances["lanczos_T"] >= short
+    assert it.tolerances["lanczos_E"] >= (d.error_monotone_bound - it.error_monotone_bound)
+    assert "lanczos_T" not in d.tolerances
+
+
+@pytest.mark.parametrize("case", ["norm-optimal near 1", "inverse", "P", "gradient"])
+def test_the_accuracy_of_a_lanczos_norm_covers_its_error(servo_300, case):
+    from ilc.certificates.matrix_free import norm_estimate
+
+    plant, model, G = servo_300
+    law = {"norm-optimal near 1": NormOptimal(plant, change_weight=1e-2),
+           "inverse": UpdateLaw(ModelInverse(model, 0.8)),
+           "P": UpdateLaw(PType(0.5 / G.shifted[3][0, 0])),
+           "gradient": UpdateLaw(Gradient(model, 0.5))}[case]
+    T = law.iteration_operator(G)
+    exact = np.linalg.norm(law.iteration_matrix(G), 2)
+    est = norm_estimate(T)
+    assert est.value <= exact * (1 + 1e-12)  # a lower bound
+    assert exact - est.value <= est.accuracy * est.value
+    assert est.steps > 0 and est.accuracy < 1e-5
 
 
 def test_iterative_mimo_certificate_with_a_q_filter(rng):
@@ -488,3 +547,27 @@ def test_arnoldi_falls_back_to_the_power_iteration_growth_rate(rng, monkeypatch)
     it = ilc.convergence(G, law, method="iterative")
     assert it._details["spectral_radius_method"].startswith("power iteration")
     assert it.spectral_radius == pytest.approx(dense, rel=1e-2)
+    assert it.tolerances["spectral_radius"] == np.inf  # a growth rate, not a certified ρ
+
+
+def test_a_power_iteration_growth_rate_never_makes_a_verdict(monkeypatch):
+    # T = 0.5 I + 3 S (S the shift: an upper triangular, non-causal iteration): ρ = 0.5,
+    # defective, but ‖T^k v‖ grows by about 3.5 per trial for as many trials as the
+    # dimension, and the power iteration sees only that growth.  Not "divergent": not
+    # certified, as on the dense path (κ = ∞)
+    n = 800
+    M = 0.5 * np.eye(n) + 3.0 * np.eye(n, k=1)
+    G = LiftedMatrix(np.eye(n), 1, 1, 0.01)
+    law = UpdateLaw(ilc.UserOperator(np.eye(n) - M))  # T = I − L G = M
+    with pytest.warns(ilc.IllConditionedWarning, match="condition number inf"):
+        dense = ilc.convergence(G, law, method="dense")
+    assert dense.spectral_radius == pytest.approx(0.5)
+    assert dense.verdict == NOT_CERTIFIED and "defective" in dense.reason
+    monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_MAXITER", 1)
+    monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_TOL", 1e-15)
+    with pytest.warns(ilc.IllConditionedWarning, match="power-iteration growth rate"):
+        it = ilc.convergence(G, law, method="iterative")
+    assert it._details["spectral_radius_method"].startswith("power iteration")
+    assert it.spectral_radius > 3.0  # the transient's growth rate, not ρ
+    assert it.verdict == NOT_CERTIFIED
+    assert "Arnoldi did not converge, so the spectral radius is unknown" in it.reason

@@ -30,8 +30,12 @@ lifted dimension, ``ε`` the machine epsilon, the norms by 10 Lanczos steps), so
   its eigenvalue (from the left and right eigenvectors); for a causal
   iteration, whose ``ρ`` comes from its diagonal blocks (on both paths),
   ``tol_ρ = κ · TOL_FACTOR · ε · nu · max (‖A_u,ii‖ + ‖B_e,ii‖ ‖h_r‖)``; for a
-  symmetric ``T`` (``ρ = ‖T‖₂``) ``max(δ, NORM_VERDICT_TOL)``; when Arnoldi does not
-  converge, :data:`POWER_RADIUS_TOL`;
+  symmetric ``T`` (``ρ = ‖T‖₂``) ``max(δ, NORM_VERDICT_TOL)`` plus the accuracy of
+  its Lanczos estimate on the iterative path; when Arnoldi does not converge,
+  ``ρ`` is unknown (``tol_ρ = ∞``): the power iteration's growth rate over
+  trials 200–400 is reported, but a transient of a non-normal iteration can
+  dominate it for as many trials as the lifted dimension, so only the norms
+  certify ("not certified", never "divergent", when they do not);
 * ``‖E‖`` is known to ``tol_E = NORM_VERDICT_TOL + TOL_FACTOR · ε · √n · (1 + ‖G‖ ‖B_e‖)``
   when ``A_u = I``, and with the extra factor ``cond(G)`` for ``E = G T G⁻¹``
   (which applies ``G⁻¹``; ``E`` is not formed when that tolerance exceeds
@@ -113,7 +117,6 @@ __all__ = [
     "MONOTONE",
     "NORM_VERDICT_TOL",
     "NOT_CERTIFIED",
-    "POWER_RADIUS_TOL",
     "PROGRESS_AFTER",
     "RHO_WARN",
     "TOL_FACTOR",
@@ -153,8 +156,10 @@ VERDICTS = (MONOTONE, ASYMPTOTIC, MARGINAL, DIVERGENT, NOT_CERTIFIED)
 TOL_FACTOR = 10.0
 
 
-#: Relative tolerance of a 2-norm in a verdict: the Lanczos norms of the iterative path
-#: are lower bounds within about ``10 NORM_RTOL`` in practice; both paths allow this much.
+#: Relative tolerance of a 2-norm in a verdict, on both paths.  The iterative path adds
+#: the accuracy of its Lanczos estimates
+#: (:attr:`~ilc.certificates.matrix_free.NormEstimate.accuracy`; the tolerances
+#: ``"lanczos_T"`` and ``"lanczos_E"`` of the report).
 NORM_VERDICT_TOL = 1e-7
 
 
@@ -175,10 +180,6 @@ DENSE_FLOPS_FLOOR = 2e9
 DENSE_MEMORY_MAX = 2 * 1024**3
 
 
-#: Tolerance of ``ρ`` when Arnoldi did not converge and the power-iteration growth rate
-#: ``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` (``K = 400``) stands in: accurate to about
-#: ``ln(c)/200`` for a transient constant ``c ≤ e²``.
-POWER_RADIUS_TOL = 1e-2
 
 
 #: Seconds after which a running certificate shows a progress bar (on a terminal).
@@ -641,25 +642,35 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     rho, monotone, error_bound, (kappa, source), details = parts
     tol["eigenvalue_condition"] = kappa
     if source == "power":
-        rho_tol = POWER_RADIUS_TOL
+        # a growth rate over trials 200–400 is not ρ: a transient of a non-normal T (a
+        # shift-like part grows for as many trials as the lifted dimension) can
+        # dominate it, so ρ is unknown and only the norms may certify
+        rho_tol = np.inf
     elif source == "blocks":
         rho_tol = kappa * tol["forming_blocks"]
     elif source == "symmetric":  # ρ = ‖T‖: known as well as a norm
         rho_tol = max(kappa * tol["forming"], NORM_VERDICT_TOL)
     else:
         rho_tol = kappa * tol["forming"] + matrix_free.ARNOLDI_TOL
+    conditioning = rho_tol
+    if source == "symmetric":  # and as well as the Lanczos estimate of that norm
+        rho_tol += tol.get("lanczos_T", 0.0) * monotone
     tol["spectral_radius"] = rho_tol = float(rho_tol)
-    norm_tol = tol["error_bound"]
-    if rho_tol > RHO_WARN:
+    # a Lanczos norm is a lower estimate: its extrapolated accuracy widens the comparison
+    tol["error_bound"] = norm_tol = float(
+        tol["error_bound"] + tol.get("lanczos_E", 0.0) * (error_bound or 0.0))
+    tol["monotone_bound"] = float(NORM_VERDICT_TOL + tol.get("lanczos_T", 0.0))
+    if conditioning > RHO_WARN:  # (a Lanczos accuracy is not ill-conditioning)
         why = ("Arnoldi did not converge and the power-iteration growth rate stands in"
                if source == "power" else f"eigenvalue condition number {kappa:.3g}")
         warnings.warn(
             f"the spectral radius {rho:.6g} is ill-conditioned ({why}): it is known only to "
-            f"±{rho_tol:.2g}, and the dense eigenvalue solver and Arnoldi may disagree by "
+            f"±{conditioning:.2g}, and the dense eigenvalue solver and Arnoldi may disagree by "
             "that much", IllConditionedWarning, stacklevel=user_stacklevel())
     need_e = details.pop("e_reason", "")
-    upper = _rho_upper(rho, rho_tol, monotone, error_bound, norm_tol)
-    verdict, reason = _verdict(rho, rho_tol, upper, error_bound, norm_tol, need_e)
+    upper = _rho_upper(rho, rho_tol, monotone, tol["monotone_bound"], error_bound, norm_tol)
+    verdict, reason = _verdict(rho, rho_tol, upper, error_bound, norm_tol, need_e,
+                               power=source == "power")
     progress.step("transient growth")
     if verdict == DIVERGENT:
         growth, peak, exact = np.inf, 0, True
@@ -712,10 +723,10 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     )
 
 
-def _rho_upper(rho, rho_tol, monotone, error_bound, norm_tol):
+def _rho_upper(rho, rho_tol, monotone, monotone_tol, error_bound, norm_tol):
     """An upper bound of ``ρ``: ``ρ + tol_ρ``, and ``ρ ≤ ‖T‖₂``, ``ρ ≤ ‖E‖₂`` (similar on
     range(G)) with their tolerances, which hold however ill-conditioned the eigenvalue."""
-    upper = min(rho + rho_tol, monotone * (1 + NORM_VERDICT_TOL) + NORM_VERDICT_TOL)
+    upper = min(rho + rho_tol, monotone * (1 + monotone_tol) + NORM_VERDICT_TOL)
     if error_bound is not None and np.isfinite(error_bound):
         upper = min(upper, error_bound + norm_tol)
     return upper
@@ -736,7 +747,7 @@ def _local(G, law, operating_input):
     return G.linearize(operating_input), (law if lin is None else lin(G, operating_input))
 
 
-def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing):
+def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing, power=False):
     """``(verdict, reason)`` from ``ρ``, its upper bound, the error bound and the tolerances."""
     if rho > 1.0 + rho_tol:
         return DIVERGENT, ""
@@ -744,6 +755,12 @@ def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing):
         return NOT_CERTIFIED, (missing or "the error iteration's norm could not be computed")
     if upper < 1.0:
         return (MONOTONE, "") if error_bound < 1.0 - norm_tol else (ASYMPTOTIC, "")
+    if rho_tol == np.inf:
+        why = (f"Arnoldi did not converge, so the spectral radius is unknown (the error "
+               f"grows by {rho:.6g} per trial over trials 200–400 of a power iteration)"
+               if power else f"the eigenvalue ρ = {rho:.6g} is defective or infinitely "
+               "ill-conditioned, so the spectral radius is unknown to working precision")
+        return NOT_CERTIFIED, f"{why}, and ‖E‖ = {error_bound:.6g} does not bound it below 1"
     if rho_tol >= 0.5:
         return NOT_CERTIFIED, (f"the spectral radius cannot be computed to working precision "
                                f"(ρ = {rho:.6g} ± {rho_tol:.2g}) and ‖E‖ = {error_bound:.6g} "
@@ -958,7 +975,9 @@ def _spectral_radius_condition(T, block, causal):
 
 def _iterative_parts(G, bound, max_power, tol, progress):
     T = iteration_operator(G, bound)
-    monotone = matrix_free.operator_norm(T)
+    est = matrix_free.norm_estimate(T)
+    monotone = est.value
+    tol["lanczos_T"] = est.accuracy
     progress.tick("spectral radius")
     rho, rho_how, kappa = matrix_free.spectral_radius_matrix_free(G, bound, T, monotone)
     E, e_how, e_reason = None, "none", ""
@@ -974,10 +993,13 @@ def _iterative_parts(G, bound, max_power, tol, progress):
             if E is None:
                 e_reason = "E = G T G⁻¹ needs G⁻¹: h_r is singular or the inverse overflows"
     progress.tick("error iteration")
-    error_bound = None if E is None else matrix_free.operator_norm(E)
+    error_bound, e_steps = None, None
+    if E is not None:
+        e_est = matrix_free.norm_estimate(E)
+        error_bound, e_steps, tol["lanczos_E"] = e_est.value, e_est.steps, e_est.accuracy
 
     def transient(progress):
-        starts = [matrix_free.top_singular_vector(E),
+        starts = [matrix_free.top_singular_vector(E, steps=e_steps),
                   np.random.default_rng(1).standard_normal(E.shape[0])]
         return matrix_free.transient_growth_matrix_free(E, max_power, starts)
 

@@ -14,8 +14,10 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
   largest-magnitude eigenvalue by implicitly restarted Arnoldi
   (:func:`scipy.sparse.linalg.eigs`, ``ncv = 40``, tolerance
   :data:`ARNOLDI_TOL`, at most :data:`ARNOLDI_MAXITER` restarts), and if that
-  does not converge the asymptotic growth rate ``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}``
-  of a power iteration (``K = 400``).  Both are *approximate* for strongly
+  does not converge the growth rate ``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` of a power
+  iteration (``K = 400``), which is reported but not trusted as ``ρ`` (a
+  transient can dominate it: :func:`ilc.convergence` then certifies from the
+  norms only).  Both are *approximate* for strongly
   non-normal iterations (a zero-phase Q filter on a lightly damped plant, for
   example), whose eigenvalues are ill-conditioned: a relative perturbation of
   1e-15 can move them by 0.1, so that the dense ``numpy.linalg.eigvals`` and
@@ -25,10 +27,15 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
   (right and left eigenvectors from Arnoldi on ``T`` and ``Tᵀ``), from which
   :func:`ilc.convergence` derives the tolerance of ``ρ``.
 * **2-norms** ``‖T‖₂`` and ``‖E‖₂``: the Lanczos recurrence on ``XᵀX``
-  (:func:`operator_norm`), stopped when the largest Ritz value changes by less
-  than :data:`NORM_RTOL` (relative, on ``σ²``) over five steps, at most
-  :data:`LANCZOS_MAXITER` steps; the value is a lower bound that converges to
-  ``‖X‖₂``.
+  (:func:`operator_norm`, :func:`norm_estimate`), stopped when the largest Ritz
+  value changes by less than :data:`NORM_RTOL` (relative, on ``σ²``) over five
+  steps, at most :data:`LANCZOS_MAXITER` steps; the value is a lower bound that
+  converges to ``‖X‖₂``, and its accuracy (the residual of the top Ritz pair)
+  is added to the tolerance of every comparison with 1.  Near 1 a long trial's
+  norm-optimal iteration has a continuous spectrum below its norm, where
+  Lanczos converges only like ``1/k²``: the iterative path then says
+  "marginal" where the exact norm is 1 to within that accuracy, as the dense
+  path does to within its own tolerance.
 * **Error iteration.**  ``E = I − G B_e`` when ``A_u = I``.  Otherwise
   ``E = G T G⁻¹``, with ``G⁻¹`` applied exactly by the plant's inverse system run
   forward in time (:class:`~ilc.core.operators.model.ForwardInverse`) when the
@@ -41,22 +48,24 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
   (``transient_exact = False``).  ``x_k = E^k v`` is propagated (normalised,
   the scale tracked in logarithms so growth past 1e308 is reported as ``inf``)
   from the top right singular vector of ``E`` and a seeded random vector, until
-  ``‖x_k‖ ≤ ‖v‖`` again or ``max_power`` trials; at the peak trial ``k̂`` the
-  start vector is improved by power iteration on ``(E^k̂)ᵀ E^k̂`` (up to
-  :data:`TRANSIENT_REFINE` steps within a budget of ``2 max_power``
-  applications) and propagated again.  Every number reported is attained by
-  an actual vector, so it never overstates the growth; growth beyond 1e308 is
-  reported as ``inf`` as soon as it is reached.  Cost: at most ``5 max_power``
-  products with ``E``.
+  ``‖x_k‖ ≤ ‖v‖`` again or ``max_power`` trials; then, in at most
+  :data:`TRANSIENT_REFINE` rounds, ``‖E^k̂‖₂`` at the peak trial ``k̂`` by Lanczos on
+  ``(E^k̂)ᵀ E^k̂``, and the growth curve of its Ritz vector, which moves ``k̂`` to
+  where that vector peaks (within a budget of ``6 max_power`` products).  Every
+  number reported is attained by an actual vector, so it never overstates the
+  growth; growth beyond 1e308 is reported as ``inf`` as soon as it is reached.
+  Cost: at most ``8 max_power`` products with ``E``.
 * **Converged error** ``e_∞ = y_d − d − G u_∞``: with ``A_u = I``, a square plant
   and ``ρ(T) < 1`` it is exactly zero; otherwise ``(I − T) u_∞ = B_e (y_d − d)``
-  is solved by GMRES (relative tolerance :data:`GMRES_RTOL`), and ``None`` is
-  reported if GMRES does not converge.
+  is solved by GMRES (relative tolerance :data:`GMRES_RTOL`, at most
+  :data:`GMRES_RESTARTS` restarts), and ``None`` is reported if GMRES does not
+  converge.
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -68,13 +77,16 @@ from ilc.core.time_varying import LTVSystem
 __all__ = [
     "ARNOLDI_MAXITER",
     "ARNOLDI_TOL",
+    "GMRES_RESTARTS",
     "GMRES_RTOL",
     "LANCZOS_MAXITER",
     "NORM_RTOL",
     "TRANSIENT_REFINE",
+    "NormEstimate",
     "converged_error_matrix_free",
     "dominant_eigenvalue",
     "error_operator",
+    "norm_estimate",
     "operator_norm",
     "plant_diagonal",
     "spectral_radius_matrix_free",
@@ -105,8 +117,14 @@ ARNOLDI_MAXITER = 15
 GMRES_RTOL = 1e-10
 
 
-#: Most power-iteration steps that refine the worst start vector of the transient growth.
-TRANSIENT_REFINE = 3
+#: Most restarts (of 60 steps each) of GMRES for the converged error: a strongly
+#: non-normal ``I − T`` that needs more is reported as "GMRES did not converge".
+GMRES_RESTARTS = 30
+
+
+#: Most rounds of the transient-growth estimate: Lanczos on the peak power ``E^k̂`` and
+#: the growth curve of its Ritz vector.
+TRANSIENT_REFINE = 8
 
 
 _SMALL = 24  # below this size an operator is made dense (ARPACK needs room)
@@ -131,7 +149,8 @@ def operator_norm(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
     eigenvalue (lost orthogonality only duplicates converged Ritz values), and
     unlike ARPACK's residual test this converges fast on the clustered top
     singular values of long Toeplitz-like operators.  Small operators are
-    made dense.
+    made dense.  :func:`norm_estimate` also says how far the value may lie below
+    ``‖op‖₂``.
 
     Parameters
     ----------
@@ -146,34 +165,107 @@ def operator_norm(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
     -------
     float
     """
+    return norm_estimate(op, tol=tol, maxiter=maxiter).value
+
+
+@dataclass(frozen=True)
+class NormEstimate:
+    """A Lanczos estimate of ``‖op‖₂`` (:func:`norm_estimate`).
+
+    Attributes
+    ----------
+    value : float
+        The estimate, a lower bound of ``‖op‖₂``.
+    accuracy : float
+        How far, relative to ``value``, ``‖op‖₂`` may lie above it, extrapolated
+        from the Ritz values' history (0 for a dense computation).
+    steps : int
+        Lanczos steps taken (0 when the operator was made dense).
+    """
+
+    value: float
+    accuracy: float
+    steps: int
+
+
+def norm_estimate(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
+                  ) -> NormEstimate:
+    """``‖op‖₂`` as :func:`operator_norm`, with the accuracy of the value.
+
+    The largest Ritz value ``θ`` of ``opᵀop`` is a lower bound of ``‖op‖₂²``, and
+    its Ritz vector ``y`` has the residual ``r = ‖opᵀop y − θ y‖`` (``β_k |s_k|``
+    from the tridiagonal, free): some eigenvalue of ``opᵀop`` lies within ``r`` of
+    ``θ``.  The accuracy given is ``r/θ`` (never below the round-off
+    :data:`NORM_RTOL`), halved for ``σ = √θ``.  It is tiny where the top singular
+    value is separated and Lanczos converges geometrically, and it stays
+    honest where the top sits at the edge of a continuous spectrum, as for a
+    long trial's norm-optimal iteration near 1, where Lanczos converges only
+    like ``1/k²`` and stops short of the norm by more than the stopping
+    tolerance (the Ritz vector mixes many singular vectors, and its residual
+    says so).  :func:`ilc.convergence` adds it to the tolerance of its
+    comparisons with 1, so that a lower estimate does not certify
+    ``‖op‖₂ < 1`` by less than it is known.
+
+    Parameters
+    ----------
+    op : scipy.sparse.linalg.LinearOperator
+        With ``matvec`` and ``rmatvec``.
+    tol : float
+        Relative tolerance on ``σ²`` of the stopping rule.
+    maxiter : int
+        Most Lanczos steps.
+
+    Returns
+    -------
+    NormEstimate
+    """
     if min(op.shape) < _SMALL:
-        return float(np.linalg.svd(_dense(op), compute_uv=False)[0])
-    theta, _ = _lanczos(op, tol, maxiter)
-    return float(np.sqrt(max(theta, 0.0)))
+        return NormEstimate(float(np.linalg.svd(_dense(op), compute_uv=False)[0]), 0.0, 0)
+    theta, history, residual = _lanczos(op, tol, maxiter)
+    value = float(np.sqrt(max(theta, 0.0)))
+    accuracy = max(residual / theta, NORM_RTOL) if theta > 0.0 else NORM_RTOL
+    return NormEstimate(value, float(accuracy) / 2.0, len(history))
 
 
-def top_singular_vector(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER
-                        ) -> np.ndarray:
-    """The unit Ritz vector of the largest singular value of ``op`` (Lanczos run twice)."""
+def top_singular_vector(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MAXITER,
+                        steps: int | None = None) -> np.ndarray:
+    """The unit Ritz vector of the largest singular value of ``op``.
+
+    The Lanczos recurrence runs once to find its number of steps, then again
+    accumulating the vector (O(n) memory per step rather than a stored basis);
+    pass ``steps`` (e.g. :attr:`NormEstimate.steps` of the same operator) to skip the
+    first run.
+    """
     if min(op.shape) < _SMALL:
         return np.linalg.svd(_dense(op))[2][0]
-    _, steps = _lanczos(op, tol, maxiter)
+    if not steps:
+        steps = len(_lanczos(op, tol, maxiter)[1])
     _, s = _lanczos(op, tol, steps, replay=True)
     return s
 
 
-def _lanczos(op, tol, maxiter, replay=False):
-    """Lanczos on ``opᵀop`` from a seeded start: ``(θ_max, steps)``, or with ``replay`` the
-    same ``maxiter`` steps again accumulating the Ritz vector: ``(θ_max, vector)``."""
+def _lanczos(op, tol, maxiter, replay=False, v0=None, window=5, keep=False):
+    """Lanczos on ``opᵀop`` from a seeded start (or ``v0``), stopped when ``θ_max``
+    changes by less than ``tol`` (relative) over ``window`` steps.
+
+    Returns ``(θ_max, history of θ_max, residual of the top Ritz pair)``; with ``keep``
+    ``(θ_max, history, unit Ritz vector)``
+    (the basis is stored: for short runs); with ``replay`` the same ``maxiter``
+    steps are run without stopping, accumulating the Ritz vector:
+    ``(θ_max, vector)``.
+    """
     from scipy.linalg import eigh_tridiagonal
 
     n = op.shape[1]
-    q = _v0(n)
+    q = _v0(n) if v0 is None else np.array(v0, dtype=float)
     q /= np.linalg.norm(q)
     q_prev, beta = np.zeros(n), 0.0
-    alphas, betas, history, basis = [], [], [], []
+    alphas: list[float] = []
+    betas: list[float] = []
+    history: list[float] = []
+    basis = []
     for j in range(maxiter):
-        if replay:
+        if replay or keep:
             basis.append(q)
         w = op.rmatvec(op.matvec(q)) - beta * q_prev
         alpha = float(q @ w)
@@ -181,19 +273,22 @@ def _lanczos(op, tol, maxiter, replay=False):
         alphas.append(alpha)
         theta = float(eigh_tridiagonal(np.array(alphas), np.array(betas), eigvals_only=True,
                                        select="i", select_range=(j, j))[0])
-        history.append(theta)
+        history.append(max(theta, history[-1]) if history else theta)
         beta = float(np.linalg.norm(w))
         done = beta <= 1e-14 * max(abs(theta), 1e-300) or (
-            j >= 5 and history[-1] - history[-6] <= tol * abs(theta))
+            j >= window and history[-1] - history[-1 - window] <= tol * abs(theta))
         if (done and not replay) or j == maxiter - 1:
             break
         betas.append(beta)
         q_prev, q = q, w / beta
-    if not replay:
-        return theta, len(alphas)
     _, S = eigh_tridiagonal(np.array(alphas), np.array(betas[:len(alphas) - 1]))
+    if not (replay or keep):
+        # the Ritz pair's residual ‖opᵀop y − θ y‖ = β_k |s_k|: an eigenvalue lies within it
+        residual = beta * abs(S[-1, -1])
+        return history[-1], history, float(residual)
     v = np.array(basis[:len(alphas)]).T @ S[:, -1]
-    return theta, v / np.linalg.norm(v)
+    v /= np.linalg.norm(v)
+    return (theta, v) if replay else (theta, history, v)
 
 
 def plant_diagonal(G):
@@ -321,7 +416,8 @@ def _unique_blocks(M):
 
 
 def _power_radius(T, steps: int = 400) -> float:
-    """``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` for a random ``v``: the asymptotic growth rate."""
+    """``(‖T^K v‖/‖T^{K/2} v‖)^{2/K}`` for a random ``v``: the growth rate over trials
+    ``K/2…K`` (``ρ`` once a transient has died out, which is not known)."""
     v = _v0(T.shape[0])
     v /= np.linalg.norm(v)
     log = 0.0
@@ -332,6 +428,8 @@ def _power_radius(T, steps: int = 400) -> float:
         s = np.linalg.norm(v)
         if s == 0.0:
             return 0.0
+        if not np.isfinite(s):
+            return np.inf
         log += np.log(s)
         v /= s
     return float(np.exp(log / (steps - steps // 2)))
@@ -397,6 +495,20 @@ def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRA
                                  ) -> tuple[float, int, bool]:
     """A lower estimate of ``max_k ‖E^k‖₂``: its value, the trial, and ``False`` (an estimate).
 
+    The start vectors are propagated, ``x_k = E^k v``, to find the trial ``k̂``
+    where ``‖x_k‖/‖v‖`` peaks.  Then, in rounds: ``‖E^k̂‖₂`` itself by Lanczos on
+    ``(E^k̂)ᵀE^k̂`` (started from the best vector, the operator scaled so that
+    large powers do not overflow), and the growth curve of its Ritz vector,
+    which moves ``k̂`` to where that vector peaks (a growth that oscillates from
+    trial to trial, with period 2 for example, peaks on a neighbour of the first
+    ``k̂``); at most ``refine`` rounds, within a budget of ``6 max_power``
+    products with ``E``.  Lanczos converges where power iteration on
+    ``(E^k̂)ᵀE^k̂`` crawls (the top two singular values of a low power are
+    close), so the estimate agrees with the dense maximum to the Lanczos
+    tolerance whenever the rounds reach the peak.  Every value is the norm of
+    ``E^k`` on an actual vector (a Ritz vector), so it never overstates the
+    growth.
+
     Parameters
     ----------
     E : scipy.sparse.linalg.LinearOperator
@@ -406,65 +518,77 @@ def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRA
     starts : list of numpy.ndarray
         Start vectors (e.g. the top right singular vector of ``E``).
     refine : int
-        Most power-iteration steps on ``(E^k̂)ᵀE^k̂`` at the peak ``k̂``.
+        Most rounds of Lanczos at the peak and propagation of its Ritz vector.
     """
     best, peak, best_v = 0.0, 0, None
     for v in starts:
-        log, k = _propagate(E, v, max_power)
-        if log > best:
-            best, peak, best_v = log, k, v
-    budget = 2 * max_power
-    if best_v is not None and peak > 0 and np.isfinite(best):
-        v = best_v / np.linalg.norm(best_v)
-        for _ in range(refine):
-            if 2 * peak > budget:
-                break
-            budget -= 2 * peak
-            w, logw = _power(E.matvec, v, peak)
-            z, _ = _power(E.rmatvec, w, peak)
-            if logw > best:
-                best = logw
-            v = z
-        log, k = _propagate(E, v, max_power)
-        if log > best:
-            best, peak = log, k
+        logs = _propagate(E, v, max_power)
+        if len(logs) and logs.max() > best:
+            best, best_v = float(logs.max()), v
+            peak = int(np.argmax(logs)) + 1
+    if best_v is None or not np.isfinite(best) or best > 710.0 or refine <= 0:
+        return (float(np.exp(best)) if best < 700 else np.inf), int(peak), False
+    budget = 6 * max_power
+    v = best_v
+    for _ in range(refine):
+        steps = min(LANCZOS_MAXITER, budget // (2 * peak))
+        if steps < 3:
+            break
+        scale = np.exp(best / peak)  # ‖(E/scale)^k̂‖ ≈ 1: no overflow in the products
+        theta, history, w = _lanczos(_scaled_power(E, peak, scale), NORM_RTOL, steps, v0=v,
+                                     window=2, keep=True)
+        budget -= 2 * peak * len(history)
+        if theta > 0.0 and np.isfinite(theta):
+            best = max(best, 0.5 * np.log(theta) + peak * np.log(scale))
+        # the Ritz vector's own growth curve: an oscillating growth (period 2, say)
+        # may peak on another trial for it
+        logs = _propagate(E, w, min(max_power, 2 * peak + 2, budget))
+        budget -= len(logs)
+        if not len(logs) or logs.max() <= best * (1 + 1e-12):
+            break
+        best, peak, v = float(logs.max()), int(np.argmax(logs)) + 1, w
+        if not np.isfinite(best):
+            break
     return (float(np.exp(best)) if best < 700 else np.inf), int(peak), False
 
 
-def _power(fn, v, k):
-    """``fn^k v`` normalised, and ``log ‖fn^k v‖ − log ‖v‖``."""
-    v = v / np.linalg.norm(v)
-    log = 0.0
-    for _ in range(k):
-        v = fn(v)
-        s = np.linalg.norm(v)
-        if s == 0.0 or not np.isfinite(s):
-            return v, (-np.inf if s == 0.0 else np.inf)
-        log += np.log(s)
-        v = v / s
-    return v, log
+def _scaled_power(E, k, scale):
+    """``(E / scale)^k`` as a LinearOperator."""
+    def mv(v):
+        for _ in range(k):
+            v = E.matvec(v) / scale
+        return v
+
+    def rmv(w):
+        for _ in range(k):
+            w = E.rmatvec(w) / scale
+        return w
+
+    return spla.LinearOperator(E.shape, matvec=mv, rmatvec=rmv, dtype=float)
 
 
-def _propagate(E, v, max_power):
-    """Largest ``log ‖E^k v‖/‖v‖`` over ``k`` (stopping when it falls back to 0) and its ``k``."""
+def _propagate(E, v, max_power) -> np.ndarray:
+    """``log ‖E^k v‖/‖v‖`` for ``k = 1, 2, …`` until it falls back to 0 (or ``max_power``);
+    ends with ``inf`` once it passes 1e308."""
     v = v / np.linalg.norm(v)
-    log, best, peak = 0.0, 0.0, 0
-    for k in range(1, max_power + 1):
+    log, curve = 0.0, []
+    for _ in range(1, max_power + 1):
         v = E.matvec(v)
         s = np.linalg.norm(v)
         if s == 0.0:
             break
         if not np.isfinite(s):
-            return np.inf, k
+            curve.append(np.inf)
+            break
         log += np.log(s)
+        curve.append(log)
         v = v / s
-        if log > best:
-            best, peak = log, k
-            if best > 710.0:  # beyond 1e308: reported as inf
-                return np.inf, k
+        if log > 710.0:  # beyond 1e308: reported as inf
+            curve[-1] = np.inf
+            break
         if log <= 0.0:
             break
-    return best, peak
+    return np.array(curve)
 
 
 def converged_error_matrix_free(G, bound, T, r2) -> tuple[np.ndarray | None, str]:
@@ -476,7 +600,7 @@ def converged_error_matrix_free(G, bound, T, r2) -> tuple[np.ndarray | None, str
     n = N * nu
     A = spla.LinearOperator((n, n), matvec=lambda v: v - T.matvec(v), dtype=float)
     x, info = spla.gmres(A, rhs, rtol=GMRES_RTOL, atol=0.0, restart=min(n, 60),
-                         maxiter=max(20, n // 60))
+                         maxiter=GMRES_RESTARTS)
     if info != 0:
         return None, f"gmres did not converge (info {info})"
     return r2 - G._apply2d(x.reshape(N, nu).T), "gmres"
