@@ -11,16 +11,25 @@ import numpy as np
 
 __all__ = [
     "CURVES_PER_AXIS",
+    "LOG_FLOOR",
+    "MARKERS",
     "PALETTE",
+    "REFERENCE",
     "axes_or_new",
     "clip_log_floor",
     "curve_style",
+    "data_lines",
     "families",
+    "integer_ticks",
+    "legend_if_labelled",
     "legend_outside",
+    "marker_style",
     "panels",
     "plot_eigenvalue_points",
     "plot_error_norms",
+    "plot_norm_curves",
     "plot_sequence",
+    "reference_line",
 ]
 
 
@@ -30,6 +39,13 @@ PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F
 
 #: Line styles paired with the colours, so that curves differ without colour too.
 _LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1)))
+
+#: Markers paired with the colours for point series (eigenvalues, throws).
+MARKERS = ("o", "s", "^", "v", "D", "P")
+
+#: The ``gid`` of a reference line (the line 1, a tolerance, a target, the unit
+#: circle): drawn grey and labelled, and not counted among an axes' curves.
+REFERENCE = "reference"
 
 #: At most this many curves share an axis; more are split into panels.
 CURVES_PER_AXIS = 6
@@ -44,10 +60,72 @@ def curve_style(i: int) -> dict:
     return {"color": PALETTE[i % len(PALETTE)], "ls": _LINESTYLES[i % len(_LINESTYLES)]}
 
 
+def marker_style(i: int) -> dict:
+    """The colour and marker of the ``i``-th point series of an axis (no line)."""
+    return {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)],
+            "ls": "none"}
+
+
+def data_lines(ax) -> list:
+    """The lines of ``ax`` that carry data: every line but the reference lines."""
+    return [ln for ln in ax.get_lines() if ln.get_gid() != REFERENCE]
+
+
+def reference_line(ax, value: float, label: str, *, vertical: bool = False, ls="--",
+                   color: str = "0.3", **kwargs):
+    """A labelled horizontal (or ``vertical``) reference line, grey and behind the data.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    value : float
+        Its height (or abscissa when ``vertical``).
+    label : str
+        What the line is, for the legend (``"target"``, ``"tolerance 1e-3"``, ...).
+    vertical : bool, default False
+        Draw ``x = value`` instead of ``y = value``.
+    ls, color
+        Line style and colour; further keywords go to
+        :meth:`~matplotlib.axes.Axes.axhline`.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D
+    """
+    draw = ax.axvline if vertical else ax.axhline
+    line = draw(value, color=color, ls=ls, lw=kwargs.pop("lw", 0.9), label=label, zorder=1.5,
+                **kwargs)
+    line.set_gid(REFERENCE)
+    return line
+
+
+def integer_ticks(ax, axis: str = "x") -> None:
+    """Whole-number major ticks on ``axis`` (trials, movements, throws, attempts)."""
+    from matplotlib.ticker import MaxNLocator
+
+    getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(integer=True))
+
+
 def legend_outside(ax, **kwargs):
     """A legend beside the axes, outside the data."""
     return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
                      fontsize="small", **kwargs)
+
+
+def legend_if_labelled(ax, **kwargs):
+    """:func:`legend_outside` if ``ax`` has a labelled artist, else remove any legend.
+
+    Returns
+    -------
+    matplotlib.legend.Legend or None
+    """
+    handles, _ = ax.get_legend_handles_labels()
+    if handles:
+        return legend_outside(ax, **kwargs)
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    return None
 
 
 def clip_log_floor(ax, floor: float = LOG_FLOOR) -> None:
@@ -92,42 +170,122 @@ def panels(groups: dict, *, width: float = 8.0, height: float = 2.8):
                                                                     strict=True)]
 
 
-def axes_or_new(ax):
+def axes_or_new(ax, figsize=(6, 3.5)):
+    """``ax``, or the axes of a new figure whose layout keeps an outside legend in view."""
     if ax is None:
         import matplotlib.pyplot as plt
 
-        _, ax = plt.subplots(figsize=(6, 3.5))
+        _, ax = plt.subplots(figsize=figsize, layout="constrained")
     return ax
 
 
 def plot_sequence(values, ax=None, *, x=None, xlabel="trial", ylabel="error norm", label=None,
-                  log=True, **kwargs):
+                  log=True, integer=None, **kwargs):
     """One sequence against its index (or ``x``), on a log scale by default.
 
-    Zeros are drawn at the smallest positive float so that a log axis shows them.
+    Each call adds a curve in the next colour and line style of :func:`curve_style`
+    (unless ``color``/``ls`` are given); a labelled curve gets a legend beside the
+    axes.  Zeros are drawn at the smallest positive float, and a log axis is
+    clipped at :data:`LOG_FLOOR` times its largest value (:func:`clip_log_floor`).
+
+    Parameters
+    ----------
+    values : array_like
+        The sequence.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on; new ones by default.
+    x : array_like, optional
+        Abscissae; the index ``0, 1, ...`` by default.
+    xlabel, ylabel : str
+        Axis labels (with units in parentheses where the quantity has them).
+    label : str, optional
+        Legend label.
+    log : bool, default True
+        Logarithmic y axis.
+    integer : bool, optional
+        Whole-number x ticks; by default when ``x`` is the index.
+    **kwargs
+        Passed to :meth:`~matplotlib.axes.Axes.plot`.
 
     Returns
     -------
     matplotlib.axes.Axes
     """
     values = np.asarray(values, dtype=float).ravel()
+    integer = x is None if integer is None else integer
     x = np.arange(len(values)) if x is None else np.asarray(x, dtype=float).ravel()
     ax = axes_or_new(ax)
-    style = {"marker": "o", "ms": 3, **kwargs}
+    style = {**curve_style(len(data_lines(ax))), "marker": "o", "ms": 3, **kwargs}
     if log:
         ax.semilogy(x, np.maximum(values, np.finfo(float).tiny), label=label, **style)
+        clip_log_floor(ax)
     else:
         ax.plot(x, values, label=label, **style)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
-    if label is not None:
-        ax.legend()
+    if integer:
+        integer_ticks(ax)
+    legend_if_labelled(ax)
+    return ax
+
+
+def plot_norm_curves(ax, norms: dict, *, relative: bool = True, tolerance: float | None = None,
+                     x0: int = 0, first_line: bool = True):
+    """Error norms of several runs on one axes (at most :data:`CURVES_PER_AXIS`).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    norms : dict
+        Label -> error norm per trial.
+    relative : bool, default True
+        Divide each by its first entry (when that is positive).
+    tolerance : float, optional
+        Draw and label the tolerance.
+    x0 : int, default 0
+        Number of the first trial (1 for movements and throws counted from 1).
+    first_line : bool, default True
+        With ``relative``, draw and label the line 1 (the first trial's error).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+
+    Raises
+    ------
+    ValueError
+        If there are more curves than :data:`CURVES_PER_AXIS`; split them with
+        :func:`panels`.
+    """
+    if len(norms) > CURVES_PER_AXIS:
+        raise ValueError(f"at most {CURVES_PER_AXIS} curves share an axes, got {len(norms)}; "
+                         "split them into panels")
+    for i, (name, seq) in enumerate(norms.items()):
+        seq = np.asarray(getattr(seq, "error_norms", seq), dtype=float)
+        if relative and seq.size and seq[0] > 0:
+            seq = seq / seq[0]
+        k = x0 + np.arange(len(seq))
+        shown = np.where(np.isfinite(seq), np.maximum(seq, np.finfo(float).tiny), np.nan)
+        ax.semilogy(k, shown, marker="o", ms=3, label=name, **curve_style(i))
+    if relative and first_line:
+        reference_line(ax, 1.0, "first trial's error")
+    if tolerance is not None:
+        reference_line(ax, tolerance, f"tolerance {tolerance:g}", ls=":", color="0.45")
+    clip_log_floor(ax)
+    ax.grid(True, which="both", alpha=0.3)
+    integer_ticks(ax)
+    legend_if_labelled(ax)
     return ax
 
 
 def plot_eigenvalue_points(eigenvalues, ax=None, *, label=None, **kwargs):
     """Eigenvalues in the complex plane with the unit circle (the stability boundary).
+
+    Each call adds a point series in the next colour and marker of
+    :func:`marker_style`; the unit circle is drawn once and labelled, the aspect is
+    equal and the legend sits beside the axes.
 
     Returns
     -------
@@ -135,15 +293,19 @@ def plot_eigenvalue_points(eigenvalues, ax=None, *, label=None, **kwargs):
     """
     ev = np.asarray(eigenvalues, dtype=complex).ravel()
     ax = axes_or_new(ax)
-    t = np.linspace(0, 2 * np.pi, 200)
-    ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8)
-    ax.plot(ev.real, ev.imag, "o", label=label, **kwargs)
+    if not any(ln.get_label() == "unit circle" for ln in ax.get_lines()):
+        t = np.linspace(0, 2 * np.pi, 400)
+        (circle,) = ax.plot(np.cos(t), np.sin(t), color="0.3", lw=0.9, ls="--",
+                            label="unit circle", zorder=1.5)
+        circle.set_gid(REFERENCE)
+    style = {**marker_style(len(data_lines(ax))), "ms": 6, "mfc": "none", "mew": 1.5,
+             **kwargs}
+    ax.plot(ev.real, ev.imag, label=label, **style)
     ax.set_aspect("equal")
-    ax.set_xlabel("real")
-    ax.set_ylabel("imaginary")
+    ax.set_xlabel("Re λ")
+    ax.set_ylabel("Im λ")
     ax.grid(True, alpha=0.3)
-    if label is not None:
-        ax.legend()
+    legend_if_labelled(ax)
     return ax
 
 

@@ -276,11 +276,13 @@ class ConvergenceReport(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
+        from ilc._plotting import legend_if_labelled, plot_sequence, reference_line
 
-        ax = plot_sequence(self.error_bounds, ax, ylabel="certified error factor", **kwargs)
-        ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
-        ax.set_title(self.verdict)
+        ax = plot_sequence(self.error_bounds, ax, ylabel="certified bound on ‖e_k‖ / ‖e_0‖",
+                           label=kwargs.pop("label", "certified bound"), **kwargs)
+        reference_line(ax, 1.0, "first trial's error")
+        ax.set_title(self.verdict, fontsize="medium")
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):

@@ -84,17 +84,24 @@ class GainInterval(RateResult):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import axes_or_new
+        from ilc._plotting import PALETTE, axes_or_new, legend_if_labelled
 
         ax = axes_or_new(ax)
         rows = [("asymptotic", self.asymptotic), ("monotone", self.monotone)]
-        for y, (name, span) in enumerate(rows):
+        for y, ((name, span), hatch) in enumerate(zip(rows, ("//", ".."), strict=True)):
             if span is not None and span[1] > span[0]:
-                ax.barh(y, span[1] - span[0], left=span[0], height=0.5, alpha=0.6, label=name)
-        ax.plot([self.best_gain], [1], "k*", ms=10, label=f"best gain {self.best_gain:.3g}")
+                ax.barh(y, span[1] - span[0], left=span[0], height=0.5, color=PALETTE[y],
+                        alpha=0.6, hatch=hatch, edgecolor="0.2",
+                        label=f"{name}: {span[0]:.3g} .. {span[1]:.3g}")
+        ax.plot([self.best_gain], [1], marker="*", ls="none", color=PALETTE[-1], ms=11,
+                label=f"best gain {self.best_gain:.3g}")
         ax.set_yticks([0, 1], [r[0] for r in rows])
+        ax.set_ylim(-0.6, 1.6)
         ax.set_xlabel("gain g")
-        ax.legend(fontsize=8)
+        ax.set_ylabel("certified interval")
+        ax.set_title(f"{self.family.upper()}-type gains", fontsize="medium")
+        ax.grid(True, axis="x", alpha=0.3)
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):

@@ -79,11 +79,15 @@ class _ErrorStatistics(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
+        from ilc._plotting import legend_if_labelled, plot_sequence, reference_line
 
-        return plot_sequence(self.error_std, ax, xlabel="sample (lifted, time-major)",
-                             ylabel="error standard deviation", log=False, marker=None,
-                             **kwargs)
+        ax = plot_sequence(self.error_std, ax, xlabel="sample (lifted, time-major)",
+                           ylabel="error standard deviation σ", log=False, marker=None,
+                           label=kwargs.pop("label", "σ per sample"), **kwargs)
+        rms = float(np.sqrt(np.mean(np.diag(self.error_covariance))))  # = error_rms
+        reference_line(ax, rms, f"RMS {rms:.3g}")
+        legend_if_labelled(ax)
+        return ax
 
 
 @dataclass(frozen=True, repr=False)

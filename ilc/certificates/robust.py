@@ -118,12 +118,16 @@ class RobustMargin(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
+        from ilc._plotting import PALETTE, legend_if_labelled, plot_sequence
 
         ax = plot_sequence(self.margins, ax, x=self.omega, xlabel="frequency (rad/s)",
-                           ylabel="robust margin", marker=None, **kwargs)
-        ax.plot([self.frequency], [max(self.margin, np.finfo(float).tiny)], "r*", ms=10)
+                           ylabel="robust margin γ(ω)", marker=None,
+                           label=kwargs.pop("label", "margin per frequency"), **kwargs)
+        ax.plot([self.frequency], [max(self.margin, np.finfo(float).tiny)], marker="*",
+                ls="none", color=PALETTE[1], ms=11,
+                label=f"γ* = {self.margin:.3g} at {self.frequency:.3g} rad/s")
         ax.set_xscale("log")
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):
@@ -322,13 +326,19 @@ class WorstCase(RateResult):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import axes_or_new
+        from ilc._plotting import PALETTE, axes_or_new, legend_if_labelled, reference_line
 
         ax = axes_or_new(ax)
-        ax.bar(["optimised", "sampled"], [self.value, self.sampled_value],
-               color=["C3", "C0"])
-        ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
+        for x, (name, value, hatch) in enumerate((("optimised", self.value, "//"),
+                                                  ("sampled", self.sampled_value, ".."))):
+            ax.bar([x], [value], width=0.6, color=PALETTE[x], hatch=hatch, edgecolor="0.2",
+                   label=f"{name}: {value:.4g}")
+        ax.set_xticks([0, 1], ["optimised", "sampled on the grid"])
+        ax.set_xlabel("search for the worst parameters")
+        reference_line(ax, 1.0, "1: convergence boundary")
         ax.set_ylabel("worst measure over the box")
+        ax.grid(True, axis="y", alpha=0.3)
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):

@@ -371,13 +371,16 @@ class Record:
 
     def plot(self, ax=None, **kwargs):
         """Error norm per trial (log scale), refused updates marked with a red cross."""
-        from ilc._plotting import plot_error_norms
+        from ilc._plotting import PALETTE, clip_log_floor, legend_if_labelled, plot_error_norms
 
         ax = plot_error_norms(self.history, ax=ax, **kwargs)
         bad = np.flatnonzero(self.status)
         if bad.size:
-            ax.semilogy(bad, self.error_norms[bad], "rx", ms=8, label="update refused")
-            ax.legend()
+            ax.semilogy(bad, np.maximum(self.error_norms[bad], np.finfo(float).tiny),
+                        marker="x", ls="none", color=PALETTE[1], ms=8, mew=1.5,
+                        label="update refused")
+            clip_log_floor(ax)
+            legend_if_labelled(ax)
         return ax
 
 

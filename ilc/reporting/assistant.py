@@ -441,18 +441,28 @@ class DesignResult:
         return f"**{self.summary()}**\n\n" + head + body
 
     def plot(self, ax=None, *, top: int = 5):
-        """Relative error norms per trial of the ``top`` best candidates on the nominal plant."""
-        from ilc._plotting import axes_or_new
+        """Relative error norms per trial of the ``top`` best candidates on the nominal plant.
 
-        ax = axes_or_new(ax)
-        for name in list(self.table.index[:top]):
-            norms = self.error_norms[name]
-            ax.semilogy(np.arange(len(norms)), norms / norms[0], label=name)
-        ax.axhline(self.tolerance, color="0.4", ls=":", label=f"tolerance {self.tolerance:g}")
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; new ones by default.
+        top : int, default 5
+            How many candidates, best first (at most
+            :data:`~ilc._plotting.CURVES_PER_AXIS`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ilc._plotting import CURVES_PER_AXIS, axes_or_new, plot_norm_curves
+
+        ax = axes_or_new(ax, figsize=(7, 3.5))
+        names = list(self.table.index[:min(top, CURVES_PER_AXIS)])
+        plot_norm_curves(ax, {name: self.error_norms[name] for name in names},
+                         tolerance=self.tolerance, first_line=False)
         ax.set_xlabel("trial")
         ax.set_ylabel("‖e_k‖ / ‖e_0‖")
-        ax.xaxis.get_major_locator().set_params(integer=True)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
         return ax
 
 

@@ -791,15 +791,17 @@ class ThrowSeries(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
+        from ilc._plotting import legend_if_labelled, plot_sequence, reference_line
 
         n = np.arange(1, len(self.heights) + 1)
         ax = plot_sequence(self.heights, ax, x=n, xlabel="throw", ylabel="height at plate (m)",
-                           log=False, label="height", **kwargs)
+                           log=False, integer=True, label=kwargs.pop("label", "height"),
+                           **kwargs)
         ax.axhspan(self.target_height - self.hit_radius, self.target_height + self.hit_radius,
-                   color="C2", alpha=0.2, label="hit")
-        ax.axhline(self.target_height, color="C2", lw=0.8)
-        ax.legend(fontsize=8)
+                   color="0.88", zorder=0,
+                   label=f"hit band ±{100 * self.hit_radius:.2g} cm")
+        reference_line(ax, self.target_height, "target", ls="-", color="0.2", lw=0.8)
+        legend_if_labelled(ax)
         return ax
 
 

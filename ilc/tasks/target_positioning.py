@@ -689,8 +689,8 @@ class PositioningResult(Result):
         """
         from ilc._plotting import plot_sequence
 
-        return plot_sequence(self.error_norms, ax, xlabel="attempt", ylabel="tip error (m)",
-                             **kwargs)
+        return plot_sequence(self.error_norms, ax, xlabel="attempt (0: before learning)",
+                             ylabel="tip distance from target (m)", **kwargs)
 
 
 def observed_rate(error_norms, last: int = 3, floor: float = RATE_FLOOR) -> float:

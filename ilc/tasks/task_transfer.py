@@ -155,18 +155,21 @@ class TransferResult(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import axes_or_new
+        from ilc._plotting import PALETTE, axes_or_new, legend_if_labelled
 
         ax = axes_or_new(ax)
         x = np.arange(len(self.trajectories))
-        for i, (name, values) in enumerate((("fixed model", self.fixed),
-                                            ("refined model", self.refined),
-                                            ("command-error model", self.error_model))):
-            ax.bar(x + (i - 1) * 0.27, values, width=0.27, label=name, **kwargs)
+        for i, (name, values, hatch) in enumerate((("fixed model", self.fixed, "//"),
+                                                   ("refined model", self.refined, ".."),
+                                                   ("command-error model", self.error_model,
+                                                    "xx"))):
+            ax.bar(x + (i - 1) * 0.27, values, width=0.27, label=name,
+                   **{"color": PALETTE[i], "hatch": hatch, "edgecolor": "0.2", **kwargs})
         ax.set_xticks(x, [f"{k + 1}" for k in x])
         ax.set_xlabel("unseen trajectory")
-        ax.set_ylabel("first-attempt RMS velocity error (rad/s)")
-        ax.legend(fontsize=8)
+        ax.set_ylabel("first-attempt RMS\nvelocity error (rad/s)")
+        ax.grid(True, axis="y", alpha=0.3)
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):

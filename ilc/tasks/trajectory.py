@@ -440,17 +440,19 @@ class ArimotoGains(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ilc._plotting import plot_sequence
+        from ilc._plotting import legend_if_labelled, plot_sequence, reference_line
 
         ax = plot_sequence(np.where(np.isfinite(self.scan_errors), self.scan_errors, np.nan),
                            ax, x=self.scales, xlabel="scale g",
-                           ylabel=f"RMS error at movement {self.scan_movements} (rad/s)",
-                           label="scan", **kwargs)
+                           ylabel=f"RMS velocity error after\n{self.scan_movements} "
+                                  "movements (rad/s)",
+                           label=kwargs.pop("label", "scan"), **kwargs)
         if np.isfinite(self.scale):
-            ax.axvline(self.scale, color="C2", lw=1, label=f"chosen {self.scale:.3g}")
+            reference_line(ax, self.scale, f"chosen scale {self.scale:.3g}", vertical=True,
+                           ls="-", color="0.2")
         if np.isfinite(self.limit):
-            ax.axvline(self.limit, color="C3", ls="--", lw=1, label=f"g_max {self.limit:.3g}")
-        ax.legend(fontsize=8)
+            reference_line(ax, self.limit, f"limit g_max {self.limit:.3g}", vertical=True)
+        legend_if_labelled(ax)
         return ax
 
     def __post_init__(self):
@@ -728,11 +730,10 @@ class TrajectoryResult(Result):
         """
         from ilc._plotting import plot_sequence
 
-        ax = plot_sequence(self.error_norms, ax, xlabel="movement",
-                           ylabel="RMS velocity error (rad/s)", label="measured", **kwargs)
-        plot_sequence(self.true_error_norms, ax, xlabel="movement",
-                      ylabel="RMS velocity error (rad/s)", label="noise-free")
-        return ax
+        labels = {"xlabel": "movement (0: the model's feedforward)",
+                  "ylabel": "RMS velocity error (rad/s)"}
+        ax = plot_sequence(self.error_norms, ax, label="measured", **labels, **kwargs)
+        return plot_sequence(self.true_error_norms, ax, label="noise-free", **labels)
 
 
 def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_arm=None,
