@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import ilc
+from ilc._plotting import data_lines
 from ilc._results import BOUND_TRIALS, Result, first_below
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
 from ilc.tasks.target_positioning import (
@@ -170,8 +171,8 @@ def test_comparison_table_protocol():
         assert hits[name] == first_below(norms, 1e-3)
     assert table.loc["model inverse (exact)", "trials_to_tolerance"] == hits[
         "model inverse (exact)"]
-    ax = table.plot_error_norms()
-    assert len(ax.lines) == len(table)
+    axes = table.plot_error_norms()  # more laws than fit one axes: one panel per family
+    assert sum(len(data_lines(ax)) for ax in axes) == len(table)
     plt.close("all")
     assert type(table[["verdict"]]).__name__ == "DataFrame"
     assert type(table.to_frame()).__name__ == "DataFrame"

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import control as ct
@@ -242,7 +242,7 @@ class ComparisonTable(pd.DataFrame):
     """The table of :func:`compare`: a :class:`pandas.DataFrame` with the result protocol.
 
     One row per law.  ``attrs`` holds ``"error_norms"`` (each law's noise-free run),
-    ``"lifted"`` and ``"laws"``.  Beyond the DataFrame it has
+    ``"lifted"``, ``"laws"`` and ``"tolerance"``.  Beyond the DataFrame it has
     :meth:`first_below` (per law, the first trial at or below a tolerance),
     :meth:`plot_error_norms` (the error norm per trial of every law; ``plot``
     stays pandas' plotting accessor), :meth:`to_frame` and a ``repr`` that does
@@ -265,20 +265,53 @@ class ComparisonTable(pd.DataFrame):
                           for name, norms in self.attrs["error_norms"].items()},
                          name="first_below", dtype=object)
 
-    def plot_error_norms(self, ax: Axes | None = None, *, relative: bool = True) -> Axes:
+    def plot_error_norms(self, ax: Axes | None = None, *, relative: bool = True,
+                         names: Sequence[str] | None = None,
+                         tolerance: float | None = None) -> Axes | np.ndarray:
         """The error norm per trial of every law (relative to ``‖e_0‖`` by default).
+
+        At most :data:`~ilc._plotting.CURVES_PER_AXIS` laws share an axes.  Without
+        ``ax``, more laws are drawn as one panel per family of laws
+        (:func:`~ilc.reporting.figures.plot_error_norm_panels`).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; ``names`` must then fit on it.
+        relative : bool, default True
+            Divide each law's norms by its first (the line 1 is then labelled).
+        names : sequence of str, optional
+            The laws to draw, in this order; every law by default.
+        tolerance : float, optional
+            Draw and label this tolerance.
 
         Returns
         -------
-        matplotlib.axes.Axes
+        matplotlib.axes.Axes or numpy.ndarray of matplotlib.axes.Axes
+            The axes, or the panels' axes when the laws need more than one.
+
+        Raises
+        ------
+        ValueError
+            If ``ax`` is given and more laws than fit on one axes are asked for.
         """
-        from ilc._plotting import axes_or_new, curve_style, legend_outside, plot_error_norms
+        from ilc._plotting import CURVES_PER_AXIS, axes_or_new, plot_norm_curves
+        from ilc.reporting.figures import plot_error_norm_panels
 
         norms = self.attrs["error_norms"]
-        ax = axes_or_new(ax)
-        for i, (name, seq) in enumerate(norms.items()):
-            plot_error_norms(seq, ax=ax, label=name, relative=relative, **curve_style(i))
-        legend_outside(ax)
+        names = list(norms) if names is None else list(names)
+        chosen = {name: norms[name] for name in names}
+        if len(chosen) > CURVES_PER_AXIS:
+            if ax is not None:
+                raise ValueError(f"at most {CURVES_PER_AXIS} laws share an axes, got "
+                                 f"{len(chosen)}: pass names=[...] or no ax (one panel per "
+                                 "family)")
+            return np.asarray(plot_error_norm_panels(chosen, tolerance=tolerance,
+                                                     relative=relative).axes)
+        ax = axes_or_new(ax, figsize=(7, 3.5))
+        plot_norm_curves(ax, chosen, relative=relative, tolerance=tolerance)
+        ax.set_xlabel("trial")
+        ax.set_ylabel("‖e_k‖ / ‖e_0‖" if relative else "error norm ‖e_k‖")
         return ax
 
     def to_frame(self) -> pd.DataFrame:
@@ -427,6 +460,7 @@ def compare(plant: LTI | LiftedSystem | None = None,
     df.attrs["error_norms"] = runs
     df.attrs["lifted"] = G
     df.attrs["laws"] = laws
+    df.attrs["tolerance"] = tolerance
     return df
 
 

@@ -13,9 +13,15 @@ from ilc._plotting import (
     clip_log_floor,
     curve_style,
     families,
+    integer_ticks,
+    legend_if_labelled,
     legend_outside,
+    marker_style,
     panels,
+    plot_eigenvalue_points,
     plot_error_norms,
+    plot_norm_curves,
+    reference_line,
 )
 
 __all__ = [
@@ -24,8 +30,8 @@ __all__ = [
     "plot_error_norm_panels",
     "plot_error_norms",
     "plot_feedforward",
-    "plot_frequency_curves",
     "plot_frequency_panels",
+    "plot_robustness_tradeoff",
     "plot_throws",
     "plot_velocity_errors",
 ]
@@ -39,7 +45,8 @@ LAW_FAMILIES = (
 )
 
 
-def plot_error_norm_panels(error_norms: dict, *, tolerance: float | None = None):
+def plot_error_norm_panels(error_norms: dict, *, tolerance: float | None = None,
+                           relative: bool = True):
     """Relative error norm per trial of every law, one panel per family of laws.
 
     At most six curves per panel, each with its own colour and line style, the
@@ -47,29 +54,25 @@ def plot_error_norm_panels(error_norms: dict, *, tolerance: float | None = None)
     tolerance labelled, integer trial ticks, and the log axis clipped at the
     rounding floor.
 
+    Parameters
+    ----------
+    error_norms : dict
+        Law name -> error norm per trial.
+    tolerance : float, optional
+        Draw and label this tolerance in every panel.
+    relative : bool, default True
+        Divide each law's norms by its first.
+
     Returns
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.ticker import MaxNLocator
-
     fig, cells = panels(families(list(error_norms), LAW_FAMILIES))
     for title, names, ax in cells:
-        for i, name in enumerate(names):
-            seq = np.asarray(error_norms[name], dtype=float)
-            rel = seq / seq[0] if seq.size and seq[0] > 0 else seq
-            k = np.arange(len(rel))
-            ax.semilogy(k, np.where(np.isfinite(rel), rel, np.nan), marker="o", ms=3,
-                        label=name, **curve_style(i))
-        ax.axhline(1.0, color="0.3", lw=0.8, ls="--", label="first trial's error")
-        if tolerance is not None:
-            ax.axhline(tolerance, color="0.5", lw=0.8, ls=":", label=f"tolerance {tolerance:g}")
-        clip_log_floor(ax)
+        plot_norm_curves(ax, {name: error_norms[name] for name in names}, tolerance=tolerance,
+                         relative=relative)
         ax.set_title(title, fontsize="medium")
-        ax.set_ylabel("‖e_k‖ / ‖e_0‖")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        legend_outside(ax)
+        ax.set_ylabel("‖e_k‖ / ‖e_0‖" if relative else "error norm ‖e_k‖")
     cells[-1][2].set_xlabel("trial")
     fig.tight_layout()
     return fig
@@ -89,7 +92,7 @@ def plot_frequency_panels(omega, curves: dict):
         for i, name in enumerate(names):
             ax.loglog(f, np.asarray(curves[name], dtype=float), label=name, lw=1.2,
                       **curve_style(i))
-        ax.axhline(1.0, color="0.3", lw=0.8, ls="--", label="1: monotone below")
+        reference_line(ax, 1.0, "1: monotone below")
         clip_log_floor(ax)
         ax.set_title(title, fontsize="medium")
         ax.set_ylabel(r"$\sigma_{max}(T(e^{j\omega}))$")
@@ -100,94 +103,132 @@ def plot_frequency_panels(omega, curves: dict):
     return fig
 
 
-def plot_frequency_curves(omega, curves: dict, ax=None):
-    """Several ``σ_max(T(e^{jω}))`` curves (dict label -> values or ``None``), log-log."""
-    import matplotlib.pyplot as plt
-
-    ax = axes_or_new(ax)
-    ax.set_prop_cycle(color=plt.cm.tab20(np.linspace(0, 1, max(len(curves), 2))))
-    f = np.asarray(omega) / (2 * np.pi)
-    for name, values in curves.items():
-        if values is not None:
-            ax.loglog(f, np.maximum(values, 1e-16), label=name, lw=1)
-    ax.axhline(1.0, color="k", lw=0.8, ls="--")
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel(r"$\sigma_{max}(T(e^{j\omega}))$")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6, ncol=2)
-    return ax
-
-
 def plot_throws(results: dict, ax=None, *, hit_radius=None):
-    """Height above the target per throw (cm), one marker series per run (Figure 4).
+    """Height above the target per throw (cm), one series per run (Figure 4).
 
-    ``results`` maps a label to a :class:`~ilc.tasks.ThrowingResult`; throws are
-    numbered from 1.  The band shows ``±hit_radius`` (the ball's radius).
+    ``results`` maps a label to a :class:`~ilc.tasks.ThrowingResult` (at most six);
+    throws are numbered from 1 with whole-number ticks.  The target (height 0) and
+    the band ``±hit_radius`` (the ball's radius) are labelled; the legend sits
+    beside the axes.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
     """
     ax = axes_or_new(ax)
-    markers = iter(("^", "v", "o", "s"))
-    for label, res in results.items():
+    for i, (label, res) in enumerate(results.items()):
         k = np.arange(1, len(res.errors) + 1)
-        ax.plot(k, 100 * np.asarray(res.errors), marker=next(markers), ls="-", label=label,
-                mfc="none" if "refin" in label else None)
+        ax.plot(k, 100 * np.asarray(res.errors), label=label, ms=6,
+                **{**marker_style(i), "ls": curve_style(i)["ls"]},
+                mfc="none" if i % 2 else None)
         hit_radius = res.hit_radius if hit_radius is None else hit_radius
     if hit_radius:
-        ax.axhspan(-100 * hit_radius, 100 * hit_radius, color="0.85", zorder=0)
-    ax.axhline(0.0, color="k", lw=0.8)
+        ax.axhspan(-100 * hit_radius, 100 * hit_radius, color="0.88", zorder=0,
+                   label=f"hit band ±{100 * hit_radius:.2g} cm")
+    reference_line(ax, 0.0, "target", ls="-", color="0.2", lw=0.8)
     ax.set_xlabel("throw")
     ax.set_ylabel("height above target (cm)")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    integer_ticks(ax)
+    legend_if_labelled(ax)
     return ax
 
 
-def plot_feedforward(result, axes=None):
-    """Model feedforward torques against the learned ones, per joint (Figure 6)."""
+def _joint_axes(n, axes):
     import matplotlib.pyplot as plt
 
-    n = result.model_feedforward.shape[0]
     if axes is None:
-        _, axes = plt.subplots(n, 1, figsize=(6, 2.2 * n), sharex=True)
-    for j, ax in enumerate(np.atleast_1d(axes)):
-        ax.plot(result.t_input, result.model_feedforward[j], label="model (eq. 19)")
-        ax.plot(result.t_input, result.feedforward[-1][j], label=f"learned (movement "
-                f"{len(result.feedforward)})", ls="--")
+        _, axes = plt.subplots(n, 1, figsize=(6, 2.2 * n), sharex=True, layout="constrained")
+    return np.atleast_1d(axes)
+
+
+def plot_feedforward(result, axes=None):
+    """Model feedforward torques against the learned ones, one panel per joint (Figure 6).
+
+    The two curves differ in colour and line style, every panel has its torque axis
+    in N m, and one legend beside the top panel names both.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes
+    """
+    n = result.model_feedforward.shape[0]
+    axes = _joint_axes(n, axes)
+    names = ("model (eq. 19)", f"learned (movement {len(result.feedforward)})")
+    for j, ax in enumerate(axes):
+        for i, (name, torque) in enumerate(zip(names, (result.model_feedforward[j],
+                                                       result.feedforward[-1][j]), strict=True)):
+            ax.plot(result.t_input, torque, label=name if j == 0 else f"_{name}",
+                    **curve_style(i))
         ax.set_ylabel(f"joint {j + 1} torque (N m)")
         ax.grid(True, alpha=0.3)
-    ax.set_xlabel("time (s)")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    legend_outside(axes[0])
     return axes
 
 
 def plot_velocity_errors(result, movements=(0, 3), axes=None):
-    """Joint velocity errors of two movements, per joint (Figure 7)."""
-    import matplotlib.pyplot as plt
+    """Joint velocity errors of some movements, one panel per joint (Figure 7).
 
+    ``movements`` are indices (0 is the first); the legend numbers them from 1, as
+    the paper does, and sits beside the top panel.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes
+    """
     n = result.velocity_errors.shape[1]
-    if axes is None:
-        _, axes = plt.subplots(n, 1, figsize=(6, 2.2 * n), sharex=True)
-    for j, ax in enumerate(np.atleast_1d(axes)):
-        for m in movements:
-            if m < len(result.velocity_errors):
-                ax.plot(result.t, result.velocity_errors[m][j], label=f"movement {m + 1}")
-        ax.set_ylabel(f"joint {j + 1} (rad/s)")
+    axes = _joint_axes(n, axes)
+    shown = [m for m in movements if m < len(result.velocity_errors)]
+    for j, ax in enumerate(axes):
+        for i, m in enumerate(shown):
+            name = f"movement {m + 1}"
+            ax.plot(result.t, result.velocity_errors[m][j], label=name if j == 0 else f"_{name}",
+                    **curve_style(i))
+        ax.set_ylabel(f"joint {j + 1} velocity\nerror (rad/s)")
         ax.grid(True, alpha=0.3)
-    ax.set_xlabel("time (s)")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    legend_if_labelled(axes[0])
     return axes
 
 
 def plot_eigenvalues(eigenvalues: dict, ax=None):
-    """Eigenvalues (dict label -> array) in the complex plane with the unit circle."""
+    """Eigenvalues (dict label -> array) in the complex plane with the unit circle.
+
+    One colour and marker per label, the unit circle labelled, equal aspect, axes
+    ``Re λ`` and ``Im λ``, and the legend beside the axes so that it hides no
+    eigenvalue.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
     ax = axes_or_new(ax)
-    th = np.linspace(0, 2 * np.pi, 400)
-    ax.plot(np.cos(th), np.sin(th), color="k", lw=0.8)
     for label, ev in eigenvalues.items():
-        ev = np.asarray(ev)
-        ax.plot(ev.real, ev.imag, "o", label=label)
-    ax.set_aspect("equal")
-    ax.set_xlabel("Re")
-    ax.set_ylabel("Im")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+        plot_eigenvalue_points(ev, ax, label=label)
+    return ax
+
+
+def plot_robustness_tradeoff(rows, cutoffs, ax=None):
+    """Robust margin against the nominal rate, one curve per Q bandwidth.
+
+    ``rows`` are those of :func:`~ilc.certificates.robust.robustness_tradeoff`
+    (``rate``, ``margin``, ``cutoff_hz``); ``cutoffs`` orders the curves (``None``:
+    no Q filter).  The margin's log axis is clipped at the rounding floor and the
+    legend sits beside the axes.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = axes_or_new(ax)
+    for i, c in enumerate(cutoffs):
+        pts = [r for r in rows if r["cutoff_hz"] == c]
+        ax.semilogy([r["rate"] for r in pts], [r["margin"] for r in pts], marker="o", ms=4,
+                    label="no Q filter" if c is None else f"Q at {c:g} Hz", **curve_style(i))
+    clip_log_floor(ax)
+    ax.set_xlabel("nominal convergence rate ρ")
+    ax.set_ylabel("robust margin γ*")
+    ax.grid(True, which="both", alpha=0.3)
+    legend_if_labelled(ax)
     return ax

@@ -270,7 +270,7 @@ def trajectory_section(data: TrajectoryStudy) -> Section:
     """The paper's trajectory learning (eqs. 18–22), model-based and Arimoto-style."""
     import matplotlib.pyplot as plt
 
-    from ilc._plotting import plot_error_norms
+    from ilc._plotting import plot_norm_curves
     from ilc.reporting.figures import plot_feedforward, plot_velocity_errors
 
     runs, needed, target, budget, seed = (data.runs, data.needed, data.target, data.budget,
@@ -283,16 +283,16 @@ def trajectory_section(data: TrajectoryStudy) -> Section:
             "not within budget" if needed[op] is None else str(needed[op]))
         rows.append(f"| {op} | {', '.join(f'{v:.3g}' for v in res.error_norms)} | "
                     f"{res.error_norms[0] / res.error_norms[3]:.3g}× | {reach} |")
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for op, res in runs.items():
-        plot_error_norms(res.error_norms, ax=ax, label=op)
-    ax.set_xlabel("practice movement")
+    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    plot_norm_curves(ax, {op: res.error_norms for op, res in runs.items()}, relative=False,
+                     x0=1)
+    ax.set_xlabel("movement")
     ax.set_ylabel("RMS velocity error (rad/s)")
     ax.set_title("Trajectory learning on the arm (Table 1)")
-    fig6, axes6 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True)
+    fig6, axes6 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
     plot_feedforward(runs["model"], axes6)
     axes6[0].set_title("Figure 6: feedforward torques, model vs learned")
-    fig7, axes7 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True)
+    fig7, axes7 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
     plot_velocity_errors(runs["model"], (0, 3), axes7)
     axes7[0].set_title("Figure 7: velocity errors, first vs fourth movement")
     model = runs["model"]
@@ -322,7 +322,7 @@ def positioning_section(data: PositioningStudy) -> Section:
     """Positioning at a visual target: predicted (eq. 15) against observed rates."""
     import matplotlib.pyplot as plt
 
-    from ilc._plotting import plot_error_norms
+    from ilc._plotting import plot_norm_curves
     from ilc.reporting.figures import plot_eigenvalues
 
     cases = data.cases
@@ -333,12 +333,11 @@ def positioning_section(data: PositioningStudy) -> Section:
                        for z in r.eigenvalues)
         rows.append(f"| {name} | {ev} | {r.predicted_rate:.4g} | {r.observed_rate:.4g} | "
                     f"{r.error_norms[0]:.3g} | {r.error_norms[-1]:.3g} |")
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.4), layout="constrained")
     plot_eigenvalues({k: r.eigenvalues for k, r in cases.items()}, ax=ax1)
     ax1.set_title("eigenvalues of I − Ĵ⁻¹J")
-    for name, r in cases.items():
-        plot_error_norms(r.error_norms, ax=ax2, label=name)
-    ax2.set_xlabel("attempt")
+    plot_norm_curves(ax2, {k: r.error_norms for k, r in cases.items()}, relative=False)
+    ax2.set_xlabel("attempt (0: before learning)")
     ax2.set_ylabel("tip distance from target (m)")
     bad = cases["output form, camera 75° off"]
     text = (
@@ -408,7 +407,7 @@ def throwing_section(data: ThrowingStudy) -> Section:
     from ilc.tasks.ball_throwing import PAPER_FIRST_THROW_ERROR, PAPER_THROWS_TO_HIT
 
     fixed, refined, robust = data.fixed, data.refined, data.robustness
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
     plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
     ax.set_title("Figure 4: throws at a target 5 m away")
     tilt = math.degrees(data.hole_tilt)
@@ -451,18 +450,13 @@ def robustness_section(data: RobustnessStudy) -> Section:
     """Robust margins, the gain/bandwidth trade-off, parametric worst cases, noise."""
     import matplotlib.pyplot as plt
 
+    from ilc.reporting.figures import plot_robustness_tradeoff
+
     rows, cutoffs, worst = data.tradeoff, data.cutoffs, data.worst
     starts, samples, noise = data.starts, data.samples, data.noise
-    fig, ax = plt.subplots(figsize=(6, 3.8))
-    for c in cutoffs:
-        pts = [r for r in rows if r["cutoff_hz"] == c]
-        ax.plot([r["rate"] for r in pts], [r["margin"] for r in pts], marker="o",
-                label="no Q filter" if c is None else f"Q at {c:g} Hz")
+    fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
+    plot_robustness_tradeoff(rows, cutoffs, ax=ax)
     ax.set_xlabel("nominal convergence rate ρ (gain 1 → 0.25)")
-    ax.set_ylabel("robust margin γ*")
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
     ax.set_title("Reducing or filtering the correction buys robustness")
     trade = ["| gain | Q bandwidth | robust margin γ* | nominal rate ρ | unlearned share of y_d |",
              "|---|---|---|---|---|"]
@@ -592,10 +586,9 @@ def design_section(data: DesignStudy) -> Section:
                     f"{result.table.loc[result.recommended, 'reason']}.  {n_cert} of "
                     f"{len(result.table)} candidates are certified for {result.uncertainty}.")
         parts += [head, "", _design_table(result), "", DESIGN_GLOSSARY, ""]
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
         result.plot(ax=ax)
         ax.set_title(f"Best candidates on the nominal plant ({name.split(',')[0]})")
-        fig.tight_layout()
         figures[f"design_{i}.png"] = fig
     text = (f"`ilc.design` searched P-, D-, PD-type, model-inverse, gradient and norm-optimal "
             f"laws (gains and Q bandwidths from their conditions) over trials of N = {data.N} "
@@ -606,15 +599,14 @@ def design_section(data: DesignStudy) -> Section:
 
 def user_comparison_section(data: LinearStudy, name: str) -> Section:
     """Every operator on the user's plant: certificates and simulations."""
-    import matplotlib.pyplot as plt
-
     from ilc.reporting.comparison import to_markdown
+    from ilc.reporting.figures import plot_error_norm_panels
 
     table = data.table
     G = table.attrs["lifted"]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    table.plot_error_norms(ax=ax)
-    ax.set_title(f"{name}: error norm per trial")
+    fig = plot_error_norm_panels(table.attrs["error_norms"],
+                                 tolerance=table.attrs.get("tolerance"))
+    fig.suptitle(f"{name}: error norm per trial")
     text = (f"{name}, N = {G.N} samples at dt = {G.dt:g} s (delay r = {G.delay}); each law is "
             f"certified by `ilc.convergence` and simulated for {data.trials} trials.\n\n"
             + to_markdown(table))
