@@ -130,18 +130,24 @@ def _record_plot(args) -> int:
         print(f"ilc record: error: {exc}", file=sys.stderr)
         return 2
     out = args.out or str(args.path) + ".png"
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.8))
+    from ilc._plotting import curve_style, legend_if_labelled
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
     rec.plot(ax=ax1)
     ax1.set_title(f"{rec.trials} trials")
     h = rec.history
     t = [(h.delay + i) * h.dt for i in range(h.reference.shape[-1])]
+    style = 0
     for k in sorted({0, rec.trials - 1}) if rec.trials else []:
-        ax2.plot(t, h.errors[k].T, label=f"error, trial {k}")
-    ax2.set_xlabel("time [s]")
+        for j, row in enumerate(h.errors[k]):
+            name = f"trial {k}" + (f", output {j + 1}" if len(h.errors[k]) > 1 else "")
+            ax2.plot(t, row, label=name, **curve_style(style))
+            style += 1
+    ax2.set_xlabel("time (s)")
     ax2.set_ylabel("error on the output window")
-    ax2.legend()
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.14, wspace=0.28)
-    fig.savefig(out, dpi=100)
+    ax2.grid(True, alpha=0.3)
+    legend_if_labelled(ax2)
+    fig.savefig(out, dpi=100, bbox_inches="tight")
     plt.close(fig)
     print(f"wrote {out}")
     return 0
