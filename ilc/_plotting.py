@@ -152,6 +152,9 @@ def families(names, rules) -> dict:
 def panels(groups: dict, *, width: float = 8.0, height: float = 2.8):
     """One axes per group (groups of more than :data:`CURVES_PER_AXIS` are split).
 
+    The figure's layout is constrained: it makes room for legends beside the axes
+    and for a ``suptitle`` added later.
+
     Returns
     -------
     figure, list of (title, names, axes)
@@ -165,7 +168,7 @@ def panels(groups: dict, *, width: float = 8.0, height: float = 2.8):
             chunks.append((title if len(names) <= CURVES_PER_AXIS
                            else f"{title} ({i // CURVES_PER_AXIS + 1})", part))
     fig, axes = plt.subplots(len(chunks), 1, figsize=(width, height * len(chunks)),
-                             squeeze=False, sharex=True)
+                             squeeze=False, sharex=True, layout="constrained")
     return fig, [(title, names, ax) for (title, names), ax in zip(chunks, axes[:, 0],
                                                                     strict=True)]
 

@@ -427,6 +427,10 @@ def _check_section(sec):
         for ax in fig.axes:
             check_axes(ax, legend=None)
         assert any(ax.get_legend() for ax in fig.axes)
+        title = fig._suptitle
+        if title is not None:  # the figure's title sits above its panels
+            for ax in fig.axes:
+                assert not title.get_window_extent().overlaps(ax.get_tightbbox())
 
 
 def test_report_linear_and_user_sections():

@@ -74,7 +74,6 @@ def plot_error_norm_panels(error_norms: dict, *, tolerance: float | None = None,
         ax.set_title(title, fontsize="medium")
         ax.set_ylabel("‖e_k‖ / ‖e_0‖" if relative else "error norm ‖e_k‖")
     cells[-1][2].set_xlabel("trial")
-    fig.tight_layout()
     return fig
 
 
@@ -99,7 +98,6 @@ def plot_frequency_panels(omega, curves: dict):
         ax.grid(True, which="both", alpha=0.3)
         legend_outside(ax)
     cells[-1][2].set_xlabel("frequency (Hz)")
-    fig.tight_layout()
     return fig
 
 
