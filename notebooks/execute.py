@@ -37,6 +37,9 @@ RTOL = 1e-6
 #: Seconds one cell may take.
 CELL_TIMEOUT = 600
 
+#: The kernel's matplotlib backend: figures become ``image/png`` outputs.
+INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
+
 _NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 
 #: Wall-clock times ("0.45 s per update") change from run to run: not compared.
@@ -51,10 +54,11 @@ def notebooks() -> list[Path]:
 def execute(path: Path) -> nbformat.NotebookNode:
     """Run a notebook in a fresh kernel (cwd: the notebooks folder); return it with outputs."""
     nb = nbformat.read(path, as_version=4)
-    os.environ.setdefault("MPLBACKEND", "Agg")
     client = NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}})
-    client.execute()
+    # figures inline, whatever the caller's MPLBACKEND (the tests set Agg, which would
+    # leave every figure out of the outputs)
+    client.execute(env={**os.environ, "MPLBACKEND": INLINE_BACKEND})
     _normalise(nb)
     return nb
 
