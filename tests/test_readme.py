@@ -51,7 +51,9 @@ _ORDINAL = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "si
 
 
 def test_readme_and_notebook_throwing_numbers_are_what_the_task_gives():
-    """The hole tilt, the first throw's miss and the hitting throw, as typed in the prose."""
+    """The hole tilt, the first throw's miss and the hitting throw, as the README types them
+    and as notebook 03 states them (in its prose: its markdown and the sentences its code
+    displays as markdown)."""
     import json
     import math
 
@@ -67,7 +69,9 @@ def test_readme_and_notebook_throwing_numbers_are_what_the_task_gives():
     assert tilt in readme and f"lands {miss} and the {hit} hits" in readme
     nb = json.loads((README.parent / "notebooks" / "03_planar_arm_and_the_paper.ipynb")
                     .read_text())
-    prose = " ".join(" ".join("".join(c["source"]) for c in nb["cells"]
-                              if c["cell_type"] == "markdown").split())
+    texts = ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown"]
+    texts += ["".join(o["data"]["text/markdown"]) for c in nb["cells"] if c["cell_type"] == "code"
+              for o in c["outputs"] if "text/markdown" in o.get("data", {})]
+    prose = " ".join(" ".join(texts).split())
     assert tilt in prose and f"lands about {miss.replace('low', '*low*')}" in prose
     assert f"{hit} throw hits" in prose
