@@ -17,7 +17,9 @@ reported as a ratio, with the agreement of the two results:
 5. the designs of the state recursion (``analysis/bench_recursion.py``): ``G.apply`` against
    ``scipy.signal.lfilter`` at N = 10⁶ (SISO) and a compiled reference loop (4 × 4);
 6. every operator's ``apply`` / ``apply_adjoint`` at N = 10⁶ (SISO) and 10⁵ (2 × 2);
-7. ``ilc.convergence`` at long N (matrix-free certificate);
+7. ``ilc.convergence`` at long N (matrix-free certificate): at N = 20000 against a dense
+   2-norm at N = 2000, with the numbers of both paths compared at N = 1000, and at
+   N = 10⁵ (target: under a minute);
 8. the arm's trial map and Jacobian-vector products at long N.
 
 Times are the best of ``--repeats`` runs (``time.perf_counter``).  The table is
@@ -287,23 +289,69 @@ def bench_operators(N: int, mimo: bool, repeats: int) -> list[dict]:
 # -- 6. certificates at long N -------------------------------------------------------------
 
 
-def bench_convergence(N: int) -> list[dict]:
-    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
-    plant, model = _plants()
-    G = ilc.LiftedSystem(plant, N)
-    laws = {
+def _convergence_laws(plant, model, G) -> dict:
+    return {
         "ModelInverse(exact model, gain 0.8)": ilc.UpdateLaw(ilc.ModelInverse(plant, 0.8)),
         "ModelInverse(model, gain 0.8)": ilc.UpdateLaw(ilc.ModelInverse(model, 0.8)),
         "NormOptimal(exact model, Wd = 1e-3)": ilc.NormOptimal(plant, change_weight=1e-3),
         "P-type (gain 0.5/h_r)": ilc.UpdateLaw(ilc.PType(0.5 / G.shifted[3][0, 0])),
     }
+
+
+def bench_convergence(N: int) -> list[dict]:
+    """``ilc.convergence`` on the matrix-free path at ``N``, one run per law."""
+    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+    plant, model = _plants()
+    G = ilc.LiftedSystem(plant, N)
     rows = []
-    for name, law in laws.items():
-        t, rep = best_of(lambda law=law: ilc.convergence(G, law, _reference(N)), 1)
+    for name, law in _convergence_laws(plant, model, G).items():
+        t, rep = best_of(lambda law=law: ilc.convergence(G, law, _reference(N),
+                                                         method="iterative"), 1)
         rows.append({"name": name, "time": t, "rho": rep.spectral_radius,
                      "rho_how": rep._details["spectral_radius_method"],
                      "monotone": rep.monotone_bound, "frequency": rep.frequency_bound,
                      "growth": rep.transient_growth, "verdict": rep.verdict})
+    return rows
+
+
+def _disagreement(d, it) -> float:
+    """Largest relative difference of ρ, ‖T‖₂, ‖E‖₂ and the transient growth (equal
+    infinities agree; a different verdict is ``inf``)."""
+    if d.verdict != it.verdict:
+        return np.inf
+    worst = 0.0
+    for a, b in ((d.spectral_radius, it.spectral_radius), (d.monotone_bound, it.monotone_bound),
+                 (d.error_monotone_bound, it.error_monotone_bound),
+                 (d.transient_growth, it.transient_growth)):
+        if a is None or b is None or a == b:
+            continue
+        worst = max(worst, abs(a - b) / abs(a) if np.isfinite(a) else np.inf)
+    return float(worst)
+
+
+def bench_convergence_scale(N: int, N_dense: int, N_agree: int, repeats: int) -> list[dict]:
+    """``ilc.convergence`` (matrix-free) at ``N`` against a dense 2-norm at ``N_dense``, with
+    the agreement of the two paths at ``N_agree`` (issue target: faster than the dense norm
+    at 10× fewer samples, the same numbers where both run)."""
+    warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+    plant, model = _plants()
+    G_dense = ilc.LiftedSystem(plant, N_dense)
+    Tm = ilc.UpdateLaw(ilc.ModelInverse(model, 0.8)).iteration_matrix(G_dense)
+    t_dense, _ = best_of(lambda: np.linalg.norm(Tm, 2), repeats)
+    del Tm
+    G, G_agree = ilc.LiftedSystem(plant, N), ilc.LiftedSystem(plant, N_agree)
+    rows = []
+    for name, law in _convergence_laws(plant, model, G).items():
+        t, rep = best_of(lambda law=law: ilc.convergence(G, law, _reference(N),
+                                                         method="iterative"), 1)
+        d = ilc.convergence(G_agree, law, method="dense")
+        it = ilc.convergence(G_agree, law, method="iterative")
+        rows.append({"what": f"ilc.convergence, N = {N:,}: {name}", "fast": t,
+                     "baseline": t_dense, "op": "≤", "target": 1,
+                     "agreement": _disagreement(d, it),
+                     "note": f"matrix-free certificate ({rep.verdict}) vs the dense 2-norm of "
+                             f"one T at N = {N_dense:,}; agreement: ρ, ‖T‖₂, ‖E‖₂ and transient "
+                             f"growth against the dense path at N = {N_agree:,}, same verdict"})
     return rows
 
 
@@ -443,12 +491,14 @@ def report(res: dict, quick: bool) -> str:
     if res.get("convergence"):
         lines += ["", f"## `ilc.convergence` matrix-free, N = {res['convergence_N']:,} "
                   "(SISO servo)", "",
+                  "Target: under a minute per law.", "",
                   "| law | time | ρ | how | ‖T‖₂ | frequency bound | transient growth | verdict |",
                   "|---|---|---|---|---|---|---|---|"]
         for r in res["convergence"]:
-            lines.append(f"| {r['name']} | {_ms(r['time'])} | {_g(r['rho'])} | {r['rho_how']} | "
-                         f"{_g(r['monotone'])} | {_g(r['frequency'])} | {_g(r['growth'])} | "
-                         f"{r['verdict']} |")
+            ok = "✓" if r["time"] < 60 else "✗"
+            lines.append(f"| {r['name']} | {_ms(r['time'])} {ok} | {_g(r['rho'])} | "
+                         f"{r['rho_how']} | {_g(r['monotone'])} | {_g(r['frequency'])} | "
+                         f"{_g(r['growth'])} | {r['verdict']} |")
     if res.get("arm"):
         lines += ["", "## Arm trial map and Jacobian-vector products (`ilc.ArmTrial`, 2 links)",
                   "", "Each size in a fresh subprocess.", "",
@@ -512,6 +562,8 @@ def main(argv=None) -> dict:
     res["operators"] = bench_operators(big, False, repeats)
     res["operators_mimo_N"] = 10**5 if not quick else 10**4
     res["operators_mimo"] = bench_operators(res["operators_mimo_N"], True, repeats)
+    ratios += bench_convergence_scale(20000 if not quick else 4000, 2000 if not quick else 400,
+                                      1000 if not quick else 200, min(repeats, 2))
     res["convergence_N"] = 10**5 if not quick else 10**4
     res["convergence"] = bench_convergence(res["convergence_N"])
     res["arm"] = bench_arm([10**4] if quick else [10**4, 10**5])

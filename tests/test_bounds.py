@@ -308,3 +308,26 @@ def test_error_bound_of_a_tall_plant_lives_on_the_errors_it_can_produce(rng):
     e_inf = res.errors[-1]  # converged (ρ = 0.5)
     dev = np.linalg.norm((res.errors - e_inf).reshape(41, -1), axis=1)[:20]
     assert np.all(dev[1:] <= rep.error_monotone_bound * dev[:-1] * (1 + 1e-9) + 1e-12)
+
+
+def test_the_supremum_zoom_finds_a_lightly_damped_peak_between_grid_points():
+    # a resonance with |p| = 0.9995 peaks between the points of a coarse grid; the zoom
+    # must land on the peak of the curve to the frequency tolerance, checked against an
+    # independent scalar maximisation of the same curve
+    from scipy.optimize import minimize_scalar
+
+    from ilc.certificates import iteration_frequency_response
+    from ilc.certificates.frequency import FREQUENCY_RTOL
+
+    r, theta, dt = 0.9995, 0.7, 0.01
+    plant = ct.tf([1.0 - r], [1.0, -2 * r * np.cos(theta), r**2], dt)
+    G = ilc.LiftedSystem(plant, 50)
+    law = ilc.UpdateLaw(ilc.PType(0.3))
+    sup = ilc.certificates.frequency_bound(G, law, n_freq=64)
+    w0 = theta / dt
+    res = minimize_scalar(lambda w: -iteration_frequency_response(G, law, [w])[0],
+                          bounds=(0.9 * w0, 1.1 * w0), method="bounded",
+                          options={"xatol": 1e-12 * w0})
+    assert sup == pytest.approx(-res.fun, rel=1e-9)
+    grid = iteration_frequency_response(G, law, np.linspace(0, np.pi / dt, 200001))
+    assert sup >= grid.max() * (1 - 10 * FREQUENCY_RTOL)

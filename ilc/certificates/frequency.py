@@ -29,10 +29,13 @@ frequencies, with clusters around every pole or zero within
 (``δ = | |p| − 1 |``, the half-width of a resonance peak, so that a lightly
 damped peak narrower than the grid spacing is sampled across its width),
 plus the limits at the singular frequencies.  Around each of the
-:data:`REFINE_PEAKS` largest local maxima the curve is then maximised by
-bounded Brent search to a relative frequency tolerance of
-:data:`FREQUENCY_RTOL`; the supremum is the largest value found, accurate to
-about ``FREQUENCY_RTOL`` relative on a curve that is smooth near its peak.
+:data:`REFINE_PEAKS` largest local maxima the curve is then maximised by a
+vectorised zoom: :data:`ZOOM_POINTS` frequencies across the bracket of every
+peak in one evaluation, the bracket narrowed to the two neighbours of the best
+one, until it is narrower than :data:`FREQUENCY_RTOL` ``· π/dt`` (each round
+divides it by 16, so a handful of evaluations replaces a scalar search per
+peak); the supremum is the largest value found, accurate to about
+``FREQUENCY_RTOL`` relative on a curve that is smooth near its peak.
 """
 
 from __future__ import annotations
@@ -43,7 +46,6 @@ import warnings
 
 import control as ct
 import numpy as np
-import scipy.optimize as opt
 
 from ilc._validate import as_array, count
 from ilc.core.laws.base import Law, check_law
@@ -56,6 +58,7 @@ __all__ = [
     "NEAR_CIRCLE",
     "REFINE_PEAKS",
     "UNIT_CIRCLE_TOL",
+    "ZOOM_POINTS",
     "frequency_bound",
     "iteration_frequency_response",
     "singular_frequencies",
@@ -74,12 +77,16 @@ NEAR_CIRCLE = 0.05
 LIMIT_STEP = 1e-3
 
 
-#: Relative frequency tolerance of the Brent refinement of the supremum.
+#: Relative frequency tolerance of the refinement of the supremum.
 FREQUENCY_RTOL = 1e-9
 
 
-#: Number of local maxima of the sampled curve refined by Brent search.
+#: Number of local maxima of the sampled curve refined.
 REFINE_PEAKS = 4
+
+
+#: Frequencies per bracket and round of the zoom that refines a peak.
+ZOOM_POINTS = 33
 
 
 _POLE_FLOOR = 1e-6  # a limit growing like 1/h past this is a pole (noise stays far below)
@@ -188,7 +195,8 @@ class _Curve:
         out = np.full(len(omega), np.nan)
         ok = np.all(np.isfinite(M), axis=(1, 2))
         if np.any(ok):
-            out[ok] = np.linalg.svd(M[ok], compute_uv=False)[:, 0]
+            out[ok] = (np.abs(M[ok, 0, 0]) if M.shape[1:] == (1, 1)  # SISO: |T(e^{jω})|
+                       else np.linalg.svd(M[ok], compute_uv=False)[:, 0])
         return out
 
     def limit(self, ws: float) -> float:
@@ -248,16 +256,33 @@ class _Curve:
         n = len(s)
         peaks = [i for i in range(n) if (i == 0 or s[i] >= s[i - 1])
                  and (i == n - 1 or s[i] >= s[i + 1])]
+        brackets = []
         for i in sorted(peaks, key=lambda i: -s[i])[:REFINE_PEAKS]:
             lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, n - 1)]
-            if not hi > lo:
-                continue
-            res = opt.minimize_scalar(
-                lambda w: -float(np.asarray(self(np.array([w])))[0]), bounds=(lo, hi),
-                method="bounded",
-                options={"xatol": FREQUENCY_RTOL * self.wmax})
-            if np.isfinite(res.fun):
-                best = max(best, float(-res.fun))
+            if hi > lo:
+                brackets.append((lo, hi))
+        return max(best, self._zoom(np.array(brackets).reshape(-1, 2)))
+
+    def _zoom(self, brackets: np.ndarray) -> float:
+        """The largest value found by zooming into every bracket at once (``-inf`` if none)."""
+        best = -np.inf
+        t = np.linspace(0.0, 1.0, ZOOM_POINTS)
+        tol = FREQUENCY_RTOL * self.wmax
+        while len(brackets):
+            lo, hi = brackets[:, :1], brackets[:, 1:]
+            w = lo + (hi - lo) * t  # (peaks, ZOOM_POINTS)
+            values = self(w.ravel())
+            if values is None:
+                return best
+            v = np.where(np.isfinite(values), values, -np.inf).reshape(w.shape)
+            j = np.argmax(v, axis=1)
+            rows = np.arange(len(w))
+            best = max(best, float(v[rows, j].max()))
+            step = (hi - lo)[:, 0] / (ZOOM_POINTS - 1)
+            centre = w[rows, j]
+            brackets = np.column_stack([np.maximum(centre - step, lo[:, 0]),
+                                        np.minimum(centre + step, hi[:, 0])])
+            brackets = brackets[(step > tol) & (brackets[:, 1] > brackets[:, 0])]
         return best
 
 
@@ -295,7 +320,7 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
 
     For :class:`~ilc.UpdateLaw` this is ``sup σ_max(Q (I − L z^r G))``.  Poles and
     zeros on the unit circle are handled by limits, lightly damped ones by a
-    refined grid, and the peaks by Brent search (see the module notes for the
+    refined grid, and the peaks by a vectorised zoom (see the module notes for the
     tolerances); ``inf`` when a pole on the unit circle does not cancel.
 
     Returns ``None`` if ``G`` or a part of the law is not LTI (or ``G`` is a
