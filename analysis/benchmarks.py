@@ -338,7 +338,6 @@ def bench_convergence_scale(N: int, N_dense: int, N_agree: int, repeats: int) ->
     G_dense = ilc.LiftedSystem(plant, N_dense)
     Tm = ilc.UpdateLaw(ilc.ModelInverse(model, 0.8)).iteration_matrix(G_dense)
     t_dense, _ = best_of(lambda: np.linalg.norm(Tm, 2), repeats)
-    del Tm
     G, G_agree = ilc.LiftedSystem(plant, N), ilc.LiftedSystem(plant, N_agree)
     rows = []
     for name, law in _convergence_laws(plant, model, G).items():
