@@ -59,8 +59,9 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
     -------
     dict
         ``law name -> {"error_norms", "trials_to_tolerance", "tolerance",
-        "seconds_per_trial", "spectral_radius", "error_bound", "max_input"}``
-        (``None`` where a number does not apply or the run diverged).
+        "seconds_per_trial", "spectral_radius", "error_bound", "verdict", "max_input"}``
+        (``None`` where a number does not apply, the run diverged, or, for the
+        spectral radius, the local certificate does not know it).
     """
     setting = pendulum_swing_up() if setting is None else setting
     u_model = offline_input(setting)
@@ -88,18 +89,23 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
             res = simulate(plant, law, r, trials, initial_input=u0)
         tol = 10 * tolerance if with_bound else tolerance
         seconds = getattr(law, "seconds_per_update", None)
-        rho = err = None
+        rho = err = verdict = None
         if certify and not with_bound and not isinstance(law, OptimalNonlinearILC):
             rep = convergence(plant, law, operating_input=res.inputs[-1], max_power=30)
-            rho, err = rep.spectral_radius, rep.error_monotone_bound
+            # a rate the certificate does not know (tolerance ∞: Arnoldi did not converge
+            # and only a growth rate stands in) is not reported as one
+            known = np.isfinite(rep.tolerances["spectral_radius"])
+            rho = rep.spectral_radius if known else None
+            err, verdict = rep.error_monotone_bound, rep.verdict
         rows[name] = {
             "error_norms": res.error_norms,
-            "trials_to_tolerance": res.trials_to(tol, relative=False),
+            "trials_to_tolerance": res.first_below(tol, relative=False),
             "tolerance": tol,
             "seconds_per_trial": None if seconds is None or not len(seconds)
             else float(np.mean(seconds)),
             "spectral_radius": rho,
             "error_bound": err,
+            "verdict": verdict,
             "max_input": float(np.abs(res.inputs).max()),
         }
     return rows

@@ -644,7 +644,9 @@ def nonlinear_section(data: NonlinearStudy) -> Section:
         "friction 5 % off. "
         "Each law starts from the input learned offline on the model and runs 5 plant "
         "experiments; ‖e‖₂ in rad.  The local rate is the spectral radius of the linearised "
-        "learning iteration at the last input (`ilc.convergence` with `operating_input`)"
+        "learning iteration at the last input (`ilc.convergence` with `operating_input`), "
+        "and the local verdict that certificate's; a rate the certificate cannot compute "
+        "(Arnoldi does not converge on the non-causal Gauss-Newton iteration) is left out"
         + (" (skipped in the quick report, as are the torque-bounded laws)" if data.quick
            else "") + ".\n\n" + to_markdown(data.table)
     )

@@ -252,7 +252,8 @@ def nonlinear_study(quick: bool, seed: int, progress: Progress = _silent) -> Non
         name: {"first error": row["error_norms"][0], "last error": row["error_norms"][-1],
                "trials to tolerance": row["trials_to_tolerance"],
                "tolerance": row["tolerance"], "s per trial": row["seconds_per_trial"],
-               "local rate": row["spectral_radius"], "local error bound": row["error_bound"]}
+               "local rate": row["spectral_radius"], "local error bound": row["error_bound"],
+               "local verdict": row.get("verdict")}
         for name, row in rows.items()}, orient="index")
     table.index.name = "law"
     return NonlinearStudy(table, duration, quick)
