@@ -62,6 +62,7 @@ __all__ = [
     "NotDiscreteError",
     "RecordError",
     "UnsafeUpdateError",
+    "all_finite",
     "as_array",
     "as_signal",
     "boolean",
@@ -175,6 +176,19 @@ def _kind(value, name: str, what: str = "a real number or an array of real numbe
                 raise TypeError(f"{name} must be {what}, got an entry {item!r}")
 
 
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every entry of a float array is finite, in one pass without a temporary.
+
+    A finite sum means finite entries (a NaN or an infinity makes the sum NaN or
+    infinite); only when the sum is not finite, which finite entries near the
+    overflow threshold can also cause, are the entries tested one by one.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.add.reduce(arr, axis=None)):
+            return True
+    return bool(np.all(np.isfinite(arr)))
+
+
 def as_array(value, name: str, *, shape=None, ndim=None, finite: bool = True) -> np.ndarray:
     """Convert ``value`` to a float array and check it.
 
@@ -226,7 +240,7 @@ def as_array(value, name: str, *, shape=None, ndim=None, finite: bool = True) ->
                 f"{name} must have {' or '.join(map(str, allowed))} dimension(s), "
                 f"got shape {shape_text(arr.shape)}"
             )
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not all_finite(arr):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
 
@@ -272,7 +286,7 @@ def as_signal(value, name: str, n_signals: int, n_samples: int | None = None):
         arr = arr[np.newaxis, :]
     if arr.shape[0] != n_signals or (n_samples is not None and arr.shape[1] != n_samples):
         raise DimensionError(f"{name} must have shape {want}, got {shape_text(arr.shape)}")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr, was_1d
 

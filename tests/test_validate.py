@@ -142,3 +142,17 @@ def test_lifted_matrix_and_gains_copy_the_callers_arrays():
     M[0, 0] = K[0, 0] = 5.0
     assert G.matrix[0, 0] == 1.0 and op.gain[0, 0] == 1.0
     assert not G.matrix.flags.writeable and not op.gain.flags.writeable
+
+
+def test_all_finite_agrees_with_isfinite_even_where_the_sum_overflows():
+    from ilc._validate import all_finite
+
+    big = np.full(4, 1e308)  # finite entries whose sum overflows
+    assert all_finite(big)
+    for bad in (np.nan, np.inf, -np.inf):
+        a = big.copy()
+        a[2] = bad
+        assert not all_finite(a)
+    mixed = np.array([np.inf, -np.inf, 1.0])  # the sum is NaN; two entries are infinite
+    assert not all_finite(mixed)
+    assert all_finite(np.zeros((3, 5))) and all_finite(np.zeros(0))

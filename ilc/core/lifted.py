@@ -37,6 +37,7 @@ from ilc._typing import LTI, ArrayLike
 from ilc._validate import (
     DimensionError,
     DivergenceError,
+    all_finite,
     as_array,
     check_dense,
     count,
@@ -352,7 +353,7 @@ class LiftedSystem(LiftedBase):
 
     def _finite(self, out: np.ndarray, what: str) -> np.ndarray:
         """Raise :class:`DivergenceError` naming the cause if ``out`` overflowed."""
-        if np.all(np.isfinite(out)):
+        if all_finite(out):
             return out
         rho = self.spectral_radius
         cause = (f"the plant is unstable (spectral radius of A = {rho:.6g} > 1) and its "
