@@ -16,6 +16,7 @@ same directory is accepted.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ilc._version import __version__
@@ -28,6 +29,11 @@ __all__ = [
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
+
+#: Default ``--jobs`` of ``ilc report``: the machine's cores, at most two (the study has
+#: one long section, so more would wait for it).
+DEFAULT_JOBS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                          else (os.cpu_count() or 1)))
 
 
 def _report(args) -> int:
@@ -45,7 +51,7 @@ def _report(args) -> int:
         # several synchronising over them (and does not fight other work for the cores)
         with threadpool_limits(limits=1, user_api="blas"):
             path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force,
-                                user=user)
+                                user=user, jobs=args.jobs)
     except ReportError as exc:
         print(f"ilc report: error: {exc}", file=sys.stderr)
         return exc.exit_code
@@ -166,6 +172,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seed of the noisy simulations (default 0)")
     rep.add_argument("--force", action="store_true",
                      help="write into a non-empty directory not written by ilc report")
+    rep.add_argument("--jobs", type=_positive_int, default=DEFAULT_JOBS,
+                     help="processes running the study's sections side by side (default "
+                          f"{DEFAULT_JOBS}: the cores, at most 2; the report is the same for "
+                          "any number)")
     rep.add_argument("--plant", metavar="FILE.py:NAME",
                      help="run the study on your own python-control system (or a function "
                           "returning one) defined in a Python file")
@@ -194,6 +204,16 @@ def _non_negative_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value
 
 

@@ -35,7 +35,9 @@ __all__ = [
     "positioning_study",
     "refinement_study",
     "robustness_study",
+    "StudyPool",
     "run_study",
+    "study_pool",
     "study_steps",
     "throwing_study",
     "trajectory_study",
@@ -509,8 +511,131 @@ def study_steps(quick: bool, user: bool = False) -> int:
     return 2 + 11 + 5 + 7 + 1 + 1 + 3 + 3 + 1
 
 
+#: The sections of the default study, in the report's order.
+_SECTIONS = ("design", "linear", "arm", "trajectory", "positioning", "throwing", "robustness",
+             "refinement", "nonlinear")
+
+#: The order a pool starts them in: slowest first, so that the last to finish is short.
+_SLOWEST_FIRST = ("nonlinear", "linear", "robustness", "design", "arm", "refinement",
+                  "throwing", "trajectory", "positioning")
+
+
+def _section_function(name: str):
+    return {"design": design_study, "linear": linear_study, "arm": arm_study,
+            "trajectory": trajectory_study, "positioning": positioning_study,
+            "throwing": throwing_study, "robustness": robustness_study,
+            "refinement": refinement_study, "nonlinear": nonlinear_study}[name]
+
+
+def _run_section(name: str, quick: bool, seed: int, user: UserPlant | None):
+    """One section in a worker: ``(data, progress labels, warnings as (category, text))``."""
+    import warnings
+
+    labels: list[str] = []
+    args = (quick, seed, labels.append) + ((user,) if user is not None else ())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            data = _section_function(name)(*args)
+        except KeyboardInterrupt:  # a pool passes exceptions back, not interrupts
+            return _INTERRUPTED, labels, []
+    return data, labels, [(w.category, str(w.message)) for w in caught]
+
+
+_INTERRUPTED = "interrupted"
+
+
+def _one_blas_thread() -> None:  # pragma: no cover - runs in the workers
+    """Worker initialiser: one BLAS thread per process (the problems are small), and
+    Ctrl-C left to the parent, which stops the workers."""
+    import signal
+
+    from threadpoolctl import threadpool_limits
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    global _BLAS_LIMIT
+    _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
+
+
+_BLAS_LIMIT = None
+
+
+class StudyPool:
+    """Worker processes for :func:`run_study` (:func:`study_pool`): ``submit(fn, *args)``
+    returns a future with ``done()`` and ``result()``; :meth:`close` waits for the
+    workers, :meth:`terminate` stops them at once (Ctrl-C)."""
+
+    def __init__(self, jobs: int):
+        import multiprocessing
+
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        self.jobs = jobs
+        self._pool = context.Pool(jobs, initializer=_one_blas_thread)
+
+    def submit(self, fn, *args):
+        return _PoolFuture(self._pool.apply_async(fn, args))
+
+    def close(self) -> None:
+        self._pool.close()
+        self._pool.join()
+
+    def terminate(self) -> None:
+        self._pool.terminate()
+        self._pool.join()
+
+
+class _PoolFuture:
+    def __init__(self, async_result):
+        self._result = async_result
+
+    def done(self) -> bool:
+        return self._result.ready()
+
+    def result(self):
+        return self._result.get()
+
+
+def study_pool(jobs: int) -> StudyPool | None:
+    """``jobs`` worker processes for :func:`run_study` (one BLAS thread each), or ``None``
+    for ``jobs = 1`` (the sections then run in this process)."""
+    from ilc._validate import count
+
+    jobs = count(jobs, "jobs", minimum=1)
+    return None if jobs == 1 else StudyPool(jobs)
+
+
+def _sections(names, quick, seed, step, user, executor) -> dict:
+    """Every named section's data, serially or on ``executor``; progress and warnings
+    replayed here as each section completes (the data do not depend on where it ran)."""
+    import time
+    import warnings
+
+    if executor is None:
+        return {n: (_section_function(n)(quick, seed, step, *([user] if user else [])))
+                for n in names}
+    order = sorted(names, key=_SLOWEST_FIRST.index)
+    pending = {executor.submit(_run_section, n, quick, seed, user): n for n in order}
+    out = {}
+    while pending:
+        ready = [f for f in pending if not callable(getattr(f, "done", None)) or f.done()]
+        if not ready:
+            time.sleep(0.02)
+            continue
+        for future in ready:
+            data, labels, caught = future.result()
+            if isinstance(data, str) and data == _INTERRUPTED:
+                raise KeyboardInterrupt
+            for category, message in caught:
+                warnings.warn(message, category, stacklevel=3)
+            for label in labels:
+                step(label)
+            out[pending.pop(future)] = data
+    return out
+
+
 def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = None,
-              user: UserPlant | None = None) -> Study:
+              user: UserPlant | None = None, executor=None) -> Study:
     """Run the whole default study.
 
     Parameters
@@ -524,21 +649,24 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
     user : UserPlant, optional
         Run the study on the user's plant: the design table and the operator
         comparison (the paper's experiments, which are about the arm, are left out).
+    executor : concurrent.futures.Executor, optional
+        Run the sections as parallel tasks (e.g. :func:`study_pool`); each section
+        seeds its own randomness, so the study is the same as a serial run.
 
     Returns
     -------
     Study
     """
+    from ilc._validate import check_executor
+
     step = _silent if progress is None else progress
+    executor = check_executor(executor)
     if user is not None:
-        design = design_study(quick, seed, step, user)
-        return Study(quick, seed, linear=linear_study(quick, seed, step, user), arm=None,
+        got = _sections(("design", "linear"), quick, seed, step, user, executor)
+        return Study(quick, seed, linear=got["linear"], arm=None,
                      trajectory=None, positioning=None, throwing=None, robustness=None,
-                     refinement=None, design=design, user=user)
-    design = design_study(quick, seed, step)
-    return Study(quick, seed,
-                 linear_study(quick, seed, step), arm_study(quick, seed, step),
-                 trajectory_study(quick, seed, step), positioning_study(quick, seed, step),
-                 throwing_study(quick, seed, step), robustness_study(quick, seed, step),
-                 refinement_study(quick, seed, step), design=design,
-                 nonlinear=nonlinear_study(quick, seed, step))
+                     refinement=None, design=got["design"], user=user)
+    got = _sections(_SECTIONS, quick, seed, step, None, executor)
+    return Study(quick, seed, got["linear"], got["arm"], got["trajectory"], got["positioning"],
+                 got["throwing"], got["robustness"], got["refinement"], design=got["design"],
+                 nonlinear=got["nonlinear"])
