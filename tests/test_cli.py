@@ -215,3 +215,44 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     assert f"agree within {100 * pos.rate_mismatch:.2g} %" in text
     assert list(tmp_path.iterdir()) == []
     plt.close("all")
+
+
+def test_the_study_in_worker_processes_equals_the_serial_one():
+    import pandas as pd
+
+    from ilc.reporting.examples import flexible_servo
+    from ilc.reporting.report import render_study
+    from ilc.reporting.study import UserPlant, run_study, study_pool
+
+    user = UserPlant(flexible_servo(), uncertainty=0.3, name="servo")
+    serial_steps, pool_steps = [], []
+    serial = run_study(True, 1, serial_steps.append, user)
+    pool = study_pool(2)
+    try:
+        parallel = run_study(True, 1, pool_steps.append, user, executor=pool)
+        rendered = render_study(parallel, executor=pool)
+    finally:
+        pool.close()
+    assert sorted(pool_steps) == sorted(serial_steps) and len(serial_steps) > 2
+    pd.testing.assert_frame_equal(parallel.linear.table, serial.linear.table)
+    assert parallel.design.result.table.equals(serial.design.result.table)
+    here = render_study(serial)
+    assert [s.text for s in rendered] == [s.text for s in here]
+    for a, b in zip(rendered, here, strict=True):  # figures come back as PNG bytes
+        assert a.figures.keys() == b.figures.keys()
+        assert all(isinstance(png, bytes) and png.startswith(b"\x89PNG") for png in
+                   a.figures.values())
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+def test_jobs_must_be_a_positive_integer(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["report", "--jobs", "0"])
+    assert exc.value.code == 2
+    assert "--jobs: expected a positive integer, got 0" in capsys.readouterr().err
+    from ilc.reporting.study import study_pool
+
+    with pytest.raises(ValueError, match="jobs must be"):
+        study_pool(0)

@@ -87,12 +87,16 @@ class _AffineBound:
         return self.apply_au(u) + self.apply_be(e)
 
     def apply_au(self, v):
+        if self.input_identity:  # A_u = I: no dense product
+            return np.array(v, dtype=float)
         return self._sig(self.Au @ _lift(v), self.G.n_inputs)
 
     def apply_be(self, e):
         return self._sig(self.Be @ _lift(e), self.G.n_inputs)
 
     def apply_au_adjoint(self, w):
+        if self.input_identity:
+            return np.array(w, dtype=float)
         return self._sig(self.Au.T @ _lift(w), self.G.n_inputs)
 
     def apply_be_adjoint(self, w):

@@ -24,6 +24,7 @@ __all__ = [
     "RefinementStudy",
     "RobustnessStudy",
     "Study",
+    "StudyPool",
     "ThrowingStudy",
     "TrajectoryStudy",
     "UserPlant",
@@ -35,7 +36,6 @@ __all__ = [
     "positioning_study",
     "refinement_study",
     "robustness_study",
-    "StudyPool",
     "run_study",
     "study_pool",
     "study_steps",
@@ -515,9 +515,10 @@ def study_steps(quick: bool, user: bool = False) -> int:
 _SECTIONS = ("design", "linear", "arm", "trajectory", "positioning", "throwing", "robustness",
              "refinement", "nonlinear")
 
-#: The order a pool starts them in: slowest first, so that the last to finish is short.
-_SLOWEST_FIRST = ("nonlinear", "linear", "robustness", "design", "arm", "refinement",
-                  "throwing", "trajectory", "positioning")
+#: The tasks a pool runs them as, slowest first (so that the last to finish is short); the
+#: trajectory learning shares the arm's compiled model, so it runs after the arm in one task.
+_POOL_TASKS = (("nonlinear",), ("linear",), ("robustness",), ("arm", "trajectory"),
+               ("design",), ("refinement",), ("throwing",), ("positioning",))
 
 
 def _section_function(name: str):
@@ -527,16 +528,19 @@ def _section_function(name: str):
             "refinement": refinement_study, "nonlinear": nonlinear_study}[name]
 
 
-def _run_section(name: str, quick: bool, seed: int, user: UserPlant | None):
-    """One section in a worker: ``(data, progress labels, warnings as (category, text))``."""
+def _run_sections(names, quick: bool, seed: int, user: UserPlant | None):
+    """Sections in a worker: ``({name: data}, progress labels, warnings as (category,
+    text))``."""
     import warnings
 
     labels: list[str] = []
     args = (quick, seed, labels.append) + ((user,) if user is not None else ())
+    data = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            data = _section_function(name)(*args)
+            for name in names:
+                data[name] = _section_function(name)(*args)
         except KeyboardInterrupt:  # a pool passes exceptions back, not interrupts
             return _INTERRUPTED, labels, []
     return data, labels, [(w.category, str(w.message)) for w in caught]
@@ -614,9 +618,10 @@ def _sections(names, quick, seed, step, user, executor) -> dict:
     if executor is None:
         return {n: (_section_function(n)(quick, seed, step, *([user] if user else [])))
                 for n in names}
-    order = sorted(names, key=_SLOWEST_FIRST.index)
-    pending = {executor.submit(_run_section, n, quick, seed, user): n for n in order}
-    out = {}
+    tasks = [t for t in _POOL_TASKS if set(t) <= set(names)]
+    tasks += [(n,) for n in names if not any(n in t for t in tasks)]
+    pending = {executor.submit(_run_sections, t, quick, seed, user): t for t in tasks}
+    out: dict = {}
     while pending:
         ready = [f for f in pending if not callable(getattr(f, "done", None)) or f.done()]
         if not ready:
@@ -630,7 +635,8 @@ def _sections(names, quick, seed, step, user, executor) -> dict:
                 warnings.warn(message, category, stacklevel=3)
             for label in labels:
                 step(label)
-            out[pending.pop(future)] = data
+            pending.pop(future)
+            out.update(data)
     return out
 
 
