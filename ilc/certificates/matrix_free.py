@@ -244,6 +244,26 @@ def top_singular_vector(op, *, tol: float = NORM_RTOL, maxiter: int = LANCZOS_MA
     return s
 
 
+def _top_eigenvalue(alphas, betas) -> float:
+    """Largest eigenvalue of the symmetric tridiagonal (diagonal ``alphas``, off-diagonal
+    ``betas``), by LAPACK's bisection ``dstebz`` called directly (a few µs, where the
+    general wrapper costs ten times that at every Lanczos step)."""
+    from scipy.linalg import lapack
+
+    n = len(alphas)
+    if n == 1:
+        return float(alphas[0])
+    _, w, _, _, info = lapack.dstebz(np.asarray(alphas, dtype=float),
+                                     np.asarray(betas, dtype=float), 3, 0.0, 0.0, n, n, 0.0,
+                                     "E")
+    if info != 0:  # pragma: no cover - bisection does not fail on finite input
+        from scipy.linalg import eigh_tridiagonal
+
+        return float(eigh_tridiagonal(np.asarray(alphas), np.asarray(betas),
+                                      eigvals_only=True)[-1])
+    return float(w[0])
+
+
 def _lanczos(op, tol, maxiter, replay=False, v0=None, window=5, keep=False):
     """Lanczos on ``opᵀop`` from a seeded start (or ``v0``), stopped when ``θ_max``
     changes by less than ``tol`` (relative) over ``window`` steps.
@@ -271,8 +291,7 @@ def _lanczos(op, tol, maxiter, replay=False, v0=None, window=5, keep=False):
         alpha = float(q @ w)
         w -= alpha * q
         alphas.append(alpha)
-        theta = float(eigh_tridiagonal(np.array(alphas), np.array(betas), eigvals_only=True,
-                                       select="i", select_range=(j, j))[0])
+        theta = _top_eigenvalue(alphas, betas)
         history.append(max(theta, history[-1]) if history else theta)
         beta = float(np.linalg.norm(w))
         done = beta <= 1e-14 * max(abs(theta), 1e-300) or (
