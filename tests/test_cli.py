@@ -12,8 +12,7 @@ from ilc.reporting.report import MARKER, ReportError, prepare_directory
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "rep"
-    # one process: the test workers already use the cores (the pool is tested below)
-    assert main(["report", "--quick", "--out", str(out), "--seed", "3", "--jobs", "1"]) == 0
+    assert main(["report", "--quick", "--out", str(out), "--seed", "3"]) == 0
     return out
 
 

@@ -65,7 +65,8 @@ def check_axes(ax, *, xlabel=None, ylabel=None, units=(), integer=None, referenc
     ``legend`` is whether there must be one (``None``: if anything is labelled).
     """
     fig = ax.figure
-    fig.canvas.draw()
+    if fig.stale:  # one draw per figure, not one per axes
+        fig.canvas.draw()
     lines = data_lines(ax)
     if curves:
         assert 1 <= len(lines) <= CURVES_PER_AXIS

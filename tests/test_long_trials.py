@@ -555,7 +555,7 @@ def test_a_power_iteration_growth_rate_never_makes_a_verdict(monkeypatch):
     # defective, but ‖T^k v‖ grows by about 3.5 per trial for as many trials as the
     # dimension, and the power iteration sees only that growth.  Not "divergent": not
     # certified, as on the dense path (κ = ∞)
-    n = 800
+    n = 450  # longer than the power iteration's 400 trials
     M = 0.5 * np.eye(n) + 3.0 * np.eye(n, k=1)
     G = LiftedMatrix(np.eye(n), 1, 1, 0.01)
     law = UpdateLaw(ilc.UserOperator(np.eye(n) - M))  # T = I − L G = M
