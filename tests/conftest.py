@@ -5,6 +5,9 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 # the tests' dense problems are small: one BLAS thread per process (notebook kernels inherit it)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# ilc report in one process: the test workers already use the cores (the tests that are
+# about the worker pool ask for it)
+os.environ.setdefault("ILC_REPORT_JOBS", "1")
 
 import control as ct
 import matplotlib

@@ -137,6 +137,8 @@ def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path
     monkeypatch.setattr(study, "linear_study", interrupted)
     out = tmp_path / "rep"
     assert main(["report", "--quick", "--out", str(out)]) == 130
+    # and from a worker of the pool
+    assert main(["report", "--quick", "--jobs", "2", "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert prepare_directory(out) == out  # the rerun accepts it
     assert sorted(p.name for p in out.iterdir()) == [MARKER]
@@ -181,7 +183,7 @@ def test_sigint_stops_ilc_report_with_exit_code_130(tmp_path):
     out = tmp_path / "rep"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen([sys.executable, "-m", "ilc.reporting.cli", "report", "--quick",
-                             "--out", str(out)], stderr=subprocess.PIPE, env=env)
+                             "--jobs", "2", "--out", str(out)], stderr=subprocess.PIPE, env=env)
     deadline = time.monotonic() + 60
     while not (out / MARKER).exists() and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -30,10 +30,12 @@ __all__ = [
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
 
-#: Default ``--jobs`` of ``ilc report``: the machine's cores, at most two (the study has
-#: one long section, so more would wait for it).
-DEFAULT_JOBS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                          else (os.cpu_count() or 1)))
+#: Default ``--jobs`` of ``ilc report``: the environment variable ``ILC_REPORT_JOBS`` if
+#: set (the test suite sets 1: its own workers already use the cores), else the machine's
+#: cores, at most two (the study has one long section, so more would wait for it).
+DEFAULT_JOBS = int(os.environ.get("ILC_REPORT_JOBS") or max(1, min(
+    2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+    else (os.cpu_count() or 1))))
 
 
 def _report(args) -> int:
