@@ -6,8 +6,9 @@
 
 A stored notebook is *current* when executing it now reproduces its stored
 outputs: the same cells with the same sources, the same text outputs (numbers
-compared to a relative :data:`RTOL`, so that the last digit of a float printed by
-a different BLAS does not count as a change; wall-clock times and the warnings on
+compared to a relative :data:`RTOL` and an absolute :data:`ATOL`, so that the last
+digit of a float printed by a different BLAS, or a value at rounding level, does not
+count as a change; wall-clock times and the warnings on
 stderr are not compared) and the same number of figures.
 Figures themselves are not compared byte for byte (a new matplotlib changes
 their pixels, not what they show).  The test suite runs the check
@@ -27,12 +28,16 @@ from pathlib import Path
 import nbformat
 from nbclient import NotebookClient
 
-__all__ = ["RTOL", "check", "execute", "notebooks", "stale_reasons"]
+__all__ = ["ATOL", "RTOL", "check", "execute", "notebooks", "stale_reasons"]
 
 HERE = Path(__file__).resolve().parent
 
 #: Relative tolerance of numbers in text outputs.
 RTOL = 1e-6
+
+#: Absolute tolerance of numbers in text outputs: values at rounding level (an error
+#: norm of 5e-16, a spectral radius of 1e-16) change with the order of a summation.
+ATOL = 1e-12
 
 #: Seconds one cell may take.
 CELL_TIMEOUT = 600
@@ -121,7 +126,7 @@ def _same_text(a: str, b: str) -> bool:
         return False
     for x, y in zip(_NUMBER.findall(a), _NUMBER.findall(b), strict=True):
         fx, fy = float(x), float(y)
-        if abs(fx - fy) > RTOL * max(abs(fx), abs(fy)) + 1e-300 and x != y:
+        if abs(fx - fy) > RTOL * max(abs(fx), abs(fy)) + ATOL and x != y:
             return False
     return True
 

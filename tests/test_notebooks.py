@@ -34,5 +34,15 @@ def test_stale_detection_sees_changed_numbers_and_missing_outputs():
     stored.cells[0].outputs = [nbformat.v4.new_output("stream", name="stdout",
                                                       text="1.5000000001\n")]
     assert execute.stale_reasons(stored, fresh) == []  # the last digits of a float
+
+    def printed(text):
+        out = nbformat.from_dict(fresh)
+        out.cells[0].outputs = [nbformat.v4.new_output("stream", name="stdout", text=text)]
+        return out
+
+    # values at rounding level are the same value; small but real ones are not
+    assert execute.stale_reasons(printed("error 5.2e-16\n"), printed("error 4.9e-16\n")) == []
+    assert execute.stale_reasons(printed("error 5.2e-06\n"), printed("error 4.9e-06\n")) == [
+        "cell 1: outputs differ"]
     stored.cells[0].outputs = []
     assert execute.stale_reasons(stored, fresh) == ["cell 1: stored without outputs"]
