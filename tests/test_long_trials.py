@@ -344,16 +344,16 @@ def test_transient_growth_that_oscillates_from_trial_to_trial_is_found_at_its_pe
 
 
 def test_a_norm_within_its_lanczos_accuracy_of_1_gets_the_dense_verdict():
-    # exact-model norm-optimal on a long trial: ‖T‖ = 1 − 2e-11, below which the spectrum
-    # is continuous; Lanczos creeps up like 1/k² and stops 1.2e-7 short, further than the
-    # verdict's tolerance.  The iterative path must not call that "monotone": it says
+    # exact-model norm-optimal on a long trial: ‖T‖ = 1 − 2e-9, below which the spectrum
+    # is continuous; Lanczos creeps up like 1/k² and stops about 4e-7 short, further than
+    # the verdict's tolerance.  The iterative path must not call that "monotone": it says
     # "marginal", as the dense path does
     plant = flexible_servo(0.001)
     G = LiftedSystem(plant, 500)
-    law = NormOptimal(plant, change_weight=1e-3)
+    law = NormOptimal(plant, change_weight=1e-5)
     d = ilc.convergence(G, law, method="dense")
     it = ilc.convergence(G, law, method="iterative")
-    assert 1 - d.monotone_bound < 1e-9
+    assert 1 - d.monotone_bound < 1e-8
     assert d.verdict == it.verdict == ilc.certificates.bounds.MARGINAL
     # without its accuracy the estimate would certify ‖E‖ < 1 − tolerance ...
     assert 1 - it.error_monotone_bound > ilc.certificates.bounds.NORM_VERDICT_TOL
