@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from ilc.core import recursion
 from ilc.core.recursion import BlockedRecursion, block_toeplitz, compiled, time_varying_recursion
 
 
@@ -21,13 +20,8 @@ def _loop(A, B, C, D, u, x0):
     return np.array(ys).T, x
 
 
-@pytest.mark.parametrize("unrolled", [False, True], ids=["generic loop", "unrolled loop"])
 @pytest.mark.parametrize(("n", "nu", "ny"), [(1, 1, 1), (4, 1, 1), (3, 2, 2), (9, 4, 4)])
-def test_compiled_and_blocked_recursions_match_the_loop_and_the_dense_matrix(n, nu, ny, unrolled,
-                                                                             monkeypatch):
-    # short signals run the generic compiled loop, long ones the loop unrolled for the shape
-    # (here forced for a short one); (9, 4, 4) is too large to unroll either way
-    monkeypatch.setattr(recursion, "UNROLL_MIN_SAMPLES", 0 if unrolled else 10**9)
+def test_compiled_and_blocked_recursions_match_the_loop_and_the_dense_matrix(n, nu, ny):
     rng = np.random.default_rng(n)
     A, B, C, D = _non_normal(rng, n, nu, ny)
     T = 150  # not a multiple of the fallback's block

@@ -8,12 +8,6 @@ numpy — blocks of samples with a dense Toeplitz product inside a block and the
 state carry between blocks.  :func:`block_toeplitz` builds the lifted block
 lower-triangular Toeplitz matrix from Markov parameters (the dense reference).
 
-Signals of :data:`UNROLL_MIN_SAMPLES` samples or more run in a loop generated
-for the system's shape (coefficients and state in scalars, sums as balanced
-trees), compiled once per shape and cached on disk; shorter ones in one generic
-loop that serves every shape, so that a fresh machine does not compile a loop
-per shape for signals too short to repay it.
-
 Why a sample-by-sample compiled loop rather than scipy's ``lfilter``: a
 transfer-function filter loses digits for non-normal or high-order ``A``
 (the polynomial coefficients are ill-conditioned), and the scipy-only
@@ -38,7 +32,6 @@ import numpy as np
 from ilc._validate import check_dense
 
 __all__ = [
-    "UNROLL_MIN_SAMPLES",
     "BlockedRecursion",
     "block_toeplitz",
     "compiled",
@@ -86,11 +79,6 @@ def _ltv_loop(Phi, v, out):  # pragma: no cover - compiled by numba
 
 #: Largest system (``(n + ny)(n + nu)`` coefficients) given a loop of its own, unrolled.
 _UNROLL_TERMS = 64
-
-#: Signals at least this long run in the loop unrolled for the system's shape; shorter
-#: ones in the generic compiled loop, compiled once for every shape (an unrolled loop
-#: costs about a second to compile per shape, which only long signals repay).
-UNROLL_MIN_SAMPLES = 20_000
 
 
 def _pairwise(terms: list[str]) -> str:
@@ -312,8 +300,7 @@ class BlockedRecursion:
         x = np.zeros(n) if x0 is None else _f64(x0).reshape(n)
         y = np.empty((ny, u.shape[1]))
         xf = np.empty(n)
-        kernel = (_lti_kernel(n, self.B.shape[1], ny) if u.shape[1] >= UNROLL_MIN_SAMPLES
-                  else _KERNELS["lti"])
+        kernel = _lti_kernel(n, self.B.shape[1], ny)
         kernel(self.A, self.B, self.C, self.D, u, x, y, xf, bool(reverse))
         return (y, xf) if final_state else y
 
