@@ -138,8 +138,11 @@ def test_frequency_bound_is_at_least_the_monotone_bound_and_approaches_it(seed, 
     L = {"p": PType(frac / hr), "d": DType(frac * dt / hr),
          "pd": PDType(0.5 * frac / hr, 0.5 * frac * dt / hr)}[family]
     law = UpdateLaw(L)
-    bounds = [ilc.convergence(LiftedSystem(plant, N), law).monotone_bound for N in (10, 40, 160)]
-    fb = ilc.convergence(LiftedSystem(plant, 10), law).frequency_bound
+    # ‖T‖₂ of the lifted iteration (what convergence reports as monotone_bound) at three
+    # trial lengths, against the frequency bound (the whole certificate is not needed)
+    bounds = [float(np.linalg.norm(law.iteration_matrix(LiftedSystem(plant, N)), 2))
+              for N in (10, 40, 160)]
+    fb = ilc.certificates.frequency_bound(LiftedSystem(plant, 10), law)
     assert all(b <= fb * (1 + 1e-6) for b in bounds)
     assert bounds[0] <= bounds[1] * (1 + 1e-12) <= bounds[2] * (1 + 1e-12)  # nested sections
     assert fb - bounds[2] <= fb - bounds[0]
