@@ -9,6 +9,7 @@ results its figures are drawn from.  Nothing here writes a file or draws;
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -572,8 +573,11 @@ class StudyPool:
     def __init__(self, jobs: int):
         import multiprocessing
 
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        # fork on Linux (the workers start with the study's modules imported); elsewhere
+        # fork is unsafe with the system's libraries, and a fresh interpreter per worker is
+        # the safe choice
+        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux")
+                                              else "spawn")
         self.jobs = jobs
         self._pool = context.Pool(jobs, initializer=_one_blas_thread)
 
