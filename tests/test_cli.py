@@ -249,11 +249,15 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
     plt.close("all")
 
 
-def test_jobs_must_be_a_positive_integer(capsys):
+def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):
     with pytest.raises(SystemExit) as exc:
         main(["report", "--jobs", "0"])
     assert exc.value.code == 2
     assert "--jobs: expected a positive integer, got 0" in capsys.readouterr().err
+    monkeypatch.setenv("ILC_REPORT_JOBS", "two")
+    with pytest.raises(SystemExit):
+        main(["report", "--quick"])
+    assert "--jobs: expected a positive integer, got 'two'" in capsys.readouterr().err
     from ilc.reporting.study import study_pool
 
     with pytest.raises(ValueError, match="jobs must be"):

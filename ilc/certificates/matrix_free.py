@@ -177,8 +177,9 @@ class NormEstimate:
     value : float
         The estimate, a lower bound of ``‖op‖₂``.
     accuracy : float
-        How far, relative to ``value``, ``‖op‖₂`` may lie above it, extrapolated
-        from the Ritz values' history (0 for a dense computation).
+        How far, relative to ``value``, ``‖op‖₂`` may lie above it: the residual of
+        the top Ritz pair over the Ritz value, halved for ``σ`` (0 for a dense
+        computation).
     steps : int
         Lanczos steps taken (0 when the operator was made dense).
     """

@@ -30,12 +30,11 @@ __all__ = [
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
 
-#: Default ``--jobs`` of ``ilc report``: the environment variable ``ILC_REPORT_JOBS`` if
-#: set (the test suite sets 1: its own workers already use the cores), else the machine's
+#: Default ``--jobs`` of ``ilc report`` unless the environment variable ``ILC_REPORT_JOBS``
+#: sets one (the test suite sets 1: its own workers already use the cores): the machine's
 #: cores, at most two (the study has one long section, so more would wait for it).
-DEFAULT_JOBS = int(os.environ.get("ILC_REPORT_JOBS") or max(1, min(
-    2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-    else (os.cpu_count() or 1))))
+DEFAULT_JOBS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                          else (os.cpu_count() or 1)))
 
 
 def _report(args) -> int:
@@ -174,10 +173,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seed of the noisy simulations (default 0)")
     rep.add_argument("--force", action="store_true",
                      help="write into a non-empty directory not written by ilc report")
-    rep.add_argument("--jobs", type=_positive_int, default=DEFAULT_JOBS,
+    # a string default goes through type=, so a bad ILC_REPORT_JOBS gets the same message
+    rep.add_argument("--jobs", type=_positive_int,
+                     default=os.environ.get("ILC_REPORT_JOBS") or str(DEFAULT_JOBS),
                      help="processes running the study's sections side by side (default "
-                          f"{DEFAULT_JOBS}: the cores, at most 2; the report is the same for "
-                          "any number)")
+                          f"$ILC_REPORT_JOBS, else {DEFAULT_JOBS}: the cores, at most 2; the "
+                          "report is the same for any number)")
     rep.add_argument("--plant", metavar="FILE.py:NAME",
                      help="run the study on your own python-control system (or a function "
                           "returning one) defined in a Python file")

@@ -522,11 +522,12 @@ _POOL_TASKS = (("nonlinear",), ("linear",), ("robustness",), ("arm", "trajectory
                ("design",), ("refinement",), ("throwing",), ("positioning",))
 
 
-def _section_function(name: str):
-    return {"design": design_study, "linear": linear_study, "arm": arm_study,
-            "trajectory": trajectory_study, "positioning": positioning_study,
-            "throwing": throwing_study, "robustness": robustness_study,
-            "refinement": refinement_study, "nonlinear": nonlinear_study}[name]
+def _run_section(name: str, quick: bool, seed: int, progress: Progress,
+                 user: UserPlant | None):
+    """One section's data: ``{name}_study(quick, seed, progress[, user])``, looked up when
+    called (the user's plant goes to the sections that take one)."""
+    fn: Callable[..., Any] = globals()[f"{name}_study"]
+    return fn(quick, seed, progress) if user is None else fn(quick, seed, progress, user)
 
 
 def _run_sections(names, quick: bool, seed: int, user: UserPlant | None):
@@ -535,13 +536,12 @@ def _run_sections(names, quick: bool, seed: int, user: UserPlant | None):
     import warnings
 
     labels: list[str] = []
-    args = (quick, seed, labels.append) + ((user,) if user is not None else ())
     data = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             for name in names:
-                data[name] = _section_function(name)(*args)
+                data[name] = _run_section(name, quick, seed, labels.append, user)
         except KeyboardInterrupt:  # a pool passes exceptions back, not interrupts
             return _INTERRUPTED, labels, []
     return data, labels, [(w.category, str(w.message)) for w in caught]
@@ -620,8 +620,7 @@ def _sections(names, quick, seed, step, user, executor) -> dict:
     import warnings
 
     if executor is None:
-        return {n: (_section_function(n)(quick, seed, step, *([user] if user else [])))
-                for n in names}
+        return {n: _run_section(n, quick, seed, step, user) for n in names}
     tasks = [t for t in _POOL_TASKS if set(t) <= set(names)]
     tasks += [(n,) for n in names if not any(n in t for t in tasks)]
     pending = {executor.submit(_run_sections, t, quick, seed, user): t for t in tasks}
