@@ -433,7 +433,10 @@ def test_gain_interval_iterative_agrees_with_dense(rng):
     d = ilc.gain_interval(G, "p", method="dense")
     it = ilc.gain_interval(G, "p", method="iterative")
     assert it.asymptotic == d.asymptotic
-    assert it.monotone == pytest.approx(d.monotone, rel=1e-6)
+    # end points agree to 1e-6 of the interval's scale (one end sits within the verdict's
+    # tolerance of g = 0, where a relative comparison of the end itself means nothing)
+    scale = max(abs(x) for x in d.monotone)
+    assert it.monotone == pytest.approx(d.monotone, rel=1e-6, abs=1e-6 * scale)
     assert it.best_bound == pytest.approx(d.best_bound, rel=1e-6)
     with pytest.raises(ValueError, match="method must be one of 'auto', 'dense', 'iterative'"):
         ilc.gain_interval(G, "p", method="svd")

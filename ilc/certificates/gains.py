@@ -7,7 +7,7 @@ monotonically in the 2-norm of the error iteration ``I − g G L₀``, which is
 convex in ``g`` and found by bounded scalar minimisation and root finding.
 Short trials use the dense norm; longer ones (a dense SVD above
 :data:`GAIN_DENSE_FLOPS`, or ``method="iterative"``) the matrix-free Lanczos norm
-of :func:`ilc.certificates.matrix_free.operator_norm`, O(N) per product.
+of :func:`ilc.certificates.matrix_free.norm_estimate`, O(N) per product.
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ import scipy.sparse.linalg as spla
 from ilc._results import RateResult
 from ilc._typing import ArrayLike, Axes
 from ilc._validate import DimensionError, as_array, choice, freeze_fields, positive
-from ilc.certificates.matrix_free import operator_norm
+from ilc.certificates.bounds import NORM_VERDICT_TOL
+from ilc.certificates.matrix_free import norm_estimate
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
 from ilc.core.operators.base import check_lifted, gain_matrix
@@ -51,8 +52,10 @@ class GainInterval(RateResult):
         from ``h_r``: the diagonal block of ``I − L G`` is ``I − g Γ₀ h_r`` (P-type)
         or ``I − g Γ₀ h_r / dt`` (D-type); ``(0, 0)`` when none exists.
     monotone : tuple of float or None
-        Open interval of gains for which the error iteration's 2-norm is below 1
-        (computed: the norm is convex in ``g``); ``None`` when no gain is monotone.
+        Open interval of gains for which the error iteration's 2-norm is below
+        ``1 − NORM_VERDICT_TOL`` (the tolerance of :func:`ilc.convergence`'s
+        "monotone"; computed: the norm is convex in ``g``); ``None`` when no gain
+        is monotone.
     best_gain : float
         The gain that minimises that norm.
     best_bound : float
@@ -139,8 +142,10 @@ def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLik
         Relative tolerance of the monotone interval's end points.
     method : {"auto", "dense", "iterative"}, default "auto"
         How the 2-norms are computed: dense SVD, or Lanczos on the matrix-free
-        ``I − g G L₀`` (tolerance :data:`~ilc.certificates.matrix_free.NORM_RTOL`); ``"auto"`` is
-        dense while an SVD costs at most :data:`GAIN_DENSE_FLOPS`.
+        ``I − g G L₀``, its estimate raised by its accuracy
+        (:func:`~ilc.certificates.matrix_free.norm_estimate`) so that both paths
+        compare the same upper value with 1; ``"auto"`` is dense while an SVD costs
+        at most :data:`GAIN_DENSE_FLOPS`.
 
     Returns
     -------
@@ -213,8 +218,9 @@ def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLik
                 y = w.reshape(G.N, ny).T
                 return (y - g * Lb.apply_adjoint(G._adjoint2d(y))).T.reshape(-1)
 
-            return operator_norm(spla.LinearOperator((n, n), matvec=mv, rmatvec=rmv,
-                                                     dtype=float))
+            est = norm_estimate(spla.LinearOperator((n, n), matvec=mv, rmatvec=rmv,
+                                                    dtype=float))
+            return est.value * (1.0 + est.accuracy)
 
     if lo == hi:
         return GainInterval(family, asymptotic, None, 0.0, 1.0)
@@ -222,9 +228,10 @@ def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLik
                               options={"xatol": tol * (hi - lo)})
     g_best, f_best = float(res.x), float(res.fun)
     monotone = None
-    if f_best < 1.0:
+    edge = 1.0 - NORM_VERDICT_TOL  # "monotone" as ilc.convergence says it
+    if f_best < edge:
         xt = tol * max(abs(lo), abs(hi))
-        a = opt.brentq(lambda g: norm(g) - 1.0, lo, g_best, xtol=xt) if norm(lo) >= 1 else lo
-        b = opt.brentq(lambda g: norm(g) - 1.0, g_best, hi, xtol=xt) if norm(hi) >= 1 else hi
+        a = opt.brentq(lambda g: norm(g) - edge, lo, g_best, xtol=xt) if norm(lo) >= edge else lo
+        b = opt.brentq(lambda g: norm(g) - edge, g_best, hi, xtol=xt) if norm(hi) >= edge else hi
         monotone = (float(a), float(b))
     return GainInterval(family, asymptotic, monotone, g_best, f_best)
