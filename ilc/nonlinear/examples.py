@@ -1,15 +1,20 @@
-"""The pendulum swing-up: the standard example of nonlinear learning.
+"""The pendulum swing-up: the standard example of nonlinear learning, with and without feedback.
 
-A torque-driven pendulum with gravity and viscous friction,
+:func:`pendulum_swing_up`: a torque-driven pendulum with gravity and viscous friction,
 
     m l² θ̈ = τ − b θ̇ − m g l sin θ,      τ = u + k_p (θ_d − θ) + k_d (θ̇_d − θ̇),
 
 integrated by forward Euler at 500 Hz, swings from hanging (0) to upright (π)
 and back in 4 s along ``θ_d(t) = π (1 − cos(2π t / T)) / 2``, ``T = 4`` s.  The learned
-feedforward ``u`` rides on a PD loop: the upright position is unstable, and
-without feedback a 1 % model error makes the open-loop motion fall off the top
-(the learning problem is then ill-posed for any law).  The model's mass is 1 %
-and its friction 5 % off the plant's.
+feedforward ``u`` rides on a PD loop, which holds the unstable upright position
+near the reference whatever the model's error.  The model's mass is 1 % and its
+friction 5 % off the plant's.
+
+:func:`open_loop_swing_up`: the swing-up of gILC's tutorials, without feedback:
+the torque is the learned input itself, and the pendulum is held upright for
+a second open loop.  There a 1 % model error makes the model's input throw the
+plant off the top; only a law that corrects its model along the measured
+trajectory (the input correction, :mod:`~ilc.nonlinear.correction`) learns it.
 """
 
 from __future__ import annotations
@@ -19,11 +24,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ilc._validate import count, positive
 from ilc.nonlinear.trial import NonlinearTrial
 
 __all__ = [
+    "OPEN_LOOP_PENDULUM",
     "PENDULUM",
     "PendulumSwingUp",
+    "open_loop_swing_up",
     "pendulum_swing_up",
 ]
 
@@ -114,3 +122,98 @@ def pendulum_swing_up(duration: float = 4.0, rate: float = 500.0, *, mass_error:
          "friction": P["friction"] * (1 + friction_error)}
     model = _trial(**M, theta_d=theta[:N], omega_d=omega[:N], N=N, dt=dt)
     return PendulumSwingUp(plant=true, model=model, reference=theta[2:], t=t[2:], N=N, dt=dt)
+
+
+#: The open-loop pendulum's parameters: inertia about the centre of mass (kg m²), mass
+#: (kg), length to the centre of mass (m), viscous friction (N m s/rad), gravity (m/s²).
+OPEN_LOOP_PENDULUM = {"inertia": 0.006, "mass": 0.5, "length": 0.3, "friction": 0.1,
+                      "gravity": 9.81}
+
+
+def _open_loop_trial(inertia, mass, length, friction, gravity, N, dt):
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+    J = inertia + mass * length**2  # about the pivot
+    acc = (u - friction * x[1] - mass * gravity * length * ca.sin(x[0])) / J
+    f = ca.Function("pendulum", [x, u], [ca.vertcat(x[0] + dt * x[1], x[1] + dt * acc)],
+                    ["x", "u"], ["x_next"])
+    h = ca.Function("angle", [x, u], [x[0]], ["x", "u"], ["theta"])
+    return NonlinearTrial(f, h, [0.0, 0.0], N, dt)
+
+
+def _trapezoid_motion(rest, ramp, move, hold):
+    """The angle of a trapezoidal velocity profile 0 → π → 0, sampled (peak exactly π)."""
+    top = float(ramp)
+    pieces = [np.zeros(rest), np.linspace(0.0, top, ramp), np.full(move, top),
+              np.linspace(top, 0.0, ramp), np.zeros(hold), np.linspace(0.0, -top, ramp),
+              np.full(move, -top), np.linspace(-top, 0.0, ramp), np.zeros(rest)]
+    angle = np.cumsum(np.concatenate(pieces))
+    return np.pi * angle / angle.max()
+
+
+def open_loop_swing_up(rest: int = 190, ramp: int = 30, move: int = 500, hold: int = 500, *,
+                       rate: float = 500.0, mass_error: float = -0.01,
+                       friction_error: float = 0.05, **plant) -> PendulumSwingUp:
+    """A swing-up without feedback: the torque drives the pendulum directly.
+
+    The pendulum of :data:`OPEN_LOOP_PENDULUM` (``(I + m l²) θ̈ = u − b θ̇ − m g l sin θ``,
+    forward Euler at ``rate``) rests hanging, swings to upright along a
+    trapezoidal velocity profile (``ramp`` samples of constant acceleration,
+    ``move`` of constant velocity, ``ramp`` of deceleration), is *held upright*
+    for ``hold`` samples, swings back the same way and rests: the setting of
+    gILC's pendulum tutorials (Volckaert, KU Leuven; 2000 samples at 500 Hz).
+    Upright is unstable and nothing stabilises it: the model's errors (mass
+    1 % low, friction 5 % high by default) move the open-loop motion off the top,
+    and an input that is right for the model leaves the plant far off.
+
+    The reference has ``2 (rest + 2 ramp + move) + hold`` samples from time 0;
+    the angle responds to the torque two samples later, so the trial has
+    ``N = samples − 2`` inputs and its output window is the reference from sample
+    2 on (the first two samples are the initial rest, the same on every trial:
+    the window's error norm is that of the whole motion).
+
+    Parameters
+    ----------
+    rest, ramp, move, hold : int, default 190, 30, 500, 500
+        Samples at rest (before and after), of each acceleration, of each
+        constant-velocity stretch, and upright.
+    rate : float, default 500.0
+        Sample rate (Hz).
+    mass_error, friction_error : float, default -0.01, 0.05
+        Relative errors of the model's mass and friction.
+    **plant
+        Overrides of :data:`OPEN_LOOP_PENDULUM`.
+
+    Returns
+    -------
+    PendulumSwingUp
+        ``reference`` and ``t`` on the output window (samples ``2..``).
+
+    Raises
+    ------
+    TypeError
+        On an unknown plant parameter, or a non-integer sample count.
+    ValueError
+        If ``rest < 2``, ``ramp < 2``, ``move < 0`` or ``hold < 0``, or ``rate`` is
+        not positive.
+
+    Examples
+    --------
+    >>> setting = open_loop_swing_up()
+    >>> setting.N, setting.dt, setting.plant.delay, round(float(setting.reference.max()), 12)
+    (1998, 0.002, 2, 3.141592653590)
+    """
+    unknown = sorted(set(plant) - set(OPEN_LOOP_PENDULUM))
+    if unknown:
+        raise TypeError(f"open_loop_swing_up got unknown parameter(s) {unknown}; allowed: "
+                        f"{sorted(OPEN_LOOP_PENDULUM)}")
+    rest, ramp = count(rest, "rest", minimum=2), count(ramp, "ramp", minimum=2)
+    move, hold = count(move, "move"), count(hold, "hold")
+    rate = positive(rate, "rate")
+    P = {**OPEN_LOOP_PENDULUM, **plant}
+    angle = _trapezoid_motion(rest, ramp, move, hold)
+    dt, N = 1.0 / rate, angle.size - 2
+    M = {**P, "mass": P["mass"] * (1 + mass_error),
+         "friction": P["friction"] * (1 + friction_error)}
+    return PendulumSwingUp(plant=_open_loop_trial(**P, N=N, dt=dt),
+                           model=_open_loop_trial(**M, N=N, dt=dt), reference=angle[2:],
+                           t=np.arange(2, N + 2) * dt, N=N, dt=dt)

@@ -1,24 +1,31 @@
 """Optimisation-based nonlinear learning: a correction estimate, then a tracking NLP.
 
 Each update runs two steps on the model trial map ``F̂`` (the scheme of
-model-based ILC with nonlinear programming):
+model-based ILC with nonlinear programming, as gILC, Volckaert et al. 2010):
 
 1. *Estimation*: a correction signal that makes the model reproduce the last
-   trial.  ``correction="output"``: the output offset ``δy = y_k − F̂(u_k)``
-   (the least-squares fit is exact); ``correction="input"``: an input offset
-   ``δu = argmin ‖y_k − F̂(u_k + δu)‖² + ε ‖δu‖²`` (an NLP of its own).
+   trial (:mod:`~ilc.nonlinear.correction`).  ``correction="input"`` (the
+   default): an input offset ``δu = argmin ‖y_k − F̂(u_k + δu)‖² + ε ‖δu‖²`` (an
+   NLP of its own), with the measured output ``y_k = y_d − e_k``;
+   ``correction="output"``: the output offset ``δy = y_k − F̂(u_k)`` (exact, and
+   it needs the error alone).
 2. *Control*: the next input
 
        u_{k+1} = argmin  w_e ‖y_d − ŷ(u)‖² + w_u ‖u‖² + w_Δ ‖u − u_k‖²
                  s.t.    lo ≤ u ≤ hi,  state and output bounds on the model's trajectory
 
-   with ``ŷ(u) = F̂(u) + δy`` or ``F̂(u + δu)``.
+   with ``ŷ(u) = F̂(u + δu) + y_k − F̂(u_k + δu)`` (the second term vanishes when
+   the fit is exact) or ``F̂(u) + δy``.
 
 Both are solved with IPOPT through CasADi :class:`casadi.Opti` in multiple
 shooting (the model's states are variables, its step a mapped constraint: the
-problem is sparse, O(N)), warm-started from the previous solution.  With the
-output correction ``y_d − ŷ(u) = e_k − (F̂(u) − F̂(u_k))`` needs only the error;
-the input correction needs the measured output, so the reference must be given.
+problem is sparse, O(N)), warm-started from the previous solution.
+
+The input correction works on unstable and open-loop trials, where the output
+correction linearises along a model trajectory that has left the measured one
+(:mod:`~ilc.nonlinear.correction`); it needs the reference, which
+:func:`ilc.simulate` and :class:`ilc.Learner` give the law.  Up to version 0.1.0 the default was
+``"output"``: pass ``correction="output"`` for the results of those versions.
 """
 
 from __future__ import annotations
@@ -27,11 +34,16 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from ilc._validate import as_signal, bound_pair, real_scalar
+from ilc._validate import as_signal, bound_pair, choice, real_scalar
 from ilc.core.laws.base import Law
+from ilc.nonlinear.correction import (
+    CORRECTIONS,
+    ReferenceBinding,
+    TrackingNLP,
+    missing_reference,
+)
 from ilc.nonlinear.newton import UpdateRecord, _Logged, check_model_shape
 from ilc.nonlinear.trial import check_nonlinear_trial
 
@@ -40,98 +52,21 @@ __all__ = [
     "OptimalNonlinearILC",
 ]
 
-#: The ``correction`` values of :class:`OptimalNonlinearILC`.
-CORRECTIONS = ("output", "input")
-
-_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-          "ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 300}
-
-
-class _TrackingNLP:
-    """``min w_e ‖T − y(U + c)‖² + w_u ‖U‖² + w_Δ ‖U − U_prev‖²`` over the model's trial.
-
-    The model's states ``x(1..N+r-1)`` are variables; ``x(t+1) = f(x(t), v(t), p(t))``
-    is one mapped constraint; ``y`` is the output window.
-    """
-
-    def __init__(self, model, weights, input_bounds=None, state_bounds=None,
-                 output_bounds=None):
-        N, r = model.N, model.delay
-        nx, nu = model.n_states, model.n_inputs
-        step = model._step_fn  # (x, u, p) -> (x_next, y), also for subclasses
-        opti = ca.Opti()
-        U = opti.variable(nu, N)
-        S = N + r - 1  # steps whose successor state reaches the window
-        X = opti.variable(nx, S) if S else None
-        T = opti.parameter(model.n_outputs, N)
-        c = opti.parameter(nu, N)
-        prev = opti.parameter(nu, N)
-        P = np.hstack([model.parameters, np.repeat(model.parameters[:, -1:], r, axis=1)])
-        V = ca.horzcat(U + c, ca.MX.zeros(nu, r)) if r else U + c
-        states = ca.horzcat(ca.DM(model.x0), X) if S else ca.DM(model.x0)
-        if S:
-            xn, _ = step.map(S)(states[:, :S], V[:, :S], P[:, :S])
-            opti.subject_to(xn == X)
-        _, Y = step.map(N + r)(states, V, P)
-        Y = Y[:, r:]
-        we, wu, wd = weights
-        cost = we * ca.sumsqr(T - Y)
-        if wu:
-            cost += wu * ca.sumsqr(U)
-        if wd:
-            cost += wd * ca.sumsqr(U - prev)
-        opti.minimize(cost)
-        if input_bounds is not None:
-            self._box(opti, ca.vec(U), *input_bounds)
-        if state_bounds is not None and S:
-            lo, hi = state_bounds
-            self._box(opti, ca.vec(X), lo[:, :S], hi[:, :S])
-        if output_bounds is not None:
-            lo, hi = output_bounds
-            self._box(opti, ca.vec(Y), lo, hi)
-        opti.solver("ipopt", dict(_IPOPT))
-        self.opti, self.U, self.X, self.T, self.c, self.prev = opti, U, X, T, c, prev
-        self._warm = None
-
-    @staticmethod
-    def _box(opti, z, lo, hi):
-        lo, hi = lo.ravel(order="F"), hi.ravel(order="F")
-        for bound, sign in ((lo, -1.0), (hi, 1.0)):
-            idx = np.flatnonzero(np.isfinite(bound))
-            if idx.size:
-                opti.subject_to(sign * z[idx.tolist()] <= sign * bound[idx])
-
-    def solve(self, target, offset, previous, initial):
-        opti = self.opti
-        opti.set_value(self.T, target)
-        opti.set_value(self.c, offset)
-        opti.set_value(self.prev, previous)
-        if self._warm is None:
-            opti.set_initial(self.U, initial)
-        else:
-            u, x, lam = self._warm
-            opti.set_initial(self.U, u)
-            if self.X is not None:
-                opti.set_initial(self.X, x)
-            opti.set_initial(opti.lam_g, lam)
-        sol = opti.solve_limited()
-        u = np.array(sol.value(self.U)).reshape(self.U.shape)
-        x = None if self.X is None else sol.value(self.X)
-        self._warm = (u, x, sol.value(opti.lam_g))
-        stats = sol.stats()
-        return u, int(stats.get("iter_count", 0)), bool(stats.get("success", False))
-
 
 @dataclass(frozen=True, eq=False)
-class OptimalNonlinearILC(_Logged, Law):
+class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
     """Correction estimate + constrained tracking NLP per trial (module docstring).
 
     Parameters
     ----------
     model_trial : NonlinearTrial
         The model of the trial map.
-    correction : {"output", "input"}, default "output"
-        How the model is made to reproduce the last trial.
+    correction : {"input", "output"}, default "input"
+        How the model is made to reproduce the last trial
+        (:mod:`~ilc.nonlinear.correction`).  The input correction converges on
+        unstable and open-loop trials; the output correction needs only the
+        error and learns alike where the model's trajectory under the plant's
+        input stays near the plant's (stable or feedback-controlled trials).
     error_weight, input_weight, change_weight : float, default 1, 0, 0
         ``w_e``, ``w_u``, ``w_Δ`` of the tracking cost (non-negative, ``w_e > 0``).
     bounds : tuple (lo, hi), optional
@@ -141,7 +76,9 @@ class OptimalNonlinearILC(_Logged, Law):
         outputs ``(ny, N)`` on the window (the model's prediction, without the
         output correction).
     reference : array_like, shape (ny, N), optional
-        ``y_d``; required with ``correction="input"`` (to know the measured output).
+        ``y_d``; the input correction takes it from the binding
+        (:func:`ilc.simulate`, :class:`ilc.Learner`, ``law.update(G, u, e,
+        reference=r)``) when it is not given here.
     estimation_weight : float, default 1e-8
         ``ε`` of the input-correction estimate.
 
@@ -155,8 +92,9 @@ class OptimalNonlinearILC(_Logged, Law):
     TypeError
         If ``model_trial`` is not a NonlinearTrial.
     ValueError
-        On an unknown ``correction``, negative weights, ``error_weight = 0``, a missing
-        ``reference`` with the input correction, or malformed bounds.
+        On an unknown ``correction``, negative weights, ``error_weight = 0``, or
+        malformed bounds; at the first update, if the input correction has no
+        reference.
 
     Examples
     --------
@@ -164,13 +102,19 @@ class OptimalNonlinearILC(_Logged, Law):
     >>> x, u = ca.SX.sym("x"), ca.SX.sym("u")
     >>> model = ilc.NonlinearTrial(ca.Function("f", [x, u], [0.5 * x + u]), None, [0.0], 4, 0.1)
     >>> law = ilc.OptimalNonlinearILC(model, bounds=(-0.8, 0.8))
-    >>> u1 = law.update(model, np.zeros(4), np.ones(4))
+    >>> u1 = law.update(model, np.zeros(4), np.ones(4), reference=np.ones(4))
     >>> bool(np.all(np.abs(u1) <= 0.8 + 1e-8)), bool(np.isclose(u1[0], 0.8))
     (True, True)
+
+    Run by :func:`ilc.simulate`, the law gets the reference from it:
+
+    >>> res = ilc.simulate(model, ilc.OptimalNonlinearILC(model), np.ones(4), trials=1)
+    >>> bool(res.error_norms[1] < 1e-8)
+    True
     """
 
     model_trial: Any
-    correction: str = "output"
+    correction: str = "input"
     error_weight: float = 1.0
     input_weight: float = 0.0
     change_weight: float = 0.0
@@ -184,8 +128,8 @@ class OptimalNonlinearILC(_Logged, Law):
 
     def __post_init__(self):
         m = check_nonlinear_trial(self.model_trial, "model_trial")
-        if self.correction not in CORRECTIONS:
-            raise ValueError(f"correction must be 'output' or 'input', got {self.correction!r}")
+        object.__setattr__(self, "correction", choice(self.correction, "correction",
+                                                      CORRECTIONS))
         for name in ("error_weight", "input_weight", "change_weight", "estimation_weight"):
             value = real_scalar(getattr(self, name), name)
             if value < 0:
@@ -201,9 +145,6 @@ class OptimalNonlinearILC(_Logged, Law):
         if self.reference is not None:
             object.__setattr__(self, "reference",
                                as_signal(self.reference, "reference", m.n_outputs, m.N)[0])
-        elif self.correction == "input":
-            raise ValueError("reference must be given with correction='input': the input "
-                             "correction fits the model to the measured output y = y_d − e")
 
     def __repr__(self) -> str:
         return (f"OptimalNonlinearILC(correction={self.correction!r}, "
@@ -214,15 +155,63 @@ class OptimalNonlinearILC(_Logged, Law):
         check_model_shape(self.model_trial, G)
         return _OptimalBound(self)
 
+    def linearized(self, trial, u):
+        """The law linearised at the operating input ``u``:
+        ``u⁺ = u + (w_e ĴᵀĴ + w_Δ I)⁻¹ w_e Ĵᵀ e``.
+
+        Exact to first order at a fixed point with zero error, where no bound is
+        active: the tracking NLP's solution moves with the error through its
+        optimality condition, the model's curvature times the (zero) error drops
+        out, and with the input correction the offset's own change cancels.
+        ``Ĵ`` is the model's Jacobian at the corrected input ``u + δu`` that
+        reproduces the plant's output at ``u`` (input correction) or at ``u``.
+        :func:`ilc.convergence` uses it for the local rate.
+
+        Parameters
+        ----------
+        trial : NonlinearTrial or trial map
+            The plant (gives the shapes, and with the input correction the output at ``u``).
+        u : array_like, shape (nu, N)
+            The operating input.
+
+        Returns
+        -------
+        Law
+            An affine law with ``A_u = I`` and a dense ``B_e``.
+
+        Raises
+        ------
+        ValueError
+            If ``input_weight > 0``: its fixed points keep an error, and the law's
+            linearisation there needs the model's second derivatives.
+        """
+        from ilc.nonlinear.linearized import AffineLaw
+
+        if self.input_weight > 0:
+            raise ValueError("input_weight: the law with input_weight > 0 has fixed points "
+                             "with an error; it is linearised only with input_weight = 0")
+        m = self.model_trial
+        check_model_shape(m, trial)
+        u2 = as_signal(u, "u", m.n_inputs, m.N)[0]
+        v = u2
+        if self.correction == "input":
+            y = as_signal(trial(u2), "the trial's output", m.n_outputs, m.N)[0]
+            v = u2 + self._problem("estimate").solve(y, u2, np.zeros_like(u2),
+                                                     np.zeros_like(u2))[0]
+        J = m.jacobian(v)
+        H = self.error_weight * (J.T @ J) + self.change_weight * np.eye(J.shape[1])
+        Be = self.error_weight * np.linalg.solve(H, J.T)
+        return AffineLaw(np.eye(J.shape[1]), Be)
+
     def _problem(self, key):
         nlp = self._nlp.get(key)
         if nlp is None:
             m = self.model_trial
             if key == "control":
-                nlp = _TrackingNLP(m, (self.error_weight, self.input_weight, self.change_weight),
-                                   self.bounds, self.state_bounds, self.output_bounds)
+                nlp = TrackingNLP(m, (self.error_weight, self.input_weight, self.change_weight),
+                                  self.bounds, self.state_bounds, self.output_bounds)
             else:
-                nlp = _TrackingNLP(m, (1.0, self.estimation_weight, 0.0))
+                nlp = TrackingNLP(m, (1.0, self.estimation_weight, 0.0))
             self._nlp[key] = nlp
         return nlp
 
@@ -233,6 +222,15 @@ class _OptimalBound:
 
     def __init__(self, law):
         self.law = law
+        self.reference = law.reference
+        self.start(None)
+
+    def start(self, reference):
+        """A new run: the reference (if given), cold starts for both NLPs."""
+        if reference is not None:
+            self.reference = reference
+        self._warm = {"estimate": None, "control": None}
+        self._offset = None
 
     def update(self, u, e):
         law, m = self.law, self.law.model_trial
@@ -242,12 +240,19 @@ class _OptimalBound:
             target = m._evaluate(u)[0] + e  # y_d − δy = F̂(u_k) + e_k
             offset = np.zeros_like(u)
         else:
-            measured = law.reference - e
-            est = law._problem("estimate")
-            offset, its, _ = est.solve(measured, u, np.zeros_like(u), np.zeros_like(u))
+            if self.reference is None:
+                raise missing_reference(law)
+            measured = self.reference - e
+            first = np.zeros_like(u) if self._offset is None else self._offset
+            offset, its, _, self._warm["estimate"] = law._problem("estimate").solve(
+                measured, u, np.zeros_like(u), first, self._warm["estimate"])
+            self._offset = offset
             iterations += its
-            target = law.reference
-        u_next, its, _ = law._problem("control").solve(target, offset, u, u)
+            # what the input offset leaves unexplained stays as an output offset, so that
+            # the corrected model reproduces the last trial exactly
+            target = m._evaluate(u + offset)[0] + e
+        u_next, its, _, self._warm["control"] = law._problem("control").solve(
+            target, offset, u, u, self._warm["control"])
         iterations += its
         if law.bounds is not None:  # IPOPT's interior iterate, to the box's round-off
             u_next = np.clip(u_next, *law.bounds)

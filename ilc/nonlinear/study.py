@@ -1,7 +1,8 @@
 """The comparison of nonlinear learning laws on the swing-up (data for reports and notebooks).
 
 :func:`swing_up_comparison` learns the swing-up of :func:`pendulum_swing_up` with
-each law from the input learned offline on the model, and returns per law the
+each law (their defaults: the input correction, the globalised Newton step) from the
+input learned offline on the model, and returns per law the
 error norms, the trials to a tolerance, the time per trial and, for laws with
 a linearisation, the predicted local rate (the spectral radius and the error
 bound of the linearised iteration at the last input, :func:`ilc.convergence`).
@@ -68,12 +69,10 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
     model, plant, r = setting.model, setting.plant, setting.reference
     h_r = abs(model.jacobian(np.zeros(model.N))[0, 0]) if model.N <= 600 else None
     laws = {
-        "Newton (Gauss-Newton)": (NewtonILC(model, matrix_free=False), False),
-        "optimal, output correction": (OptimalNonlinearILC(model), False),
-        "optimal, input correction": (OptimalNonlinearILC(model, correction="input",
-                                                          reference=r), False),
-        f"Newton, torque bound {bound:g} N m": (NewtonILC(model, matrix_free=False,
-                                                bounds=(-bound, bound)), True),
+        "Newton (Gauss-Newton)": (NewtonILC(model), False),
+        "optimal, output correction": (OptimalNonlinearILC(model, correction="output"), False),
+        "optimal, input correction": (OptimalNonlinearILC(model), False),
+        f"Newton, torque bound {bound:g} N m": (NewtonILC(model, bounds=(-bound, bound)), True),
         f"optimal, torque bound {bound:g} N m": (OptimalNonlinearILC(model, bounds=(-bound, bound)),
                                        True),
     }

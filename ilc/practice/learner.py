@@ -193,7 +193,12 @@ class Learner:
         if bad is not None:
             raise ValueError(f"initial_input breaks the safety limits: {bad}")
         self.initial_input = u0
-        self.law.bind(G)  # fail now, not after the first trial, if the law cannot bind
+        # fail now, not after the first trial, if the law cannot bind; a law that reads
+        # the measured output from the error gets the reference (as ilc.simulate gives it)
+        if getattr(self.law, "uses_reference", False):
+            self.law.bind(G, reference=self.reference)
+        else:
+            self.law.bind(G)
         self._trials: dict[str, list] = {k: [] for k in (
             "input", "measured", "error", "proposed_input", "next_input", "status", "reason",
             "error_norm")}
