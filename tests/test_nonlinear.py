@@ -10,6 +10,7 @@ from ilc._validate import DimensionError
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP
 from ilc.core.signals import lift
 from ilc.nonlinear.examples import pendulum_swing_up
+from ilc.nonlinear.newton import DAMPING_FLOOR
 from ilc.nonlinear.sparse_step import gauss_newton_step
 
 X2, U1, P4 = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("p", 4)
@@ -123,7 +124,8 @@ def test_matrix_free_and_direct_gauss_newton_steps_agree(short):
     e = 0.01 * rng.standard_normal((1, model.N))
     J = model.jacobian(u)
     lam = 1e-4 * np.linalg.norm(J, 2) ** 2
-    free = ilc.NewtonILC(model, damping=lam, relative_damping=False).direction(u, e)
+    free = ilc.NewtonILC(model, damping=lam, relative_damping=False,
+                         matrix_free=True).direction(u, e)
     direct = ilc.NewtonILC(model, damping=lam, relative_damping=False,
                            matrix_free=False).direction(u, e)
     dense = np.linalg.solve(J.T @ J + lam * np.eye(model.N), J.T @ lift(e))
@@ -138,7 +140,7 @@ def test_matrix_free_and_direct_gauss_newton_steps_agree(short):
     lam = 1e-4 * np.linalg.norm(J, 2) ** 2
     box = {"damping": lam, "relative_damping": False, "bounds": (-0.15, 0.15)}
     u = np.clip(u, -0.15, 0.15)
-    bf = ilc.NewtonILC(model, **box).direction(u, e)
+    bf = ilc.NewtonILC(model, matrix_free=True, **box).direction(u, e)
     bd = ilc.NewtonILC(model, matrix_free=False, **box).direction(u, e)
     assert np.any(np.isclose(np.abs(u + bd), 0.15))  # the bound is active
     assert np.all(np.abs(u + bd) <= 0.15 + 1e-12) and np.all(np.abs(u + bf) <= 0.15 + 1e-12)
@@ -176,13 +178,31 @@ def test_newton_errors(short):
         ilc.NewtonILC(short.model).update(other.plant, np.zeros(50), np.zeros(50))
     with pytest.raises(TypeError, match="NewtonILC is nonlinear: certify it"):
         ilc.NewtonILC(short.model).affine(short.plant)
+    with pytest.raises(ValueError, match="globalization must be one of 'projection', "
+                                         "'line search', 'none', got 'trust'"):
+        ilc.NewtonILC(short.model, globalization="trust")
+    with pytest.raises(ValueError, match="correction must be one of 'input', 'output'"):
+        ilc.NewtonILC(short.model, correction="state")
+    with pytest.raises(TypeError, match="adaptive_damping must be a bool, got str"):
+        ilc.NewtonILC(short.model, adaptive_damping="yes")
+    with pytest.raises(ValueError, match="reference: NewtonILC with correction='input'"):
+        ilc.NewtonILC(short.model).update(short.plant, np.zeros(100), np.zeros(100))
 
 
 def test_optimal_errors(short):
-    with pytest.raises(ValueError, match="correction must be 'output' or 'input'"):
+    with pytest.raises(ValueError, match="correction must be one of 'input', 'output', got"):
         ilc.OptimalNonlinearILC(short.model, correction="state")
-    with pytest.raises(ValueError, match="reference must be given with correction='input'"):
-        ilc.OptimalNonlinearILC(short.model, correction="input")
+    law = ilc.OptimalNonlinearILC(short.model)  # the input correction needs the reference
+    zeros = np.zeros(short.N)
+    with pytest.raises(ValueError, match="reference: OptimalNonlinearILC with "
+                                         "correction='input' reads the measured output"):
+        law.update(short.plant, zeros, zeros)
+    given = ilc.OptimalNonlinearILC(short.model, reference=short.reference)
+    with pytest.raises(ValueError, match="reference: the law was given a reference that "
+                                         "differs from the one it is run with"):
+        ilc.simulate(short.plant, given, 0.5 * short.reference, 1)
+    with pytest.raises(DimensionError, match=r"reference must have shape \(1, 100\)"):
+        law.bind(short.plant, reference=np.ones(3))
     with pytest.raises(ValueError, match="input_weight must be non-negative"):
         ilc.OptimalNonlinearILC(short.model, input_weight=-1.0)
     with pytest.raises(ValueError, match="error_weight must be positive"):
@@ -223,7 +243,7 @@ def _observed_and_predicted(plant, law, u_star, delta, trials):
 def test_local_rate_predicts_the_pendulum(short):
     u_star = 0.5 * np.sin(np.linspace(0, 3, short.N))
     delta = 1e-4 * np.cos(np.linspace(0, 7, short.N))
-    law = ilc.NewtonILC(short.model, damping=1e-6, matrix_free=False)
+    law = ilc.NewtonILC(short.model, damping=1e-6, adaptive_damping=False)
     observed, predicted, rep = _observed_and_predicted(short.plant, law, u_star, delta, 3)
     np.testing.assert_allclose(observed, predicted, rtol=2e-3)
     rates = observed[1:] / observed[:-1]
@@ -231,6 +251,18 @@ def test_local_rate_predicts_the_pendulum(short):
     # monotone; the damping λ = 1e-6 ‖Ĵ‖² leaves the weakest directions of Ĵ slow (ρ near 1)
     assert rep.verdict == "monotone" and 0.9 < rep.spectral_radius < 1
     assert observed[1] < 0.2 * observed[0]  # but a smooth error goes fast
+    assert all(r.step_length == 1.0 for r in law.records)  # the full step, as linearised
+    # the adaptive damping ends at the floor: the local law is the floor's, and faster
+    adaptive = ilc.NewtonILC(short.model)
+    assert adaptive.local_damping == DAMPING_FLOOR
+    fast = ilc.convergence(short.plant, adaptive, operating_input=u_star)
+    assert fast.verdict == "monotone" and fast.spectral_radius < 0.5 * rep.spectral_radius
+    # the default optimal law, linearised through its NLP's first-order response
+    optimal = ilc.OptimalNonlinearILC(short.model)
+    observed, predicted, _ = _observed_and_predicted(short.plant, optimal, u_star, delta, 1)
+    np.testing.assert_allclose(observed, predicted, rtol=2e-3)
+    with pytest.raises(ValueError, match="input_weight: the law with input_weight > 0"):
+        ilc.OptimalNonlinearILC(short.model, input_weight=1e-3).linearized(short.plant, u_star)
 
 
 def test_local_rate_predicts_the_arm():
@@ -242,7 +274,7 @@ def test_local_rate_predicts_the_arm():
     model = ilc.ArmTrial(model_arm, q[:, :N], qd[:, :N], kp=DEFAULT_KP, kd=DEFAULT_KD, dt=5e-3)
     u_star = model_arm.inverse_dynamics(q[:, :N], qd[:, :N], qdd[:, :N])
     delta = 1e-3 * np.vstack([np.sin(np.arange(N) / 5), np.cos(np.arange(N) / 7)])
-    law = ilc.NewtonILC(model, damping=1e-6, matrix_free=False)
+    law = ilc.NewtonILC(model, damping=1e-6, adaptive_damping=False)
     observed, predicted, rep = _observed_and_predicted(plant, law, u_star, delta, 3)
     np.testing.assert_allclose(observed, predicted, rtol=1e-2)
     assert rep.spectral_radius < 1 and observed[-1] < 0.5 * observed[0]
@@ -264,14 +296,12 @@ def swing_up():
 
 @pytest.mark.slow
 def test_swing_up_is_learned_in_five_experiments(swing_up):
+    # notebook 07 checks Newton learning (bounded too) and the unbounded optimal law on
+    # the same swing-up; here the bounded optimal law
     setting, u_model = swing_up
     assert np.linalg.norm(setting.model(u_model) - setting.reference) < 1e-8
     assert np.abs(u_model).max() > 2.0  # the 2 N m bound below is active
     runs = {
-        "newton": (ilc.NewtonILC(setting.model, matrix_free=False), u_model, 5e-3),
-        "optimal": (ilc.OptimalNonlinearILC(setting.model), u_model, 5e-3),
-        "newton bounded": (ilc.NewtonILC(setting.model, matrix_free=False, bounds=(-2, 2)),
-                           np.clip(u_model, -2, 2), 5e-2),
         "optimal bounded": (ilc.OptimalNonlinearILC(setting.model, bounds=(-2, 2)),
                             np.clip(u_model, -2, 2), 5e-2),
     }
@@ -303,10 +333,12 @@ def test_arm_is_learned_by_each_law(arm_setting):
     plant, model, reference, u0 = arm_setting
     peak = np.abs(u0).max(axis=1)
     bound = np.repeat(0.9 * peak[:, None], u0.shape[1], axis=1)  # active on both joints
-    laws = {
-        "newton": ilc.NewtonILC(model, matrix_free=False),
+    laws = {  # the defaults (input correction); under PD feedback the output correction
+        # learns alike without the estimation NLP
+        "newton": ilc.NewtonILC(model),
         "optimal": ilc.OptimalNonlinearILC(model),
-        "optimal bounded": ilc.OptimalNonlinearILC(model, bounds=(-bound, bound)),
+        "optimal bounded": ilc.OptimalNonlinearILC(model, correction="output",
+                                                   bounds=(-bound, bound)),
         "D-type on the velocity": ilc.UpdateLaw(ilc.PType(
             np.hstack([np.zeros((2, 2)), 2.0 * np.eye(2)]))),
     }
