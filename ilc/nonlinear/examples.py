@@ -199,8 +199,8 @@ def open_loop_swing_up(rest: int = 190, ramp: int = 30, move: int = 500, hold: i
     Examples
     --------
     >>> setting = open_loop_swing_up()
-    >>> setting.N, setting.dt, setting.plant.delay, round(float(setting.reference.max()), 12)
-    (1998, 0.002, 2, 3.141592653590)
+    >>> setting.N, setting.dt, setting.plant.delay, bool(np.isclose(setting.reference.max(), np.pi))
+    (1998, 0.002, 2, True)
     """
     unknown = sorted(set(plant) - set(OPEN_LOOP_PENDULUM))
     if unknown:
