@@ -53,6 +53,17 @@ def _run(setting, law, trials, start, on="plant"):
                             setting.reference, trials, initial_input=start)
 
 
+def test_open_loop_swing_up_errors():
+    with pytest.raises(ValueError, match="rest must be an integer >= 2, got 1"):
+        open_loop_swing_up(rest=1)
+    with pytest.raises(TypeError, match="ramp must be an integer, got float 2.5"):
+        open_loop_swing_up(ramp=2.5)
+    with pytest.raises(ValueError, match="rate must be positive and finite, got 0.0"):
+        open_loop_swing_up(rate=0.0)
+    with pytest.raises(TypeError, match=r"unknown parameter\(s\) \['stiffness'\]"):
+        open_loop_swing_up(stiffness=1.0)
+
+
 def test_default_optimal_law_matches_gilc_on_its_tutorial(bench):
     setting = open_loop_swing_up()
     u_model = _model_optimal(setting)

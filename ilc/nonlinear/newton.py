@@ -29,6 +29,11 @@ Levenberg–Marquardt: divided by 100 after an update whose full step the model
 confirms (its cost falls by at least a quarter of the linear prediction),
 down to :data:`DAMPING_FLOOR`, and multiplied by 10 after an update that
 needed a shorter step.
+
+Up to version 0.1.0 the law was the output-corrected, fixed-damping full step,
+matrix-free: ``NewtonILC(model, correction="output", globalization="none",
+matrix_free=True)`` gives its results (the sparse direct step, the default, gives
+the same step to the solvers' tolerance, faster).
 """
 
 from __future__ import annotations
@@ -185,7 +190,8 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
         If ``model_trial`` is not a NonlinearTrial, or an option has the wrong type.
     ValueError
         If ``damping < 0``, ``step <= 0`` or ``tol <= 0``; on an unknown
-        ``correction`` or ``globalization``; if ``bounds`` is malformed.
+        ``correction`` or ``globalization``; if ``bounds`` is malformed; at the
+        first update, if the input correction has no reference.
 
     Examples
     --------
@@ -397,10 +403,10 @@ class _NewtonBound:
     def estimate(self, u, y):
         """``δu`` with ``F̂(u + δu) ≈ y`` (least squares), warm-started; and its factorisations.
 
-        Projected Gauss–Newton iterations on the fit, the damping at the floor (a
-        regularisation only), until the fit's residual is below ``tol`` relative to
-        ``‖y‖`` (or to the measured error's 1e-6), stops falling by 1 %, or after
-        :data:`_FIT_ITERATIONS`.
+        Projected Gauss–Newton iterations on the fit, until its residual is below
+        ``tol · ‖y‖``, stops falling by 1 %, or after :data:`_FIT_ITERATIONS`; the
+        damping is at the floor (a regularisation only), or the law's first damping
+        when the step is matrix-free (LSQR's iterations grow as the damping falls).
         """
         law, m = self.law, self.model
         v = u if self._offset is None else u + self._offset
@@ -413,7 +419,9 @@ class _NewtonBound:
             if f <= floor:
                 break
             jvp, vjp = m._products(v)
-            if lam is None:  # a regularisation only: the norm's order of magnitude will do
+            if lam is None and law.matrix_free:
+                lam = self.damping_value(jvp, vjp)
+            elif lam is None:  # a regularisation only: the norm's order of magnitude will do
                 lam = DAMPING_FLOOR * norm_squared(jvp, vjp, (m.n_inputs, m.N), rtol=0.5,
                                                    maxiter=3)
             v_new, f_new, _, its = self.descend(v, None, y, lam, jvp)

@@ -3,9 +3,11 @@
 :func:`swing_up_comparison` learns the swing-up of :func:`pendulum_swing_up` with
 each law (their defaults: the input correction, the globalised Newton step) from the
 input learned offline on the model, and returns per law the
-error norms, the trials to a tolerance, the time per trial and, for laws with
-a linearisation, the predicted local rate (the spectral radius and the error
-bound of the linearised iteration at the last input, :func:`ilc.convergence`).
+error norms, the trials to a tolerance, the time per trial and, for Newton and
+P-type learning, the predicted local rate (the spectral radius and the error
+bound of the linearised iteration at the last input, :func:`ilc.convergence`; the
+optimal laws are linearised the same way by ``law.linearized``, left out here to
+spare a dense O(N³) certificate each).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
     bound : float, default 2.0
         The torque bound ``|u| ≤ bound`` (N m) of the bounded laws.
     certify : bool, default True
-        Compute the predicted local rate of the linearisable laws (dense, O(N³)).
+        Compute the predicted local rate of Newton and P-type learning (dense, O(N³)).
     bounded : bool, default True
         Include the laws with the torque bound.
 
