@@ -22,6 +22,7 @@ object follows one protocol: ``first_below``, ``plot``, a short repr,
 
 from ilc import tasks
 from ilc._validate import (
+    BoundViolationError,
     DimensionError,
     DivergenceError,
     DivergenceWarning,
@@ -177,6 +178,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "compare",
     "design",
     # exceptions and warnings
+    "BoundViolationError",
     "DimensionError",
     "DivergenceError",
     "DivergenceWarning",

@@ -53,6 +53,7 @@ import numpy as np
 
 __all__ = [
     "MAX_DENSE_ELEMENTS",
+    "BoundViolationError",
     "DimensionError",
     "DivergenceError",
     "DivergenceWarning",
@@ -99,6 +100,26 @@ class NotDiscreteError(ValueError):
 
 class InfeasibleError(ValueError):
     """A constrained learning update has no input that meets every bound."""
+
+
+class BoundViolationError(RuntimeError):
+    """No QP solver returned a constrained update that meets every bound to its tolerance.
+
+    Attributes
+    ----------
+    bound : str
+        The bound broken most (relative to its tolerance) by the last solver's answer.
+    violation : float
+        By how much (in the bound's own units).
+    statuses : dict
+        Each solver tried, by name: its status and the worst bound its answer broke.
+    """
+
+    def __init__(self, message: str, *, bound: str, violation: float, statuses: dict):
+        super().__init__(message)
+        self.bound = bound
+        self.violation = violation
+        self.statuses = statuses
 
 
 class RecordError(ValueError):

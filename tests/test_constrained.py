@@ -127,7 +127,8 @@ def test_errors_name_the_argument():
     G = ilc.LiftedSystem(PLANT, 10)
     with pytest.raises(ValueError, match="input_bounds has lower bound 1 above upper bound 0"):
         ilc.ConstrainedNormOptimal(G, input_bounds=(1.0, 0.0)).bind(G)
-    with pytest.raises(ValueError, match="solver must be one of 'osqp', 'qpoases'"):
+    with pytest.raises(ValueError,
+                       match="solver must be one of 'hpipm', 'osqp', 'qpoases', got 'gurobi'"):
         ilc.ConstrainedNormOptimal(G, solver="gurobi")
     with pytest.raises(ValueError, match=r"step must be a number in \(0, 1\]"):
         ilc.ConstrainedNormOptimal(G, step=1.5)
@@ -147,4 +148,4 @@ def test_errors_name_the_argument():
         law.update(G, np.zeros(10), np.ones(10))
     with pytest.raises(TypeError, match="not an affine law"):
         ilc.convergence(G, law)
-    assert repr(law) == "ConstrainedNormOptimal(bounds=[output_bounds], step=1, solver='osqp')"
+    assert repr(law) == "ConstrainedNormOptimal(bounds=[output_bounds], step=1, solver='hpipm')"

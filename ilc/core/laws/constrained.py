@@ -1,4 +1,4 @@
-"""Constrained norm-optimal ILC: the norm-optimal update subject to bounds, as a sparse QP.
+"""Constrained norm-optimal ILC: the norm-optimal update subject to bounds, as a QP.
 
 Each update solves
 
@@ -9,12 +9,21 @@ Each update solves
          bounds on extra LTI outputs z = S u_{k+1} (+ its response to the reference)
 
 with the model's **states as variables**: ``x(t+1) = A_t x(t) + B_t Δ(t)``,
-``ŷ(t) = C_t x(t) + D_t Δ(t)`` are equality rows of the QP, so its Hessian and
-constraint matrix are banded with O(N (n + m)²) nonzeros, and memory is O(N).
-The QP (built once per trial ``G``, only its linear term and bounds change from
-trial to trial) is solved by CasADi's ``conic`` interface with OSQP (or qpOASES
-for short trials), warm-started from the last solution.  The dense "Toeplitz"
-QP in the inputs alone is the baseline in ``analysis/bench_constrained.py``.
+``ŷ(t) = C_t x(t) + D_t Δ(t)`` are the stages of an optimal-control QP
+(:mod:`ilc.core.laws._ocp_qp`), banded, with O(N) memory.  The default solver,
+HPIPM, is an interior-point method whose steps are Riccati recursions over the
+stages: O(N) per iteration, and a handful of iterations whatever N.
+
+*What is guaranteed.*  After every solve the returned input ``u_{k+1}`` is
+checked against every bound (input, rate, the output predicted with the model,
+constrained outputs): a bound ``b`` holds when the signal is within
+:data:`BOUND_TOLERANCE` ``· max(1, |b|)`` of it.  A solver whose answer breaks
+a bound, or that does not report success, is followed by the next solver of
+the fallback chain (:data:`FALLBACK_ORDER`).  When none meets the bounds,
+:class:`~ilc.BoundViolationError` names the bound, the amount and each
+solver's status; when the bounds cannot all hold, :class:`~ilc.InfeasibleError`
+names the bounds that conflict.  The update keeps no state between calls (no
+warm start): it depends on ``(u_k, e_k, r)`` alone.
 """
 
 from __future__ import annotations
@@ -29,12 +38,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from ilc._validate import (
+    BoundViolationError,
     DimensionError,
     InfeasibleError,
     as_signal,
     bound_pair,
     weight_matrix,
 )
+from ilc.core.laws._hpipm import hpipm_library
+from ilc.core.laws._ocp_qp import CondensedQP, StageQP
 from ilc.core.laws.base import Law
 from ilc.core.laws.norm_optimal import check_weights
 from ilc.core.lifted import LiftedSystem
@@ -43,25 +55,46 @@ from ilc.core.signals import restore_shape
 from ilc.core.time_varying import LTVSystem
 
 __all__ = [
+    "BOUND_TOLERANCE",
     "CONSTRAINED_SOLVERS",
+    "DEFAULT_SOLVER",
+    "FALLBACK_ORDER",
     "SOLVER_TOLERANCE",
     "ConstrainedNormOptimal",
 ]
 
-#: The QP solvers of :class:`ConstrainedNormOptimal` (all shipped with CasADi).
-CONSTRAINED_SOLVERS = ("osqp", "qpoases")
+#: The QP solvers of :class:`ConstrainedNormOptimal`: ``"hpipm"`` (the
+#: stage-wise QP, Riccati-based interior point), ``"osqp"`` (the stage-wise QP
+#: as a sparse QP, ADMM then an exact active-set refinement), ``"qpoases"``
+#: (the condensed QP in the inputs alone, dense active set: short trials).
+CONSTRAINED_SOLVERS = ("hpipm", "osqp", "qpoases")
+
+#: The default solver (the fastest on the saturating cases of
+#: ``analysis/bench_constrained.py``, with the bounds held).
+DEFAULT_SOLVER = "hpipm"
+
+#: After the chosen solver, the others are tried in this order when its answer
+#: breaks a bound or it fails.  qpOASES joins the chain (as a fallback) only up
+#: to :data:`CONDENSED_FALLBACK_SIZE` variables ``N · nu``.
+FALLBACK_ORDER = ("hpipm", "osqp", "qpoases")
+
+#: Largest condensed QP (``N · nu`` variables, a dense Hessian) tried as a fallback.
+CONDENSED_FALLBACK_SIZE = 2000
+
+#: Every bound ``b`` of a returned input holds to ``BOUND_TOLERANCE · max(1, |b|)``.
+BOUND_TOLERANCE = 1e-7
+
+#: The tolerance the solvers are asked for: HPIPM's residuals (stationarity,
+#: equality, inequality, complementarity), OSQP's before its refinement,
+#: qpOASES' termination tolerance.  Below :data:`BOUND_TOLERANCE`.
+SOLVER_TOLERANCE = 1e-10
+
+#: HPIPM's interior-point iterations (it needs 15–30 on the benchmark's cases).
+HPIPM_ITERATIONS = 200
 
 #: OSQP's iteration limits: a first, short run (the active-set refinement usually
 #: finishes from there), then a long one when the refinement does not converge.
 OSQP_ITERATIONS = (2_000, 100_000)
-
-#: Entries of the QP matrices below this, relative to the largest, are dropped
-#: (round-off of the state-space realisation that only hurts the conditioning).
-DROP_RTOL = 1e-14
-
-#: Absolute and relative tolerance of the QP solver (OSQP's ADMM stops there, then
-#: polishes the solution by an exact solve on its active set): bounds hold to it.
-SOLVER_TOLERANCE = 1e-6
 
 _INF = 1e20  # CasADi's "no bound"
 
@@ -82,59 +115,6 @@ def _window_form(Gh):
     return None
 
 
-def _state_rows(A, B, nu, n_inputs_used, col_x, col_u, row0):
-    """COO triplets of ``x(t) − A_{t−1} x(t−1) − B_{t−1} Δ(t−1) = 0`` (``x(0) = 0``)."""
-    T, nx = A.shape[0], A.shape[1]
-    rows, cols, vals = [], [], []
-    t = np.arange(T)
-    a = np.arange(nx)
-    rows.append((row0 + t[:, None] * nx + a).ravel())
-    cols.append((col_x + t[:, None] * nx + a).ravel())
-    vals.append(np.ones(T * nx))
-    if T > 1:
-        tt, aa, bb = np.meshgrid(np.arange(1, T), a, a, indexing="ij")
-        rows.append((row0 + tt * nx + aa).ravel())
-        cols.append((col_x + (tt - 1) * nx + bb).ravel())
-        vals.append(-A[tt - 1, aa, bb].ravel())
-        steps = np.arange(1, min(T, n_inputs_used + 1))  # Δ(t−1) exists for t−1 < N
-        tt, aa, ii = np.meshgrid(steps, a, np.arange(nu), indexing="ij")
-        rows.append((row0 + tt * nx + aa).ravel())
-        cols.append((col_u + (tt - 1) * nu + ii).ravel())
-        vals.append(-B[tt - 1, aa, ii].ravel())
-    return rows, cols, vals
-
-
-def _output_rows(C, D, r, N, nu, col_x, col_u):
-    """COO triplets of ``ŷ(i) = C_{r+i} x(r+i) + D_{r+i} Δ(r+i)`` for ``i = 0..N-1``."""
-    ny, nx = C.shape[1], C.shape[2]
-    ii, pp, bb = np.meshgrid(np.arange(N), np.arange(ny), np.arange(nx), indexing="ij")
-    rows = [(ii * ny + pp).ravel()]
-    cols = [(col_x + (r + ii) * nx + bb).ravel()]
-    vals = [C[r + ii, pp, bb].ravel()]
-    nd = N - r  # Δ(r+i) exists for r + i < N
-    if nd > 0:
-        ii, pp, jj = np.meshgrid(np.arange(nd), np.arange(ny), np.arange(nu), indexing="ij")
-        rows.append((ii * ny + pp).ravel())
-        cols.append(((r + ii) * nu + jj).ravel())
-        vals.append(D[r + ii, pp, jj].ravel())
-    return rows, cols, vals
-
-
-def _coo(parts, shape):
-    rows, cols, vals = (np.concatenate(p) if p else np.zeros(0) for p in parts)
-    M = sp.coo_matrix((vals, (rows.astype(np.int64), cols.astype(np.int64))), shape=shape).tocsc()
-    return _clean(M)
-
-
-def _clean(M):
-    """Drop round-off entries (below :data:`DROP_RTOL` of the largest) and explicit zeros."""
-    M = sp.csc_matrix(M)
-    if M.nnz:
-        M.data[np.abs(M.data) <= DROP_RTOL * np.abs(M.data).max()] = 0.0
-    M.eliminate_zeros()
-    return M
-
-
 def _casadi(M) -> ca.DM:
     M = sp.csc_matrix(M)
     M.sort_indices()
@@ -147,16 +127,17 @@ class ConstrainedNormOptimal(Law):
     """Norm-optimal ILC subject to input, rate, output and actuator bounds.
 
     Each update solves the norm-optimal problem of :class:`~ilc.NormOptimal`
-    (predicted with the model ``Ĝ``) subject to per-sample bounds, as a sparse
+    (predicted with the model ``Ĝ``) subject to per-sample bounds, as a
     quadratic program with the model's states as variables (see the module
-    docstring), and returns ``u_{k+1} = u_k + step · Δ*``.
+    docstring), and returns ``u_{k+1} = u_k + step · Δ*``.  Every bound of the
+    returned input is checked after the solve (see Notes).
 
     Parameters
     ----------
     model : control.LTI, LiftedSystem, LTVSystem or LiftedMatrix
         The model ``Ĝ``, lifted on the trial's window.  A state-space model (LTI
-        or LTV) gives the banded QP; a :class:`~ilc.LiftedMatrix` model (no
-        states) a QP with its dense matrix as constraint rows.
+        or LTV) gives the stage-wise QP; a :class:`~ilc.LiftedMatrix` model (no
+        states) the condensed QP, with its dense matrix as constraint rows.
     error_weight, input_weight, change_weight : float or array_like
         ``We``, ``Wu``, ``Wd`` per sample, as in :class:`~ilc.NormOptimal`.
     input_bounds : pair, optional
@@ -179,25 +160,42 @@ class ConstrainedNormOptimal(Law):
         as for ``input_bounds``.  Example: the total actuator command
         ``u_fb + u_ff`` of a feedback loop whose feedforward is learned.
     step : float, default 1.0
-        Step ``0 < step <= 1`` along the constrained optimum.  With ``step < 1``
-        the input and rate bounds still hold when ``u_k`` meets them (convexity).
-    solver : {"osqp", "qpoases"}, default "osqp"
-        OSQP (sparse ADMM with solution polishing) on the banded QP, refined by
-        CasADi's sparse active-set solver ``qrqp`` started from OSQP's solution and
-        multipliers (usually one iteration: the active bounds then hold to
-        round-off), or qpOASES
+        Step ``0 < step <= 1`` along the constrained optimum.
+    solver : {"hpipm", "osqp", "qpoases"}, default "hpipm"
+        The first solver tried (:data:`CONSTRAINED_SOLVERS`); the others follow
+        in :data:`FALLBACK_ORDER` when its answer breaks a bound.  ``"hpipm"``:
+        HPIPM (shipped with CasADi) on the stage-wise QP, O(N) per iteration,
+        the fastest in ``analysis/bench_constrained.py``.  ``"osqp"``: OSQP
+        (sparse ADMM) on the same QP, refined by CasADi's active-set solver
+        ``qrqp`` from OSQP's solution and multipliers.  ``"qpoases"``: qpOASES
         (active set) on the condensed QP in the inputs alone (dense
         ``N nu × N nu``: for short trials, a few hundred samples).
 
     Notes
     -----
-    *Guarantees.*  With an exact model and an input ``u_k`` that meets every
+    *Bounds.*  After every solve, every bound of the returned ``u_{k+1}``
+    (after the step) is checked: the input, its rate, the output predicted with
+    the model, ``y_k + Ĝ (u_{k+1} − u_k)``, and the constrained outputs.  A
+    bound ``b`` holds when the signal is within ``BOUND_TOLERANCE · max(1, |b|)``
+    of it (:data:`BOUND_TOLERANCE` ``= 1e-7``).  An answer that breaks one, or
+    a solver that does not report success, is followed by the next solver;
+    when no solver meets every bound, :class:`~ilc.BoundViolationError` is
+    raised (it names the bound, the amount and each solver's status): no
+    violating input is ever returned.  The bounds on the output hold for the
+    prediction with the model; a mismatched plant may violate them.
+
+    *Step.*  With ``step < 1``, ``u_{k+1} = u_k + step Δ*`` meets every bound
+    when ``u_k`` and its output ``y_k`` do (convexity).  When they do not (a
+    first input outside the bounds, a measured output beyond them), ``Δ*`` is
+    the optimum among the changes whose step ``u_k + step Δ`` meets the bounds.
+
+    *Optimum.*  With an exact model and an input ``u_k`` that meets every
     bound, ``u_{k+1} = u_k`` is feasible, so the cost, and with ``Wd = Wu = 0``
-    the weighted error norm, never increases from trial to trial.  The bounds
-    hold to the solver's tolerance :data:`SOLVER_TOLERANCE` for the prediction
-    with the model; a mismatched plant may violate output bounds.  When no bound
+    the weighted error norm, never increases from trial to trial.  When no bound
     is active the update equals :class:`~ilc.NormOptimal` with the same weights
-    and step.
+    and step.  The optimum agrees with an independent solver (cvxpy with
+    Clarabel, on the dense lifted QP) to 1e-6 in cost on a random family
+    (``analysis/results/constrained_reference.md``).
 
     The law is not affine: :func:`ilc.convergence` does not certify it
     (certify the unconstrained :class:`~ilc.NormOptimal`, its behaviour while
@@ -208,17 +206,25 @@ class ConstrainedNormOptimal(Law):
     InfeasibleError
         At an update, when no input meets the bounds; the message names the
         bounds that conflict.
+    BoundViolationError
+        At an update, when no solver's answer meets every bound.
     ValueError
         On a lower bound above an upper bound, an unknown solver, ``step`` outside
         ``(0, 1]``, or a missing reference for output bounds.
 
     Examples
     --------
+    A first-order plant asked to follow a unit step, its input kept within
+    ``±0.8``: the first samples saturate, the rest is the plant's inverse.
+
     >>> import control as ct, numpy as np, ilc
     >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=5)
     >>> law = ilc.ConstrainedNormOptimal(G, change_weight=1e-6, input_bounds=(-0.8, 0.8))
-    >>> law.update(G, np.zeros(5), np.ones(5)).round(6)
+    >>> u = law.update(G, np.zeros(5), np.ones(5))
+    >>> u.round(6)
     array([0.8, 0.6, 0.5, 0.5, 0.5])
+    >>> bool(np.abs(u).max() <= 0.8 * (1 + ilc.core.laws.constrained.BOUND_TOLERANCE))
+    True
     """
 
     model: Any
@@ -230,7 +236,7 @@ class ConstrainedNormOptimal(Law):
     output_bounds: Any = None
     constrained_outputs: Any = None
     step: float = 1.0
-    solver: str = "osqp"
+    solver: str = DEFAULT_SOLVER
 
     #: :func:`ilc.simulate` gives this law the reference (``bind(G, reference=r)``).
     uses_reference = True
@@ -238,7 +244,7 @@ class ConstrainedNormOptimal(Law):
     def __post_init__(self):
         check_model(self.model)
         check_weights(self)
-        if self.solver not in CONSTRAINED_SOLVERS:
+        if not isinstance(self.solver, str) or self.solver not in CONSTRAINED_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(map(repr, CONSTRAINED_SOLVERS))}, "
                              f"got {self.solver!r}")
         if (isinstance(self.step, bool) or not isinstance(self.step, numbers.Real)
@@ -286,6 +292,13 @@ class ConstrainedNormOptimal(Law):
         """One constrained learning update: the next trial's input.
 
         As :meth:`ilc.Law.update`; ``reference`` as in :meth:`bind`.
+
+        Raises
+        ------
+        InfeasibleError
+            When no input meets the bounds.
+        BoundViolationError
+            When no solver's answer meets every bound to :data:`BOUND_TOLERANCE`.
         """
         b = self.bind(G, reference=reference)
         u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
@@ -296,22 +309,98 @@ class ConstrainedNormOptimal(Law):
         return _ConstrainedBound(self, G)
 
 
+class _HpipmSolver:
+    """HPIPM on the stage-wise QP (its matrices set once, its vectors per solve)."""
+
+    name = "hpipm"
+
+    def __init__(self, qp):
+        self.qp = qp
+        self._ocp = None
+        self._masks = None
+
+    def solve(self, g, lbx, ubx, lba, uba):
+        if hpipm_library() is None:
+            return None, "not available in this CasADi installation", False
+        if self._ocp is None:
+            self._ocp = self.qp.hpipm(mode="robust", iter_max=HPIPM_ITERATIONS,
+                                      tol=SOLVER_TOLERANCE)
+        vec, masks = self.qp.hpipm_vectors(g, lbx, ubx, lba, uba)
+        flat = np.concatenate([np.concatenate(m) for m in masks])
+        if self._masks is None or not np.array_equal(flat, self._masks):
+            self._ocp.set_masks(*masks)
+            self._masks = flat
+        out, info = self._ocp.solve(vec["q"], vec["r"], vec["lbu"], vec["ubu"], vec["lg"],
+                                    vec["ug"])
+        status = f"{info['message']} after {info['iterations']} iterations"
+        return out[: self.qp.N].T, status, info["status"] == 0
+
+
+class _ConicSolver:
+    """A CasADi ``conic`` solver (OSQP with an active-set refinement, or qpOASES) on a QP."""
+
+    def __init__(self, name, qp):
+        self.name, self.qp = name, qp
+        self._h = _casadi(qp.H)
+        self._a = _casadi(qp.A)
+        shape = {"h": self._h.sparsity(), "a": self._a.sparsity()}
+        self._refine = None
+        if name == "osqp":
+            self._runs = [ca.conic(f"constrained_ilc_osqp{i}", "osqp", shape,
+                                   self._osqp_options(n))
+                          for i, n in enumerate(OSQP_ITERATIONS)]
+            # an exact active-set solve from OSQP's solution and multipliers: usually one
+            # iteration, it makes the active bounds hold to round-off
+            self._refine = ca.conic("constrained_ilc_refine", "qrqp", shape, {
+                "print_iter": False, "print_header": False, "print_info": False,
+                "error_on_fail": False, "max_iter": 1000})
+        else:
+            self._runs = [ca.conic("constrained_ilc_qpoases", "qpoases", shape, {
+                "printLevel": "none", "error_on_fail": False,
+                "terminationTolerance": SOLVER_TOLERANCE})]
+
+    @staticmethod
+    def _osqp_options(max_iter):
+        return {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True,
+                         "polish_refine_iter": 10, "max_iter": max_iter,
+                         "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
+                "warm_start_primal": False, "warm_start_dual": False, "error_on_fail": False}
+
+    def solve(self, g, lbx, ubx, lba, uba):
+        clip = lambda v: np.clip(v, -_INF, _INF)  # noqa: E731
+        cold = {"h": self._h, "a": self._a, "g": g, "lbx": clip(lbx), "ubx": clip(ubx),
+                "lba": clip(lba), "uba": clip(uba)}
+        sol, ok, status = None, False, "not run"
+        for run in self._runs:  # a few ADMM iterations, then many
+            sol = run(**cold)
+            stats = run.stats()
+            ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
+            if self._refine is None or "infeasible" in status.lower():
+                return self.qp.delta(sol["x"]), status, ok
+            fine = self._refine(**cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
+            if self._refine.stats()["success"]:
+                return (self.qp.delta(fine["x"]),
+                        status if ok else "solved by the active-set refinement", True)
+        fine = self._refine(**cold)  # exact, from scratch
+        if self._refine.stats()["success"]:
+            return self.qp.delta(fine["x"]), "solved by the active-set solver", True
+        return self.qp.delta(sol["x"]), status, ok
+
+
 class _ConstrainedBound:
-    """The QP of one trial: structure built once, linear term and bounds per update."""
+    """One trial's constrained update: the bounds, the QPs, the solver chain, the checks."""
 
     causal = False
     input_identity = True
 
     def __init__(self, law, G, *, condensed=None):
         self.law = law
-        if condensed is None:
-            condensed = law.solver == "qpoases"
         N, nu, ny = G.N, G.n_inputs, G.n_outputs
         self.N, self.nu, self.ny = N, nu, ny
         self.We = weight_matrix(law.error_weight, "error_weight", ny)
         self.Wu = weight_matrix(law.input_weight, "input_weight", nu)
         self.Wd = weight_matrix(law.change_weight, "change_weight", nu)
-        Gh = lift_model(law.model, G)
+        self.model = lift_model(law.model, G)
         self.reference = None
         # -- bounds (validated against the trial's shape) --------------------------------
         self.ubounds = None if law.input_bounds is None else bound_pair(
@@ -323,74 +412,19 @@ class _ConstrainedBound:
             law.output_bounds, "output_bounds", ny, N)
         self.outputs = [self._constrained_output(k, item)
                         for k, item in enumerate(law.constrained_outputs or ())]
-        # -- variables: Δ (N nu), model states, constrained-output states -----------------
-        # (condensed: Δ alone, with the dense lifted matrices as rows: qpOASES, baseline)
-        form = None if condensed else _window_form(Gh)
-        n_delta = N * nu
-        parts = [[], [], []]  # equality rows (dynamics)
-        row = 0
-        col = n_delta
-        if form is None:  # dense rows ŷ = M Δ (a LiftedMatrix model has no states)
-            Ly = sp.csc_matrix(Gh.matrix)
-        else:
-            A, B, C, D, r, T = form
-            for p, q in zip(parts, _state_rows(A, B, nu, N, col, 0, row), strict=True):
-                p.extend(q)
-            ly_parts = _output_rows(C, D, r, N, nu, col, 0)
-            row += T * A.shape[1]
-            col += T * A.shape[1]
-            Ly = None
-        z_rows = []
-        for o in self.outputs:
-            if condensed:
-                z_rows.append((sp.csc_matrix(o["u"].matrix), o))
-                continue
-            As, Bs, Cs, Ds = (np.broadcast_to(m, (N, *m.shape)) for m in o["ss"])
-            for p, q in zip(parts, _state_rows(As, Bs, nu, N, col, 0, row), strict=True):
-                p.extend(q)
-            z_rows.append((_output_rows(Cs, Ds, 0, N, nu, col, 0), o))
-            row += N * As.shape[1]
-            col += N * As.shape[1]
-        nw = col
-        self.n_delta, self.nw, self.n_eq = n_delta, nw, row
-        if Ly is None:
-            Ly = _coo(ly_parts, (N * ny, nw))
-        else:
-            Ly.resize((N * ny, nw))
-        self.Ly = Ly
-        blocks = [_coo(parts, (row, nw))] if row else []
-        self.groups = []  # (name, first row, last row) of the inequality rows
-        nrow = row
-
-        def group(name, M):
-            nonlocal nrow
-            blocks.append(M)
-            self.groups.append((name, nrow, nrow + M.shape[0]))
-            nrow += M.shape[0]
-
-        if self.ybounds is not None:
-            group("output_bounds", Ly)
-        if self.rbounds is not None:
-            e = np.ones(N * nu)
-            Dm = sp.diags([e[nu:], -e[nu:]], [nu, 0], shape=((N - 1) * nu, n_delta))
-            Dm.resize(((N - 1) * nu, nw))
-            group("rate_bounds", sp.csc_matrix(Dm))
-        for k, (zparts, o) in enumerate(z_rows):
-            if sp.issparse(zparts):
-                zparts.resize((N * o["nz"], nw))
-                group(f"constrained_outputs[{k}]", zparts)
-            else:
-                group(f"constrained_outputs[{k}]", _coo(zparts, (N * o["nz"], nw)))
-        self.Acon = _clean(sp.vstack(blocks, format="csc") if blocks else sp.csc_matrix((0, nw)))
-        # -- Hessian: ĜΔ weighted, plus Δ weights --------------------------------------------
-        We_b = sp.kron(sp.eye(N), sp.csc_matrix(self.We))
-        R_b = sp.kron(sp.eye(N), sp.csc_matrix(self.Wd + self.Wu))
-        R_b.resize((n_delta, n_delta))
-        S = sp.eye(n_delta, nw, format="csc")
-        self.H = _clean(Ly.T @ We_b @ Ly + S.T @ R_b @ S)
-        self.LyTWe = sp.csc_matrix(Ly.T @ We_b)
-        self._solver = self._make_solver()
-        self._warm = None
+        self.groups = ((["output_bounds"] if self.ybounds is not None else [])
+                       + (["rate_bounds"] if self.rbounds is not None else [])
+                       + [o["name"] for o in self.outputs])
+        # -- the QPs (built on first use) and the solver chain ------------------------------
+        self._form = None if condensed else _window_form(self.model)
+        self._qps = {}
+        chain = [law.solver] + [s for s in FALLBACK_ORDER if s != law.solver]
+        if self._form is None:
+            chain = [s for s in chain if s != "hpipm"]
+        self.chain = [s for s in chain if s == law.solver or s != "qpoases"
+                      or N * nu <= CONDENSED_FALLBACK_SIZE]
+        self._solvers = {}
+        self.last_solve = None
 
     # -- inputs of the problem -----------------------------------------------------------
     def _constrained_output(self, k, item):
@@ -421,64 +455,6 @@ class _ConstrainedBound:
     def set_reference(self, r):
         self.reference = r
 
-    def _osqp_options(self, max_iter):
-        tol = SOLVER_TOLERANCE
-        return {"osqp": {"verbose": False, "eps_abs": tol, "eps_rel": tol, "polish": True,
-                         "polish_refine_iter": 10, "max_iter": max_iter,
-                         "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
-                "warm_start_primal": True, "warm_start_dual": True, "error_on_fail": False}
-
-    def _make_solver(self):
-        tol = SOLVER_TOLERANCE
-        if self.law.solver == "osqp":
-            opts = self._osqp_options(OSQP_ITERATIONS[0])
-        else:
-            opts = {"printLevel": "none", "error_on_fail": False, "terminationTolerance": tol}
-        self._h = _casadi(self.H)
-        self._a = _casadi(self.Acon)
-        shape = {"h": self._h.sparsity(), "a": self._a.sparsity()}
-        self._refine = None
-        self._patient = None
-        if self.law.solver == "osqp":
-            self._patient = ca.conic("constrained_ilc_patient", "osqp", shape,
-                                     self._osqp_options(OSQP_ITERATIONS[1]))
-            # an exact active-set solve from OSQP's solution and multipliers: usually one
-            # iteration, it makes the active bounds hold to round-off
-            self._refine = ca.conic("constrained_ilc_refine", "qrqp", shape, {
-                "print_iter": False, "print_header": False, "print_info": False,
-                "error_on_fail": False, "max_iter": 1000})
-        return ca.conic("constrained_ilc", self.law.solver, shape, opts)
-
-    def _bounds(self, u, e):
-        """``(lbx, ubx, lba, uba)`` for the update from ``(u_k, e_k)``."""
-        lbx = np.full(self.nw, -_INF)
-        ubx = np.full(self.nw, _INF)
-        if self.ubounds is not None:
-            lo, hi = self.ubounds
-            lbx[: self.n_delta] = (lo - u).T.reshape(-1)
-            ubx[: self.n_delta] = (hi - u).T.reshape(-1)
-        lba, uba = [np.zeros(self.n_eq)], [np.zeros(self.n_eq)]
-        for name, _, _ in self.groups:
-            if name == "output_bounds":
-                y = self._reference(name) - e
-                lo, hi = self.ybounds
-                lba.append((lo - y).T.reshape(-1))
-                uba.append((hi - y).T.reshape(-1))
-            elif name == "rate_bounds":
-                du = np.diff(u, axis=1)
-                lo, hi = self.rbounds
-                lba.append((lo - du).T.reshape(-1))
-                uba.append((hi - du).T.reshape(-1))
-            else:
-                o = self.outputs[int(name.split("[")[1].rstrip("]"))]
-                z = o["u"]._apply2d(u) + o["offset"]
-                if o["r"] is not None:
-                    z = z + o["r"]._apply2d(self._reference(name))
-                lba.append((o["lo"] - z).T.reshape(-1))
-                uba.append((o["hi"] - z).T.reshape(-1))
-        clip = lambda v: np.clip(np.concatenate(v), -_INF, _INF)  # noqa: E731
-        return (np.clip(lbx, -_INF, _INF), np.clip(ubx, -_INF, _INF), clip(lba), clip(uba))
-
     def _reference(self, name):
         if self.reference is None:
             raise ValueError(
@@ -486,61 +462,154 @@ class _ConstrainedBound:
                 "law.update(G, u, e, reference=r), or run the law with ilc.simulate")
         return self.reference
 
-    def _solve(self, g, lbx, ubx, lba, uba, warm=None):
-        args = {"h": self._h, "a": self._a, "g": g, "lbx": lbx, "ubx": ubx, "lba": lba,
-                "uba": uba}
-        if warm is not None:
-            args.update(x0=warm[0], lam_x0=warm[1], lam_a0=warm[2])
-        cold = {k: v for k, v in args.items() if k not in ("x0", "lam_x0", "lam_a0")}
-        for solver in (self._solver, self._patient):  # few ADMM iterations, then many
-            if solver is None:
-                break
-            sol = solver(**args)
-            stats = solver.stats()
-            ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
-            if self._refine is None or "infeasible" in status.lower():
-                return sol, ok, status
-            start = dict(cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
-            fine = self._refine(**start)  # exact, from OSQP's active set
-            if self._refine.stats()["success"]:
-                return fine, True, status if ok else "solved by the active-set solver"
-            args = start
-        fine = self._refine(**cold)  # exact, from scratch
-        if self._refine.stats()["success"]:
-            return fine, True, "solved by the active-set solver"
-        return sol, ok, status  # OSQP's own solution (to its tolerance), or its failure
+    # -- the QPs and the solvers -----------------------------------------------------------
+    def qp(self, kind=None):
+        """The stage-wise QP (``"stage"``) or the condensed one (``"condensed"``)."""
+        if kind is None:
+            kind = "stage" if self._form is not None else "condensed"
+        if kind not in self._qps:
+            flags = {"output_rows": self.ybounds is not None,
+                     "rate_rows": self.rbounds is not None}
+            if kind == "stage":
+                self._qps[kind] = StageQP(self._form, self.We, self.Wd, self.Wu,
+                                          [o["ss"] for o in self.outputs], **flags)
+            else:
+                self._qps[kind] = CondensedQP(
+                    self.model.matrix, self.We, self.Wd, self.Wu,
+                    [o["u"].matrix for o in self.outputs], nu=self.nu, N=self.N, **flags)
+        return self._qps[kind]
+
+    @property
+    def nw(self) -> int:
+        """Variables of the first solver's QP."""
+        return self._solver(self.chain[0]).qp.nw
+
+    def _solver(self, name):
+        if name not in self._solvers:
+            if name == "hpipm":
+                self._solvers[name] = _HpipmSolver(self.qp("stage"))
+            elif name == "osqp":
+                self._solvers[name] = _ConicSolver("osqp", self.qp())
+            else:
+                self._solvers[name] = _ConicSolver("qpoases", self.qp("condensed"))
+        return self._solvers[name]
+
+    # -- the signals the bounds are on ----------------------------------------------------
+    def _signals(self, u, e, u1):
+        """``{group: (signal, lo, hi)}`` of the input ``u1``, from the trial ``(u, e)``."""
+        out = {}
+        if self.ubounds is not None:
+            out["input_bounds"] = (u1, *self.ubounds)
+        if self.rbounds is not None:
+            out["rate_bounds"] = (np.diff(u1, axis=1), *self.rbounds)
+        if self.ybounds is not None:
+            y = self._reference("output_bounds") - e
+            if u1 is not u:
+                y = y + self.model._apply2d(u1 - u)
+            out["output_bounds"] = (y, *self.ybounds)
+        for o in self.outputs:
+            z = o["u"]._apply2d(u1) + o["offset"]
+            if o["r"] is not None:
+                z = z + o["r"]._apply2d(self._reference(o["name"]))
+            out[o["name"]] = (z, o["lo"], o["hi"])
+        return out
+
+    @staticmethod
+    def _worst(signals):
+        """``(group, excess, sample, relative)`` of the worst broken bound, or ``None``."""
+        worst = None
+        for name, (s, lo, hi) in signals.items():
+            with np.errstate(invalid="ignore"):
+                over = np.where(np.isfinite(hi), s - hi, -np.inf)
+                under = np.where(np.isfinite(lo), lo - s, -np.inf)
+                excess = np.maximum(over, under)
+                scale = np.maximum(1.0, np.where(over >= under, np.abs(hi), np.abs(lo)))
+                rel = np.where(np.isfinite(s), excess / scale, np.inf)
+            if rel.size == 0:
+                continue
+            i = np.unravel_index(int(np.argmax(rel)), rel.shape)
+            if rel[i] > BOUND_TOLERANCE and (worst is None or rel[i] > worst[3]):
+                worst = (name, float(excess[i]) if np.isfinite(s[i]) else np.inf,
+                         int(i[-1]), float(rel[i]))
+        return worst
+
+    # -- one update ------------------------------------------------------------------------
+    def _problem(self, qp, u, e, base, scale):
+        """``(g, lbx, ubx, lba, uba)`` of ``qp``: the bounds on ``base + scale · (row of Δ)``."""
+        g = qp.linear_term(u, e)
+        dlo = np.full((self.nu, self.N), -np.inf)
+        dhi = np.full((self.nu, self.N), np.inf)
+        if self.ubounds is not None:
+            dlo, dhi = ((b - u) / scale for b in self.ubounds)
+        rows = {name: tuple(((b - s) / scale).T.ravel() for b in (lo, hi))
+                for name, (s, lo, hi) in base.items() if name != "input_bounds"}
+        return (g, *qp.bounds(dlo, dhi, rows))
 
     def update(self, u, e):
-        g = -(self.LyTWe @ e.T.reshape(-1))
-        g[: self.n_delta] += (self.Wu @ u).T.reshape(-1)
-        bounds = self._bounds(u, e)
-        sol, ok, status = self._solve(g, *bounds, warm=self._warm)
-        if not ok:
-            self._diagnose(g, bounds, status)
-        self._warm = (sol["x"], sol["lam_x"], sol["lam_a"])
-        delta = np.asarray(sol["x"]).reshape(-1)[: self.n_delta].reshape(self.N, self.nu).T
-        return u + self.law.step * delta
+        step = self.law.step
+        base = self._signals(u, e, u)  # the bounds' signals at u_k (Δ = 0)
+        # a step < 1 along the optimum meets the bounds when u_k does (convexity);
+        # otherwise the bounds are imposed on the step itself
+        scale = 1.0 if step == 1 or self._worst(base) is None else step
+        statuses = {}
+        infeasible = False
+        problems = {}
+        last_worst = None
+        for name in self.chain:
+            solver = self._solver(name)
+            key = id(solver.qp)
+            if key not in problems:
+                problems[key] = self._problem(solver.qp, u, e, base, scale)
+            try:
+                delta, status, ok = solver.solve(*problems[key])
+            except (RuntimeError, ValueError, MemoryError) as exc:  # a solver that breaks
+                statuses[name] = f"failed ({type(exc).__name__}: {exc})"
+                continue
+            infeasible |= "infeasible" in status.lower()
+            if delta is None or not np.all(np.isfinite(delta)):
+                statuses[name] = f"{status}; no finite solution"
+                continue
+            u1 = u + step * delta
+            worst = self._worst(self._signals(u, e, u1))
+            if ok and worst is None:
+                self.last_solve = {"solver": name, "status": status, "attempts": statuses,
+                                   "scale": scale}
+                return u1
+            statuses[name] = status + ("" if worst is None else
+                                       f"; {worst[0]} broken by {worst[1]:.3g} at sample "
+                                       f"{worst[2]}")
+            if worst is not None:
+                last_worst = worst
+        if infeasible:
+            self._diagnose(problems, statuses)
+        detail = "; ".join(f"{k}: {v}" for k, v in statuses.items())
+        worst = last_worst
+        if worst is None:
+            raise BoundViolationError(
+                f"the constrained norm-optimal update: no QP solver succeeded ({detail})",
+                bound="", violation=float("nan"), statuses=statuses)
+        raise BoundViolationError(
+            f"the constrained norm-optimal update: no QP solver returned an input that meets "
+            f"every bound to BOUND_TOLERANCE = {BOUND_TOLERANCE:g} (relative to max(1, |b|)); "
+            f"the last breaks {worst[0]} by {worst[1]:.3g} at sample {worst[2]} ({detail})",
+            bound=worst[0], violation=worst[1], statuses=statuses)
 
-    def _diagnose(self, g, bounds, status):
+    def _diagnose(self, problems, statuses):
         """Name the bounds that make the problem infeasible, by relaxing each group."""
-        lbx, ubx, lba, uba = bounds
-        names = (["input_bounds"] if self.ubounds is not None else []) + [
-            n for n, _, _ in self.groups]
+        solver = self._solver("osqp")
+        g, lbx, ubx, lba, uba = problems[id(solver.qp)]
+        names = (["input_bounds"] if self.ubounds is not None else []) + self.groups
+        rows = solver.qp._group_rows
 
         def feasible(drop):
             lx, ux, la, ua = lbx.copy(), ubx.copy(), lba.copy(), uba.copy()
             for name in drop:
                 if name == "input_bounds":
-                    lx[:], ux[:] = -_INF, _INF
+                    lx[:], ux[:] = -np.inf, np.inf
                 else:
-                    _, a, b = next(grp for grp in self.groups if grp[0] == name)
-                    la[a:b], ua[a:b] = -_INF, _INF
-            return self._solve(g, lx, ux, la, ua)[1]
+                    la[rows[name]], ua[rows[name]] = -np.inf, np.inf
+            return solver.solve(g, lx, ux, la, ua)[2]
 
-        if "infeasible" not in status.lower():
-            raise RuntimeError(
-                f"the QP solver ({self.law.solver}) did not solve the constrained update: "
-                f"{status}")
         culprits = [n for n in names if feasible([n])]
         alone = [n for n in names if not feasible([m for m in names if m != n])]
         if alone:
@@ -550,9 +619,9 @@ class _ConstrainedBound:
                     f"of {', '.join(culprits)} makes the update feasible")
         else:
             what = f"the bounds {', '.join(names)} cannot all hold"
+        detail = "; ".join(f"{k}: {v}" for k, v in statuses.items())
         raise InfeasibleError(
-            f"the constrained norm-optimal update is infeasible ({self.law.solver}: {status}): "
-            f"{what}")
+            f"the constrained norm-optimal update is infeasible ({detail}): {what}")
 
     # -- not affine -----------------------------------------------------------------------
     def affine(self, *args):
