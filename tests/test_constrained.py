@@ -1,13 +1,20 @@
-"""Constrained norm-optimal ILC: bounds hold on every trial, inactive bounds give NormOptimal."""
+"""Constrained norm-optimal ILC: bounds hold on every trial, inactive bounds give NormOptimal.
+
+The optimum against an independent solver is in ``tests/test_constrained_reference.py``.
+"""
 
 import control as ct
 import numpy as np
 import pytest
+import scipy.signal
+from hypothesis import given
+from hypothesis import strategies as st
 
 import ilc
-from ilc.core.laws.constrained import SOLVER_TOLERANCE, _ConstrainedBound
+from ilc.core.laws import constrained
+from ilc.core.laws.constrained import BOUND_TOLERANCE, _ConstrainedBound
 
-TOL = 10 * SOLVER_TOLERANCE
+TOL = BOUND_TOLERANCE
 
 PLANT = ct.ss([[0.9, 0.2], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], 0.0, 0.05)
 MIMO = ct.ss([[0.8, 0.1], [0.0, 0.5]], [[1.0, 0.2], [0.1, 1.0]], [[1.0, 0.0], [0.3, 1.0]],
@@ -54,7 +61,7 @@ def test_qpoases_and_the_condensed_qp_agree_with_the_sparse_qp():
     qpoases = ilc.ConstrainedNormOptimal(G, **kw, solver="qpoases").update(G, u, e, reference=r)
     law = ilc.ConstrainedNormOptimal(G, **kw)
     condensed = _ConstrainedBound(law, G, condensed=True)
-    assert condensed.nw == 30 and _ConstrainedBound(law, G).nw > 30
+    assert condensed.nw == 30 and _ConstrainedBound(law, G).nw > 30  # the states are variables
     condensed.set_reference(r[None])
     dense = condensed.update(u[None], e[None])[0]
     assert np.max(sparse) == pytest.approx(0.12, abs=TOL)  # the bound is active
@@ -149,3 +156,195 @@ def test_errors_name_the_argument():
     with pytest.raises(TypeError, match="not an affine law"):
         ilc.convergence(G, law)
     assert repr(law) == "ConstrainedNormOptimal(bounds=[output_bounds], step=1, solver='hpipm')"
+
+
+# -- the bounds hold after every solve --------------------------------------------------------
+
+def _servo(N):
+    """The second-order servo 400/(s² + 8 s + 400) at 1 kHz and a square wave of amplitude 2."""
+    plant = ct.c2d(ct.tf(400, [1, 8, 400]), 1e-3, "zoh")
+    G = ilc.LiftedSystem(plant, N)
+    r = 2 * scipy.signal.square(2 * np.pi * np.arange(N) * 1e-3 / 0.5)
+    return G, r
+
+
+def _broken(u, lo, hi):
+    """The largest amount by which ``u`` leaves ``[lo, hi]`` beyond the law's tolerance."""
+    tol = BOUND_TOLERANCE * max(1.0, abs(lo), abs(hi))
+    return max(float(np.max(u)) - hi - tol, lo - float(np.min(u)) - tol, 0.0)
+
+
+@pytest.mark.parametrize(("N", "change_weight"), [(1000, 1e-4), (3000, 1e-5)])
+def test_a_saturating_square_wave_keeps_the_input_bounds(N, change_weight):
+    # the input needed to follow the square wave is far beyond ±2.5: most samples saturate
+    G, r = _servo(N)
+    law = ilc.ConstrainedNormOptimal(G, error_weight=1, change_weight=change_weight,
+                                     input_bounds=(-2.5, 2.5))
+    u = law.update(G, np.zeros(N), r)
+    assert _broken(u, -2.5, 2.5) == 0.0
+    assert np.mean(np.abs(u) > 2.5 - 1e-6) > 0.1
+    free = ilc.NormOptimal(G, change_weight=change_weight).update(G, np.zeros(N), r)
+    assert np.abs(free).max() > 4  # the bound is what keeps it there
+
+
+def test_an_update_after_a_simulation_is_the_fresh_update():
+    # nothing is carried from one update to the next (no warm start)
+    N = 1000
+    G, r = _servo(N)
+    law = ilc.ConstrainedNormOptimal(G, error_weight=1, change_weight=1e-4,
+                                     input_bounds=(-2.5, 2.5))
+    fresh = law.update(G, np.zeros(N), r)
+    res = ilc.simulate(G, law, r, trials=3)
+    assert all(_broken(u, -2.5, 2.5) == 0.0 for u in res.inputs)
+    again = law.update(G, np.zeros(N), r)
+    assert _broken(again, -2.5, 2.5) == 0.0
+    np.testing.assert_allclose(again, fresh, rtol=0, atol=1e-12)
+    assert np.all(np.diff(res.error_norms) <= 1e-9 * res.error_norms[0])
+
+
+def _wrong(delta_fn, ok=True, status="solved"):
+    def solve(self, g, lbx, ubx, lba, uba):
+        return delta_fn(self.qp.N, self.qp.nu), status, ok
+    return solve
+
+
+def test_an_answer_that_breaks_a_bound_is_solved_again_by_the_next_solver(monkeypatch):
+    G = ilc.LiftedSystem(PLANT, 30)
+    r = ilc.smooth_step(30, 0.05)
+    kw = {"change_weight": 1e-3, "input_bounds": (-0.1, 0.12), "rate_bounds": (-0.03, 0.03)}
+    right = ilc.ConstrainedNormOptimal(G, **kw).update(G, np.zeros(30), r)
+    # HPIPM "succeeds" with an input 1e-5 beyond the upper bound
+    monkeypatch.setattr(constrained._HpipmSolver, "solve",
+                        _wrong(lambda N, nu: np.full((nu, N), 0.12 + 1e-5)))
+    law = ilc.ConstrainedNormOptimal(G, **kw)
+    u = law.update(G, np.zeros(30), r)
+    np.testing.assert_allclose(u, right, atol=1e-7)
+    info = law.bind(G).last_solve
+    assert info["solver"] == "osqp"
+    assert "input_bounds broken by 1e-05 at sample 0" in info["attempts"]["hpipm"]
+
+
+def test_when_no_solver_meets_the_bounds_the_error_names_the_bound(monkeypatch):
+    G = ilc.LiftedSystem(PLANT, 20)
+    bad = _wrong(lambda N, nu: np.where(np.arange(N) >= 7, 0.01, 0.0)[None] * np.ones((nu, 1)))
+    monkeypatch.setattr(constrained._HpipmSolver, "solve", bad)
+    monkeypatch.setattr(constrained._ConicSolver, "solve", bad)
+    law = ilc.ConstrainedNormOptimal(G, rate_bounds=(-1e-3, 1e-3))
+    with pytest.raises(ilc.BoundViolationError,
+                       match=r"no QP solver returned an input that meets every bound to "
+                             r"BOUND_TOLERANCE = 1e-07.*breaks rate_bounds by 0\.009 at sample 7 "
+                             r"\(hpipm: solved; rate_bounds broken by 0\.009 at sample 7; osqp: "
+                             r"solved; .*; qpoases: solved; ") as exc:
+        law.update(G, np.zeros(20), np.ones(20))
+    assert exc.value.bound == "rate_bounds"
+    assert exc.value.violation == pytest.approx(0.009)
+    assert set(exc.value.statuses) == {"hpipm", "osqp", "qpoases"}
+
+
+def test_a_failing_or_missing_solver_hands_over_to_the_next(monkeypatch):
+    G = ilc.LiftedSystem(PLANT, 20)
+    kw = {"change_weight": 1e-4, "input_bounds": (-0.1, 0.1)}
+    right = ilc.ConstrainedNormOptimal(G, **kw, solver="osqp").update(G, np.zeros(20),
+                                                                      np.ones(20))
+
+    def boom(self, *args):
+        raise RuntimeError("numerical trouble")
+
+    monkeypatch.setattr(constrained._HpipmSolver, "solve", boom)
+    law = ilc.ConstrainedNormOptimal(G, **kw)
+    np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
+    assert law.bind(G).last_solve["attempts"] == {
+        "hpipm": "failed (RuntimeError: numerical trouble)"}
+    monkeypatch.undo()
+    monkeypatch.setattr(constrained, "hpipm_library", lambda: None)
+    law = ilc.ConstrainedNormOptimal(G, **kw)
+    np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
+    assert law.bind(G).last_solve["attempts"]["hpipm"].startswith("not available")
+    # a solver that reports failure is not trusted even when its answer meets the bounds
+    monkeypatch.setattr(constrained._HpipmSolver, "solve",
+                        _wrong(lambda N, nu: np.zeros((nu, N)), ok=False, status="max iter"))
+    law = ilc.ConstrainedNormOptimal(G, **kw)
+    law.update(G, np.zeros(20), np.ones(20))
+    assert law.bind(G).last_solve["solver"] == "osqp"
+
+
+def test_a_damped_step_from_outside_the_bounds_meets_them():
+    # u_k breaks the input bound: u_k + step Δ* would too, so the bounds are put on the step
+    G = ilc.LiftedSystem(PLANT, 25)
+    law = ilc.ConstrainedNormOptimal(G, change_weight=1e-3, input_bounds=(-0.1, 0.1), step=0.5)
+    u0 = np.full(25, 0.3)
+    u = law.update(G, u0, np.ones(25))
+    assert _broken(u, -0.1, 0.1) == 0.0
+    assert law.bind(G).last_solve["scale"] == 0.5
+    # from inside the bounds the damped step is the full step's half
+    u0 = np.full(25, 0.05)
+    full = ilc.ConstrainedNormOptimal(G, change_weight=1e-3, input_bounds=(-0.1, 0.1))
+    np.testing.assert_allclose(law.update(G, u0, np.ones(25)),
+                               u0 + 0.5 * (full.update(G, u0, np.ones(25)) - u0), atol=1e-9)
+
+
+def _random_rate_case(seed):
+    """A small random stable plant with saturating input and rate bounds (MIMO for some seeds)."""
+    rng = np.random.default_rng(seed)
+    m, n, N = int(rng.integers(1, 3)), int(rng.integers(1, 4)), int(rng.integers(10, 40))
+    poles = rng.uniform(-0.95, 0.95, n)
+    V = rng.normal(size=(n, n)) + 3 * np.eye(n)
+    plant = ct.ss(V @ np.diag(poles) @ np.linalg.inv(V), rng.normal(size=(n, m)),
+                  rng.normal(size=(m, n)), np.zeros((m, m)), 0.01)
+    cw = float(10 ** rng.uniform(-6, -3))
+    r = rng.standard_normal((m, N))
+    rate, top = float(10 ** rng.uniform(-2, -0.5)), float(10 ** rng.uniform(-1, 0.5))
+    return plant, N, {"change_weight": cw, "input_bounds": (-top, top),
+                      "rate_bounds": (-rate, rate)}, r
+
+
+@pytest.mark.parametrize("seed", [64, 367, 382])
+def test_small_random_cases_keep_their_rate_bounds_on_every_trial(seed):
+    plant, N, kw, r = _random_rate_case(seed)
+    G = ilc.LiftedSystem(plant, N)
+    res = ilc.simulate(G, ilc.ConstrainedNormOptimal(G, **kw), r, trials=3)
+    for u in res.inputs[1:]:
+        assert _broken(u, *kw["input_bounds"]) == 0.0
+        assert _broken(np.diff(u, axis=1), *kw["rate_bounds"]) == 0.0
+    assert np.all(np.diff(res.error_norms) <= 1e-9 * res.error_norms[0])
+
+
+@st.composite
+def _bounded_cases(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    n, m = draw(st.integers(1, 3)), draw(st.sampled_from([1, 1, 2]))
+    N = draw(st.integers(5, 30))
+    poles = rng.uniform(-0.95, 0.95, n)
+    V = rng.normal(size=(n, n)) + 3 * np.eye(n)
+    plant = ct.ss(V @ np.diag(poles) @ np.linalg.inv(V), rng.normal(size=(n, m)),
+                  rng.normal(size=(m, n)), 0.0, 0.01)
+    weights = {"change_weight": 10.0 ** draw(st.integers(-6, 0)),
+               "input_weight": draw(st.sampled_from([0.0, 1e-6, 1e-2]))}
+    r = rng.normal(size=(m, N))
+    free = ilc.NormOptimal(ilc.LiftedSystem(plant, N), **weights).update(
+        ilc.LiftedSystem(plant, N), np.zeros((m, N)), r)
+    peak = float(np.abs(free).max())
+    frac = draw(st.sampled_from([0.05, 0.3, 0.7]))  # how far inside the free update
+    bounds = {"input_bounds": (-frac * peak, frac * peak)}
+    if draw(st.booleans()):
+        rate = frac * float(np.abs(np.diff(free)).max()) if N > 1 else 1.0
+        bounds["rate_bounds"] = (-rate, rate)
+    if draw(st.booleans()):
+        bounds["output_bounds"] = (-float(np.abs(r).max()), 0.5 * float(np.abs(r).max()))
+    return plant, N, weights, bounds, r
+
+
+@given(_bounded_cases())
+def test_every_bound_holds_after_every_update_on_random_plants(case):
+    plant, N, weights, bounds, r = case
+    G = ilc.LiftedSystem(plant, N)
+    law = ilc.ConstrainedNormOptimal(G, **weights, **bounds)
+    res = ilc.simulate(G, law, r, trials=3)
+    for u, y in zip(res.inputs[1:], res.outputs[1:], strict=True):
+        assert _broken(u, *bounds["input_bounds"]) == 0.0
+        if "rate_bounds" in bounds:
+            assert _broken(np.diff(u, axis=1), *bounds["rate_bounds"]) == 0.0
+        if "output_bounds" in bounds:  # the plant is the model: its output is the prediction
+            assert _broken(y, *bounds["output_bounds"]) <= 1e-12 * np.abs(y).max()
+    assert np.all(np.diff(res.error_norms) <= 1e-7 * res.error_norms[0] + 1e-12)

@@ -146,22 +146,31 @@ class StageQP:
         self._group_rows = self._rows_of_groups()
 
     # -- layout ------------------------------------------------------------------------
-    def _cols_u(self):
+    def _first_u(self):  # (T,): the first column of Δ_t
         t = np.arange(self.T)
-        first = np.where(t == 0, 0, self.nu + (t - 1) * (self.nX + self.nu) + self.nX)
-        return first[:, None] + np.arange(self.nu)
+        return np.where(t == 0, 0, self.nu + (t - 1) * (self.nX + self.nu) + self.nX)
 
-    def _cols_s(self):  # (T-1, nX): the columns of s_1 .. s_{T-1}
-        t = np.arange(1, self.T)
-        return (self.nu + (t - 1) * (self.nX + self.nu))[:, None] + np.arange(self.nX)
+    def _first_s(self):  # (T-1,): the first column of s_1 .. s_{T-1}
+        return self.nu + np.arange(self.T - 1) * (self.nX + self.nu)
 
-    def _rows_g(self):  # (T, ng): the general rows of the stages
+    def _first_g(self):  # (T,): the first general row of the stages
         t = np.arange(self.T)
-        first = t * (self.nX + self.ng) + np.where(t < self.T - 1, self.nX, 0)
-        return first[:, None] + np.arange(self.ng)
+        return t * (self.nX + self.ng) + np.where(t < self.T - 1, self.nX, 0)
 
-    def _rows_gap(self):  # (T-1, nX): the gap rows of the transitions t -> t+1
-        return (np.arange(self.T - 1) * (self.nX + self.ng))[:, None] + np.arange(self.nX)
+    def _first_gap(self):  # (T-1,): the first gap row of the transitions t -> t+1
+        return np.arange(self.T - 1) * (self.nX + self.ng)
+
+    def _cols_u(self):  # (T, nu)
+        return self._first_u()[:, None] + np.arange(self.nu)
+
+    def _cols_s(self):  # (T-1, nX)
+        return self._first_s()[:, None] + np.arange(self.nX)
+
+    def _rows_g(self):  # (T, ng)
+        return self._first_g()[:, None] + np.arange(self.ng)
+
+    def _rows_gap(self):  # (T-1, nX)
+        return self._first_gap()[:, None] + np.arange(self.nX)
 
     def _rows_of_groups(self):
         """Row indices of each bound group in ``A`` (time-major, samples of the window)."""
@@ -184,7 +193,7 @@ class StageQP:
     @functools.cached_property
     def H(self) -> sp.csc_matrix:
         b = self.blocks
-        ucol, scol = self._cols_u()[:, 0], self._cols_s()[:, 0]
+        ucol, scol = self._first_u(), self._first_s()
         parts = [
             _blocks(b["Q"][1:], scol, scol),
             _blocks(b["S"][1:], ucol[1:], scol),
@@ -196,8 +205,8 @@ class StageQP:
     @functools.cached_property
     def A(self) -> sp.csc_matrix:
         b, T, nX = self.blocks, self.T, self.nX
-        ucol, scol = self._cols_u()[:, 0], self._cols_s()[:, 0]
-        gap, grow = self._rows_gap()[:, 0], self._rows_g()[:, 0]
+        ucol, scol = self._first_u(), self._first_s()
+        gap, grow = self._first_gap(), self._first_g()
         parts = [
             _blocks(b["A"][1:T - 1], gap[1:], scol[:-1]),
             _blocks(b["B"][:T - 1], gap, ucol[:-1]),

@@ -529,8 +529,9 @@ class _ConstrainedBound:
                 continue
             i = np.unravel_index(int(np.argmax(rel)), rel.shape)
             if rel[i] > BOUND_TOLERANCE and (worst is None or rel[i] > worst[3]):
-                worst = (name, float(excess[i]) if np.isfinite(s[i]) else np.inf,
-                         int(i[-1]), float(rel[i]))
+                sample = int(i[-1]) + (name == "rate_bounds")  # u(t) − u(t−1) is at t
+                worst = (name, float(excess[i]) if np.isfinite(s[i]) else np.inf, sample,
+                         float(rel[i]))
         return worst
 
     # -- one update ------------------------------------------------------------------------
