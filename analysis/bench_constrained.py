@@ -1,18 +1,40 @@
-"""Benchmark: the banded sparse QP of ``ConstrainedNormOptimal`` against the dense Toeplitz QP.
+"""Benchmark: the QP solvers of ``ConstrainedNormOptimal`` on a saturating update.
 
-Run ``python analysis/bench_constrained.py [N ...]`` (default N = 1000 4000 10000;
-``--limit SECONDS`` caps each case's time, default 300, and ``--memory MIB`` its
-peak memory, default 6000).  Each case — one
-constrained update (input, rate and output bounds, several of them active) from
-building the QP to its solution by OSQP — runs in its own process, so its peak
-resident memory (``VmHWM``, minus the process's memory before the QP is built)
-is its own.  The sparse QP has the model's states as variables (banded, O(N)
-nonzeros); the dense baseline has the inputs alone, with the Hessian
-``ĜᵀWĜ + R`` and the output rows ``Ĝ`` as dense ``N × N`` blocks.  A dense case
-that passes a limit is stopped: its time and memory are then lower bounds
-(``>``), and so are the ratios.  When both finish, the two solutions are compared.
-Results go to ``analysis/results/bench_constrained.md`` and ``.json``; the
-ratios are what to compare across machines.
+The hard case: the servo ``400/(s² + 8 s + 400)``, zero-order hold at 1 kHz, a
+square wave of amplitude 2 (period 0.5 s) to follow from rest, ``error_weight=1``,
+``change_weight=1e-4``, ``input_bounds=(-2.5, 2.5)``: the unconstrained update
+asks for up to ±50, so most samples saturate.  One update from ``u = 0``.  The
+"+rate, output" rows add ``rate_bounds=(-0.05, 0.05)`` and
+``output_bounds=(-2.2, 2.2)``.
+
+Each (solver, N) runs in its own process: its time is from building the QP to
+the solution (the first update of a trial, the one that costs most), its memory
+the peak resident memory above the process's memory before the QP was built.  A
+case that passes the time or memory limit is stopped (its numbers are then lower
+bounds, ``>``).  Solvers:
+
+* ``hpipm`` — the law itself (``ConstrainedNormOptimal.update``, its default):
+  HPIPM on the stage-wise QP, called stage by stage, with every bound checked;
+* ``osqp`` — the package's OSQP + ``qrqp`` refinement on the same stage-wise QP;
+* ``casadi-hpipm``, ``fatrop``, ``proxqp``, ``daqp``, ``qrqp``, ``highs`` — CasADi's
+  ``conic`` front end on the same stage-wise QP (``hpipm`` and ``fatrop`` with
+  the options ``N``, ``nx``, ``nu``, ``ng`` of its stage structure);
+* ``qpoases (dense)``, ``osqp (dense)`` — the condensed "Toeplitz" QP in the
+  inputs alone (dense ``N × N`` Hessian and rows): the baseline.
+
+For each: the largest bound violation of its answer (``u = Δ`` against
+``±2.5`` and the other bounds; 0 when they hold), its cost relative to the best
+cost of the same N, and its status.  Ratios are taken against ``hpipm`` at the
+same N, in the same run.  The machine's load average is written beside the
+timings (the machine may be shared).
+
+Usage, from the repository root::
+
+    python analysis/bench_constrained.py                 # the full table (minutes)
+    python analysis/bench_constrained.py --quick         # N = 1000 only
+    python analysis/bench_constrained.py --limit 120 --memory 6000
+
+Results: ``analysis/results/bench_constrained.md`` and ``.json``.
 """
 
 from __future__ import annotations
@@ -23,128 +45,263 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
-PLANT = ([[0.9, 0.2], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], 0.0, 0.05)
+TARGETS = {10_000: 5.0, 100_000: 60.0}  # seconds for one update of the hard case
+
+#: (solver, bounds, sizes) of the full run
+PLAN = [
+    ("hpipm", "input", (1000, 4000, 10_000, 100_000)),
+    ("osqp", "input", (1000, 4000)),
+    ("casadi-hpipm", "input", (1000, 4000)),
+    ("fatrop", "input", (1000,)),
+    ("proxqp", "input", (1000,)),
+    ("daqp", "input", (1000,)),
+    ("qrqp", "input", (1000,)),
+    ("highs", "input", (1000,)),
+    ("qpoases (dense)", "input", (1000, 4000)),
+    ("osqp (dense)", "input", (1000,)),
+    ("hpipm", "input, rate, output", (1000, 10_000, 100_000)),
+    ("osqp", "input, rate, output", (1000,)),
+    ("qpoases (dense)", "input, rate, output", (1000,)),
+]
 
 
-def _peak_kib(pid="self") -> int:
+def _status_kib(field, pid="self") -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
+        if line.startswith(field + ":"):
             return int(line.split()[1])
     return 0  # pragma: no cover
 
 
-def _rss_kib() -> int:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    return 0  # pragma: no cover
-
-
-def case(formulation: str, N: int, out: str) -> None:
-    """One constrained update, in this process; writes its time, memory and solution."""
+def hard_case(N, bounds="input"):
+    """``(G, r, law keyword arguments)`` of the hard case."""
     import control as ct
+    import scipy.signal
 
     import ilc
-    from ilc.core.laws.constrained import _ConstrainedBound
 
-    G = ilc.LiftedSystem(ct.ss(*PLANT), N)
-    r = 0.9 * ilc.smooth_step(N, PLANT[-1], fraction=0.05)
-    law = ilc.ConstrainedNormOptimal(G, change_weight=1e-4, input_bounds=(-0.05, 0.14),
-                                     rate_bounds=(-0.02, 0.02), output_bounds=(None, 0.85))
+    plant = ct.c2d(ct.tf(400, [1, 8, 400]), 1e-3, "zoh")
+    G = ilc.LiftedSystem(plant, N)
+    r = 2 * scipy.signal.square(2 * np.pi * np.arange(N) * 1e-3 / 0.5)
+    kw = {"error_weight": 1.0, "change_weight": 1e-4, "input_bounds": (-2.5, 2.5)}
+    if "rate" in bounds:
+        kw |= {"rate_bounds": (-0.05, 0.05), "output_bounds": (-2.2, 2.2)}
+    return G, r, kw
+
+
+def _conic(name, qp):
+    """A CasADi conic solver on the stage-wise QP (the options of its structure)."""
+    import casadi as ca
+
+    from ilc.core.laws.constrained import SOLVER_TOLERANCE, _casadi
+
+    h, a = _casadi(qp.H), _casadi(qp.A)
+    T = qp.T
+    structure = {"N": T, "nx": [0] + [qp.nX] * (T - 1) + [0], "nu": [qp.nu] * T + [0],
+                 "ng": [qp.ng] * T + [0]}
+    opts = {"error_on_fail": False}
+    if name == "casadi-hpipm":
+        opts |= structure | {"hpipm": {"mode": "robust", "iter_max": 200,
+                                        **{f"res_{k}_max": SOLVER_TOLERANCE
+                                           for k in "gbdm"}}}
+        name = "hpipm"
+    elif name == "fatrop":
+        opts |= structure | {"structure_detection": "manual"}
+    elif name == "proxqp":
+        opts |= {"proxqp": {"eps_abs": 1e-9, "max_iter": 100_000}}
+    elif name == "qrqp":
+        opts |= {"print_iter": False, "print_header": False, "print_info": False,
+                 "max_iter": 100_000}
+    solver = ca.conic(f"bench_{name}", name, {"h": h.sparsity(), "a": a.sparsity()}, opts)
+
+    def solve(g, lbx, ubx, lba, uba):
+        clip = lambda v: np.clip(v, -1e20, 1e20)  # noqa: E731
+        sol = solver(h=h, a=a, g=g, lbx=clip(lbx), ubx=clip(ubx), lba=clip(lba), uba=clip(uba))
+        stats = solver.stats()
+        return (qp.delta(sol["x"]), str(stats.get("return_status", "")),
+                bool(stats["success"]))
+
+    return solve
+
+
+def case(solver, N, bounds, out):
+    """One (solver, N) case in this process; writes its result as JSON to ``out``."""
+    import ilc
+    from ilc.core.laws import constrained
+
+    warm = dict(zip(("solver", "N", "bounds"), (solver, 20, bounds), strict=True))
+    if N > 20:  # load the libraries and plugins first: their memory is not the case's
+        case(**warm, out=out)
+    G, r, kw = hard_case(N, bounds)
+    law = ilc.ConstrainedNormOptimal(G, **kw)
     u, e = np.zeros((1, N)), r[None].copy()
-    base = _rss_kib()
+    with contextlib.suppress(OSError):
+        Path("/proc/self/clear_refs").write_text("5")  # restart the peak-memory count
+    base = _status_kib("VmRSS")
     t0 = time.perf_counter()
-    bound = _ConstrainedBound(law, G, condensed=formulation == "dense")
-    bound.set_reference(r[None])
-    t1 = time.perf_counter()
-    u1 = bound.update(u, e)
-    t2 = time.perf_counter()
-    np.save(out, u1)
-    print(json.dumps({"build": t1 - t0, "solve": t2 - t1, "time": t2 - t0,
-                      "memory_mib": (_peak_kib() - base) / 1024, "variables": bound.nw,
-                      "nonzeros": int(bound.H.nnz + bound.Acon.nnz),
-                      "status": bound._solver.stats()["return_status"]}))
+    if solver == "hpipm":  # the law's own update, checks included
+        u1 = law.update(G, u, e, reference=r)
+        bound = law.bind(G)
+        status = bound.last_solve["status"]
+        ok = bound.last_solve["solver"] == "hpipm"
+    else:
+        dense = solver.endswith("(dense)")
+        bound = constrained._ConstrainedBound(law, G, condensed=dense)
+        bound.set_reference(r[None])
+        qp = bound.qp("condensed" if dense else "stage")
+        name = solver.split()[0]
+        if name in ("osqp", "qpoases"):
+            solve = constrained._ConicSolver(name, qp).solve
+        else:
+            solve = _conic(name, qp)
+        problem = bound._problem(qp, u, e, bound._signals(u, e, u), 1.0)
+        delta, status, ok = solve(*problem)
+        u1 = u + delta
+    elapsed = time.perf_counter() - t0
+    worst = bound._worst(bound._signals(u, e, u1))
+    excess = 0.0
+    for s, lo, hi in bound._signals(u, e, u1).values():
+        excess = max(excess, float(np.max(np.maximum(s - hi, lo - s))))
+    d = u1 - u
+    cost = float(np.sum((e - G.apply(d)) ** 2) + kw["change_weight"] * np.sum(d ** 2))
+    res = {"time": elapsed, "memory_mib": (_status_kib("VmHWM") - base) / 1024,
+           "violation": max(excess, 0.0), "bounds_held": worst is None, "cost": cost,
+           "status": status, "success": ok, "saturated": float(np.mean(np.abs(u1) > 2.5 - 1e-6))}
+    Path(out).write_text(json.dumps(res))
 
 
-def run(formulation: str, N: int, limit: float, tmp: Path, memory: float = 6000.0) -> dict:
-    out = tmp / f"{formulation}_{N}.npy"
-    proc = subprocess.Popen([sys.executable, __file__, "--case", formulation, str(N), str(out)],
-                            stdout=subprocess.PIPE, text=True)
+def run(solver, N, bounds, limit, memory):
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
+        out = f.name
+    load = os.getloadavg()[0]
+    proc = subprocess.Popen([sys.executable, __file__, "--case", solver, str(N), bounds, out],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.perf_counter()
     peak = 0
     while proc.poll() is None:
         with contextlib.suppress(FileNotFoundError, ProcessLookupError):
-            peak = max(peak, _peak_kib(proc.pid))
+            peak = max(peak, _status_kib("VmHWM", proc.pid))
         elapsed = time.perf_counter() - t0
         if elapsed > limit or peak / 1024 > memory:
             proc.kill()
             proc.wait()
-            return {"time": elapsed, "finished": False, "memory_mib": peak / 1024}
+            Path(out).unlink(missing_ok=True)
+            return {"solver": solver, "N": N, "bounds": bounds, "finished": False,
+                    "time": elapsed, "memory_mib": peak / 1024, "load": load}
         time.sleep(0.05)
-    res = json.loads(proc.stdout.read().strip().splitlines()[-1])
-    res["finished"] = True
-    res["u"] = np.load(out)
-    return res
+    text = Path(out).read_text() if Path(out).exists() else ""
+    Path(out).unlink(missing_ok=True)
+    if proc.returncode != 0 or not text:
+        return {"solver": solver, "N": N, "bounds": bounds, "finished": False, "crashed": True,
+                "time": time.perf_counter() - t0, "memory_mib": peak / 1024, "load": load,
+                "status": f"process exited with {proc.returncode}"}
+    return {"solver": solver, "N": N, "bounds": bounds, "finished": True, "load": load,
+            **json.loads(text)}
 
 
-def main(sizes=(1000, 4000, 10_000), limit: float = 300.0, memory: float = 6000.0) -> list[dict]:
-    tmp = RESULTS / "tmp_bench_constrained"
-    tmp.mkdir(parents=True, exist_ok=True)
+def main(plan=PLAN, limit=120.0, memory=6000.0) -> list[dict]:
     rows = []
-    for N in sizes:
-        sparse = run("sparse", N, limit, tmp, memory)
-        dense = run("dense", N, limit, tmp, memory)
-        row = {"N": N, "sparse_time": sparse["time"], "sparse_memory_mib": sparse["memory_mib"],
-               "sparse_nonzeros": sparse.get("nonzeros"), "dense_time": dense["time"],
-               "dense_memory_mib": dense["memory_mib"], "dense_finished": dense["finished"],
-               "time_ratio": dense["time"] / sparse["time"],
-               "memory_ratio": dense["memory_mib"] / max(sparse["memory_mib"], 1e-3),
-               "status": sparse.get("status")}
-        if dense["finished"]:
-            row["max_difference"] = float(np.abs(dense["u"] - sparse["u"]).max())
-            row["dense_nonzeros"] = dense["nonzeros"]
-        rows.append(row)
-        mark = "" if dense["finished"] else ">"
-        print(f"N = {N}: sparse {sparse['time']:.2f} s, {sparse['memory_mib']:.0f} MiB; dense "
-              f"{mark}{dense['time']:.1f} s, {mark}{dense['memory_mib']:.0f} MiB; ratios "
-              f"time {mark}{row['time_ratio']:.0f}x, memory {mark}{row['memory_ratio']:.0f}x",
-              flush=True)
-    for f in tmp.iterdir():
-        f.unlink()
-    tmp.rmdir()
+    for solver, bounds, sizes in plan:
+        for N in sizes:
+            row = run(solver, N, bounds, limit, memory)
+            rows.append(row)
+            mark = "" if row["finished"] else ">"
+            viol = row.get("violation", float("nan"))
+            print(f"{solver:16s} {bounds:20s} N = {N:6d}: {mark}{row['time']:8.2f} s "
+                  f"{mark}{row['memory_mib']:7.0f} MiB  viol {viol:.1e}  "
+                  f"{row.get('status', 'stopped')}  (load {row['load']:.2f})", flush=True)
+    for r in rows:  # the best cost of the same (N, bounds), and the time ratio to hpipm
+        same = [s for s in rows if s["N"] == r["N"] and s["bounds"] == r["bounds"]
+                and s["finished"] and s.get("bounds_held")]
+        if r["finished"] and same:
+            best = min(s["cost"] for s in same)
+            r["relative_cost"] = (r["cost"] - best) / best
+        ref = [s for s in same if s["solver"] == "hpipm"]
+        if ref:
+            r["time_ratio"] = r["time"] / ref[0]["time"]
     write(rows, limit, memory)
     return rows
 
 
+def _fmt(r, key, spec, lower=False):
+    if key not in r:
+        return "—"
+    return (">" if lower and not r["finished"] else "") + format(r[key], spec)
+
+
+def verdict(rows):
+    """The sentences of the results file: which solver won, by how much, the targets."""
+    out = []
+    hp = {(r["N"], r["bounds"]): r for r in rows if r["solver"] == "hpipm" and r["finished"]}
+    for N in sorted({n for n, b in hp if b == "input"}):
+        r = hp[(N, "input")]
+        others = [s for s in rows if s["N"] == N and s["bounds"] == "input"
+                  and s["solver"] != "hpipm"]
+        held = [s for s in others if s["finished"] and s.get("bounds_held")
+                and abs(s.get("relative_cost", 1)) <= 1e-6]
+        parts = [f"{s['solver']} {'>' if not s['finished'] else ''}{s['time'] / r['time']:.0f}×"
+                 for s in others]
+        line = (f"- N = {N}: hpipm {r['time']:.2f} s, {r['memory_mib']:.0f} MiB, bounds "
+                f"{'held' if r['bounds_held'] else 'BROKEN'}")
+        if parts:
+            line += "; the others take " + ", ".join(parts) + " its time"
+            if held:
+                fastest = min(held, key=lambda s: s["time"])
+                line += (f" (the fastest other solver that meets the bounds at the same cost: "
+                         f"{fastest['solver']}, {fastest['time'] / r['time']:.0f}× slower)")
+        if N in TARGETS:
+            line += (f"; target ≤ {TARGETS[N]:g} s: "
+                     f"{'met' if r['time'] <= TARGETS[N] else 'MISSED'}")
+        out.append(line + ".")
+    sizes = sorted(n for n, b in hp if b == "input")
+    if len(sizes) >= 2:
+        a, b = hp[(sizes[0], "input")], hp[(sizes[-1], "input")]
+        out.append(f"- hpipm memory per sample: {1024 * a['memory_mib'] / a['N']:.1f} KiB at "
+                   f"N = {a['N']}, {1024 * b['memory_mib'] / b['N']:.1f} KiB at N = {b['N']} "
+                   f"(O(N)); time per sample {1e6 * a['time'] / a['N']:.0f} µs and "
+                   f"{1e6 * b['time'] / b['N']:.0f} µs.")
+    return out
+
+
 def write(rows, limit, memory):
     machine = platform.processor() or platform.machine()
+    loads = [r["load"] for r in rows]
     lines = [
-        "# Constrained norm-optimal update: banded sparse QP vs dense Toeplitz QP",
+        "# Constrained norm-optimal update: QP solvers on a saturating case",
         "",
         f"`python analysis/bench_constrained.py` on {machine}, {os.cpu_count()} CPUs, python "
-        f"{platform.python_version()}; OSQP (then the qrqp active-set refinement) through "
-        "CasADi, one update (QP build + solve) with input, rate and output bounds, each case "
-        "in its own process.  Memory is the peak "
-        "resident memory of the case above its memory before the QP was built.  `>`: the dense "
-        f"case was stopped at the {limit:g} s or {memory:g} MiB limit (lower bounds).",
+        f"{platform.python_version()}.  The hard case: 400/(s²+8s+400) at 1 kHz, square wave "
+        "of amplitude 2, change weight 1e-4, input bounds ±2.5 (\"+rate, output\": also rate "
+        "bounds ±0.05 per sample and output bounds ±2.2); one update from rest, from building "
+        "the QP to its solution, each case in its own process.  Memory: peak resident memory "
+        "above the process's memory before the QP was built.  `>`: stopped at the "
+        f"{limit:g} s or {memory:g} MiB limit (lower bounds).  Violation: the largest amount "
+        "by which the answer leaves a bound (0: every bound holds).  Relative cost: against "
+        "the best answer of the same N that meets the bounds.  Ratio: time over hpipm's at "
+        f"the same N.  Load average (1 min) before the cases: {min(loads):.2f} to "
+        f"{max(loads):.2f} on {os.cpu_count()} CPUs (a shared machine: a load above "
+        f"{os.cpu_count() - 1} slows the timings).",
         "",
-        "| N | sparse time (s) | sparse memory (MiB) | dense time (s) | dense memory (MiB) "
-        "| time ratio | memory ratio | max difference |",
-        "|---|---|---|---|---|---|---|---|",
+        *verdict(rows),
+        "",
+        "| solver | bounds | N | time (s) | memory (MiB) | max violation | bounds held "
+        "| relative cost | time ratio | status | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        mark = "" if r["dense_finished"] else ">"
-        diff = f"{r['max_difference']:.1e}" if "max_difference" in r else "—"
+        held = ("yes" if r.get("bounds_held") else "NO") if r["finished"] else "—"
+        status = r.get("status", "stopped at the limit")
         lines.append(
-            f"| {r['N']} | {r['sparse_time']:.2f} | {r['sparse_memory_mib']:.0f} | "
-            f"{mark}{r['dense_time']:.1f} | {mark}{r['dense_memory_mib']:.0f} | "
-            f"{mark}{r['time_ratio']:.0f} | {mark}{r['memory_ratio']:.0f} | {diff} |")
+            f"| {r['solver']} | {r['bounds']} | {r['N']} | {_fmt(r, 'time', '.2f', True)} | "
+            f"{_fmt(r, 'memory_mib', '.0f', True)} | {_fmt(r, 'violation', '.1e')} | {held} | "
+            f"{_fmt(r, 'relative_cost', '.1e')} | {_fmt(r, 'time_ratio', '.1f', True)} | "
+            f"{status} | {r['load']:.2f} |")
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "bench_constrained.md").write_text("\n".join(lines) + "\n")
     (RESULTS / "bench_constrained.json").write_text(json.dumps(rows, indent=2) + "\n")
@@ -153,13 +310,15 @@ def write(rows, limit, memory):
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args[:1] == ["--case"]:
-        case(args[1], int(args[2]), args[3])
+        case(args[1], int(args[2]), args[3], args[4])
     else:
-        opts = {"--limit": 300.0, "--memory": 6000.0}
+        opts = {"--limit": 120.0, "--memory": 6000.0}
         for flag in opts:
             if flag in args:
                 i = args.index(flag)
                 opts[flag] = float(args[i + 1])
                 del args[i: i + 2]
-        main(tuple(int(a) for a in args) or (1000, 4000, 10_000), opts["--limit"],
-             opts["--memory"])
+        plan = PLAN
+        if "--quick" in args:
+            plan = [(s, b, tuple(n for n in sizes if n == 1000)) for s, b, sizes in PLAN]
+        main(plan, opts["--limit"], opts["--memory"])

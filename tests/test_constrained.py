@@ -203,9 +203,10 @@ def test_an_update_after_a_simulation_is_the_fresh_update():
 
 
 def _wrong(delta_fn, ok=True, status="solved"):
-    def solve(self, g, lbx, ubx, lba, uba):
-        return delta_fn(self.qp.N, self.qp.nu), status, ok
-    return solve
+    """A solver's ``candidates`` that gives one answer, ``delta_fn(N, nu)``."""
+    def candidates(self, g, lbx, ubx, lba, uba):
+        yield delta_fn(self.qp.N, self.qp.nu), status, ok
+    return candidates
 
 
 def test_an_answer_that_breaks_a_bound_is_solved_again_by_the_next_solver(monkeypatch):
@@ -214,7 +215,7 @@ def test_an_answer_that_breaks_a_bound_is_solved_again_by_the_next_solver(monkey
     kw = {"change_weight": 1e-3, "input_bounds": (-0.1, 0.12), "rate_bounds": (-0.03, 0.03)}
     right = ilc.ConstrainedNormOptimal(G, **kw).update(G, np.zeros(30), r)
     # HPIPM "succeeds" with an input 1e-5 beyond the upper bound
-    monkeypatch.setattr(constrained._HpipmSolver, "solve",
+    monkeypatch.setattr(constrained._HpipmSolver, "candidates",
                         _wrong(lambda N, nu: np.full((nu, N), 0.12 + 1e-5)))
     law = ilc.ConstrainedNormOptimal(G, **kw)
     u = law.update(G, np.zeros(30), r)
@@ -227,8 +228,8 @@ def test_an_answer_that_breaks_a_bound_is_solved_again_by_the_next_solver(monkey
 def test_when_no_solver_meets_the_bounds_the_error_names_the_bound(monkeypatch):
     G = ilc.LiftedSystem(PLANT, 20)
     bad = _wrong(lambda N, nu: np.where(np.arange(N) >= 7, 0.01, 0.0)[None] * np.ones((nu, 1)))
-    monkeypatch.setattr(constrained._HpipmSolver, "solve", bad)
-    monkeypatch.setattr(constrained._ConicSolver, "solve", bad)
+    monkeypatch.setattr(constrained._HpipmSolver, "candidates", bad)
+    monkeypatch.setattr(constrained._ConicSolver, "candidates", bad)
     law = ilc.ConstrainedNormOptimal(G, rate_bounds=(-1e-3, 1e-3))
     with pytest.raises(ilc.BoundViolationError,
                        match=r"no QP solver returned an input that meets every bound to "
@@ -261,7 +262,7 @@ def test_a_failing_or_missing_solver_hands_over_to_the_next(monkeypatch):
     np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
     assert law.bind(G).last_solve["attempts"]["hpipm"].startswith("not available")
     # a solver that reports failure is not trusted even when its answer meets the bounds
-    monkeypatch.setattr(constrained._HpipmSolver, "solve",
+    monkeypatch.setattr(constrained._HpipmSolver, "candidates",
                         _wrong(lambda N, nu: np.zeros((nu, N)), ok=False, status="max iter"))
     law = ilc.ConstrainedNormOptimal(G, **kw)
     law.update(G, np.zeros(20), np.ones(20))

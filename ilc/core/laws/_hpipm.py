@@ -96,23 +96,38 @@ class _Memory:
         self.ptr = addr + (-addr) % 64
 
 
-def _f(a):
-    """A contiguous column-major float64 copy and its address."""
-    a = np.asfortranarray(a, dtype=float)
-    return a, a.ctypes.data
+class _Stacked:
+    """Per-stage blocks ``(K, rows, cols)`` in column-major order, addressed by stage."""
+
+    def __init__(self, blocks):
+        blocks = np.asarray(blocks, dtype=float)
+        if blocks.ndim == 2:  # vectors
+            blocks = blocks[:, :, None]
+        self.rows, self.cols = blocks.shape[1], blocks.shape[2]
+        self._data = np.ascontiguousarray(np.swapaxes(blocks, 1, 2))  # each block column-major
+        self._base = self._data.ctypes.data
+        self._step = self.rows * self.cols * 8
+        self.stages = blocks.shape[0]
+
+    def at(self, k):
+        return self._base + k * self._step
 
 
 class HpipmOCP:
     """One OCP QP in HPIPM: dimensions and matrices set once, vectors per solve.
 
+    The stage blocks come stacked over the stages ``k = 0 .. K-1`` (stage ``K``
+    is empty: no state, input or row), each stage using either the whole block
+    or none of it (a dimension of the stage is 0 or the block's).
+
     Parameters
     ----------
     nx, nu, ng : sequence of int
         Per stage ``k = 0 .. K`` (``K + 1`` entries; ``nx[0]`` may be 0).
-    A, B : sequence of numpy.ndarray
-        ``A[k]`` ``(nx[k+1], nx[k])``, ``B[k]`` ``(nx[k+1], nu[k])``, ``k < K``.
-    Q, S, R, C, D : sequence of numpy.ndarray
-        Per stage: ``(nx, nx)``, ``(nu, nx)``, ``(nu, nu)``, ``(ng, nx)``, ``(ng, nu)``.
+    A, B : numpy.ndarray
+        ``(K, nX, nX)`` and ``(K, nX, nU)``: ``x_{k+1} = A_k x_k + B_k u_k``.
+    Q, S, R, C, D : numpy.ndarray
+        ``(K, nX, nX)``, ``(K, nU, nX)``, ``(K, nU, nU)``, ``(K, nG, nX)``, ``(K, nG, nU)``.
     mode : str
         HPIPM's preset (``"robust"``, ``"balance"``, ``"speed"``, ``"speed_abs"``).
     iter_max : int
@@ -130,6 +145,12 @@ class HpipmOCP:
         self._lib = lib
         K = len(nx) - 1
         self.K, self.nx, self.nu, self.ng = K, list(nx), list(nu), list(ng)
+        blocks = {n: _Stacked(m) for n, m in zip("ABQSRCD", (A, B, Q, S, R, C, D),
+                                                 strict=True)}
+        nX, nU, nG = blocks["Q"].rows, blocks["R"].rows, blocks["C"].rows
+        for k in range(K + 1):
+            if nx[k] not in (0, nX) or nu[k] not in (0, nU) or ng[k] not in (0, nG):
+                raise ValueError("HpipmOCP: a stage's dimensions must be 0 or the blocks'")
         self._dim_mem = _Memory(lib.d_ocp_qp_dim_strsize() + lib.d_ocp_qp_dim_memsize(K))
         dim = self._dim_mem.ptr
         lib.d_ocp_qp_dim_create(K, dim, dim + _align(lib.d_ocp_qp_dim_strsize()))
@@ -153,24 +174,17 @@ class HpipmOCP:
         lib.d_ocp_qp_ipm_ws_create(dim, self._arg, self._ws,
                                    self._ws + _align(lib.d_ocp_qp_ipm_ws_strsize()))
         qp = self._qp
+        idx = np.arange(nU, dtype=np.intc)
+        setters = {n: getattr(lib, f"d_ocp_qp_set_{n}") for n in "ABQSRCD"}
         for k in range(K + 1):
-            if k < K:
-                if nx[k + 1] and nx[k]:
-                    lib.d_ocp_qp_set_A(k, _f(A[k])[1], qp)
-                if nx[k + 1] and nu[k]:
-                    lib.d_ocp_qp_set_B(k, _f(B[k])[1], qp)
-            if nx[k]:
-                lib.d_ocp_qp_set_Q(k, _f(Q[k])[1], qp)
+            has = {"A": k < K and nx[k + 1] and nx[k], "B": k < K and nx[k + 1] and nu[k],
+                   "Q": nx[k], "R": nu[k], "S": nu[k] and nx[k], "C": ng[k] and nx[k],
+                   "D": ng[k] and nu[k]}
+            for n, used in has.items():
+                if used:
+                    setters[n](k, blocks[n].at(k), qp)
             if nu[k]:
-                lib.d_ocp_qp_set_R(k, _f(R[k])[1], qp)
-                lib.d_ocp_qp_set_idxbu(k, np.arange(nu[k], dtype=np.intc).ctypes.data, qp)
-                if nx[k]:
-                    lib.d_ocp_qp_set_S(k, _f(S[k])[1], qp)
-            if ng[k]:
-                if nx[k]:
-                    lib.d_ocp_qp_set_C(k, _f(C[k])[1], qp)
-                if nu[k]:
-                    lib.d_ocp_qp_set_D(k, _f(D[k])[1], qp)
+                lib.d_ocp_qp_set_idxbu(k, idx.ctypes.data, qp)
 
     def _create(self, kind, dim):
         lib = self._lib
@@ -183,19 +197,24 @@ class HpipmOCP:
     def _set_arg(self, name, value):
         getattr(self._lib, f"d_ocp_qp_ipm_arg_set_{name}")(ctypes.addressof(value), self._arg)
 
-    def set_masks(self, lbu, ubu, lg, ug):
-        """Which bounds exist (1.0) and which do not (0.0), per stage; set once."""
+    def _vectors(self, names, arrays):
+        """Set the stage vectors ``(K, n)`` (stage ``k`` from row ``k``) of each name."""
         lib, qp = self._lib, self._qp
-        for k in range(self.K + 1):
-            if self.nu[k]:
-                lib.d_ocp_qp_set_lbu_mask(k, _f(lbu[k])[1], qp)
-                lib.d_ocp_qp_set_ubu_mask(k, _f(ubu[k])[1], qp)
-            if self.ng[k]:
-                lib.d_ocp_qp_set_lg_mask(k, _f(lg[k])[1], qp)
-                lib.d_ocp_qp_set_ug_mask(k, _f(ug[k])[1], qp)
+        for name, arr in zip(names, arrays, strict=True):
+            v = _Stacked(arr)
+            dims = {"q": self.nx, "r": self.nu, "lbu": self.nu, "ubu": self.nu,
+                    "lbu_mask": self.nu, "ubu_mask": self.nu}.get(name, self.ng)
+            setter = getattr(lib, f"d_ocp_qp_set_{name}")
+            for k in range(self.K + 1):
+                if dims[k]:
+                    setter(k, v.at(k), qp)
+
+    def set_masks(self, lbu, ubu, lg, ug):
+        """Which bounds exist (1.0) and which do not (0.0): ``(K, n)`` arrays; set once."""
+        self._vectors(("lbu_mask", "ubu_mask", "lg_mask", "ug_mask"), (lbu, ubu, lg, ug))
 
     def solve(self, q, r, lbu, ubu, lg, ug):
-        """Solve with the stage vectors given per stage (contiguous float64, finite).
+        """Solve with the stage vectors: ``(K, n)`` arrays, stage ``k`` from row ``k``, finite.
 
         A masked bound's value is not used (give 0).
 
@@ -207,21 +226,9 @@ class HpipmOCP:
             ``status`` (HPIPM's flag), ``message``, ``iterations`` and the
             residuals ``res_stat``, ``res_eq``, ``res_ineq``, ``res_comp``.
         """
-        lib, qp = self._lib, self._qp
-        set_q, set_r = lib.d_ocp_qp_set_q, lib.d_ocp_qp_set_r
-        set_lbu, set_ubu = lib.d_ocp_qp_set_lbu, lib.d_ocp_qp_set_ubu
-        set_lg, set_ug = lib.d_ocp_qp_set_lg, lib.d_ocp_qp_set_ug
-        for k in range(self.K + 1):
-            if self.nx[k]:
-                set_q(k, _ptr(q[k]), qp)
-            if self.nu[k]:
-                set_r(k, _ptr(r[k]), qp)
-                set_lbu(k, _ptr(lbu[k]), qp)
-                set_ubu(k, _ptr(ubu[k]), qp)
-            if self.ng[k]:
-                set_lg(k, _ptr(lg[k]), qp)
-                set_ug(k, _ptr(ug[k]), qp)
-        lib.d_ocp_qp_ipm_solve(qp, self._sol, self._arg, self._ws)
+        lib = self._lib
+        self._vectors(("q", "r", "lbu", "ubu", "lg", "ug"), (q, r, lbu, ubu, lg, ug))
+        lib.d_ocp_qp_ipm_solve(self._qp, self._sol, self._arg, self._ws)
         status, it = ctypes.c_int(-1), ctypes.c_int(-1)
         lib.d_ocp_qp_ipm_get_status(self._ws, ctypes.addressof(status))
         lib.d_ocp_qp_ipm_get_iter(self._ws, ctypes.addressof(it))
@@ -231,22 +238,14 @@ class HpipmOCP:
             v = ctypes.c_double(np.nan)
             getattr(lib, f"d_ocp_qp_ipm_get_max_res_{name}")(self._ws, ctypes.addressof(v))
             info[f"res_{name}"] = v.value
-        nu = self.nu[0]
-        out = np.zeros((self.K + 1, nu))
+        nU = max(self.nu)
+        out = np.zeros((self.K + 1, nU))
         get_u = lib.d_ocp_qp_sol_get_u
-        base, step = out.ctypes.data, nu * 8
+        base, step = out.ctypes.data, nU * 8
         for k in range(self.K + 1):
             if self.nu[k]:
-                if self.nu[k] != nu:  # pragma: no cover - the stage QP has one input size
-                    raise ValueError("HpipmOCP.solve: the stages must have one input size")
                 get_u(k, self._sol, base + k * step)
         return out, info
-
-
-def _ptr(v):
-    if not (v.flags.c_contiguous and v.dtype == np.float64):
-        raise ValueError("HpipmOCP: stage vectors must be contiguous float64 arrays")
-    return v.ctypes.data
 
 
 def _align(n):

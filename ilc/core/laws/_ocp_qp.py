@@ -261,37 +261,29 @@ class StageQP:
         T, nX, nu, ng = self.T, self.nX, self.nu, self.ng
         b = self.blocks
         nxs = [0] + [nX] * (T - 1) + [0]
-        nus = [nu] * T + [0]
-        ngs = [ng] * T + [0]
-        A = [b["A"][k][: nxs[k + 1], : nxs[k]] for k in range(T)]
-        B = [b["B"][k][: nxs[k + 1]] for k in range(T)]
-        Q = [b["Q"][k][: nxs[k], : nxs[k]] for k in range(T)] + [np.zeros((0, 0))]
-        S = [b["S"][k][:, : nxs[k]] for k in range(T)] + [np.zeros((0, 0))]
-        R = [*b["R"], np.zeros((0, 0))]
-        C = [b["C"][k][:, : nxs[k]] for k in range(T)] + [np.zeros((0, 0))]
-        D = [*b["D"], np.zeros((0, 0))]
-        ocp = HpipmOCP(nxs, nus, ngs, A, B, Q, S, R, C, D, **options)
-        self._hpipm_stages = nxs, nus, ngs
-        return ocp
+        return HpipmOCP(nxs, [nu] * T + [0], [ng] * T + [0], b["A"], b["B"], b["Q"], b["S"],
+                        b["R"], b["C"], b["D"], **options)
 
     def hpipm_vectors(self, g, lbx, ubx, lba, uba):
-        """Stage vectors ``(q, r, lbu, ubu, lg, ug)`` of the interleaved ones, and masks."""
-        T = self.T
-        scol, ucol, grow = self._cols_s(), self._cols_u(), self._rows_g()
-        empty = np.zeros(0)
+        """Stage vectors ``(q, r, lbu, ubu, lg, ug)`` (``(T, n)`` each) and the four masks.
 
-        def stages(v, cols, first):  # rows of a (T', n) array, as a list for stages 0 .. T
-            a = np.ascontiguousarray(v[cols])
-            out = [empty] * first + list(a)
-            return out + [empty] * (T + 1 - len(out))
+        Row ``t`` is stage ``t``; stage 0 has no state (its ``q`` row is unused).
+        A missing bound (``±inf``) has mask 0 and value 0.
+        """
+        scol, ucol, grow = self._cols_s(), self._cols_u(), self._rows_g()
+
+        def stages(v, idx, first=0):
+            out = np.zeros((self.T, idx.shape[1]))
+            out[first:] = v[idx]
+            return out
 
         def finite(v):
             return np.where(np.isfinite(v), v, 0.0)
 
-        vec = {"q": stages(g, scol, 1), "r": stages(g, ucol, 0),
-               "lbu": stages(finite(lbx), ucol, 0), "ubu": stages(finite(ubx), ucol, 0),
-               "lg": stages(finite(lba), grow, 0), "ug": stages(finite(uba), grow, 0)}
-        masks = [stages(np.isfinite(v).astype(float), c, 0)
+        vec = {"q": stages(g, scol, 1), "r": stages(g, ucol),
+               "lbu": stages(finite(lbx), ucol), "ubu": stages(finite(ubx), ucol),
+               "lg": stages(finite(lba), grow), "ug": stages(finite(uba), grow)}
+        masks = [stages(np.isfinite(v).astype(float), c)
                  for v, c in ((lbx, ucol), (ubx, ucol), (lba, grow), (uba, grow))]
         return vec, masks
 

@@ -28,6 +28,8 @@ warm start): it depends on ``(u_k, e_k, r)`` alone.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import numbers
 from dataclasses import dataclass
 from typing import Any
@@ -113,6 +115,11 @@ def _window_form(Gh):
     if isinstance(Gh, LTVSystem):
         return Gh.A_t, Gh.B_t, Gh.C_t, Gh.D_t, Gh.delay, N + Gh.delay
     return None
+
+
+def _quiet_stdout():
+    """Keep CasADi's printing (qpOASES' licence on a first solve) out of the caller's output."""
+    return contextlib.redirect_stdout(io.StringIO())
 
 
 def _casadi(M) -> ca.DM:
@@ -326,7 +333,7 @@ class _HpipmSolver:
             self._ocp = self.qp.hpipm(mode="robust", iter_max=HPIPM_ITERATIONS,
                                       tol=SOLVER_TOLERANCE)
         vec, masks = self.qp.hpipm_vectors(g, lbx, ubx, lba, uba)
-        flat = np.concatenate([np.concatenate(m) for m in masks])
+        flat = np.concatenate([m.ravel() for m in masks])
         if self._masks is None or not np.array_equal(flat, self._masks):
             self._ocp.set_masks(*masks)
             self._masks = flat
@@ -334,6 +341,9 @@ class _HpipmSolver:
                                     vec["ug"])
         status = f"{info['message']} after {info['iterations']} iterations"
         return out[: self.qp.N].T, status, info["status"] == 0
+
+    def candidates(self, *problem):
+        yield self.solve(*problem)
 
 
 class _ConicSolver:
@@ -355,9 +365,10 @@ class _ConicSolver:
                 "print_iter": False, "print_header": False, "print_info": False,
                 "error_on_fail": False, "max_iter": 1000})
         else:
-            self._runs = [ca.conic("constrained_ilc_qpoases", "qpoases", shape, {
-                "printLevel": "none", "error_on_fail": False,
-                "terminationTolerance": SOLVER_TOLERANCE})]
+            with _quiet_stdout():  # qpOASES prints its licence when it is created
+                self._runs = [ca.conic("constrained_ilc_qpoases", "qpoases", shape, {
+                    "printLevel": "none", "error_on_fail": False,
+                    "terminationTolerance": SOLVER_TOLERANCE})]
 
     @staticmethod
     def _osqp_options(max_iter):
@@ -366,25 +377,42 @@ class _ConicSolver:
                          "eps_prim_inf": 1e-7, "eps_dual_inf": 1e-7},
                 "warm_start_primal": False, "warm_start_dual": False, "error_on_fail": False}
 
-    def solve(self, g, lbx, ubx, lba, uba):
+    def candidates(self, g, lbx, ubx, lba, uba):
+        """The answers to check, best first: ``(Δ, status, success)`` each.
+
+        OSQP: each run (a short one, then a long one) refined by ``qrqp`` from its
+        solution and multipliers, then OSQP's own answer, then ``qrqp`` from scratch.
+        """
         clip = lambda v: np.clip(v, -_INF, _INF)  # noqa: E731
         cold = {"h": self._h, "a": self._a, "g": g, "lbx": clip(lbx), "ubx": clip(ubx),
                 "lba": clip(lba), "uba": clip(uba)}
         sol, ok, status = None, False, "not run"
         for run in self._runs:  # a few ADMM iterations, then many
-            sol = run(**cold)
+            with _quiet_stdout():
+                sol = run(**cold)
             stats = run.stats()
             ok, status = bool(stats["success"]), str(stats.get("return_status", ""))
             if self._refine is None or "infeasible" in status.lower():
-                return self.qp.delta(sol["x"]), status, ok
+                yield self.qp.delta(sol["x"]), status, ok
+                return
             fine = self._refine(**cold, x0=sol["x"], lam_x0=sol["lam_x"], lam_a0=sol["lam_a"])
             if self._refine.stats()["success"]:
-                return (self.qp.delta(fine["x"]),
-                        status if ok else "solved by the active-set refinement", True)
+                yield (self.qp.delta(fine["x"]),
+                       f"{status}, refined by the active-set solver", True)
+            if ok:
+                yield self.qp.delta(sol["x"]), status, True
         fine = self._refine(**cold)  # exact, from scratch
         if self._refine.stats()["success"]:
-            return self.qp.delta(fine["x"]), "solved by the active-set solver", True
-        return self.qp.delta(sol["x"]), status, ok
+            yield self.qp.delta(fine["x"]), "solved by the active-set solver", True
+        yield self.qp.delta(sol["x"]), status, ok
+
+    def solve(self, *problem):
+        """The first answer that reports success (else the last): ``(Δ, status, success)``."""
+        last = None
+        for last in self.candidates(*problem):
+            if last[2]:
+                break
+        return last
 
 
 class _ConstrainedBound:
@@ -561,26 +589,30 @@ class _ConstrainedBound:
             key = id(solver.qp)
             if key not in problems:
                 problems[key] = self._problem(solver.qp, u, e, base, scale)
+            tried = []
             try:
-                delta, status, ok = solver.solve(*problems[key])
+                for delta, status, ok in solver.candidates(*problems[key]):
+                    infeasible |= "infeasible" in status.lower()
+                    if delta is None:
+                        tried.append(status)
+                        continue
+                    if not np.all(np.isfinite(delta)):
+                        tried.append(f"{status}; no finite solution")
+                        continue
+                    u1 = u + step * delta
+                    worst = self._worst(self._signals(u, e, u1))
+                    if ok and worst is None:
+                        self.last_solve = {"solver": name, "status": status,
+                                           "attempts": statuses, "scale": scale}
+                        return u1
+                    if worst is not None:
+                        last_worst = worst
+                    tried.append(status + ("" if worst is None else
+                                           f"; {worst[0]} broken by {worst[1]:.3g} at sample "
+                                           f"{worst[2]}"))
             except (RuntimeError, ValueError, MemoryError) as exc:  # a solver that breaks
-                statuses[name] = f"failed ({type(exc).__name__}: {exc})"
-                continue
-            infeasible |= "infeasible" in status.lower()
-            if delta is None or not np.all(np.isfinite(delta)):
-                statuses[name] = f"{status}; no finite solution"
-                continue
-            u1 = u + step * delta
-            worst = self._worst(self._signals(u, e, u1))
-            if ok and worst is None:
-                self.last_solve = {"solver": name, "status": status, "attempts": statuses,
-                                   "scale": scale}
-                return u1
-            statuses[name] = status + ("" if worst is None else
-                                       f"; {worst[0]} broken by {worst[1]:.3g} at sample "
-                                       f"{worst[2]}")
-            if worst is not None:
-                last_worst = worst
+                tried.append(f"failed ({type(exc).__name__}: {exc})")
+            statuses[name] = "; then ".join(tried) if tried else "no answer"
         if infeasible:
             self._diagnose(problems, statuses)
         detail = "; ".join(f"{k}: {v}" for k, v in statuses.items())
