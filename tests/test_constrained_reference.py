@@ -69,3 +69,9 @@ def test_the_results_file_is_this_family_and_states_the_claims(reference, rows):
     costs = np.array([float(b[col["reference cost"]]) for b in body])
     np.testing.assert_allclose(costs, [r["reference_cost"] for r in rows], rtol=1e-4)
     assert "All cases agree: **True**" in text
+
+
+def test_the_docs_quote_the_results_file(reference):
+    text = (ROOT / "analysis" / "results" / "constrained_reference.md").read_text()
+    summary = [line for line in text.splitlines() if line.startswith("All cases agree")]
+    assert reference.docs_block("constrained_reference.py") == summary

@@ -16,12 +16,13 @@ bounds there are (built once per trial); ``g`` and the four bound vectors on
 systems and, with rate bounds, the last change ``Δ_{t-1}``.  The constraint rows
 come stage by stage: first the dynamics gap ``A_t s_t + B_t Δ_t − s_{t+1} = 0``,
 then the stage's general rows ``C_t s_t + D_t Δ_t`` (the predicted output, the
-rate ``Δ_t − Δ_{t-1}``, the constrained outputs).  This is the layout that
-CasADi's ``hpipm`` conic expects (the options ``N``, ``nx``, ``nu``, ``ng`` of
-:attr:`StageQP.structure`), and any sparse QP solver takes it as it is.  ``H``
-is block diagonal (one ``[Q Sᵀ; S R]`` block per stage), ``A`` block banded:
-O(T (n_s + nu)²) nonzeros.  The stage matrices are assembled directly as
-arrays of blocks (no symbolic expressions).
+rate ``Δ_t − Δ_{t-1}``, the constrained outputs).  This is the layout of
+HPIPM's OCP QP (:meth:`StageQP.hpipm` gives it the stage blocks directly; it is
+also what CasADi's ``hpipm`` conic expects), and any sparse QP solver takes it
+as it is (:attr:`StageQP.H`, :attr:`StageQP.A`).  ``H`` is block diagonal (one
+``[Q Sᵀ; S R]`` block per stage), ``A`` block banded: O(T (n_s + nu)²)
+nonzeros.  The stage matrices are assembled directly as arrays of blocks (no
+symbolic expressions).
 
 *Condensed QP* (:class:`CondensedQP`).  The variables are ``Δ`` alone; the
 predicted output and the constrained outputs are dense rows (their lifted

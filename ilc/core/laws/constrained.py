@@ -10,7 +10,7 @@ Each update solves
 
 with the model's **states as variables**: ``x(t+1) = A_t x(t) + B_t Δ(t)``,
 ``ŷ(t) = C_t x(t) + D_t Δ(t)`` are the stages of an optimal-control QP
-(:mod:`ilc.core.laws._ocp_qp`), banded, with O(N) memory.  The default solver,
+(built in ``ilc.core.laws._ocp_qp``), banded, with O(N) memory.  The default solver,
 HPIPM, is an interior-point method whose steps are Riccati recursions over the
 stages: O(N) per iteration, and a handful of iterations whatever N.
 
@@ -87,11 +87,13 @@ CONDENSED_FALLBACK_SIZE = 2000
 BOUND_TOLERANCE = 1e-7
 
 #: The tolerance the solvers are asked for: HPIPM's residuals (stationarity,
-#: equality, inequality, complementarity), OSQP's before its refinement,
-#: qpOASES' termination tolerance.  Below :data:`BOUND_TOLERANCE`.
+#: equality, inequality, complementarity) and qpOASES' termination tolerance
+#: (OSQP's answers are refined by an exact active-set solve).  Below
+#: :data:`BOUND_TOLERANCE`.
 SOLVER_TOLERANCE = 1e-10
 
-#: HPIPM's interior-point iterations (it needs 15–30 on the benchmark's cases).
+#: HPIPM's interior-point iterations at most (the status column of the benchmark's
+#: results gives how many it needs).
 HPIPM_ITERATIONS = 200
 
 #: OSQP's iteration limits: a first, short run (the active-set refinement usually
@@ -592,7 +594,10 @@ class _ConstrainedBound:
             tried = []
             try:
                 for delta, status, ok in solver.candidates(*problems[key]):
-                    infeasible |= "infeasible" in status.lower()
+                    if "infeasible" in status.lower():  # its answer is a certificate, not an input
+                        infeasible = True
+                        tried.append(status)
+                        continue
                     if delta is None:
                         tried.append(status)
                         continue
