@@ -176,7 +176,7 @@ def _broken(u, lo, hi):
     return max(float(np.max(u)) - hi - tol, lo - float(np.min(u)) - tol, 0.0)
 
 
-@pytest.mark.parametrize(("N", "change_weight"), [(1000, 1e-4), (3000, 1e-5)])
+@pytest.mark.parametrize(("N", "change_weight"), [(1000, 1e-4), (2000, 1e-4), (3000, 1e-5)])
 def test_a_saturating_square_wave_keeps_the_input_bounds(N, change_weight):
     # the input needed to follow the square wave is far beyond ±2.5: most samples saturate
     G, r = _servo(N)
