@@ -145,13 +145,17 @@ def test_every_mimo_adjoint_is_the_dense_transpose(rng, delay):
         assert _rel(op.apply_adjoint(G, y), ilc.unlift(M.T @ ilc.lift(y), 2)) < 1e-9, name
 
 
-def test_zero_phase_lowpass_matrix_is_not_symmetric_but_its_transpose_is_exact(rng):
+def test_odd_padded_lowpass_matrix_is_not_symmetric_but_its_transpose_is_exact(rng):
     G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.01), 50)
-    Q = ZeroPhaseLowPass(5.0)
+    Q = ZeroPhaseLowPass(5.0, edges="odd")
     M = Q.matrix(G)
     assert _rel(M, M.T) > 1e-3  # the odd padding breaks the symmetry at the edges
     w = rng.normal(size=50)
     assert _rel(Q.filter_adjoint(w, G.dt), M.T @ w) < 1e-12
+    R = ZeroPhaseLowPass(5.0)  # the reflected default is symmetric
+    M = R.matrix(G)
+    assert _rel(M, M.T) < 1e-14
+    assert _rel(R.filter_adjoint(w, G.dt), M.T @ w) < 1e-12
 
 
 # -- model inverses --------------------------------------------------------------------
@@ -307,7 +311,8 @@ def test_iterative_certificate_agrees_with_the_dense_one(rng, name):
         assert np.abs(it.converged_error - d.converged_error).max() <= 1e-8 * np.abs(ref).max()
     causal = name in ("P", "PD", "inverse", "P+LTI Q")
     assert (it._details["spectral_radius_method"] == "diagonal blocks") == causal
-    symmetric = name in ("gradient", "norm-optimal", "regularised")  # exact model: T = Tᵀ
+    # exact model: T = Tᵀ (with the symmetric default Q, T = 0.2 Q)
+    symmetric = name in ("gradient", "norm-optimal", "regularised", "inverse+Q")
     assert (it._details["spectral_radius_method"] == "symmetric") == symmetric
 
 
@@ -543,7 +548,7 @@ def test_singular_first_markov_parameter_warns_and_uses_the_pseudo_inverse(rng):
 def test_arnoldi_falls_back_to_the_power_iteration_growth_rate(rng, monkeypatch):
     plant = random_plant(rng, n_states=3, radius=0.7)
     G = LiftedSystem(plant, 120)
-    law = UpdateLaw(ModelInverse(plant, 0.8), Q=ZeroPhaseLowPass(10.0))
+    law = UpdateLaw(ModelInverse(plant, 0.8), Q=ZeroPhaseLowPass(10.0, edges="odd"))
     dense = ilc.convergence(G, law, method="dense").spectral_radius
     monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_MAXITER", 1)
     monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_TOL", 1e-15)

@@ -180,3 +180,95 @@ def test_operator_errors():
         PType(1.0).apply(G1, np.zeros(9))
     with pytest.raises(DimensionError, match=r"model has lifted shape \(20, 20\)"):
         ModelInverse(LiftedMatrix(np.eye(20), 1, 1, 0.01)).bind(G1)
+
+
+@pytest.mark.parametrize("N", [7, 40, 200])
+def test_default_zero_phase_lowpass_is_contractive_on_every_trial(N):
+    """The reflected filter: a symmetric lifted matrix with eigenvalues in [0, 1]."""
+    dt = 1e-3
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, dt), N)
+    for fraction in (1e-3, 0.02, 0.1, 0.45):
+        for order in (1, 2, 4):
+            M = ZeroPhaseLowPass(fraction * 0.5 / dt, order).matrix(G)
+            assert np.abs(M - M.T).max() <= 1e-12
+            lam = np.linalg.eigvalsh(M)
+            assert lam.min() >= -1e-12 and lam.max() <= 1 + 1e-12
+            np.testing.assert_allclose(M @ np.ones(N), 1.0, rtol=1e-12)  # unit DC gain
+
+
+def test_default_zero_phase_lowpass_is_filtfilt_away_from_the_edges(rng):
+    import scipy.signal as sig
+
+    dt, N, cutoff = 1e-3, 400, 50.0
+    x = rng.normal(size=(2, N))
+    y = ZeroPhaseLowPass(cutoff).filter(x, dt)
+    ref = sig.sosfiltfilt(sig.butter(2, cutoff, fs=1 / dt, output="sos"), x, axis=-1)
+    mid = slice(150, N - 150)  # beyond the settling time of the poles (|p| ≈ 0.8)
+    np.testing.assert_allclose(y[:, mid], ref[:, mid], atol=1e-10 * np.abs(ref).max())
+    # zero phase: a mid-trial sinusoid is scaled by |H|², not delayed
+    t = np.arange(N) * dt
+    s = np.sin(2 * np.pi * 20.0 * t)
+    H = ZeroPhaseLowPass(cutoff).magnitude([2 * np.pi * 20.0], dt)[0]
+    np.testing.assert_allclose(ZeroPhaseLowPass(cutoff).filter(s, dt)[mid], H * s[mid],
+                               atol=1e-9)
+    # the transpose is the filter itself
+    w = rng.normal(size=N)
+    Q = ZeroPhaseLowPass(cutoff)
+    assert Q.filter(x[0], dt) @ w == pytest.approx(x[0] @ Q.filter_adjoint(w, dt), rel=1e-12)
+
+
+def test_odd_padded_lowpass_is_the_earlier_filtfilt_whose_norm_exceeds_one():
+    import scipy.signal as sig
+
+    dt, N = 1e-4, 500
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, dt), N)
+    x = np.random.default_rng(3).normal(size=N)
+    odd = ZeroPhaseLowPass(500.0, edges="odd")
+    sos = sig.butter(2, 500.0, fs=1 / dt, output="sos")
+    np.testing.assert_allclose(odd.filter(x, dt), sig.sosfiltfilt(sos, x), rtol=1e-12)
+    # the module notes' numbers: 1.52 at a tenth of Nyquist, 4.46 at a hundredth
+    assert round(float(np.linalg.norm(odd.matrix(G), 2)), 2) == 1.52
+    assert round(float(np.linalg.norm(ZeroPhaseLowPass(50.0, edges="odd").matrix(G), 2)),
+                 2) == 4.46
+    assert np.linalg.norm(ZeroPhaseLowPass(500.0).matrix(G), 2) <= 1 + 1e-12
+    with pytest.raises(ValueError, match="edges must be one of"):
+        ZeroPhaseLowPass(5.0, edges="zero")
+
+
+def test_zero_phase_ltifilter_is_contractive_by_its_peak_gain():
+    """J F J F = Fᵀ F for a SISO filter: its norm is at most ‖F‖∞²."""
+    import scipy.signal as sig
+
+    dt = 1e-3
+    b, a = sig.butter(2, 50.0, fs=1 / dt)
+    F = ct.tf(b, a, dt)
+    for N in (20, 300):
+        G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, dt), N)
+        for order in ("forward-backward", "backward-forward"):
+            M = LTIFilter(F, zero_phase=order).matrix(G)
+            assert np.abs(M - M.T).max() <= 1e-12
+            assert np.linalg.eigvalsh(M).max() <= 1 + 1e-9  # ‖F‖∞ = 1 (at DC)
+
+
+def test_tiny_cutoffs_work_reflected_and_are_refused_clearly_odd_padded():
+    dt, N = 0.01, 50
+    x = np.random.default_rng(4).normal(size=N)
+    y = ZeroPhaseLowPass(1e-9).filter(x, dt)  # only the constant passes on 0.5 s
+    np.testing.assert_allclose(y, x.mean(), rtol=1e-9)
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, dt), N)
+    rep = ilc.convergence(G, ilc.UpdateLaw(PType(1.0), ZeroPhaseLowPass(1e-9)))
+    assert rep.monotone_bound <= 1 + 1e-9
+    with pytest.raises(ValueError, match=r"cutoff_hz = 1e-09 Hz is too small .* poles are 1"):
+        ZeroPhaseLowPass(1e-9, edges="odd").filter(x, dt)
+    with pytest.raises(ValueError, match=r"cutoff_hz = 1e-09 Hz is too small"):
+        ZeroPhaseLowPass(1e-9, edges="odd").bind(G)
+
+
+def test_filtering_an_empty_signal_names_the_argument():
+    Q = ZeroPhaseLowPass(5.0)
+    with pytest.raises(DimensionError, match=r"x must have at least one sample, got shape \(0,\)"):
+        Q.filter([], 0.01)
+    with pytest.raises(DimensionError, match=r"x must have at least one sample, got shape \(2, 0\)"):
+        ZeroPhaseLowPass(5.0, edges="odd").filter(np.zeros((2, 0)), 0.01)
+    with pytest.raises(DimensionError, match=r"w must have at least one sample"):
+        Q.filter_adjoint(np.zeros((2, 0)), 0.01)

@@ -149,7 +149,9 @@ class _Task:
             raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
                              f"frequency {0.5 / self.dt:g} Hz of dt = {self.dt:g} s")
         self.filter_order = count(filter_order, "filter_order", minimum=1)
-        self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order)
+        # odd padding (sosfiltfilt), as the task's results were established with; the
+        # package default (reflected edges, ‖Q‖₂ ≤ 1) changes its runs near the ends
+        self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order, edges="odd")
         self.filter_on = choice(filter_on, "filter_on", _FILTER_ON, fold_case=True)
         if noise is DEFAULT_NOISE and n != 2:
             noise = _default_noise(n)

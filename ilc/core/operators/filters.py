@@ -1,16 +1,34 @@
 """Q filters and LTI operators: zero-phase low-pass and any python-control LTI filter.
 
-Both are applied in O(N) by recursive filtering, and so are their transposes:
+Both are applied in O(N) or O(N log N), and so are their transposes:
 
-* :class:`ZeroPhaseLowPass` is :func:`scipy.signal.sosfiltfilt` with odd
-  padding, a linear map ``x ↦ P J A₁ J A₁ E x`` (``E`` the odd extension, ``A₁``
-  the forward pass including its initial state ``zi · ext[0]``, ``J`` time
-  reversal, ``P`` the truncation).  Its lifted matrix is *not* symmetric near
-  the edges; the transpose ``Eᵀ A₁ᵀ J A₁ᵀ J Pᵀ`` is applied term by term, with
-  ``A₁ᵀ v = J F J v + e₀ (fᵀ v)`` (``F`` the zero-state filter, ``f`` the response
-  to the unit initial state).
+* :class:`ZeroPhaseLowPass` is the forward–backward Butterworth filter of magnitude
+  ``|H(e^{jω})|²``.  On a finite trial its edges decide its lifted norm:
+
+  - ``edges="reflect"`` (the default): the trial is mirrored at both ends (the
+    half-sample symmetric extension of the DCT-II, period ``2N``) and the
+    forward–backward filter runs on that extension in steady state.  Its lifted
+    matrix is ``Cᵀ diag(|H(e^{jπk/N})|²) C`` with ``C`` the orthonormal DCT-II: symmetric,
+    with eigenvalues ``|H|²`` in ``[0, 1]``, so ``‖Q‖₂ ≤ 1`` on every trial (``= 1``:
+    constants pass unchanged, at every sample).  Applied by two fast cosine
+    transforms; it is its own transpose.  Away from the edges (beyond the filter's
+    settling time) it is :func:`scipy.signal.sosfiltfilt`.
+  - ``edges="odd"`` (the behaviour of earlier releases): :func:`scipy.signal.sosfiltfilt`
+    with odd padding, a linear map ``x ↦ P J A₁ J A₁ E x`` (``E`` the odd extension,
+    ``A₁`` the forward pass including its initial state ``zi · ext[0]``, ``J`` time
+    reversal, ``P`` the truncation).  It follows linear trends to the edges, but its
+    lifted matrix is *not* symmetric there and its 2-norm exceeds 1 on every trial
+    longer than the filter's settling time: 1.52 for a cutoff at a tenth of the
+    Nyquist frequency, 4.46 at a hundredth (second order), a Q filter that can
+    amplify.  The transpose
+    ``Eᵀ A₁ᵀ J A₁ᵀ J Pᵀ`` is applied term by term, with ``A₁ᵀ v = J F J v + e₀ (fᵀ v)``
+    (``F`` the zero-state filter, ``f`` the response to the unit initial state).
+
 * :class:`LTIFilter` (causal): the transpose is the dual system run backward in
-  time; the zero-phase ``J F J F`` has the transpose ``Fᵀ J Fᵀ J``.
+  time.  The zero-phase ``J F J F`` of a SISO filter is ``Fᵀ F`` (``J F J = Fᵀ`` for a
+  lower-triangular Toeplitz ``F``), symmetric positive semi-definite with
+  ``‖Q‖₂ ≤ ‖F‖∞²`` on every trial; it starts and ends at rest, so its gain falls
+  towards the ends of the trial.
 
 Both names are re-exported by :mod:`ilc.core.operators`.
 """
@@ -21,6 +39,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft as sfft
 import scipy.signal as sig
 
 from ilc._typing import LTI, ArrayLike
@@ -32,15 +51,21 @@ from ilc._validate import (
     count,
     discrete_system,
     positive,
+    shape_text,
 )
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import Operator, _Bound, lti_frequency_response
 
 __all__ = [
+    "ZERO_PHASE_EDGES",
     "ZERO_PHASE_ORDERS",
     "LTIFilter",
     "ZeroPhaseLowPass",
 ]
+
+
+#: The edge treatments of :class:`ZeroPhaseLowPass` (the first is the default).
+ZERO_PHASE_EDGES = ("reflect", "odd")
 
 
 #: The pass orders of a zero-phase :class:`LTIFilter`.
@@ -53,8 +78,9 @@ class ZeroPhaseLowPass(Operator):
 
     As the 8 Hz filtering of the learning data in Atkeson et al. (1988): the
     forward and backward passes cancel each other's phase, and the magnitude
-    response is ``|H(e^{jω})|²`` of a Butterworth filter of ``order``.  Edges
-    use odd padding (:func:`scipy.signal.sosfiltfilt`).
+    response is ``|H(e^{jω})|² = 1 / (1 + (tan(ω/2) / tan(π f_c dt))^{2 n})`` of a
+    digital Butterworth filter of order ``n`` (bilinear, as
+    :func:`scipy.signal.butter`).
 
     Parameters
     ----------
@@ -62,22 +88,62 @@ class ZeroPhaseLowPass(Operator):
         Cutoff frequency (Hz) of the Butterworth design; below the Nyquist frequency.
     order : int, default 2
         Butterworth order of each pass.
+    edges : {"reflect", "odd"}, default "reflect"
+        How the filter treats the ends of a finite trial.  ``"reflect"``: the
+        trial is mirrored at both ends and filtered in steady state (lifted
+        matrix ``Cᵀ diag(|H(e^{jπk/N})|²) C``, ``C`` the orthonormal DCT-II):
+        symmetric with eigenvalues in ``[0, 1]``, so ``‖Q‖₂ ≤ 1`` on every
+        trial, and unit gain for a constant at every sample; any cutoff, however
+        small, works.  ``"odd"``: :func:`scipy.signal.sosfiltfilt` with odd
+        padding (earlier releases): it follows linear trends to the edges, but
+        its lifted 2-norm exceeds 1 (see the module notes), and a cutoff so small
+        that the recursive sections have poles at 1 to working precision is
+        refused.  Away from the edges (beyond the filter's settling time) both
+        are the same filter.
+
+    Raises
+    ------
+    ValueError
+        If ``cutoff_hz`` is not positive or ``edges`` is not one of
+        :data:`ZERO_PHASE_EDGES`; when binding or filtering, if ``cutoff_hz`` is
+        not below the Nyquist frequency, or (``edges="odd"``) so small that the
+        recursive filter is singular.
 
     Notes
     -----
-    Application and transpose are O(N) (see the module docstring); the lifted
+    Application and transpose are O(N log N) (``"reflect"``, two fast cosine
+    transforms; the matrix is its own transpose) or O(N) (``"odd"``); the lifted
     matrix is built only on request.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, ilc
+
+    A cutoff at a tenth of the Nyquist frequency, on 100 samples: the reflected
+    filter is symmetric with norm 1 and passes a constant unchanged; the
+    odd-padded one amplifies by 1.52 (from its edges, on any trial this long or longer):
+
+    >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 1e-3), N=100)
+    >>> Q = ilc.ZeroPhaseLowPass(50.0)
+    >>> M = Q.matrix(G)
+    >>> bool(np.allclose(M, M.T)), round(float(np.linalg.norm(M, 2)), 9)
+    (True, 1.0)
+    >>> round(float(np.linalg.norm(ilc.ZeroPhaseLowPass(50.0, edges="odd").matrix(G), 2)), 2)
+    1.52
+    >>> bool(np.allclose(Q.filter(np.ones(100), 1e-3), 1.0))
+    True
     """
 
     cutoff_hz: float
     order: int = 2
+    edges: str = "reflect"
 
     def __post_init__(self):
         object.__setattr__(self, "cutoff_hz", positive(self.cutoff_hz, "cutoff_hz"))
         object.__setattr__(self, "order", count(self.order, "order", minimum=1))
+        object.__setattr__(self, "edges", choice(self.edges, "edges", ZERO_PHASE_EDGES))
 
-    def sos(self, dt: float) -> np.ndarray:
-        """Second-order sections of one pass for sample time ``dt``."""
+    def _nyquist_check(self, dt: float) -> float:
         dt = positive(dt, "dt")
         nyquist = 0.5 / dt
         if self.cutoff_hz >= nyquist:
@@ -85,7 +151,45 @@ class ZeroPhaseLowPass(Operator):
                 f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist frequency "
                 f"{nyquist:g} Hz of the sample time dt = {dt:g} s"
             )
+        return dt
+
+    def sos(self, dt: float) -> np.ndarray:
+        """Second-order sections of one pass for sample time ``dt``."""
+        dt = self._nyquist_check(dt)
         return sig.butter(self.order, self.cutoff_hz, fs=1.0 / dt, output="sos")
+
+    def magnitude(self, omega: ArrayLike, dt: float) -> np.ndarray:
+        """``|H(e^{jω dt})|²`` at the angular frequencies ``omega`` (rad/s), in closed form.
+
+        ``1 / (1 + (tan(ω dt/2) / tan(π f_c dt))^{2n})``: the forward–backward
+        magnitude of the digital Butterworth design, exact however small the
+        cutoff (the recursive sections lose it to round-off below about
+        ``1e-8`` of the Nyquist frequency).
+        """
+        dt = self._nyquist_check(dt)
+        w = as_array(omega, "omega") * dt
+        w = np.abs(np.mod(w + np.pi, 2 * np.pi) - np.pi)  # the response is even, 2π-periodic
+        with np.errstate(over="ignore"):
+            ratio = np.tan(w / 2) / np.tan(np.pi * self.cutoff_hz * dt)
+            return 1.0 / (1.0 + ratio ** (2 * self.order))
+
+    def _gains(self, N: int, dt: float) -> np.ndarray:
+        """The eigenvalues ``|H(e^{jπk/N})|²``, ``k = 0 … N−1``, of the reflected filter."""
+        return self.magnitude(np.pi * np.arange(N) / (N * dt), dt)
+
+    def _odd_sos(self, dt: float) -> np.ndarray:
+        """The sections of the odd-padded filter, refused when they are singular."""
+        sos = self.sos(dt)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dc = float(np.prod(sos[:, :3].sum(axis=1) / sos[:, 3:].sum(axis=1)))
+        if not (np.isfinite(dc) and abs(dc - 1.0) <= 1e-6):
+            raise ValueError(
+                f"cutoff_hz = {self.cutoff_hz:g} Hz is too small for a recursive Butterworth "
+                f"filter at dt = {dt:g} s ({2 * self.cutoff_hz * dt:.3g} of the Nyquist "
+                "frequency): its poles are 1 to working precision, so edges='odd' cannot "
+                "filter; edges='reflect' is exact at any cutoff"
+            )
+        return sos
 
     @staticmethod
     def _padlen(sos, N: int) -> int:
@@ -93,21 +197,60 @@ class ZeroPhaseLowPass(Operator):
         return min(default, N - 1)
 
     def filter(self, x: ArrayLike, dt: float) -> np.ndarray:
-        """Filter the rows of ``x`` ``(n, N)`` (or a 1-D signal) sampled at ``dt``."""
-        x = as_array(x, "x", ndim=(1, 2))
-        sos = self.sos(dt)
+        """Filter the rows of ``x`` ``(n, N)`` (or a 1-D signal) sampled at ``dt``.
+
+        Raises
+        ------
+        DimensionError
+            If ``x`` is not 1-D or 2-D or has no samples.
+        """
+        x = _samples(x, "x")
+        if self.edges == "reflect":
+            return _reflected(x, self._gains(x.shape[-1], dt))
+        sos = self._odd_sos(dt)
         return sig.sosfiltfilt(sos, x, axis=-1, padlen=self._padlen(sos, x.shape[-1]))
 
     def filter_adjoint(self, w: ArrayLike, dt: float) -> np.ndarray:
-        """The transpose of :meth:`filter` applied to the rows of ``w`` ``(n, N)``, in O(N)."""
-        w = as_array(w, "w", ndim=(1, 2))
-        sos = self.sos(dt)
+        """The transpose of :meth:`filter` applied to the rows of ``w`` ``(n, N)``.
+
+        Raises
+        ------
+        DimensionError
+            If ``w`` is not 1-D or 2-D or has no samples.
+        """
+        w = _samples(w, "w")
+        if self.edges == "reflect":
+            return _reflected(w, self._gains(w.shape[-1], dt))
+        sos = self._odd_sos(dt)
         return _sosfiltfilt_transpose(sos, w, self._padlen(sos, w.shape[-1]))
 
     def _bind(self, G):
         dt, n, N = G.dt, G.n_inputs, G.N
-        sos = self.sos(dt)
         this = self
+        if self.edges == "reflect":
+            gains = self._gains(N, dt)
+
+            class _R(_Bound):
+                n_in = n_out = n
+                N = G.N
+
+                def apply(self, x):
+                    return _reflected(x, gains)
+
+                def apply_adjoint(self, y):  # symmetric
+                    return _reflected(y, gains)
+
+                def matrix(self):
+                    check_dense((N * n, N * n), "Q-filter matrix")
+                    return np.kron(_reflected(np.eye(N), gains), np.eye(n))
+
+                def frequency_response(self, omega):
+                    h = this.magnitude(omega, dt)
+                    return h[None, None, :] * np.eye(n)[:, :, None]
+
+            return _R()
+
+        sos = self._odd_sos(dt)
 
         class _B(_Bound):
             n_in = n_out = n
@@ -129,10 +272,26 @@ class ZeroPhaseLowPass(Operator):
                 return np.kron(this.filter(np.eye(N), dt).T, np.eye(n))
 
             def frequency_response(self, omega):
-                _, h = sig.sosfreqz(sos, worN=omega * dt)
-                return (np.abs(h) ** 2)[None, None, :] * np.eye(n)[:, :, None]
+                h = this.magnitude(omega, dt)
+                return h[None, None, :] * np.eye(n)[:, :, None]
 
         return _B()
+
+
+def _samples(x, name: str) -> np.ndarray:
+    """A 1-D or 2-D signal with at least one sample (its samples along the last axis)."""
+    x = as_array(x, name, ndim=(1, 2))
+    if x.shape[-1] == 0:
+        raise DimensionError(f"{name} must have at least one sample, got shape "
+                             f"{shape_text(x.shape)}")
+    return x
+
+
+def _reflected(x: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """``Cᵀ diag(gains) C x`` along the last axis (``C`` the orthonormal DCT-II): a
+    symmetric filter on the half-sample mirror extension of ``x``."""
+    return sfft.idct(sfft.dct(x, type=2, norm="ortho", axis=-1) * gains, type=2,
+                     norm="ortho", axis=-1)
 
 
 def _unit_state_response(sos, M: int) -> np.ndarray:
