@@ -12,7 +12,7 @@ import ilc
 import ilc.certificates.matrix_free
 import ilc.core.operators.inversion
 from ilc._validate import MAX_DENSE_ELEMENTS, check_dense
-from ilc.certificates.bounds import NOT_CERTIFIED
+from ilc.certificates.bounds import MONOTONE, NOT_CERTIFIED
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedMatrix, LiftedSystem
@@ -400,15 +400,24 @@ def test_iterative_mimo_certificate_with_a_q_filter(rng):
 
 def test_error_iteration_of_a_non_minimum_phase_plant_with_a_q_filter_agrees_on_both_paths():
     # zeros far outside the circle: cond(G) ≈ 1e22 at N = 60, so E = G T G⁻¹ cannot be
-    # formed on either path (the dense LU would return noise): not certified on both
+    # formed on either path (the dense LU would return noise); ‖T‖ < 1 certifies the input
     G = LiftedSystem(flexible_servo(1e-3, output="load"), 60)
     law = UpdateLaw(PType(1.0), Q=ZeroPhaseLowPass(20.0))
     it = ilc.convergence(G, law, method="iterative", max_power=50)
     dense = ilc.convergence(G, law, method="dense", max_power=50)
     for rep in (it, dense):
-        assert rep.error_monotone_bound is None and rep.verdict == NOT_CERTIFIED
-        assert "ill-conditioned" in rep.reason
+        assert rep.error_monotone_bound is None and rep.verdict == MONOTONE
+        assert rep.monotone_in == "input" and "ill-conditioned" in rep.reason
+        assert rep.transient_growth == 1.0 and rep.transient_of == "input"
     assert it.monotone_bound == pytest.approx(dense.monotone_bound, rel=1e-6)
+    # independent: the simulated input error never grows
+    r = np.sin(np.linspace(0, 3, G.N))
+    Au, Be = law.affine(G)
+    T = Au - Be @ G.matrix
+    u_inf = np.linalg.solve(np.eye(G.N) - T, Be @ r)
+    res = ilc.simulate(G, law, r, 100)
+    du = np.linalg.norm(res.inputs[:, 0, :] - u_inf, axis=1)
+    assert np.all(np.diff(du) <= 1e-9 * du[0]) and du[-1] < 0.9 * du[0]
     # a zero just outside the circle: the inverse run forward is accurate, E agrees
     mild = ct.tf([1.0, -1.05], [1.0, -0.5, 0.06], 0.01)
     G = LiftedSystem(mild, 80)

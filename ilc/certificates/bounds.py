@@ -14,11 +14,14 @@ obeys ``u_{k+1} = T u_k + B_e (y_d − d)`` with ``T = A_u − B_e G``
 * ``frequency_bound`` ``sup_ω σ_max(T(e^{jω}))`` from python-control frequency
   responses (the ``N → ∞`` condition; ``None`` when a part is not LTI);
 * ``transient_growth`` ``max_k ‖E^k‖₂``: the largest factor by which the error can
-  grow before it decays (Bristow, Tharayil & Alleyne 2006);
+  grow before it decays (Bristow, Tharayil & Alleyne 2006); ``max_k ‖T^k‖₂``, the
+  input's, when ``E`` is not available (``transient_of`` says which);
 * ``converged_error`` ``e_∞ = [I − G (I − T)⁻¹ B_e] (y_d − d)``;
 * ``verdict``: ``"monotone"``, ``"asymptotic with transient growth"``,
   ``"marginal: bounded, converges to a non-zero error"``, ``"divergent"`` or
-  ``"not certified"``.
+  ``"not certified"``; ``monotone_in`` says which quantity converges monotonically
+  (``"error"`` or ``"input"``), ``statement`` the verdict in words, with the
+  converged error's norm (or a bound of it).
 
 **Tolerances.**  Every comparison with 1 has an explicit tolerance derived from
 the conditioning of the computation (:func:`certificate_tolerances`; the values
@@ -42,16 +45,41 @@ lifted dimension, ``ε`` the machine epsilon, the norms by 10 Lanczos steps), so
   :data:`E_TOL_MAX`).
 
 With ``ρ̄ = min(ρ + tol_ρ, ‖T‖₂ + tol, ‖E‖₂ + tol_E)`` (an upper bound of ``ρ``
-however ill-conditioned its eigenvalue) the verdict is :data:`DIVERGENT` if
-``ρ > 1 + tol_ρ``; :data:`NOT_CERTIFIED` if the error bound could not be computed
-(the reason in ``report.reason``); :data:`MONOTONE` if ``ρ̄ < 1`` and
-``‖E‖ < 1 − tol_E``; :data:`ASYMPTOTIC` if ``ρ̄ < 1`` otherwise;
-:data:`NOT_CERTIFIED` if ``tol_ρ ≥ 0.5`` (the eigenvalue is lost to round-off);
-:data:`MARGINAL` if ``|ρ − 1| ≤ tol_ρ`` and ``‖E‖ ≤ 1 + tol_E`` (the error is bounded
-and non-increasing but need not converge to zero: the regularised inverse of a
-long non-minimum-phase trial, say); else (``E`` expansive) :data:`NOT_CERTIFIED`.
-Both paths use the same norms for the tolerances, so the verdict does not
-depend on the path or on round-off (BLAS threads).
+however ill-conditioned its eigenvalue) a bound that decides, decides:
+
+* ``ρ̄ < 1``: :data:`MONOTONE` in the error if ``‖E‖ < 1 − tol_E``; :data:`MONOTONE`
+  in the input if ``E`` could not be formed and ``‖T‖ < 1 − tol`` (``‖T‖ < 1`` makes
+  ``u ↦ T u + B_e (y_d − d)`` a contraction: ``u_k`` converges monotonically to the
+  unique ``u_∞``, so the error converges to ``e_∞ = y_d − d − G u_∞`` with
+  ``‖e_k − e_∞‖ ≤ ‖G‖ ‖T‖^k ‖u_0 − u_∞‖``; that ``E`` is missing does not hide it);
+  otherwise :data:`ASYMPTOTIC` (``monotone_in = "input"`` when ``‖T‖ < 1`` but ``E``
+  is expansive: the input contracts while the error may grow first);
+* else :data:`DIVERGENT` if ``ρ > 1 + tol_ρ``;
+* else a **power certificate**: ``ρ ≤ ‖T^K‖^{1/K}``, so a power ``K = 2, 4, …``
+  (at most ``min(max_power,`` :data:`POWER_CERTIFICATE_MAX` ``)``) with
+  ``‖T^K‖₂ + tol_K < 1`` proves :data:`ASYMPTOTIC` — the certificate of a strongly
+  non-normal iteration (a zero-phase Q on a lightly damped plant) whose
+  eigenvalues are lost to round-off but whose powers decay.  ``T^K`` is formed by
+  repeated squaring (dense) or applied as ``K`` products (iterative, at most
+  :data:`POWER_LANCZOS_STEPS` Lanczos steps), its norm the Lanczos estimate raised
+  by its accuracy on both paths; ``tol_K = δ' Σ_{j<K} m_j m_{K−1−j}``, the
+  first-order effect of the round-off of ``T`` and of every product
+  (``δ' = δ + TOL_FACTOR ε √n ‖T‖``, ``m_j ≥ ‖T^j‖`` from the computed powers),
+  as ``κ δ`` is for the eigenvalue;
+* else :data:`MARGINAL` if ``|ρ − 1| ≤ tol_ρ`` and ``‖E‖ ≤ 1 + tol_E`` (the error is
+  bounded and non-increasing but need not converge to zero: the regularised
+  inverse of a long non-minimum-phase trial, say); :data:`NOT_CERTIFIED`
+  otherwise (``tol_ρ ≥ 0.5`` or ``∞``: the eigenvalue is lost to round-off; ``E``
+  expansive or missing), the reason in ``report.reason``.
+
+The transient growth is never NaN: a number (1 for a monotone verdict — for the
+input, whose powers ``‖T^k‖ ≤ 1``, when the error's norm is unknown), ``inf`` when
+divergent, or ``None`` when not certified (``report.transient_reason``).  When it
+is the input's, ``report.error_growth_bound = κ(G) · growth`` bounds the error's.
+It is exact on the dense path (a proven maximum) and a lower estimate on the
+iterative path (``transient_exact = False``, which the reason, the statement and
+the printed report say).  Both paths use the same norms for the tolerances, so
+the verdict does not depend on the path or on round-off (BLAS threads).
 
 Two paths compute them (``method=`` of :func:`convergence`):
 
@@ -117,6 +145,8 @@ __all__ = [
     "MONOTONE",
     "NORM_VERDICT_TOL",
     "NOT_CERTIFIED",
+    "POWER_CERTIFICATE_MAX",
+    "POWER_LANCZOS_STEPS",
     "PROGRESS_AFTER",
     "RHO_WARN",
     "TOL_FACTOR",
@@ -186,6 +216,14 @@ DENSE_MEMORY_MAX = 2 * 1024**3
 PROGRESS_AFTER = 2.0
 
 
+#: Largest power ``K`` of the iteration tried by the power certificate of :func:`convergence`.
+POWER_CERTIFICATE_MAX = 256
+
+
+#: Most Lanczos steps of a norm of a power ``T^K`` in the matrix-free power certificate.
+POWER_LANCZOS_STEPS = 60
+
+
 @dataclass(frozen=True, repr=False)
 class ConvergenceReport(Result):
     """Convergence certificate of a learning law on a lifted plant.
@@ -193,7 +231,9 @@ class ConvergenceReport(Result):
     A :class:`~ilc._results.Result`: its performance sequence is
     :attr:`error_bounds`, the certified factor per trial; ``first_below(1e-3)`` is
     the number of trials after which the certificate guarantees a thousandfold
-    reduction; ``plot()`` draws that bound per trial.
+    reduction; ``plot()`` draws that bound per trial.  :attr:`statement` says the
+    verdict in words: which quantity converges monotonically, how much it may grow
+    first, and what the converged error is.
 
     Attributes
     ----------
@@ -208,25 +248,33 @@ class ConvergenceReport(Result):
         ``None`` when ``A_u ≠ I`` and ``G`` is wide; on the
         iterative path also when ``A_u ≠ I`` and ``G`` has no stable causal
         inverse — non-minimum phase or singular ``h_r`` — since ``E = G T G⁻¹``
-        needs ``G⁻¹``; the verdict then uses ``monotone_bound``).
+        needs ``G⁻¹``; and on both paths when ``G`` is too ill-conditioned for
+        ``G⁻¹``; the verdict then uses ``monotone_bound``).
     frequency_bound : float or None
         ``sup_ω σ_max(T(e^{jω}))``; ``None`` when the plant or an operator is not LTI.
-    transient_growth : float
-        ``max_{k ≥ 0} ‖E^k‖₂`` (``‖T^k‖₂`` when ``E`` is unavailable); 1 for a
-        monotone law, ``inf`` for a divergent one.
+    transient_growth : float or None
+        ``max_{k ≥ 0} ‖X^k‖₂`` for the quantity :attr:`transient_of` names: the
+        error (``X = E``) when ``E`` is known, else the input (``X = T``;
+        :attr:`error_growth_bound` then bounds the error's growth); 1 for a
+        monotone law, ``inf`` for a divergent one, ``None`` when not certified
+        (:attr:`transient_reason` says why).
     transient_peak : int
         The trial ``k`` at which that maximum occurs.
     transient_exact : bool
         False if the search for the maximum stopped at ``max_power`` trials before
         it was proven, or on the iterative path, whose value is a lower estimate
         attained by actual vectors (see :mod:`ilc.certificates.matrix_free`); then
-        ``transient_growth`` is a lower bound.
+        ``transient_growth`` is a lower bound, and :attr:`reason`, :attr:`statement`
+        and the printed report say so.
     converged_error : numpy.ndarray or None
         ``e_∞`` for the reference given (``None`` without a reference, when
-        divergent, or on the iterative path when GMRES does not converge).
+        divergent, or on the iterative path when GMRES does not converge;
+        :attr:`converged_error_bound` then bounds its norm when ``‖T‖₂ < 1``).
     verdict : str
-        :data:`MONOTONE` (``ρ < 1`` and the error bound ``< 1``), :data:`ASYMPTOTIC`
-        (``ρ < 1``, errors may grow first by up to ``transient_growth``),
+        :data:`MONOTONE` (a norm contracts every trial: the error's,
+        ``‖E‖ < 1``, or — when ``E`` cannot be formed — the input's, ``‖T‖ < 1``;
+        :attr:`monotone_in` says which), :data:`ASYMPTOTIC` (``ρ < 1``: the error
+        converges but may grow first, by up to ``transient_growth``),
         :data:`MARGINAL` (``ρ = 1`` and a non-expansive error iteration: bounded,
         non-increasing errors that need not reach zero), :data:`DIVERGENT`
         (``ρ > 1``: the error does not converge for every initial input) or
@@ -241,7 +289,7 @@ class ConvergenceReport(Result):
     monotone_bound: float
     error_monotone_bound: float | None
     frequency_bound: float | None
-    transient_growth: float
+    transient_growth: float | None
     transient_peak: int
     transient_exact: bool
     converged_error: np.ndarray | None
@@ -261,10 +309,16 @@ class ConvergenceReport(Result):
         """
         rate = self.monotone_bound if self.error_monotone_bound is None \
             else self.error_monotone_bound
-        cap = self.transient_growth if self.transient_exact else np.inf
+        growth = self.transient_growth
+        cap = growth if self.transient_exact and growth is not None else np.inf
         return geometric_bounds(rate, cap)
 
     def _headline(self) -> str:
+        if self.verdict == MONOTONE and self.monotone_in == "input":
+            return f"{self.verdict} in the input"
+        if self.verdict == ASYMPTOTIC and not self.transient_exact \
+                and self.transient_growth is not None:
+            return f"{self.verdict} (≥ {self.transient_growth:.3g}, a lower estimate)"
         return self.verdict
 
     def _numbers(self) -> dict:
@@ -282,7 +336,7 @@ class ConvergenceReport(Result):
         ax = plot_sequence(self.error_bounds, ax, ylabel="certified bound on ‖e_k‖ / ‖e_0‖",
                            label=kwargs.pop("label", "certified bound"), **kwargs)
         reference_line(ax, 1.0, "first trial's error")
-        ax.set_title(self.verdict, fontsize="medium")
+        ax.set_title(self._headline(), fontsize="medium")
         legend_if_labelled(ax)
         return ax
 
@@ -306,6 +360,49 @@ class ConvergenceReport(Result):
         return self._details.get("reason", "")
 
     @property
+    def monotone_in(self) -> str | None:
+        """Which quantity's distance to its limit shrinks every trial.
+
+        ``"error"``: ``‖e_k − e_∞‖`` (``‖E‖₂ < 1``); ``"input"``: ``‖u_k − u_∞‖``
+        (``‖T‖₂ < 1``) while the error's norm is not certified to shrink (``E``
+        could not be formed, or it is expansive and the verdict is
+        :data:`ASYMPTOTIC`); ``None``: neither.  With ``"input"`` the error still
+        converges to ``e_∞ = y_d − d − G u_∞``, and
+        ``‖e_k − e_∞‖ ≤ ‖G‖₂ ‖T‖₂^k ‖u_0 − u_∞‖``.
+        """
+        return self._details.get("monotone_in")
+
+    @property
+    def q_norm(self) -> float | None:
+        """``‖A_u‖₂``: the lifted 2-norm of the Q filter of an :class:`~ilc.UpdateLaw`
+        (of the input map of any law), on this trial; ``None`` when ``A_u = I``.
+
+        Above 1 the filter itself can amplify the input on a finite trial (the
+        edges of a forward–backward filter with ``edges="odd"``, for example).
+        """
+        return self._details.get("q_norm")
+
+    @property
+    def transient_of(self) -> str | None:
+        """``"error"`` or ``"input"``: the quantity whose growth :attr:`transient_growth`
+        is (``None`` when it is not computed)."""
+        return self._details.get("transient_of")
+
+    @property
+    def transient_reason(self) -> str:
+        """Why :attr:`transient_growth` is ``None`` (``""`` when it is a number)."""
+        return self._details.get("transient_reason", "")
+
+    @property
+    def error_growth_bound(self) -> float | None:
+        """When :attr:`transient_growth` is the input's: ``κ(G) · transient_growth``
+        with ``κ(G) = ‖G‖₂ ‖G⁻¹‖₂``, which bounds ``‖e_k − e_∞‖ / ‖e_0 − e_∞‖``
+        (``e_k − e_∞ = G T^k G⁻¹ (e_0 − e_∞)``); ``None`` otherwise or for a non-square
+        plant.  ``κ(G)`` is :func:`~ilc.core.operators.model.condition_estimate`
+        (power iterations, a few per cent), so the bound is as accurate."""
+        return self._details.get("error_growth_bound")
+
+    @property
     def converged_error_reason(self) -> str:
         """Why :attr:`converged_error` is ``None`` (``""`` when it is not)."""
         return self._details.get("converged_error_reason", "")
@@ -316,31 +413,87 @@ class ConvergenceReport(Result):
         e = self.converged_error
         return None if e is None else float(np.linalg.norm(e))
 
+    @property
+    def converged_error_bound(self) -> float | None:
+        """An upper bound of ``‖e_∞‖`` when :attr:`converged_error` could not be computed
+        but ``‖T‖₂ < 1``: ``‖y_d − d‖ + ‖G‖₂ ‖B_e (y_d − d)‖ / (1 − ‖T‖₂)``; else ``None``."""
+        return self._details.get("converged_error_bound")
+
+    @property
+    def statement(self) -> str:
+        """The verdict in words: which quantity converges monotonically (or how much it
+        may grow first, saying when that is a lower estimate) and what the converged
+        error is (its norm, or a bound of it)."""
+        v, g = self.verdict, self.transient_growth
+        if v == MONOTONE and self.monotone_in == "error":
+            text = (f"monotone in the error: ‖e_k − e_∞‖ shrinks every trial by the factor "
+                    f"‖E‖₂ = {self.error_monotone_bound:.4g}")
+        elif v == MONOTONE:
+            text = (f"monotone in the input: ‖u_k − u_∞‖ shrinks every trial by the factor "
+                    f"‖T‖₂ = {self.monotone_bound:.4g}, so the error converges to e_∞; "
+                    "its own norm is not certified to shrink every trial")
+            if self.error_growth_bound is not None:
+                text += (f" (‖e_k − e_∞‖ ≤ κ(G) ‖T‖₂^k ‖e_0 − e_∞‖, κ(G) = "
+                         f"{self.error_growth_bound:.3g})")
+        elif v == ASYMPTOTIC:
+            what = self.transient_of or "error"
+            exact = "" if self.transient_exact else ", a lower estimate"
+            text = (f"asymptotic: ρ = {self.spectral_radius:.4g}; the {what} converges but "
+                    f"may first grow by a factor {g:.4g} (at trial {self.transient_peak}"
+                    f"{exact})")
+            if self.monotone_in == "input":
+                text += (f"; the input converges monotonically (‖T‖₂ = "
+                         f"{self.monotone_bound:.4g})")
+            if what == "input" and self.error_growth_bound is not None:
+                text += f"; the error grows by at most {self.error_growth_bound:.3g} (κ(G) bound)"
+        else:
+            text = v + (f": {self.reason}" if self.reason else "")
+        if v in (MONOTONE, ASYMPTOTIC, MARGINAL):
+            if self.converged_error_norm is not None:
+                text += f"; ‖e_∞‖ = {self.converged_error_norm:.3g}"
+            elif self.converged_error_bound is not None:
+                text += f"; ‖e_∞‖ ≤ {self.converged_error_bound:.3g} (not computed: a bound)"
+        return text
+
     def as_dict(self) -> dict:
         """The scalar entries as a dict (for tables)."""
         return {
             "spectral_radius": self.spectral_radius,
             "monotone_bound": self.monotone_bound,
             "error_monotone_bound": self.error_monotone_bound,
+            "q_norm": self.q_norm,
             "frequency_bound": self.frequency_bound,
             "transient_growth": self.transient_growth,
             "transient_peak": self.transient_peak,
+            "transient_of": self.transient_of,
             "converged_error_norm": self.converged_error_norm,
             "verdict": self.verdict,
+            "monotone_in": self.monotone_in,
         }
 
     def __str__(self) -> str:
         def f(v):
             return "n/a" if v is None else f"{v:.4g}"
 
-        return (
-            f"verdict: {self.verdict}\n"
-            f"  spectral radius        {f(self.spectral_radius)}\n"
-            f"  monotone bound (input) {f(self.monotone_bound)}\n"
-            f"  monotone bound (error) {f(self.error_monotone_bound)}\n"
-            f"  frequency bound        {f(self.frequency_bound)}\n"
-            f"  transient growth       {f(self.transient_growth)} at trial {self.transient_peak}"
-        )
+        g = self.transient_growth
+        if g is None:
+            growth = f"n/a ({self.transient_reason})"
+        else:
+            growth = (f"{'' if self.transient_exact else '≥ '}{g:.4g} ({self.transient_of}) "
+                      f"at trial {self.transient_peak}"
+                      + ("" if self.transient_exact else " (a lower estimate)"))
+        lines = [
+            f"verdict: {self._headline()}",
+            f"  {self.statement}",
+            f"  spectral radius        {f(self.spectral_radius)}",
+            f"  monotone bound (input) {f(self.monotone_bound)}",
+            f"  monotone bound (error) {f(self.error_monotone_bound)}",
+        ]
+        if self.q_norm is not None:
+            lines.append(f"  Q filter norm ‖Q‖₂     {f(self.q_norm)}")
+        lines += [f"  frequency bound        {f(self.frequency_bound)}",
+                  f"  transient growth       {growth}"]
+        return "\n".join(lines)
 
 
 def spectral_radius(T: np.ndarray, block: int = 1) -> float:
@@ -559,7 +712,9 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     reference : array_like, optional
         ``y_d`` on the output window ``(ny, N)``; gives ``converged_error``.
     disturbance : array_like, optional
-        The trial-invariant ``d`` of ``y = G u + d`` (default 0).
+        The trial-invariant ``d`` of ``y = G u + d`` ``(ny, N)`` (default 0); given
+        without a reference, ``y_d = 0`` (regulation) and ``converged_error`` is that
+        of rejecting ``d``.
     max_power : int, default 2000
         Most trials searched for the peak of the transient growth.
     n_freq : int, default 2048
@@ -582,6 +737,9 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         If ``method`` is not one of :data:`CONVERGENCE_METHODS`, or
         ``operating_input`` is missing for a nonlinear trial map or given for a
         lifted plant.
+    DimensionError
+        If ``reference`` or ``disturbance`` is not shaped ``(ny, N)`` (naming it, with
+        the expected and the actual shape).
 
     Warns
     -----
@@ -631,9 +789,11 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     r2 = was_1d = None
     if reference is not None:
         r2, was_1d = as_signal(reference, "reference", G.n_outputs, G.N)
-        if disturbance is not None:
-            d2, _ = as_signal(disturbance, "disturbance", G.n_outputs, G.N)
-            r2 = r2 - d2
+    if disturbance is not None:
+        d2, d_1d = as_signal(disturbance, "disturbance", G.n_outputs, G.N)
+        if r2 is None:  # regulation: y_d = 0
+            r2, was_1d = np.zeros_like(d2), d_1d
+        r2 = r2 - d2
     progress = _Progress(f"convergence ({method})")
     bound = law.bind(G)
     progress.step("tolerances")
@@ -671,20 +831,51 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
             "that much", IllConditionedWarning, stacklevel=user_stacklevel())
     need_e = details.pop("e_reason", "")
     upper = _rho_upper(rho, rho_tol, monotone, tol["monotone_bound"], error_bound, norm_tol)
-    verdict, reason = _verdict(rho, rho_tol, upper, error_bound, norm_tol, need_e,
-                               power=source == "power")
+    input_contracts = _contracts(monotone, tol["monotone_bound"])
+    verdict, reason, monotone_in = _verdict(rho, rho_tol, upper, error_bound, norm_tol,
+                                            monotone, input_contracts, need_e,
+                                            power=source == "power")
+    if verdict == NOT_CERTIFIED:
+        # ρ ≤ ‖T^K‖^(1/K): a power of T that is a contraction proves convergence however
+        # ill-conditioned the eigenvalue and whether or not E could be formed
+        progress.step("powers of the iteration")
+        cert = _power_certificate(details, tol, monotone, max_power, method)
+        if cert is not None:
+            details["power_certificate"] = cert
+            upper = cert["bound"]
+            verdict, reason = ASYMPTOTIC, (
+                f"ρ(T) ≤ (‖T^K‖₂ + tol)^(1/K) = {cert['bound']:.6g} < 1 with K = {cert['K']} "
+                f"(‖T^K‖₂ = {cert['norm']:.3g} ± {cert['tolerance']:.2g}), although {reason}")
     progress.step("transient growth")
+    E_avail = error_bound is not None and np.isfinite(error_bound)
+    transient_of: str | None = "error" if E_avail else "input"
+    transient_reason = ""
     if verdict == DIVERGENT:
         growth, peak, exact = np.inf, 0, True
-    elif verdict in (MONOTONE, MARGINAL):
+    elif verdict == MARGINAL or (verdict == MONOTONE and monotone_in == "error"):
+        growth, peak, exact = 1.0, 0, True
+    elif verdict == MONOTONE:  # the input contracts: its powers never exceed ‖T⁰‖ = 1
         growth, peak, exact = 1.0, 0, True
     elif verdict == NOT_CERTIFIED:
-        growth, peak, exact = np.nan, 0, False
+        growth, peak, exact, transient_of = None, 0, False, None
+        transient_reason = ("not computed: the iteration is not certified to converge, so "
+                            "the growth need not be bounded")
     else:
-        growth, peak, exact = details.pop("transient")(progress)
-        if error_bound is not None and growth < error_bound:
-            growth, peak = error_bound, 1  # the first power is ‖E‖ itself
+        growth, peak, exact = details.pop("transient")(progress, transient_of)
+        first = error_bound if E_avail else monotone  # the first power is ‖E‖ (‖T‖) itself
+        if growth < first:
+            growth, peak = first, 1
     details.pop("transient", None)
+    error_growth = None
+    if transient_of == "input" and growth is not None:
+        cond = tol.get("cond_G", np.inf)
+        error_growth = float(cond * growth) if np.isfinite(cond * growth) else None
+    if verdict == ASYMPTOTIC and not exact:
+        how = ("the iterative path's estimate, attained by actual vectors"
+               if method == "iterative" else f"the search stopped at max_power = {max_power}")
+        note = (f"the transient growth {growth:.4g} is a lower estimate ({how}): the "
+                f"{transient_of} may grow more before it converges")
+        reason = f"{reason}; {note}" if reason else note
     progress.step("frequency bound")
     fb = frequency_bound(G, law, n_freq)
 
@@ -705,10 +896,16 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
                 details["converged_error_reason"] = why
         if method == "dense" and e2 is None:
             details["converged_error_reason"] = why
+        if e2 is None and input_contracts:
+            details["converged_error_bound"] = _converged_error_bound(
+                G, bound, r2, monotone, tol["monotone_bound"])
         e_inf = None if e2 is None else restore_shape(e2, bool(was_1d))
     details.pop("Be", None)
-    details["tolerances"] = tol
-    details["reason"] = reason
+    if not bound.input_identity:
+        details["q_norm"] = _input_map_norm(G, bound)
+    details.update(tolerances=tol, reason=reason, monotone_in=monotone_in,
+                   transient_of=transient_of, transient_reason=transient_reason,
+                   error_growth_bound=error_growth)
     progress.close()
 
     return ConvergenceReport(
@@ -716,7 +913,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         monotone_bound=monotone,
         error_monotone_bound=error_bound,
         frequency_bound=fb,
-        transient_growth=float(growth),
+        transient_growth=None if growth is None else float(growth),
         transient_peak=int(peak),
         transient_exact=bool(exact),
         converged_error=e_inf,
@@ -749,29 +946,176 @@ def _local(G, law, operating_input):
     return G.linearize(operating_input), (law if lin is None else lin(G, operating_input))
 
 
-def _verdict(rho, rho_tol, upper, error_bound, norm_tol, missing, power=False):
-    """``(verdict, reason)`` from ``ρ``, its upper bound, the error bound and the tolerances."""
-    if rho > 1.0 + rho_tol:
-        return DIVERGENT, ""
-    if error_bound is None or not np.isfinite(error_bound):
-        return NOT_CERTIFIED, (missing or "the error iteration's norm could not be computed")
-    if upper < 1.0:
-        return (MONOTONE, "") if error_bound < 1.0 - norm_tol else (ASYMPTOTIC, "")
+def _contracts(norm: float, norm_tol: float) -> bool:
+    """``‖X‖₂ < 1`` by the verdict's tolerance (the value raised by its relative accuracy),
+    the comparison :func:`_rho_upper` makes for ``‖T‖₂``."""
+    return bool(np.isfinite(norm) and norm * (1 + norm_tol) + NORM_VERDICT_TOL < 1.0)
+
+
+def _rho_text(rho, rho_tol, power) -> str:
+    """Why ``ρ`` does not certify by itself (``ρ + tol_ρ ≥ 1``)."""
     if rho_tol == np.inf:
-        why = (f"Arnoldi did not converge, so the spectral radius is unknown (the error "
-               f"grows by {rho:.6g} per trial over trials 200–400 of a power iteration)"
-               if power else f"the eigenvalue ρ = {rho:.6g} is defective or infinitely "
-               "ill-conditioned, so the spectral radius is unknown to working precision")
-        return NOT_CERTIFIED, f"{why}, and ‖E‖ = {error_bound:.6g} does not bound it below 1"
+        if power:
+            return (f"Arnoldi did not converge, so the spectral radius is unknown (the error "
+                    f"grows by {rho:.6g} per trial over trials 200–400 of a power iteration)")
+        return (f"the eigenvalue ρ = {rho:.6g} is defective or infinitely ill-conditioned, so "
+                "the spectral radius is unknown to working precision")
     if rho_tol >= 0.5:
-        return NOT_CERTIFIED, (f"the spectral radius cannot be computed to working precision "
-                               f"(ρ = {rho:.6g} ± {rho_tol:.2g}) and ‖E‖ = {error_bound:.6g} "
-                               "does not bound it below 1")
+        return (f"the spectral radius cannot be computed to working precision "
+                f"(ρ = {rho:.6g} ± {rho_tol:.2g})")
+    return f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g}"
+
+
+def _verdict(rho, rho_tol, upper, error_bound, norm_tol, monotone, input_contracts, missing,
+             power=False):
+    """``(verdict, reason, monotone_in)`` from ``ρ``, its upper bound, the two norms and their
+    tolerances.
+
+    A norm below 1 decides before the eigenvalue (it bounds ``ρ`` however ill-conditioned
+    the eigenvalue is): ``‖E‖ < 1`` makes the error monotone; without ``E``, ``‖T‖ < 1`` makes
+    the input monotone (the error then converges to ``e_∞``, its own norm unknown); with an
+    expansive ``E`` the input still contracts, but the error may grow first.
+    """
+    e_known = error_bound is not None and np.isfinite(error_bound)
+    missing = missing or "the error iteration's norm could not be computed"
+    if upper < 1.0:
+        if e_known and error_bound < 1.0 - norm_tol:
+            return MONOTONE, "", "error"
+        if input_contracts and not e_known:
+            return MONOTONE, (f"the input converges monotonically (‖T‖₂ = {monotone:.6g} < 1) "
+                              f"to its fixed point u_∞, and the error to e_∞ = y_d − d − G u_∞; "
+                              f"the error's own norm is not certified, since {missing}"), "input"
+        if input_contracts:
+            return ASYMPTOTIC, (f"the input converges monotonically (‖T‖₂ = {monotone:.6g} "
+                                f"< 1), but the error iteration is expansive (‖E‖₂ = "
+                                f"{error_bound:.6g}): the error may grow first"), "input"
+        if not e_known:
+            return ASYMPTOTIC, (f"ρ = {rho:.6g} < 1 (± {rho_tol:.2g}) certifies convergence "
+                                f"of the input, and so of the error; {missing}, so its growth "
+                                "is that of the input"), None
+        return ASYMPTOTIC, "", None
+    if rho > 1.0 + rho_tol:
+        return DIVERGENT, "", None
+    rho_why = _rho_text(rho, rho_tol, power)
+    if not e_known:
+        return NOT_CERTIFIED, (f"{missing}; ‖T‖₂ = {monotone:.6g} ≥ 1 does not certify the "
+                               f"input, and {rho_why}"), None
+    if rho_tol == np.inf or rho_tol >= 0.5:
+        return NOT_CERTIFIED, f"{rho_why}, and ‖E‖ = {error_bound:.6g} does not bound it below 1", \
+            None
     if error_bound <= 1.0 + norm_tol:
         return MARGINAL, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} and "
-                          f"‖E‖ = {error_bound:.16g} ≤ 1 + {norm_tol:.2g}")
+                          f"‖E‖ = {error_bound:.16g} ≤ 1 + {norm_tol:.2g}"), None
     return NOT_CERTIFIED, (f"ρ = {rho:.16g} is 1 within its tolerance {rho_tol:.2g} but "
-                           f"the error iteration is expansive (‖E‖ = {error_bound:.6g})")
+                           f"the error iteration is expansive (‖E‖ = {error_bound:.6g})"), None
+
+
+def _power_certificate(details, tol, norm_T, max_power, method):
+    """``ρ(T) ≤ (‖T^K‖₂ + tol_K)^(1/K) < 1`` for the smallest ``K = 2, 4, 8, …`` that gives it.
+
+    ``T^K`` is formed by repeated squaring (dense) or applied as ``K`` products
+    (iterative), kept normalised so that large powers do not overflow; its norm is the
+    Lanczos estimate raised by its accuracy, on both paths.  ``tol_K`` is the first-order
+    effect of the round-off of forming ``T`` and of every product,
+    ``δ' Σ_{j<K} m_j m_{K−1−j}`` with ``δ' = δ + TOL_FACTOR ε √n ‖T‖`` and ``m_j`` the
+    bounds of ``‖T^j‖`` from the computed powers (``m_j ≤ ∏ ‖T^{2^i}‖`` over the binary
+    digits of ``j``), as ``tol_ρ = κ δ`` is for the eigenvalue.  ``None`` when no
+    ``K ≤ min(max_power, POWER_CERTIFICATE_MAX)`` certifies.
+    """
+    T = details["T"]
+    n = T.shape[0]
+    eps = np.finfo(float).eps
+    delta = tol["forming"] + TOL_FACTOR * eps * np.sqrt(n) * norm_T
+    levels = [norm_T * (1 + tol["monotone_bound"])]  # ‖T^(2^i)‖, raised by their accuracy
+    top = min(max_power, POWER_CERTIFICATE_MAX)
+    P, log_scale = (np.array(T, dtype=float), 0.0) if method == "dense" else (None, 0.0)
+    K = 1
+    with np.errstate(all="ignore"):
+        while 2 * K <= top:
+            K *= 2
+            if P is not None:  # the stored P is T^(K/2) / exp(log_scale)
+                P = P @ P
+                log_scale *= 2.0
+                est = matrix_free.norm_estimate(spla.aslinearoperator(P))
+                value = est.value
+                log_value = np.log(value) + log_scale if value > 0 else -np.inf
+                if value > 0 and np.isfinite(value):
+                    P /= value
+                    log_scale = log_value
+            else:
+                est, log_value = _power_norm_matrix_free(T, K, levels)
+            if np.isnan(log_value) or log_value == np.inf:
+                return None
+            norm_K = float(np.exp(log_value)) * (1 + est.accuracy) if log_value < 700 else np.inf
+            levels.append(norm_K)
+            m = np.ones(K)
+            for j in range(1, K):
+                bits = [i for i in range(len(levels)) if j >> i & 1]
+                m[j] = float(np.prod([levels[i] for i in bits]))
+            tol_K = float(delta * np.sum(m * m[::-1]))
+            if not np.isfinite(norm_K) or tol_K >= 1.0:
+                return None
+            if norm_K + tol_K < 1.0:
+                return {"K": K, "norm": norm_K, "tolerance": tol_K,
+                        "bound": float((norm_K + tol_K) ** (1.0 / K))}
+            if P is not None and not np.all(np.isfinite(P)):
+                return None
+    return None
+
+
+def _power_norm_matrix_free(T, K, levels):
+    """Lanczos estimate of ``‖T^K‖₂`` (``T`` applied ``K`` times, scaled by the previous
+    level so that nothing overflows): ``(estimate of the scaled norm, log ‖T^K‖)``."""
+    prev = levels[-1]  # ‖T^(K/2)‖
+    scale = prev ** (2.0 / K) if np.isfinite(prev) and prev > 0 else 1.0
+    est = matrix_free.norm_estimate(_scaled_power_operator(T, K, scale),
+                                    maxiter=POWER_LANCZOS_STEPS)
+    log_value = np.log(est.value) + K * np.log(scale) if est.value > 0 else -np.inf
+    return est, log_value
+
+
+def _scaled_power_operator(T, K, scale):
+    """``(T / scale)^K`` as a LinearOperator."""
+    def mv(v):
+        for _ in range(K):
+            v = T.matvec(v) / scale
+        return v
+
+    def rmv(w):
+        for _ in range(K):
+            w = T.rmatvec(w) / scale
+        return w
+
+    return spla.LinearOperator(T.shape, matvec=mv, rmatvec=rmv, dtype=float)
+
+
+def _converged_error_bound(G, bound, r2, monotone, monotone_tol) -> float:
+    """``‖e_∞‖ ≤ ‖y_d − d‖ + ‖G‖₂ ‖B_e (y_d − d)‖ / (1 − ‖T‖₂)`` (``‖u_∞‖ ≤ ‖(I − T)⁻¹‖ ‖B_e r‖``
+    and ``‖(I − T)⁻¹‖ ≤ 1/(1 − ‖T‖)``), with both norms raised by their accuracy."""
+    N, nu, ny = G.N, G.n_inputs, G.n_outputs
+
+    def wrap(f, rows):
+        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows).T).T.reshape(-1)
+
+    op = spla.LinearOperator((N * ny, N * nu), matvec=wrap(G._apply2d, nu),
+                             rmatvec=wrap(G._adjoint2d, ny), dtype=float)
+    g = matrix_free.norm_estimate(op)
+    norm_g = g.value * (1 + g.accuracy)
+    t = monotone * (1 + monotone_tol) + NORM_VERDICT_TOL
+    return float(np.linalg.norm(r2) + norm_g * np.linalg.norm(bound.apply_be(r2)) / (1 - t))
+
+
+def _input_map_norm(G, bound) -> float:
+    """``‖A_u‖₂`` (``‖Q‖₂`` of an :class:`~ilc.UpdateLaw`), matrix-free on both paths."""
+    N, nu = G.N, G.n_inputs
+
+    def wrap(f):
+        return lambda v: f(np.asarray(v, dtype=float).reshape(N, nu).T).T.reshape(-1)
+
+    op = spla.LinearOperator((N * nu, N * nu), matvec=wrap(bound.apply_au),
+                             rmatvec=wrap(bound.apply_au_adjoint), dtype=float)
+    with np.errstate(all="ignore"):
+        return float(matrix_free.norm_estimate(op).value)
 
 
 def _dense_converged_error(G, details, r2):
@@ -941,8 +1285,10 @@ def _dense_parts(G, bound, max_power, tol, progress):
         E, e_reason = None, "E = G T G⁻¹ is not finite (G is singular to working precision)"
     error_bound = None if E is None else float(np.linalg.norm(E, 2))
 
-    def transient(progress):
-        return transient_growth(E, max_power, block=block, progress=progress.tick)
+    def transient(progress, of):
+        if of == "error":
+            return transient_growth(E, max_power, block=block, progress=progress.tick)
+        return transient_growth(T, max_power, block=G.n_inputs, progress=progress.tick)
 
     return rho, monotone, error_bound, (kappa, source), {
         "method": "dense", "T": T, "E": E, "Be": Be, "e_reason": e_reason,
@@ -1000,10 +1346,11 @@ def _iterative_parts(G, bound, max_power, tol, progress):
         e_est = matrix_free.norm_estimate(E)
         error_bound, e_steps, tol["lanczos_E"] = e_est.value, e_est.steps, e_est.accuracy
 
-    def transient(progress):
-        starts = [matrix_free.top_singular_vector(E, steps=e_steps),
-                  np.random.default_rng(1).standard_normal(E.shape[0])]
-        return matrix_free.transient_growth_matrix_free(E, max_power, starts)
+    def transient(progress, of):
+        X, steps = (E, e_steps) if of == "error" else (T, est.steps)
+        starts = [matrix_free.top_singular_vector(X, steps=steps),
+                  np.random.default_rng(1).standard_normal(X.shape[0])]
+        return matrix_free.transient_growth_matrix_free(X, max_power, starts)
 
     source = {"diagonal blocks": "blocks", "symmetric": "symmetric"}.get(
         rho_how, "power" if rho_how.startswith("power") else "full")
