@@ -383,6 +383,15 @@ class ConvergenceReport(Result):
         return self._details.get("q_norm")
 
     @property
+    def power_certificate(self) -> dict | None:
+        """``{"K", "norm", "tolerance", "bound"}`` when a power of the iteration certified
+        convergence (``ρ ≤ (‖T^K‖₂ + tol)^(1/K) = bound < 1``, see the module notes):
+        the certificate of an iteration whose eigenvalues are lost to round-off;
+        ``None`` otherwise."""
+        cert = self._details.get("power_certificate")
+        return None if cert is None else dict(cert)
+
+    @property
     def transient_of(self) -> str | None:
         """``"error"`` or ``"input"``: the quantity whose growth :attr:`transient_growth`
         is (``None`` when it is not computed)."""

@@ -15,7 +15,12 @@ for each one
    ``1 ± u`` — a proof for every gain between, since the iteration matrix is
    affine in the gain and its norm convex — which covers time-varying laws
    (lifted inverses of non-minimum-phase models) too; with a family of plants
-   (or the grid of a parameter box) by the lifted bounds on each member;
+   (or the grid of a parameter box) by the lifted bounds on each member.  A
+   law is certified monotone in the error (``‖E‖ < 1``) or, where ``E = G T G⁻¹``
+   cannot be formed (an ill-conditioned plant under a Q filter), in the input
+   (``‖T‖ < 1``: the input contracts, the error converges); the reason says which.
+   A Q-filtered law whose eigenvalues are lost to round-off is certified to
+   converge by a contracting power of its iteration (see :func:`~ilc.convergence`);
 2. **predicts** the trials to the tolerance by simulating the law on the
    plants of the set that bound it (``P (1 ± W)`` for a weight, every member
    of a family), the worst of them counted;
@@ -23,9 +28,11 @@ for each one
    measurement noise's, from the stationary covariance of
    :func:`~ilc.certificates.noise.converged_error_covariance`.
 
-Certified laws are ranked by worst-case trials to the tolerance, then by the
-noise floor; every row carries its reason in words, the rejected ones why they
-were rejected.
+Certified laws are ranked by worst-case trials to the tolerance; the laws that
+stop short of it (a Q filter leaves a converged error ``e_∞ ≠ 0``) by their
+converged error ``‖e_∞‖ / ‖e_0‖`` (worst over the plants certified), then by the
+trials to settle within the tolerance of it; then by the noise floor.  Every row
+carries its reason in words, the rejected ones why they were rejected.
 """
 
 from __future__ import annotations
@@ -61,6 +68,7 @@ from ilc.reporting.comparison import arimoto_gain, q_cutoff
 __all__ = [
     "CERTIFIED",
     "CONVERGENT",
+    "DESIGN_MAX_POWER",
     "MARGIN_TOL",
     "NON_EXPANSIVE",
     "REJECTED",
@@ -75,7 +83,8 @@ __all__ = [
 #: computed to about 1e-10; the tolerance keeps a margin of exactly 1 out).
 MARGIN_TOL = 1e-6
 
-#: Status of a law certified monotone for every plant of the set.
+#: Status of a law certified monotone for every plant of the set: in the error, or in
+#: the input where the error iteration cannot be formed (its reason says which).
 CERTIFIED = "certified"
 #: Status of a law whose error-iteration norm is at most 1 within :data:`MARGIN_TOL` for
 #: every plant of the set: the error never grows (by more than that factor) from one
@@ -238,23 +247,60 @@ def _cutoffs(G: LiftedSystem, model, uset: _Set) -> list[float]:
     return sorted({float(f"{c:.3g}") for c in cut if 0 < c < nyquist})
 
 
-def _monotone(reports) -> bool:
-    """Every report certifies the same monotone norm: all input bounds or all error bounds < 1.
+def _monotone(reports) -> str | None:
+    """Which norm every report certifies monotone: ``"error"`` (every ``‖E‖ < 1``),
+    ``"input"`` (every ``‖T‖ < 1`` and no known ``‖E‖ ≥ 1``: the inputs contract, the
+    errors converge) or ``None``.
 
     One norm for all: the iteration is affine in a plant gain, so its norm is
     convex in the gain and below 1 between two gains where it is below 1.
     """
-    for key in ("monotone_bound", "error_monotone_bound"):
-        values = [getattr(r, key) for r in reports]
-        if all(v is not None and v < 1.0 - MARGIN_TOL for v in values):
-            return True
-    return False
+    errors = [r.error_monotone_bound for r in reports]
+    if all(e is not None and e < 1.0 - MARGIN_TOL for e in errors):
+        return "error"
+    if all(r.monotone_bound < 1.0 - MARGIN_TOL for r in reports) and all(
+            e is None or e < 1.0 - MARGIN_TOL for e in errors):
+        return "input"
+    return None
 
 
-def _bound(report) -> float:
-    """The smaller of the two monotone bounds of a report (inf when neither was computed)."""
-    values = [v for v in (report.monotone_bound, report.error_monotone_bound) if v is not None]
-    return min(values, default=math.inf)
+def _error_bound(reports) -> float:
+    """The largest error-iteration norm of the reports (inf when one was not computed)."""
+    values = [r.error_monotone_bound for r in reports]
+    return max((math.inf if v is None else v for v in values), default=math.inf)
+
+
+def _radius(rho: float) -> str:
+    """``ρ`` with enough digits not to print a divergent 1.00003 as 1."""
+    text = f"{rho:.3g}"
+    return f"{rho:.6g}" if float(text) <= 1.0 < rho else text
+
+
+def _relative_limit(rep, reference) -> float | None:
+    """``‖e_∞‖ / ‖e_0‖`` (``e_0 = y_d`` from ``u_0 = 0``), from its norm or its bound."""
+    scale = float(np.linalg.norm(reference))
+    value = rep.converged_error_norm
+    if value is None:
+        value = rep.converged_error_bound
+    if value is None or scale == 0.0:
+        return None
+    return float(value) / scale
+
+
+def _settle(run, e_inf, tolerance) -> int | None:
+    """First trial with ``‖e_k − e_∞‖ ≤ tolerance · ‖e_0 − e_∞‖`` (``None`` if never)."""
+    if e_inf is None or run.diverged:
+        return None
+    errs = run.errors.reshape(run.errors.shape[0], -1)
+    dev = np.linalg.norm(errs - np.ravel(e_inf), axis=1)
+    hit = np.flatnonzero(dev <= tolerance * dev[0]) if dev[0] > 0 else np.array([0])
+    return int(hit[0]) if hit.size else None
+
+
+#: Most trials of the power certificate and the transient-growth search in each
+#: certificate :func:`design` computes (enough for a strongly non-normal Q-filtered
+#: iteration, whose eigenvalues are lost to round-off, to be certified by a power).
+DESIGN_MAX_POWER = 32
 
 
 @dataclass(frozen=True)
@@ -263,6 +309,8 @@ class _Row:
     status: str
     trials: int | None
     nominal_trials: int | None
+    converged_error: float | None
+    settle_trials: int | None
     floor: float
     margin: float | None
     noise_floor: float | None
@@ -278,8 +326,9 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IllConditionedWarning)
         warnings.simplefilter("ignore", DivergenceWarning)
-        # max_power=1: the verdict needs ρ and the monotone bounds, not the growth search
-        reps = [convergence(G, law, max_power=1) for G in
+        # the verdict needs ρ, the monotone bounds and at most a few powers, not a long
+        # growth search; the reference gives the converged error
+        reps = [convergence(G, law, reference, max_power=DESIGN_MAX_POWER) for G in
                 (Gs[:1] if uset.kind == "weight" else Gs)]
         if uset.kind == "weight":
             try:
@@ -296,11 +345,12 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
     if DIVERGENT in verdicts:
         i = verdicts.index(DIVERGENT)
         status = REJECTED
-        reasons.append(f"diverges on {where(i)} (spectral radius {reps[i].spectral_radius:.3g})")
+        reasons.append(f"diverges on {where(i)} (spectral radius "
+                       f"{_radius(reps[i].spectral_radius)})")
     elif NOT_CERTIFIED in verdicts:
         i = verdicts.index(NOT_CERTIFIED)
         status = REJECTED
-        reasons.append(f"not certified on {where(i)}: a bound could not be computed")
+        reasons.append(f"not certified on {where(i)}: {reps[i].reason}")
     elif uset.kind == "weight":
         if margin is None:
             status = REJECTED
@@ -316,26 +366,53 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
             status = REJECTED
             reasons.append(f"not monotone even on the nominal plant (frequency bound "
                            f"{nominal_bound:.3g} ≥ 1)")
-    elif _monotone(reps):
+    elif (which := _monotone(reps)) is not None:
         status = CERTIFIED
         how = " (lifted bounds at both ends: they are convex in the gain)" \
             if uset.kind == "gain" else ""
-        reasons.append(f"monotone for {uset.text}{how}")
+        if which == "error":
+            reasons.append(f"monotone for {uset.text}{how}")
+        else:
+            top = max(r.monotone_bound for r in reps)
+            reasons.append(f"monotone in the input for {uset.text}{how}: ‖u_k − u_∞‖ shrinks "
+                           f"every trial (‖T‖₂ ≤ {top:.3g}) and the error converges; the "
+                           "error's own norm is not certified (E = G T G⁻¹ cannot be formed)")
     else:
         status = CONVERGENT
-        bound = max(_bound(r) for r in reps)
+        bound = _error_bound(reps)
         if bound <= 1.0 + MARGIN_TOL and uset.kind != "weight":
             status = NON_EXPANSIVE
             reasons.append(f"its error never grows, for {uset.text} (error-iteration norm 1 "
                            f"within {MARGIN_TOL:g}); its slowest components barely move")
-        else:
+        elif math.isfinite(bound):
             reasons.append(f"converges for {uset.text} but not monotonically (one trial may "
                            f"multiply the error by up to {bound:.3g})")
+        else:
+            powers = [r.power_certificate for r in reps if r.power_certificate is not None]
+            how = "" if not powers else (
+                f" (a contracting power of its iteration bounds ρ by "
+                f"{max(c['bound'] for c in powers):.3g})")
+            reasons.append(f"converges for {uset.text}{how}; the error's growth is not "
+                           "certified (E = G T G⁻¹ cannot be formed)")
+            inputs = [r for r in reps if r.transient_of == "input"]
+            growth = [r.transient_growth for r in inputs]
+            if growth and all(g is not None and math.isfinite(g) for g in growth) \
+                    and max(growth) > 1.0:
+                bound = "up to" if all(r.transient_exact for r in inputs) else \
+                    "at least (a lower estimate)"
+                reasons.append(f"the input may first grow by {bound} {max(growth):.3g}")
+        if all(r.monotone_bound < 1.0 - MARGIN_TOL for r in reps):
+            reasons.append(f"the input converges monotonically (‖T‖₂ ≤ "
+                           f"{max(r.monotone_bound for r in reps):.3g})")
     hits = [None if r.diverged else r.first_below(tolerance) for r in runs]
     worst = None if any(h is None for h in hits) else max(hits)
     floors = [r.error_norms[-1] / r.error_norms[0] if r.error_norms[0] > 0 and not r.diverged
               else math.inf for r in runs]
     floor = float(max(floors))
+    limits = [_relative_limit(r, reference) for r in reps]
+    limit = None if status == REJECTED or any(v is None for v in limits) else max(limits)
+    settle = None if status == REJECTED else _settle(runs[0], reps[0].converged_error,
+                                                     tolerance)
     if status != REJECTED:
         if worst is None and not math.isfinite(floor):
             reasons.append(f"its simulation diverges within {trials} trials on a plant of the set")
@@ -345,6 +422,11 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
         else:
             reasons.append(f"{worst} trial{'s' if worst != 1 else ''} to {tolerance:g}"
                            + (" on the worst plant" if len(Gs) > 1 else ""))
+        if worst is None and limit is not None and limit > 0:
+            settled = "" if settle is None else \
+                f", within {tolerance:g} of it after {settle} trials on the nominal plant"
+            reasons.append(f"converges to ‖e_∞‖ = {limit:.2g} ‖e_0‖"
+                           + (" (worst plant)" if len(reps) > 1 else "") + settled)
     noise_floor = None
     if noise and status != REJECTED:
         try:
@@ -357,7 +439,7 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
                 reasons.append(f"noise floor {noise_floor:.2g}× the measurement noise")
         except (ValueError, np.linalg.LinAlgError, MemoryError):
             reasons.append("noise floor not computed")
-    return _Row(name, status, worst, hits[0], floor, margin, noise_floor,
+    return _Row(name, status, worst, hits[0], limit, settle, floor, margin, noise_floor,
                 "; ".join(reasons), runs[0].error_norms)
 
 
@@ -370,9 +452,12 @@ class DesignResult:
     table : pandas.DataFrame
         One row per candidate, best first: ``status``, ``trials`` (worst case over
         the simulated plants; ``None`` if not reached), ``nominal_trials``,
-        ``floor`` (worst relative error after the last trial), ``margin`` (robust
-        margin, for a weight), ``noise_floor`` (converged error RMS / noise) and
-        ``reason``.
+        ``converged_error`` (``‖e_∞‖ / ‖e_0‖`` from the certificate, worst over the
+        plants certified; a bound where ``e_∞`` could not be computed; ``None`` for a
+        rejected law), ``settle_trials`` (trials until ``‖e_k − e_∞‖`` is within the
+        tolerance of ``‖e_0 − e_∞‖`` on the nominal plant), ``floor`` (worst relative
+        error after the last trial), ``margin`` (robust margin, for a weight),
+        ``noise_floor`` (converged error RMS / noise) and ``reason``.
     recommended : str or None
         The best certified law that reaches the tolerance (else the best
         certified one, else the best certified non-expansive one), ``None`` if
@@ -464,6 +549,17 @@ class DesignResult:
         ax.set_xlabel("trial")
         ax.set_ylabel("‖e_k‖ / ‖e_0‖")
         return ax
+
+
+def _rank(r: _Row) -> tuple:
+    """Status; trials to the tolerance; then, for the laws that stop short of it (a Q
+    filter's), the converged error and the trials to settle within the tolerance of it;
+    the final error; the noise floor."""
+    def inf(v):
+        return math.inf if v is None else v
+
+    return (_STATUS_ORDER[r.status], inf(r.trials), inf(r.converged_error),
+            inf(r.settle_trials), r.floor, inf(r.noise_floor))
 
 
 def _cell(v) -> str:
@@ -559,10 +655,10 @@ def design(plant, *, model=None, uncertainty=None, noise: float | None = None,
             raise TypeError(f"candidates must map names to ilc laws; {bad[0]!r} is not a law")
     rows = [_assess(name, law, Gs, uset, reference, trials, tolerance, noise)
             for name, law in laws.items()]
-    rows.sort(key=lambda r: (_STATUS_ORDER[r.status], math.inf if r.trials is None else r.trials,
-                             r.floor, math.inf if r.noise_floor is None else r.noise_floor))
+    rows.sort(key=_rank)
     table = pd.DataFrame(
         [{"status": r.status, "trials": r.trials, "nominal_trials": r.nominal_trials,
+          "converged_error": r.converged_error, "settle_trials": r.settle_trials,
           "floor": r.floor, "margin": r.margin, "noise_floor": r.noise_floor,
           "reason": r.reason} for r in rows],
         index=pd.Index([r.name for r in rows], name="law"))

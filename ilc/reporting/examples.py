@@ -6,6 +6,12 @@ learning does not modify, as in Atkeson et al. 1988); the learned signal is
 the feedforward torque and the output is the motor angle.  The *true* plant and
 the *model* differ in their physical parameters, so every model-based
 operator learns with model error.
+
+:func:`motion_stage` is the precision-motion counterpart: a two-mass stage with a
+lightly damped 400 Hz resonance under PD feedback, sampled at 10 kHz, whose
+anti-resonance zeros sit on the unit circle and whose sampling zero is near −1.
+Its lifted plant is ill-conditioned (condition number about 5e5 on 1000 samples),
+the case where a model inverse needs a zero-phase Q filter.
 """
 
 from __future__ import annotations
@@ -15,11 +21,15 @@ from dataclasses import dataclass, replace
 import control as ct
 import numpy as np
 
+from ilc._validate import non_negative, positive
+
 __all__ = [
     "MODEL_PARAMETERS",
     "ServoParameters",
+    "StageParameters",
     "flexible_servo",
     "model_parameters",
+    "motion_stage",
 ]
 
 
@@ -104,4 +114,85 @@ def flexible_servo(dt: float = 1e-3, params: ServoParameters | None = None, *,
     if output not in rows:
         raise ValueError(f"output must be 'motor' or 'load', got {output!r}")
     sys = ct.ss(A, B, np.array(rows[output]), 0.0)
+    return ct.c2d(sys, dt, method="zoh")
+
+
+@dataclass(frozen=True)
+class StageParameters:
+    """Physical parameters of the two-mass motion stage (SI units).
+
+    The defaults give a resonance of 399 Hz (``√(k (m₁ + m₂) / (m₁ m₂)) / 2π``) and an
+    anti-resonance of 326 Hz (``√(k / m₂) / 2π``), with an undamped coupling, under a
+    PD loop of about 40 Hz bandwidth.
+
+    Attributes
+    ----------
+    m_motor, m_load : float
+        Motor (actuated, measured) and load masses (kg).
+    stiffness, damping : float
+        Coupling stiffness (N/m) and damping (N s/m); with no damping the
+        anti-resonance zeros of the sampled plant lie on the unit circle.
+    kp, kd : float
+        PD feedback gains on the motor position (N/m, N s/m).
+    """
+
+    m_motor: float = 1.0
+    m_load: float = 0.5
+    stiffness: float = 2.1e6
+    damping: float = 0.0
+    kp: float = 9.5e4
+    kd: float = 530.0
+
+
+def motion_stage(dt: float = 1e-4, params: StageParameters | None = None) -> ct.StateSpace:
+    """Closed-loop two-mass motion stage from feedforward force to motor position (ZOH).
+
+    The process sensitivity ``P / (1 + P C)`` of the stage under PD feedback ``C``:
+    fourth order, a lightly damped resonance near 400 Hz, the anti-resonance zeros
+    on the unit circle (undamped coupling) and the sampling zero near −1.
+
+    Parameters
+    ----------
+    dt : float, default 1e-4
+        Sample time (s).
+    params : StageParameters, optional
+        Physical parameters; the defaults of :class:`StageParameters`.
+
+    Returns
+    -------
+    control.StateSpace
+        States: motor position and velocity, load position and velocity.
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` or a mass or the stiffness is not a positive finite number, or the
+        damping or a gain is negative.
+
+    Examples
+    --------
+    The zeros' radii and the frequencies of the lightly damped poles (Hz):
+
+    >>> import numpy as np, control as ct
+    >>> stage = motion_stage()
+    >>> [round(float(r), 4) for r in sorted(np.abs(ct.zeros(stage)))]
+    [0.9825, 1.0, 1.0]
+    >>> p = ct.poles(stage)
+    >>> round(float(np.abs(np.angle(p)).max() / (2 * np.pi * stage.dt))), round(float(np.abs(p).max()), 4)
+    (398, 0.9912)
+    """
+    dt = positive(dt, "dt")
+    p = StageParameters() if params is None else params
+    m1, m2 = positive(p.m_motor, "m_motor"), positive(p.m_load, "m_load")
+    k = positive(p.stiffness, "stiffness")
+    c, kp, kd = (non_negative(p.damping, "damping"), non_negative(p.kp, "kp"),
+                 non_negative(p.kd, "kd"))
+    A = np.array([
+        [0.0, 1.0, 0.0, 0.0],
+        [-(k + kp) / m1, -(c + kd) / m1, k / m1, c / m1],
+        [0.0, 0.0, 0.0, 1.0],
+        [k / m2, c / m2, -k / m2, -c / m2],
+    ])
+    B = np.array([[0.0], [1.0 / m1], [0.0], [0.0]])
+    sys = ct.ss(A, B, np.array([[1.0, 0.0, 0.0, 0.0]]), 0.0)
     return ct.c2d(sys, dt, method="zoh")
