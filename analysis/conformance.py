@@ -1,17 +1,25 @@
 """Conformance of the convergence certificates with simulation.
 
 For each (plant, law) of a curated family — integrator servo, PID closed loop with
-an integrating controller, non-minimum-phase motor, lightly damped resonance,
-MIMO plant with near-equal singular values, near-marginal laws — the verdict of
-:func:`ilc.convergence` is checked against ``trials`` simulated learning trials
-(:func:`ilc.simulate`, 200 by default) from the reference's first trial and from
-the worst initial error direction (the top right singular vector of ``E``, for
-plants with ``cond(G) ≤ WORST_START_COND``):
+an integrating controller, non-minimum-phase motor, lightly damped resonance, a
+lightly damped motion stage whose zeros lie on the unit circle (model inverses with
+zero-phase Q filters, both edge treatments), the flexible servo under a Q-filtered
+inverse whose eigenvalues are lost to round-off, MIMO plant with near-equal singular
+values, near-marginal laws — the verdict of :func:`ilc.convergence` is checked against
+``trials`` simulated learning trials (:func:`ilc.simulate`, 200 by default) from the
+reference's first trial, from the worst initial error direction (the top right
+singular vector of ``E``, for plants with ``cond(G) ≤ WORST_START_COND``) and, where
+the certificate is about the input, from the worst initial input direction (the top
+right singular vector of ``T``):
 
-* "monotone": ``‖e_k − e_∞‖`` never rises (beyond ``ROUNDING`` relative to ``‖e_0 − e_∞‖``);
+* "monotone" in the error: ``‖e_k − e_∞‖`` never rises (beyond ``ROUNDING`` relative
+  to ``‖e_0 − e_∞‖``); "monotone" in the input: ``‖u_k − u_∞‖`` never rises;
 * "marginal: bounded, ...": ``‖e_k‖`` never rises (beyond rounding);
 * "asymptotic with transient growth": the simulated peak of
-  ``‖e_k − e_∞‖ / ‖e_0 − e_∞‖`` is at most the certified ``transient_growth``;
+  ``‖x_k − x_∞‖ / ‖x_0 − x_∞‖`` is at most the certified ``transient_growth`` (plus
+  the tolerance of the norm ``‖E‖`` or ``‖T‖`` it is made of), ``x``
+  the quantity it is of (the error, or the input when ``E`` is not formed); when the
+  input is certified monotone too, ``‖u_k − u_∞‖`` never rises;
 * "divergent": the error grows (its last norm exceeds the first, or the run diverged);
 * "not certified": no claim (the reason is listed).
 
@@ -21,7 +29,7 @@ fails (exit status 1) on any disagreement.
 Usage, from the repository root::
 
     python analysis/conformance.py              # the family at N = 150, 200 trials
-    python analysis/conformance.py --N 60 --trials 200
+    python analysis/conformance.py --N 60 --trials 200 --no-long-trials
 """
 
 from __future__ import annotations
@@ -47,15 +55,23 @@ ROUNDING = 1e-9
 WORST_START_COND = 1e8
 
 
-def family(N: int = 150) -> list[tuple[str, str, object, object]]:
-    """The curated ``(plant name, law name, lifted plant, law)`` family at trial length ``N``."""
+#: Cases at a trial length of their own (:func:`family` with ``long_trials=True``): long
+#: enough that ``E = G T G⁻¹`` can no longer be formed (``‖T‖ < 1`` certifies the input),
+#: or that the eigenvalues of a Q-filtered iteration are lost to round-off (a contracting
+#: power of ``T`` certifies convergence).
+LONG_TRIALS = {"lightly damped motion stage": 500, "flexible servo, 30 % model error": 300}
+
+
+def family(N: int = 150, *, long_trials: bool = False) -> list[tuple[str, str, object, object]]:
+    """The curated ``(plant name, law name, lifted plant, law)`` family at trial length ``N``
+    (and, with ``long_trials``, the cases of :data:`LONG_TRIALS` at their own lengths)."""
     dt = 1e-2
     cases = []
 
-    def add(pname, plant, laws):
-        G = ilc.LiftedSystem(plant, N)
+    def add(pname, plant, laws, n=None):
+        G = ilc.LiftedSystem(plant, N if n is None else n)
         for lname, law in laws(G).items():
-            cases.append((pname, lname, G, law))
+            cases.append((pname if n is None else f"{pname}, N = {n}", lname, G, law))
 
     integ = ct.c2d(ct.tf([10.0], [1.0, 10.0, 0.0]), dt)  # k wn / (s (s + wn))
     integ_model = ct.c2d(ct.tf([12.0], [1.0, 10.0, 0.0]), dt)
@@ -89,6 +105,36 @@ def family(N: int = 150) -> list[tuple[str, str, object, object]]:
                                                       Q=ilc.ZeroPhaseLowPass(3.0)),
     })
 
+    stage = ilc.reporting.examples.motion_stage()  # 10 kHz, zeros on the unit circle
+    add("lightly damped motion stage", stage, lambda G: {
+        "model inverse 0.8 + Q 500 Hz": ilc.UpdateLaw(ilc.ModelInverse(stage, 0.8),
+                                                      Q=ilc.ZeroPhaseLowPass(500.0)),
+        "model inverse 0.8 + Q 500 Hz, odd edges": ilc.UpdateLaw(
+            ilc.ModelInverse(stage, 0.8), Q=ilc.ZeroPhaseLowPass(500.0, edges="odd")),
+        "model inverse 10 % error + Q 500 Hz": ilc.UpdateLaw(
+            ilc.ModelInverse(1.1 * stage, 1.0), Q=ilc.ZeroPhaseLowPass(500.0)),
+    })
+
+    servo = ilc.reporting.examples.flexible_servo(1e-3)
+    servo_model = ilc.reporting.examples.flexible_servo(
+        1e-3, ilc.reporting.examples.MODEL_PARAMETERS)
+    add("flexible servo, 30 % model error", servo, lambda G: {
+        "model inverse + Q 50 Hz": ilc.UpdateLaw(ilc.ModelInverse(servo_model, 1.0),
+                                                 Q=ilc.ZeroPhaseLowPass(50.0)),
+        "model inverse + Q 4 Hz": ilc.UpdateLaw(ilc.ModelInverse(servo_model, 1.0),
+                                                Q=ilc.ZeroPhaseLowPass(4.0)),
+    })
+
+    if long_trials:
+        add("lightly damped motion stage", stage, lambda G: {
+            "model inverse 0.8 + Q 500 Hz, odd edges": ilc.UpdateLaw(
+                ilc.ModelInverse(stage, 0.8), Q=ilc.ZeroPhaseLowPass(500.0, edges="odd")),
+        }, LONG_TRIALS["lightly damped motion stage"])
+        add("flexible servo, 30 % model error", servo, lambda G: {
+            "model inverse + Q 50 Hz": ilc.UpdateLaw(ilc.ModelInverse(servo_model, 1.0),
+                                                     Q=ilc.ZeroPhaseLowPass(50.0)),
+        }, LONG_TRIALS["flexible servo, 30 % model error"])
+
     A = np.diag([0.6, 0.59, 0.3])
     B = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
     C = np.array([[1.0, 0.01, 0.0], [0.0, 1.0, 0.1]])
@@ -109,21 +155,40 @@ def family(N: int = 150) -> list[tuple[str, str, object, object]]:
     return cases
 
 
-def _runs(G, law, rep, reference, trials):
-    """Error-norm sequences: from ``u_0 = 0`` and from the worst initial error direction."""
+def _runs(G, law, rep, reference, trials, T):
+    """``(run, y_d)`` pairs: from ``u_0 = 0``, from the worst initial error direction and,
+    for a certificate about the input, from the worst initial input direction."""
     runs = []
+    zero = np.zeros((G.n_outputs, G.N))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.DivergenceWarning)
-        res = ilc.simulate(G, law, reference, trials)
-        runs.append(res)
+        runs.append((ilc.simulate(G, law, reference, trials), reference))
         E = rep._details.get("E")
         square = isinstance(E, np.ndarray) and E.shape[0] == G.matrix.shape[1]
         if square and np.linalg.cond(G.matrix) <= WORST_START_COND:
             v = np.linalg.svd(E)[2][0]  # e_0 − e_∞ = v with y_d = 0 (e_∞ = 0)
             u0 = -np.linalg.solve(G.matrix, v).reshape(G.N, G.n_inputs).T
-            runs.append(ilc.simulate(G, law, np.zeros((G.n_outputs, G.N)), trials,
-                                     initial_input=u0))
+            runs.append((ilc.simulate(G, law, zero, trials, initial_input=u0), zero))
+        if "input" in (rep.monotone_in, rep.transient_of):
+            w = np.linalg.svd(T)[2][0]  # u_0 − u_∞ = w with y_d = 0 (u_∞ = 0)
+            u0 = w.reshape(G.N, G.n_inputs).T
+            runs.append((ilc.simulate(G, law, zero, trials, initial_input=u0), zero))
     return runs
+
+
+def _fixed_point(T, Be, r):
+    """``u_∞`` of ``u = T u + B_e r`` (``None`` when ``I − T`` is singular)."""
+    try:
+        u = np.linalg.solve(np.eye(T.shape[0]) - T, Be @ r.T.reshape(-1))
+    except np.linalg.LinAlgError:
+        return None
+    return u if np.all(np.isfinite(u)) else None
+
+
+def _deviation(signals, limit):
+    """``‖x_k − x_∞‖`` per trial (time-major stacking of ``x_∞``)."""
+    x = signals.transpose(0, 2, 1).reshape(signals.shape[0], -1)
+    return np.linalg.norm(x - limit, axis=1)
 
 
 def check(G, law, trials: int = 200) -> dict:
@@ -132,37 +197,57 @@ def check(G, law, trials: int = 200) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.IllConditionedWarning)
         rep = ilc.convergence(G, law, reference, method="dense")
-        runs = _runs(G, law, rep, reference, trials)
-    peak, rises, grows = 0.0, 0.0, False
-    for i, res in enumerate(runs):
-        errs = res.errors.reshape(res.errors.shape[0], -1)
-        e_inf = rep.converged_error if i == 0 else None  # y_d = 0 in the second run: e_∞ = 0
-        e_inf = np.zeros(errs.shape[1]) if e_inf is None else np.ravel(e_inf)
-        dev = np.linalg.norm(errs - e_inf, axis=1)
-        if rep.verdict == MARGINAL:
-            dev = res.error_norms
+        Au, Be = law.affine(G)
+        T = Au - Be @ G.matrix
+        runs = _runs(G, law, rep, reference, trials, T)
+    e_peak = e_rise = u_peak = u_rise = 0.0
+    grows = False
+    for i, (res, r) in enumerate(runs):
+        e_inf = rep.converged_error if i == 0 else None  # y_d = 0 in the others: e_∞ = 0
+        e_inf = np.zeros(G.N * G.n_outputs) if e_inf is None else \
+            np.asarray(e_inf).reshape(G.n_outputs, G.N).T.reshape(-1)
+        dev = res.error_norms if rep.verdict == MARGINAL else _deviation(res.errors, e_inf)
         scale = max(dev[0], 1e-300)
-        peak = max(peak, float(np.max(dev) / scale))
-        rises = max(rises, float(np.max(np.diff(dev), initial=0.0) / scale))
+        e_peak = max(e_peak, float(np.max(dev) / scale))
+        e_rise = max(e_rise, float(np.max(np.diff(dev), initial=0.0) / scale))
+        u_inf = _fixed_point(T, Be, r)
+        if u_inf is not None and not res.diverged:
+            du = _deviation(res.inputs, u_inf)
+            scale = max(du[0], 1e-300)
+            u_peak = max(u_peak, float(np.max(du) / scale))
+            u_rise = max(u_rise, float(np.max(np.diff(du), initial=0.0) / scale))
         grows = grows or bool(res.diverged or res.error_norms[-1] > res.error_norms[0])
-    if rep.verdict in (MONOTONE, MARGINAL):
-        agree, claim = rises <= ROUNDING, "never rises"
+    growth = rep.transient_growth
+    of_input = rep.transient_of == "input"
+    peak, rises = (u_peak, u_rise) if (rep.monotone_in == "input" and rep.verdict == MONOTONE) \
+        or of_input else (e_peak, e_rise)
+    if rep.verdict == MONOTONE and rep.monotone_in == "input":
+        agree, claim = u_rise <= ROUNDING, "input never rises"
+    elif rep.verdict in (MONOTONE, MARGINAL):
+        agree, claim = e_rise <= ROUNDING, "never rises"
     elif rep.verdict == ASYMPTOTIC:
-        agree, claim = peak <= rep.transient_growth * (1 + 1e-9), "peak ≤ growth bound"
+        # the growth is a norm of powers of E (or T), known to the tolerance of that norm
+        known = rep.tolerances["monotone_bound" if of_input else "error_bound"]
+        agree = peak <= growth * (1 + 1e-9) + known
+        claim = f"{'input' if of_input else 'error'} peak ≤ growth bound"
+        if rep.monotone_in == "input":
+            agree, claim = agree and u_rise <= ROUNDING, claim + "; input never rises"
     elif rep.verdict == DIVERGENT:
         agree, claim = grows, "grows"
     else:
         agree, claim = True, "no claim: " + rep.reason
-    return {"verdict": rep.verdict, "rho": rep.spectral_radius,
-            "error_bound": rep.error_monotone_bound, "growth_bound": rep.transient_growth,
-            "simulated_peak": peak, "largest_rise": rises, "claim": claim,
-            "runs": len(runs), "trials": trials, "agree": bool(agree)}
+    return {"verdict": rep.verdict, "monotone_in": rep.monotone_in, "rho": rep.spectral_radius,
+            "input_bound": rep.monotone_bound, "error_bound": rep.error_monotone_bound,
+            "q_norm": rep.q_norm, "growth_bound": growth, "growth_of": rep.transient_of,
+            "simulated_peak": peak, "largest_rise": rises,
+            "input_rise": u_rise, "claim": claim, "runs": len(runs), "trials": trials,
+            "agree": bool(agree)}
 
 
-def run(N: int = 150, trials: int = 200) -> list[dict]:
+def run(N: int = 150, trials: int = 200, *, long_trials: bool = False) -> list[dict]:
     """Every case of :func:`family`: a list of rows (with ``plant`` and ``law``)."""
     rows = []
-    for pname, lname, G, law in family(N):
+    for pname, lname, G, law in family(N, long_trials=long_trials):
         rows.append({"plant": pname, "law": lname, **check(G, law, trials)})
     return rows
 
@@ -178,20 +263,26 @@ def _fmt(v):
 
 
 def to_markdown(rows, N, trials, seconds) -> str:
-    cols = ["plant", "law", "verdict", "rho", "error_bound", "growth_bound", "simulated_peak",
-            "largest_rise", "claim", "agree"]
+    cols = ["plant", "law", "verdict", "monotone_in", "rho", "input_bound", "error_bound",
+            "q_norm", "growth_bound", "growth_of", "simulated_peak", "largest_rise", "claim",
+            "agree"]
     bad = sum(not r["agree"] for r in rows)
     lines = [
         "# Conformance of the certificates with simulation",
         "",
-        f"`python analysis/conformance.py --N {N} --trials {trials}`: {len(rows)} cases, "
-        f"{trials} simulated trials each (from the reference and, where the dense `E` "
-        f"exists, from its worst direction); **{bad} disagreements**; {seconds:.0f} s; "
+        f"`python analysis/conformance.py --N {N} --trials {trials}`: {len(rows)} cases "
+        f"(those marked `N = …` at their own trial length), "
+        f"{trials} simulated trials each (from the reference, where the dense `E` "
+        f"exists from its worst direction, and for a certificate about the input from the "
+        f"worst input direction); **{bad} disagreements**; {seconds:.0f} s; "
         f"ilc on numpy {np.__version__}, python-control {ct.__version__}.",
         "",
-        "Claims: monotone / marginal ⇒ the error norm never rises (beyond "
-        f"{ROUNDING:g} relative); asymptotic ⇒ the simulated peak of ‖e_k − e_∞‖/‖e_0 − e_∞‖ "
-        "≤ the certified transient growth; divergent ⇒ the error grows; not certified ⇒ "
+        "Claims: monotone in the error / marginal ⇒ the error norm never rises (beyond "
+        f"{ROUNDING:g} relative); monotone in the input ⇒ ‖u_k − u_∞‖ never rises; "
+        "asymptotic ⇒ the simulated peak of ‖x_k − x_∞‖/‖x_0 − x_∞‖ ≤ the certified "
+        "transient growth (within the tolerance of the norm it is made of), x the quantity "
+        "it is of (`growth_of`), and ‖u_k − u_∞‖ never "
+        "rises where the input is monotone; divergent ⇒ the error grows; not certified ⇒ "
         "no claim.",
         "",
         "| " + " | ".join(cols) + " |",
@@ -208,9 +299,11 @@ def main(argv=None) -> int:
     p.add_argument("--trials", type=int, default=200)
     p.add_argument("--out", default=str(pathlib.Path(__file__).parent / "results"
                                         / "conformance.md"))
+    p.add_argument("--no-long-trials", dest="long_trials", action="store_false",
+                   help="leave out the cases at their own trial lengths (LONG_TRIALS)")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    rows = run(args.N, args.trials)
+    rows = run(args.N, args.trials, long_trials=args.long_trials)
     text = to_markdown(rows, args.N, args.trials, time.perf_counter() - t0)
     print(text)
     pathlib.Path(args.out).write_text(text)

@@ -287,3 +287,127 @@ def test_marginal_verdict_and_tolerances_are_reported():
     assert rep.verdict == MARGINAL and re.search("within its tolerance", rep.reason)
     assert set(rep.tolerances) >= {"spectral_radius", "error_bound", "forming"}
     assert 0 < rep.tolerances["spectral_radius"] < 1e-12
+
+
+# -- Q-filtered model inverses on a lightly damped motion stage ------------------------
+
+
+@pytest.fixture(scope="module")
+def stage():
+    from ilc.reporting.examples import motion_stage
+
+    return motion_stage()  # 400 Hz resonance, zeros on the unit circle, 10 kHz
+
+
+def _odd_q_inverse(stage):
+    # gain 0.8 and a 500 Hz zero-phase Q as sosfiltfilt pads it (‖Q‖₂ = 1.52): T = 0.2 Q
+    return ilc.UpdateLaw(ilc.ModelInverse(stage, gain=0.8),
+                         ilc.ZeroPhaseLowPass(500.0, edges="odd"))
+
+
+def _distance(signals, limit):
+    return np.linalg.norm(signals.reshape(signals.shape[0], -1) - np.ravel(limit), axis=1)
+
+
+def test_an_input_norm_below_one_certifies_a_filtered_inverse_when_e_cannot_be_formed(stage):
+    """E = G T G⁻¹ needs G⁻¹ of a plant with zeros on the unit circle (cond ≈ 4.5e5, too
+    ill-conditioned), but ‖T‖₂ = 0.305 < 1: the input converges monotonically, the error
+    to e_∞; on both paths, and as the simulation does."""
+    N = 500
+    G = LiftedSystem(stage, N)
+    law = _odd_q_inverse(stage)
+    r = 1e-3 * ilc.smooth_step(N, stage.dt)
+    reps = [ilc.convergence(G, law, r, method=m) for m in ("dense", "iterative")]
+    for rep in reps:
+        assert rep.verdict == MONOTONE and rep.monotone_in == "input"
+        assert rep.error_monotone_bound is None and "ill-conditioned" in rep.reason
+        assert rep.transient_growth == 1.0 and rep.transient_of == "input"  # never NaN
+        assert round(rep.q_norm, 2) == 1.52
+        assert rep.monotone_bound == pytest.approx(0.2 * rep.q_norm, rel=1e-6)
+        assert rep.error_growth_bound == pytest.approx(rep.tolerances["cond_G"])
+        assert str(rep).startswith("verdict: monotone in the input")
+        assert "‖e_∞‖ = " in rep.statement
+    d, it = reps
+    np.testing.assert_allclose(it.converged_error, d.converged_error, atol=1e-9 * 1e-3)
+    # independent: the dense fixed point, and the simulated inputs never move away from it
+    Au, Be = law.affine(G)
+    T = Au - Be @ G.matrix
+    u_inf = np.linalg.solve(np.eye(N) - T, Be @ r)
+    res = ilc.simulate(G, law, r, 40)
+    du = _distance(res.inputs, u_inf)
+    assert np.all(du[1:] <= d.monotone_bound * du[:-1] * (1 + 1e-9) + 1e-10 * du[0])
+    # the error converges to the certified e_∞, within ‖G‖ ‖T‖^k ‖u_0 − u_∞‖
+    de = _distance(res.errors, d.converged_error)
+    k = np.arange(len(de))
+    assert np.all(de <= np.linalg.norm(G.matrix, 2) * d.monotone_bound ** k * du[0]
+                  * (1 + 1e-9) + 1e-12 * de[0])
+    assert de[-1] <= 1e-8 * de[0] and res.error_norms[-1] < 1e-4 * res.error_norms[0]
+
+
+def test_the_filtered_inverse_at_1000_samples_is_certified_matrix_free(stage):
+    G = LiftedSystem(stage, 1000)
+    rep = ilc.convergence(G, _odd_q_inverse(stage), method="iterative")
+    assert rep.verdict == MONOTONE and rep.monotone_in == "input"
+    assert round(rep.monotone_bound, 3) == 0.305 and round(rep.q_norm, 2) == 1.52
+    assert rep.transient_growth == 1.0
+
+
+def test_with_the_default_q_the_input_contracts_and_the_error_may_grow_once(stage):
+    """The reflected Q has ‖Q‖₂ = 1, so T = 0.2 Q; at N = 200 E is formed and expansive
+    (‖E‖ ≈ 12): asymptotic, monotone in the input, and one trial from the worst error
+    direction grows by ‖E‖ in simulation."""
+    N = 200
+    G = LiftedSystem(stage, N)
+    law = ilc.UpdateLaw(ilc.ModelInverse(stage, gain=0.8), ilc.ZeroPhaseLowPass(500.0))
+    reps = [ilc.convergence(G, law, method=m) for m in ("dense", "iterative")]
+    for rep in reps:
+        assert rep.verdict == ASYMPTOTIC and rep.monotone_in == "input"
+        assert rep.q_norm <= 1 + 1e-9 and rep.monotone_bound == pytest.approx(0.2, rel=1e-6)
+        assert rep.error_monotone_bound > 10 and rep.transient_of == "error"
+    d, it = reps
+    assert not it.transient_exact and "lower estimate" in it.reason
+    assert "a lower estimate" in str(it) and "a lower estimate" in it.statement
+    assert it.transient_growth <= d.transient_growth * (1 + 1e-9)
+    E = d._details["E"]
+    v = np.linalg.svd(E)[2][0]
+    u0 = -np.linalg.solve(G.matrix, v)  # e_0 = −G u_0 = v, and e_∞ = 0 for y_d = 0
+    res = ilc.simulate(G, law, np.zeros(N), 1, initial_input=u0)
+    assert res.error_norms[1] / res.error_norms[0] == pytest.approx(d.error_monotone_bound,
+                                                                    rel=1e-4)
+    assert np.linalg.norm(res.inputs[1]) <= 0.2 * np.linalg.norm(res.inputs[0]) * (1 + 1e-9)
+
+
+def test_a_contracting_power_certifies_an_iteration_whose_eigenvalues_are_lost():
+    """On the flexible servo, the model inverse (30 % model error, gain 1) with a 50 Hz
+    Q: ‖T‖₂ = 5.1, the eigenvalue condition number 1e17, E not formable; ‖T^8‖₂ ≈ 0.2
+    proves ρ < 1 on both paths, and the simulation converges within the input growth."""
+    from ilc.reporting.examples import MODEL_PARAMETERS
+
+    plant, model = flexible_servo(DT), flexible_servo(DT, MODEL_PARAMETERS)
+    N = 300
+    G = LiftedSystem(plant, N)
+    law = ilc.UpdateLaw(ilc.ModelInverse(model, gain=1.0), ilc.ZeroPhaseLowPass(50.0))
+    r = ilc.smooth_step(N, DT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+        reps = [ilc.convergence(G, law, r, method=m, max_power=40)
+                for m in ("dense", "iterative")]
+    for rep in reps:
+        assert rep.verdict == ASYMPTOTIC and rep.monotone_bound > 5
+        cert = rep.power_certificate
+        assert cert["K"] == 8 and cert["bound"] < 0.9 and "‖T^K‖₂" in rep.reason
+        assert rep.transient_of == "input" and rep.transient_growth > 20
+    d, it = reps
+    assert it.power_certificate["norm"] == pytest.approx(d.power_certificate["norm"], rel=1e-6)
+    assert d.transient_exact and it.transient_growth <= d.transient_growth * (1 + 1e-9)
+    # independent: ‖T^8‖₂ from the dense matrix, and the simulation
+    Au, Be = law.affine(G)
+    T = Au - Be @ G.matrix
+    assert np.linalg.norm(np.linalg.matrix_power(T, 8), 2) == pytest.approx(
+        d.power_certificate["norm"], rel=1e-6)
+    u_inf = np.linalg.solve(np.eye(N) - T, Be @ r)
+    res = ilc.simulate(G, law, r, 40)
+    du = _distance(res.inputs, u_inf)
+    assert du.max() <= d.transient_growth * du[0] * (1 + 1e-9)
+    de = _distance(res.errors, d.converged_error)
+    assert de[-1] <= 1e-8 * de[0]

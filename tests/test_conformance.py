@@ -3,6 +3,7 @@
 
 import importlib.util
 import pathlib
+import re
 
 import pytest
 
@@ -34,8 +35,28 @@ def test_the_family_exercises_every_decided_verdict(rows):
     assert {MONOTONE, ASYMPTOTIC, MARGINAL, DIVERGENT} <= {r["verdict"] for r in rows}
     plants = {r["plant"] for r in rows}
     assert {"integrator servo", "PID loop (integrating controller)", "non-minimum-phase motor",
-            "lightly damped resonance", "MIMO, near-equal singular values",
+            "lightly damped resonance", "lightly damped motion stage",
+            "flexible servo, 30 % model error", "MIMO, near-equal singular values",
             "near-marginal laws"} <= plants
+    # zero-phase-Q model inverses on the stage with zeros on the unit circle: the input
+    # contracts (checked from its worst direction), the error may grow first
+    stage = [r for r in rows if r["plant"] == "lightly damped motion stage"]
+    assert len(stage) == 3 and all(r["monotone_in"] == "input" and r["runs"] == 3
+                                   for r in stage)
+
+
+def test_the_results_file_lists_the_family_of_the_code_and_no_disagreement(conformance):
+    text = (_PATH.parent / "results" / "conformance.md").read_text()
+    N = int(re.search(r"--N (\d+)", text).group(1))
+    table = [line.split(" | ") for line in text.splitlines() if line.startswith("| ")][1:]
+    listed = [(cells[0][2:], cells[1]) for cells in table]
+    assert listed == [(p, law) for p, law, _, _ in conformance.family(N, long_trials=True)]
+    assert "**0 disagreements**" in text and all(cells[-1] == "yes |" for cells in table)
+    verdicts = {(cells[0][2:], cells[1]): (cells[2], cells[3]) for cells in table}
+    assert verdicts["lightly damped motion stage, N = 500",
+                    "model inverse 0.8 + Q 500 Hz, odd edges"] == (MONOTONE, "input")
+    assert verdicts["flexible servo, 30 % model error, N = 300",
+                    "model inverse + Q 50 Hz"][0] == ASYMPTOTIC
 
 
 def test_a_wrong_claim_is_reported_as_a_disagreement(conformance, monkeypatch):

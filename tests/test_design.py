@@ -42,9 +42,16 @@ def test_gain_design_recommends_a_law_that_is_monotone_on_every_sampled_plant(ga
 def test_every_certified_row_is_monotone_in_simulation_at_the_ends(gain_design):
     ref = ilc.smooth_step(N, PLANT.dt)
     for name in gain_design.table.index[gain_design.table["status"] == CERTIFIED]:
+        law = gain_design.laws[name]
         for k in (0.7, 1.3):
-            norms = ilc.simulate(ilc.LiftedSystem(k * PLANT, N), gain_design.laws[name],
-                                 ref, 10).error_norms
+            G = ilc.LiftedSystem(k * PLANT, N)
+            res = ilc.simulate(G, law, ref, 10)
+            if "monotone in the input" in gain_design.table.loc[name, "reason"]:
+                Au, Be = law.affine(G)
+                u_inf = np.linalg.solve(np.eye(N) - Au + Be @ G.matrix, Be @ ref)
+                norms = np.linalg.norm(res.inputs[:, 0, :] - u_inf, axis=1)
+            else:
+                norms = res.error_norms
             assert _never_rises(norms), (name, k)
 
 
@@ -206,3 +213,31 @@ def test_non_minimum_phase_servo_gets_a_law_whose_error_never_grows():
     for k in (0.7, 1.0, 1.3):
         norms = ilc.simulate(ilc.LiftedSystem(k * plant, 60), res.law, ref, 10).error_norms
         assert np.all(np.diff(norms) <= 1e-6 * norms[0]), k
+
+
+def test_filtered_inverses_on_the_flexible_servo_are_certified_and_ranked():
+    """The model inverse (30 % model error) with a 50 Hz or a 4 Hz zero-phase Q: the lifted
+    plant is too ill-conditioned for E = G T G⁻¹, and the 50 Hz iteration's eigenvalues are
+    lost to round-off, yet both laws converge (a contracting power of T, ρ < 1 for 4 Hz)
+    and are ranked by their converged error, which the simulation reaches."""
+    from ilc.reporting.assistant import CONVERGENT
+    from ilc.reporting.examples import MODEL_PARAMETERS
+
+    plant, model = flexible_servo(), flexible_servo(params=MODEL_PARAMETERS)
+    laws = {f"model inverse, gain 1 + Q {c:g} Hz": ilc.UpdateLaw(
+        ilc.ModelInverse(model, gain=1.0), ilc.ZeroPhaseLowPass(c)) for c in (4.03, 50.0)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ilc.IllConditionedWarning)
+        res = design(plant, model=model, trials=30, candidates=laws)
+    t = res.table
+    assert list(t.index) == ["model inverse, gain 1 + Q 50 Hz", "model inverse, gain 1 + Q 4.03 Hz"]
+    assert set(t["status"]) == {CONVERGENT}
+    assert not any("could not be computed" in r for r in t["reason"])
+    assert "contracting power" in t.loc["model inverse, gain 1 + Q 50 Hz", "reason"]
+    slow = t.loc["model inverse, gain 1 + Q 4.03 Hz"]
+    assert slow["trials"] is None or np.isnan(slow["trials"])  # stops at its e_∞ ≠ 0
+    assert f"‖e_∞‖ = {slow['converged_error']:.2g} ‖e_0‖" in slow["reason"]
+    # independent: the simulated errors settle on the certified converged error
+    norms = res.error_norms["model inverse, gain 1 + Q 4.03 Hz"]
+    assert norms[-1] / norms[0] == pytest.approx(slow["converged_error"], rel=1e-6)
+    assert 0 < t["converged_error"].iloc[0] < slow["converged_error"]
