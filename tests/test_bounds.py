@@ -334,3 +334,19 @@ def test_the_supremum_zoom_finds_a_lightly_damped_peak_between_grid_points():
     assert sup == pytest.approx(-res.fun, rel=1e-9)
     grid = iteration_frequency_response(G, law, np.linspace(0, np.pi / dt, 200001))
     assert sup >= grid.max() * (1 - 10 * FREQUENCY_RTOL)
+
+
+def test_a_wrongly_shaped_disturbance_is_refused_with_or_without_a_reference(rng):
+    G = LiftedSystem(random_plant(rng), 20)
+    law = UpdateLaw(PType(0.5 / G.markov[0, 0, 0]))
+    for ref in (None, np.ones(20)):
+        with pytest.raises(ilc.DimensionError,
+                           match=r"disturbance must have shape \(1, 20\), got \(1, 7\)"):
+            ilc.convergence(G, law, ref, disturbance=np.ones((1, 7)))
+    # a disturbance alone is regulated (y_d = 0): the same e_∞ as y_d = −d
+    d = np.sin(np.linspace(0, 3, 20))
+    Q = ZeroPhaseLowPass(5.0)
+    alone = ilc.convergence(G, UpdateLaw(PType(0.5 / G.markov[0, 0, 0]), Q), disturbance=d)
+    ref = ilc.convergence(G, UpdateLaw(PType(0.5 / G.markov[0, 0, 0]), Q), -d)
+    assert alone.converged_error.shape == (20,)
+    np.testing.assert_allclose(alone.converged_error, ref.converged_error, rtol=1e-12)

@@ -185,6 +185,11 @@ def test_ill_conditioned_spectral_radius_warns_and_both_paths_agree_within_it():
         d.tolerances["spectral_radius"] + it.tolerances["spectral_radius"])
     assert d.verdict == it.verdict == NOT_CERTIFIED  # ‖E‖ > 1 cannot bound ρ below 1
     assert d.tolerances["eigenvalue_condition"] > 1e10
+    for rep in reps:  # no growth claimed, and never NaN: absent, with the reason
+        assert rep.transient_growth is None and rep.transient_of is None
+        assert "not certified to converge" in rep.transient_reason
+        assert "n/a (not computed" in str(rep) and rep.monotone_in is None
+        assert rep.monotone_bound > 1 and rep.power_certificate is None
 
 
 def test_reference_on_an_ill_conditioned_mimo_plant_reports_instead_of_raising():

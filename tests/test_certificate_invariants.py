@@ -3,7 +3,9 @@
 Plants: stable SISO and MIMO, integrators, non-minimum-phase zeros, lightly damped
 resonances; laws: P-type up to the edge of Arimoto's condition (near-marginal),
 model inverse with model error, P-type with a Q filter, norm-optimal.  For every
-draw: ``transient_growth ≥ error_monotone_bound`` (the first power); for causal LTI
+draw: ``transient_growth ≥ error_monotone_bound`` (the first power), never NaN (absent
+only when not certified); a ``‖T‖₂ < 1`` certifies, and ``monotone_in`` names the
+quantity that a monotone verdict is about; for causal LTI
 laws ``frequency_bound ≥ monotone_bound`` (Toeplitz sections of the symbol); the
 dense and the iterative paths give the same verdict, and their numbers agree within
 the stated tolerances (or a warning says why the spectral radius cannot).
@@ -19,7 +21,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ilc
-from ilc.certificates.bounds import NORM_VERDICT_TOL, VERDICTS
+from ilc.certificates.bounds import (
+    ASYMPTOTIC,
+    MONOTONE,
+    NORM_VERDICT_TOL,
+    NOT_CERTIFIED,
+    VERDICTS,
+)
 from ilc.core.lifted import LiftedSystem
 
 KINDS = ("stable", "integrator", "nmp", "resonant", "mimo")
@@ -74,16 +82,30 @@ def test_certificate_invariants(kind, law_name, seed, N):
     assert d.verdict in VERDICTS and it.verdict in VERDICTS
     assert d.verdict == it.verdict, (d.reason, it.reason)
     for rep in (d, it):
-        e = rep.error_monotone_bound
-        if e is not None and np.isfinite(rep.transient_growth):
-            assert rep.transient_growth >= e * (1 - rep.tolerances["error_bound"]) - 1e-12
+        e, g = rep.error_monotone_bound, rep.transient_growth
+        # never NaN: a number, or absent (with its reason) when not certified
+        assert (g is None) == (rep.verdict == NOT_CERTIFIED) == bool(rep.transient_reason)
+        assert g is None or not np.isnan(g)
+        if e is not None and g is not None and np.isfinite(g) and rep.transient_of == "error":
+            assert g >= e * (1 - rep.tolerances["error_bound"]) - 1e-12
+        # a norm below 1 decides, and the report says which quantity it makes monotone
+        t_tol = rep.tolerances["monotone_bound"]
+        if rep.monotone_bound * (1 + t_tol) + NORM_VERDICT_TOL < 1:
+            assert rep.verdict in (MONOTONE, ASYMPTOTIC) and rep.monotone_in is not None
+        assert (rep.verdict == MONOTONE) <= (rep.monotone_in in ("error", "input"))
+        if rep.monotone_in == "error":
+            assert e is not None and e < 1
+    assert d.monotone_in == it.monotone_in or None in (d.error_monotone_bound,
+                                                       it.error_monotone_bound)
     assert it.monotone_bound == pytest.approx(d.monotone_bound, rel=10 * NORM_VERDICT_TOL)
     if d.error_monotone_bound is not None and it.error_monotone_bound is not None:
         assert it.error_monotone_bound == pytest.approx(d.error_monotone_bound,
                                                         rel=10 * NORM_VERDICT_TOL)
     tol = d.tolerances["spectral_radius"] + it.tolerances["spectral_radius"]
     assert abs(d.spectral_radius - it.spectral_radius) <= tol or rho_warned
-    causal_lti = law_name in ("p", "p-edge") or (law_name == "inverse" and kind != "nmp")
+    # (a model inverse is causal unless its model has a zero outside the circle, which the
+    # random base plant of any kind can have: then it is a stable, non-causal inversion)
+    causal_lti = law_name in ("p", "p-edge") or (law_name == "inverse" and law.bind(G).causal)
     if causal_lti and d.frequency_bound is not None:
         assert d.frequency_bound >= d.monotone_bound * (1 - 1e-6)
 

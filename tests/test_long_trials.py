@@ -327,6 +327,10 @@ def test_iterative_transient_growth_of_the_classic_example_is_a_tight_lower_esti
     assert it.transient_growth <= d.transient_growth * (1 + 1e-9)  # a lower estimate
     assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
     assert it.transient_peak == d.transient_peak
+    # the report says that the iterative value is a lower estimate, the dense one not
+    for text in (it.reason, it.statement, str(it), repr(it)):
+        assert "lower estimate" in text
+    assert "lower estimate" not in str(d) + d.reason + d.statement
 
 
 @pytest.fixture(scope="module")

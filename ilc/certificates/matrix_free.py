@@ -345,13 +345,13 @@ def spectral_radius_matrix_free(G, bound, T, norm: float | None = None
         rho, kappa = dominant_eigenvalue(np.asarray(Au - Be @ Gd))
         return rho, "diagonal blocks", kappa
     n = T.shape[0]
+    v = _v0(n)
+    a, b = T.matvec(v), T.rmatvec(v)
+    if np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(a):  # as the dense path tests it
+        return (operator_norm(T) if norm is None else norm), "symmetric", 1.0
     if n < _SMALL:
         rho, kappa = dominant_eigenvalue(_dense(T))
         return rho, "dense", kappa
-    v = _v0(n)
-    a, b = T.matvec(v), T.rmatvec(v)
-    if np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(a):
-        return (operator_norm(T) if norm is None else norm), "symmetric", 1.0
     try:
         k = {"k": 1, "which": "LM", "tol": ARNOLDI_TOL, "ncv": min(n - 1, 40),
              "maxiter": ARNOLDI_MAXITER}
