@@ -134,6 +134,11 @@ def test_stable_inversion_of_the_same_plant_is_not_called_divergent(nmp_plant):
         reps = [ilc.convergence(G, law, method=m) for m in ("dense", "iterative")]
     assert reps[0].verdict == reps[1].verdict != DIVERGENT
     assert reps[0].verdict == NOT_CERTIFIED and "expansive" in reps[0].reason
+    for rep in reps:  # no growth claimed, and never NaN: absent, with the reason
+        assert rep.transient_growth is None and rep.transient_of is None
+        assert "not certified to converge" in rep.transient_reason
+        assert "n/a (not computed" in str(rep) and rep.monotone_in is None
+        assert rep.power_certificate is None
     res = ilc.simulate(G, law, np.sin(np.linspace(0, 6, G.N)), 100)
     assert res.error_norms[-1] < res.error_norms[0] and not res.diverged
 
@@ -183,13 +188,15 @@ def test_ill_conditioned_spectral_radius_warns_and_both_paths_agree_within_it():
     d, it = reps
     assert abs(d.spectral_radius - it.spectral_radius) <= (
         d.tolerances["spectral_radius"] + it.tolerances["spectral_radius"])
-    assert d.verdict == it.verdict == NOT_CERTIFIED  # ‖E‖ > 1 cannot bound ρ below 1
     assert d.tolerances["eigenvalue_condition"] > 1e10
-    for rep in reps:  # no growth claimed, and never NaN: absent, with the reason
-        assert rep.transient_growth is None and rep.transient_of is None
-        assert "not certified to converge" in rep.transient_reason
-        assert "n/a (not computed" in str(rep) and rep.monotone_in is None
-        assert rep.monotone_bound > 1 and rep.power_certificate is None
+    # ‖E‖ > 1 and ‖T‖ > 1 cannot bound ρ below 1, but the 64th power of T can
+    assert d.verdict == it.verdict == ASYMPTOTIC
+    assert d.monotone_bound > 1 and d.error_monotone_bound > 1
+    assert d.power_certificate["K"] == it.power_certificate["K"] == 64
+    Au, Be = law.affine(G)
+    T = Au - Be @ G.matrix
+    assert np.linalg.norm(np.linalg.matrix_power(T, 64), 2) == pytest.approx(
+        d.power_certificate["norm"], rel=1e-6)
 
 
 def test_reference_on_an_ill_conditioned_mimo_plant_reports_instead_of_raising():
@@ -353,6 +360,7 @@ def test_the_filtered_inverse_at_1000_samples_is_certified_matrix_free(stage):
     G = LiftedSystem(stage, 1000)
     rep = ilc.convergence(G, _odd_q_inverse(stage), method="iterative")
     assert rep.verdict == MONOTONE and rep.monotone_in == "input"
+    assert rep.error_monotone_bound is None
     assert round(rep.monotone_bound, 3) == 0.305 and round(rep.q_norm, 2) == 1.52
     assert rep.transient_growth == 1.0
 
@@ -401,6 +409,7 @@ def test_a_contracting_power_certifies_an_iteration_whose_eigenvalues_are_lost()
         assert rep.verdict == ASYMPTOTIC and rep.monotone_bound > 5
         cert = rep.power_certificate
         assert cert["K"] == 8 and cert["bound"] < 0.9 and "‖T^K‖₂" in rep.reason
+        assert round(cert["norm"], 1) == 0.2 and rep.tolerances["eigenvalue_condition"] > 1e12
         assert rep.transient_of == "input" and rep.transient_growth > 20
     d, it = reps
     assert it.power_certificate["norm"] == pytest.approx(d.power_certificate["norm"], rel=1e-6)

@@ -268,7 +268,7 @@ def test_filtering_an_empty_signal_names_the_argument():
     Q = ZeroPhaseLowPass(5.0)
     with pytest.raises(DimensionError, match=r"x must have at least one sample, got shape \(0,\)"):
         Q.filter([], 0.01)
-    with pytest.raises(DimensionError, match=r"x must have at least one sample, got shape \(2, 0\)"):
+    with pytest.raises(DimensionError, match=r"x must have at least one sample, got shape \(2, 0"):
         ZeroPhaseLowPass(5.0, edges="odd").filter(np.zeros((2, 0)), 0.01)
     with pytest.raises(DimensionError, match=r"w must have at least one sample"):
         Q.filter_adjoint(np.zeros((2, 0)), 0.01)

@@ -56,7 +56,7 @@ however ill-conditioned its eigenvalue) a bound that decides, decides:
   is expansive: the input contracts while the error may grow first);
 * else :data:`DIVERGENT` if ``ρ > 1 + tol_ρ``;
 * else a **power certificate**: ``ρ ≤ ‖T^K‖^{1/K}``, so a power ``K = 2, 4, …``
-  (at most ``min(max_power,`` :data:`POWER_CERTIFICATE_MAX` ``)``) with
+  (at most :data:`POWER_CERTIFICATE_MAX`, whatever ``max_power``) with
   ``‖T^K‖₂ + tol_K < 1`` proves :data:`ASYMPTOTIC` — the certificate of a strongly
   non-normal iteration (a zero-phase Q on a lightly damped plant) whose
   eigenvalues are lost to round-off but whose powers decay.  ``T^K`` is formed by
@@ -216,8 +216,9 @@ DENSE_MEMORY_MAX = 2 * 1024**3
 PROGRESS_AFTER = 2.0
 
 
-#: Largest power ``K`` of the iteration tried by the power certificate of :func:`convergence`.
-POWER_CERTIFICATE_MAX = 256
+#: Largest power ``K`` of the iteration tried by the power certificate of :func:`convergence`
+#: (``K = 2, 4, …, 64``: at most about 15 000 operator products on the iterative path).
+POWER_CERTIFICATE_MAX = 64
 
 
 #: Most Lanczos steps of a norm of a power ``T^K`` in the matrix-free power certificate.
@@ -848,7 +849,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         # ρ ≤ ‖T^K‖^(1/K): a power of T that is a contraction proves convergence however
         # ill-conditioned the eigenvalue and whether or not E could be formed
         progress.step("powers of the iteration")
-        cert = _power_certificate(details, tol, monotone, max_power, method)
+        cert = _power_certificate(details, tol, monotone, method)
         if cert is not None:
             details["power_certificate"] = cert
             upper = cert["bound"]
@@ -861,9 +862,8 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     transient_reason = ""
     if verdict == DIVERGENT:
         growth, peak, exact = np.inf, 0, True
-    elif verdict == MARGINAL or (verdict == MONOTONE and monotone_in == "error"):
-        growth, peak, exact = 1.0, 0, True
-    elif verdict == MONOTONE:  # the input contracts: its powers never exceed ‖T⁰‖ = 1
+    elif verdict in (MONOTONE, MARGINAL):
+        # ‖E‖ ≤ 1, or (E missing) ‖T‖ < 1: the powers never exceed the zeroth, 1
         growth, peak, exact = 1.0, 0, True
     elif verdict == NOT_CERTIFIED:
         growth, peak, exact, transient_of = None, 0, False, None
@@ -1019,7 +1019,7 @@ def _verdict(rho, rho_tol, upper, error_bound, norm_tol, monotone, input_contrac
                            f"the error iteration is expansive (‖E‖ = {error_bound:.6g})"), None
 
 
-def _power_certificate(details, tol, norm_T, max_power, method):
+def _power_certificate(details, tol, norm_T, method):
     """``ρ(T) ≤ (‖T^K‖₂ + tol_K)^(1/K) < 1`` for the smallest ``K = 2, 4, 8, …`` that gives it.
 
     ``T^K`` is formed by repeated squaring (dense) or applied as ``K`` products
@@ -1029,18 +1029,18 @@ def _power_certificate(details, tol, norm_T, max_power, method):
     ``δ' Σ_{j<K} m_j m_{K−1−j}`` with ``δ' = δ + TOL_FACTOR ε √n ‖T‖`` and ``m_j`` the
     bounds of ``‖T^j‖`` from the computed powers (``m_j ≤ ∏ ‖T^{2^i}‖`` over the binary
     digits of ``j``), as ``tol_ρ = κ δ`` is for the eigenvalue.  ``None`` when no
-    ``K ≤ min(max_power, POWER_CERTIFICATE_MAX)`` certifies.
+    ``K ≤ POWER_CERTIFICATE_MAX`` certifies.
     """
     T = details["T"]
     n = T.shape[0]
     eps = np.finfo(float).eps
     delta = tol["forming"] + TOL_FACTOR * eps * np.sqrt(n) * norm_T
     levels = [norm_T * (1 + tol["monotone_bound"])]  # ‖T^(2^i)‖, raised by their accuracy
-    top = min(max_power, POWER_CERTIFICATE_MAX)
+    top = POWER_CERTIFICATE_MAX
     P, log_scale = (np.array(T, dtype=float), 0.0) if method == "dense" else (None, 0.0)
     K = 1
     with np.errstate(all="ignore"):
-        while 2 * K <= top:
+        while top >= 2 * K:
             K *= 2
             if P is not None:  # the stored P is T^(K/2) / exp(log_scale)
                 P = P @ P

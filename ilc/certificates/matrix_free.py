@@ -43,7 +43,9 @@ The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
   inverse grows like ``|z_max|^N``, and :func:`ilc.convergence` accepts ``E`` only
   while the round-off it implies (the condition number of ``G``, as on the dense
   path) stays below its tolerance.  For other plants ``E`` is not formed
-  (``error_monotone_bound = None``, verdict "not certified").
+  (``error_monotone_bound = None``): the verdict then rests on ``‖T‖₂`` (monotone
+  in the input when it is below 1), on ``ρ``, or on a contracting power of ``T``
+  (:func:`ilc.convergence`), and the transient growth is the input's, ``max_k ‖T^k‖₂``.
 * **Transient growth** ``max_k ‖E^k‖₂``: a lower estimate
   (``transient_exact = False``).  ``x_k = E^k v`` is propagated (normalised,
   the scale tracked in logarithms so growth past 1e308 is reported as ``inf``)

@@ -68,7 +68,6 @@ from ilc.reporting.comparison import arimoto_gain, q_cutoff
 __all__ = [
     "CERTIFIED",
     "CONVERGENT",
-    "DESIGN_MAX_POWER",
     "MARGIN_TOL",
     "NON_EXPANSIVE",
     "REJECTED",
@@ -297,12 +296,6 @@ def _settle(run, e_inf, tolerance) -> int | None:
     return int(hit[0]) if hit.size else None
 
 
-#: Most trials of the power certificate and the transient-growth search in each
-#: certificate :func:`design` computes (enough for a strongly non-normal Q-filtered
-#: iteration, whose eigenvalues are lost to round-off, to be certified by a power).
-DESIGN_MAX_POWER = 32
-
-
 @dataclass(frozen=True)
 class _Row:
     name: str
@@ -326,9 +319,10 @@ def _assess(name, law, Gs, uset, reference, trials, tolerance, noise):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IllConditionedWarning)
         warnings.simplefilter("ignore", DivergenceWarning)
-        # the verdict needs ρ, the monotone bounds and at most a few powers, not a long
-        # growth search; the reference gives the converged error
-        reps = [convergence(G, law, reference, max_power=DESIGN_MAX_POWER) for G in
+        # max_power=1: the verdict needs ρ, the monotone bounds (and, for an iteration
+        # whose eigenvalues are lost, the powers of its certificate), not the growth
+        # search; the reference gives the converged error
+        reps = [convergence(G, law, reference, max_power=1) for G in
                 (Gs[:1] if uset.kind == "weight" else Gs)]
         if uset.kind == "weight":
             try:

@@ -178,7 +178,8 @@ def motion_stage(dt: float = 1e-4, params: StageParameters | None = None) -> ct.
     >>> [round(float(r), 4) for r in sorted(np.abs(ct.zeros(stage)))]
     [0.9825, 1.0, 1.0]
     >>> p = ct.poles(stage)
-    >>> round(float(np.abs(np.angle(p)).max() / (2 * np.pi * stage.dt))), round(float(np.abs(p).max()), 4)
+    >>> hz = np.abs(np.angle(p)).max() / (2 * np.pi * stage.dt)
+    >>> round(float(hz)), round(float(np.abs(p).max()), 4)
     (398, 0.9912)
     """
     dt = positive(dt, "dt")
