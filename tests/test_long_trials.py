@@ -12,7 +12,7 @@ import ilc
 import ilc.certificates.matrix_free
 import ilc.core.operators.inversion
 from ilc._validate import MAX_DENSE_ELEMENTS, check_dense
-from ilc.certificates.bounds import NOT_CERTIFIED
+from ilc.certificates.bounds import MONOTONE, NOT_CERTIFIED
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedMatrix, LiftedSystem
@@ -145,13 +145,17 @@ def test_every_mimo_adjoint_is_the_dense_transpose(rng, delay):
         assert _rel(op.apply_adjoint(G, y), ilc.unlift(M.T @ ilc.lift(y), 2)) < 1e-9, name
 
 
-def test_zero_phase_lowpass_matrix_is_not_symmetric_but_its_transpose_is_exact(rng):
+def test_odd_padded_lowpass_matrix_is_not_symmetric_but_its_transpose_is_exact(rng):
     G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.01), 50)
-    Q = ZeroPhaseLowPass(5.0)
+    Q = ZeroPhaseLowPass(5.0, edges="odd")
     M = Q.matrix(G)
     assert _rel(M, M.T) > 1e-3  # the odd padding breaks the symmetry at the edges
     w = rng.normal(size=50)
     assert _rel(Q.filter_adjoint(w, G.dt), M.T @ w) < 1e-12
+    R = ZeroPhaseLowPass(5.0)  # the reflected default is symmetric
+    M = R.matrix(G)
+    assert _rel(M, M.T) < 1e-14
+    assert _rel(R.filter_adjoint(w, G.dt), M.T @ w) < 1e-12
 
 
 # -- model inverses --------------------------------------------------------------------
@@ -307,7 +311,8 @@ def test_iterative_certificate_agrees_with_the_dense_one(rng, name):
         assert np.abs(it.converged_error - d.converged_error).max() <= 1e-8 * np.abs(ref).max()
     causal = name in ("P", "PD", "inverse", "P+LTI Q")
     assert (it._details["spectral_radius_method"] == "diagonal blocks") == causal
-    symmetric = name in ("gradient", "norm-optimal", "regularised")  # exact model: T = Tᵀ
+    # exact model: T = Tᵀ (with the symmetric default Q, T = 0.2 Q)
+    symmetric = name in ("gradient", "norm-optimal", "regularised", "inverse+Q")
     assert (it._details["spectral_radius_method"] == "symmetric") == symmetric
 
 
@@ -322,6 +327,10 @@ def test_iterative_transient_growth_of_the_classic_example_is_a_tight_lower_esti
     assert it.transient_growth <= d.transient_growth * (1 + 1e-9)  # a lower estimate
     assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
     assert it.transient_peak == d.transient_peak
+    # the report says that the iterative value is a lower estimate, the dense one not
+    for text in (it.reason, it.statement, str(it), repr(it)):
+        assert "lower estimate" in text
+    assert "lower estimate" not in str(d) + d.reason + d.statement
 
 
 @pytest.fixture(scope="module")
@@ -395,15 +404,24 @@ def test_iterative_mimo_certificate_with_a_q_filter(rng):
 
 def test_error_iteration_of_a_non_minimum_phase_plant_with_a_q_filter_agrees_on_both_paths():
     # zeros far outside the circle: cond(G) ≈ 1e22 at N = 60, so E = G T G⁻¹ cannot be
-    # formed on either path (the dense LU would return noise): not certified on both
+    # formed on either path (the dense LU would return noise); ‖T‖ < 1 certifies the input
     G = LiftedSystem(flexible_servo(1e-3, output="load"), 60)
     law = UpdateLaw(PType(1.0), Q=ZeroPhaseLowPass(20.0))
     it = ilc.convergence(G, law, method="iterative", max_power=50)
     dense = ilc.convergence(G, law, method="dense", max_power=50)
     for rep in (it, dense):
-        assert rep.error_monotone_bound is None and rep.verdict == NOT_CERTIFIED
-        assert "ill-conditioned" in rep.reason
+        assert rep.error_monotone_bound is None and rep.verdict == MONOTONE
+        assert rep.monotone_in == "input" and "ill-conditioned" in rep.reason
+        assert rep.transient_growth == 1.0 and rep.transient_of == "input"
     assert it.monotone_bound == pytest.approx(dense.monotone_bound, rel=1e-6)
+    # independent: the simulated input error never grows
+    r = np.sin(np.linspace(0, 3, G.N))
+    Au, Be = law.affine(G)
+    T = Au - Be @ G.matrix
+    u_inf = np.linalg.solve(np.eye(G.N) - T, Be @ r)
+    res = ilc.simulate(G, law, r, 100)
+    du = np.linalg.norm(res.inputs[:, 0, :] - u_inf, axis=1)
+    assert np.all(np.diff(du) <= 1e-9 * du[0]) and du[-1] < 0.9 * du[0]
     # a zero just outside the circle: the inverse run forward is accurate, E agrees
     mild = ct.tf([1.0, -1.05], [1.0, -0.5, 0.06], 0.01)
     G = LiftedSystem(mild, 80)
@@ -543,7 +561,7 @@ def test_singular_first_markov_parameter_warns_and_uses_the_pseudo_inverse(rng):
 def test_arnoldi_falls_back_to_the_power_iteration_growth_rate(rng, monkeypatch):
     plant = random_plant(rng, n_states=3, radius=0.7)
     G = LiftedSystem(plant, 120)
-    law = UpdateLaw(ModelInverse(plant, 0.8), Q=ZeroPhaseLowPass(10.0))
+    law = UpdateLaw(ModelInverse(plant, 0.8), Q=ZeroPhaseLowPass(10.0, edges="odd"))
     dense = ilc.convergence(G, law, method="dense").spectral_radius
     monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_MAXITER", 1)
     monkeypatch.setattr(ilc.certificates.matrix_free, "ARNOLDI_TOL", 1e-15)
