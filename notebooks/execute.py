@@ -6,10 +6,10 @@
 
 A stored notebook is *current* when executing it now reproduces its stored
 outputs: the same cells with the same sources, the same text outputs (numbers
-compared to a relative :data:`RTOL` and an absolute :data:`ATOL`, so that the last
-digit of a float printed by a different BLAS, or a value at rounding level, does not
-count as a change; wall-clock times and the warnings on
-stderr are not compared) and the same number of figures.
+compared at the precision they are printed at, see :func:`same_number`, so that a
+float computed by another CPU or BLAS, whose last bits differ, does not count as a
+change when its printed digits cross a rounding boundary; wall-clock times and the
+warnings on stderr are not compared) and the same number of figures.
 Figures themselves are not compared byte for byte (a new matplotlib changes
 their pixels, not what they show).  The test suite runs the check
 (``tests/test_notebooks.py``), so a notebook whose code or whose package
@@ -23,16 +23,20 @@ import copy
 import os
 import re
 import sys
+from decimal import Decimal
 from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
 
-__all__ = ["ATOL", "RTOL", "check", "execute", "notebooks", "stale_reasons"]
+__all__ = ["ATOL", "RTOL", "agrees", "check", "execute", "notebooks", "same_number", "same_text",
+           "stale_reasons"]
 
 HERE = Path(__file__).resolve().parent
 
-#: Relative tolerance of numbers in text outputs.
+#: Relative tolerance of numbers in text outputs, on top of their printed precision: the
+#: values an ill-conditioned computation (a lifted inverse) gives on two machines differ
+#: in more than their last bits.
 RTOL = 1e-6
 
 #: Absolute tolerance of numbers in text outputs: values at rounding level (an error
@@ -121,14 +125,76 @@ def _texts(cell) -> list[str]:
     return out
 
 
-def _same_text(a: str, b: str) -> bool:
-    if _NUMBER.sub("#", a) != _NUMBER.sub("#", b):
+def _is_integer(token: str) -> bool:
+    """An integer as printed: digits without a fractional digit or an exponent (``17``, ``5.``)."""
+    return not re.search(r"\.\d|[eE]", token)
+
+
+def _half_unit(token: str) -> Decimal:
+    """Half a unit in the last printed digit: ``4.83`` -> 0.005, ``1.2e-05`` -> 0.05e-05,
+    ``1e+03`` -> 500."""
+    return Decimal(5).scaleb(Decimal(token).as_tuple().exponent - 1)
+
+
+def same_number(a: str, b: str) -> bool:
+    """Whether two printed numbers can print one value, computed on two machines.
+
+    Each number stands for the interval it rounds: ± half a unit in its last printed
+    digit (``4.83`` is 4.83 ± 0.005, ``1.2e-05`` is (1.2 ± 0.05)e-05), widened by
+    :data:`RTOL` (relative) and :data:`ATOL` (values at rounding level, such as an error
+    norm of 5e-16 that changes with the order of a summation). The two are the same
+    when the intervals meet, so ``4.83`` and ``4.82`` (a value of 4.825 that rounds
+    either way) are the same and ``4.83`` and ``4.81`` are not.
+
+    Integers (no fractional digit, no exponent) are counts — trials, samples,
+    iterations — and must be equal. An integer beside a decimal number is a float that
+    ``%g`` printed without its trailing zeros (``27`` for 27.0, beside ``26.9``): it is
+    given the precision of the other one. A float printed as an integer on both sides
+    (``:.0f``, or ``:.3g`` above 100) is taken for a count: print such a value with a
+    fractional digit or an exponent (``:#.3g``, ``:.2e``) if its units digit can round
+    either way.
+    """
+    if a == b:
+        return True
+    x, y = Decimal(a), Decimal(b)
+    int_a, int_b = _is_integer(a), _is_integer(b)
+    if int_a and int_b:
+        return x == y
+    ha = _half_unit(b if int_a else a)
+    hb = _half_unit(a if int_b else b)
+    allowed = ha + hb + Decimal(RTOL) * max(abs(x), abs(y)) + Decimal(ATOL)
+    return abs(x - y) <= allowed
+
+
+def agrees(printed: str, value: float, *, unit: float | None = None) -> bool:
+    """Whether ``printed`` (a number as a file stores it) prints ``value`` (computed now).
+
+    ``value`` must lie in the interval of ``printed`` (± half a unit in its last digit,
+    or ± ``unit / 2`` when the text does not show its precision, such as an integer
+    printed by ``round``), widened by :data:`RTOL` and :data:`ATOL`. An integer without
+    ``unit`` is a count and must be equal.
+    """
+    x = Decimal(printed)
+    v = Decimal(float(value))
+    if unit is not None:
+        half = Decimal(float(unit)) / 2
+    elif _is_integer(printed):
+        return x == v
+    else:
+        half = _half_unit(printed)
+    return abs(x - v) <= half + Decimal(RTOL) * max(abs(x), abs(v)) + Decimal(ATOL)
+
+
+_SPACE = re.compile(r"[ \t]+")
+
+
+def same_text(a: str, b: str) -> bool:
+    """Whether two printed texts are the same but for the rounding of their numbers
+    (:func:`same_number`) and the padding that aligns the columns of a table."""
+    if _SPACE.sub(" ", _NUMBER.sub("#", a)) != _SPACE.sub(" ", _NUMBER.sub("#", b)):
         return False
-    for x, y in zip(_NUMBER.findall(a), _NUMBER.findall(b), strict=True):
-        fx, fy = float(x), float(y)
-        if abs(fx - fy) > RTOL * max(abs(fx), abs(fy)) + ATOL and x != y:
-            return False
-    return True
+    return all(same_number(x, y) for x, y in zip(_NUMBER.findall(a), _NUMBER.findall(b),
+                                                  strict=True))
 
 
 def stale_reasons(stored, fresh) -> list[str]:
@@ -145,7 +211,7 @@ def stale_reasons(stored, fresh) -> list[str]:
         st, ft = _texts(s), _texts(f)
         if not st and ft:
             reasons.append(f"cell {i}: stored without outputs")
-        elif len(st) != len(ft) or not all(_same_text(a, b) for a, b in zip(st, ft, strict=True)):
+        elif len(st) != len(ft) or not all(same_text(a, b) for a, b in zip(st, ft, strict=True)):
             reasons.append(f"cell {i}: outputs differ")
     return reasons
 

@@ -3,8 +3,11 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-# the tests' dense problems are small: one BLAS thread per process (notebook kernels inherit it)
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# the tests' dense problems are small: one BLAS thread per process (notebook kernels and
+# worker processes inherit it). ILC_TEST_BLAS_THREADS=2 runs the suite on two (.ci/run does,
+# to show that the thread count changes no verdict and no stored output).
+os.environ["OPENBLAS_NUM_THREADS"] = os.environ.get("ILC_TEST_BLAS_THREADS", "1")
+os.environ["MKL_NUM_THREADS"] = os.environ["OPENBLAS_NUM_THREADS"]
 # ilc report in one process: the test workers already use the cores (the tests that are
 # about the worker pool ask for it)
 os.environ.setdefault("ILC_REPORT_JOBS", "1")
@@ -17,7 +20,8 @@ from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
 matplotlib.use("Agg")
-threadpool_limits(limits=1, user_api="blas")  # numpy may have been imported before this file
+BLAS_THREADS = int(os.environ["OPENBLAS_NUM_THREADS"])
+threadpool_limits(limits=BLAS_THREADS, user_api="blas")  # numpy may be imported already
 
 # CI runs a fixed set of examples (derandomize); HYPOTHESIS_PROFILE=explore searches anew.
 settings.register_profile(

@@ -50,28 +50,45 @@ _ORDINAL = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "si
             7: "seventh", 8: "eighth"}
 
 
+def _stored_numbers():
+    """The rule ``notebooks/execute.py`` compares printed numbers by (their printed precision)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("notebooks_execute",
+                                                  README.parent / "notebooks" / "execute.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_readme_and_notebook_throwing_numbers_are_what_the_task_gives():
     """The hole tilt, the first throw's miss and the hitting throw, as the README types them
     and as notebook 03 states them (in its prose: its markdown and the sentences its code
-    displays as markdown)."""
+    displays as markdown). The miss is a simulated number: it is compared at the precision
+    it is typed at (whole centimetres), not by its rounded digits."""
     import json
     import math
 
     import ilc
     from ilc.tasks.ball_throwing import THROWING_CALIBRATION
 
+    agrees = _stored_numbers().agrees
     res = ilc.tasks.throwing(8)
-    tilt = f"{math.degrees(THROWING_CALIBRATION.hole_tilt):.2f}°"
-    miss = f"{round(-100 * res.errors[0])} cm low" if res.errors[0] < 0 else \
-        f"{round(100 * res.errors[0])} cm high"
+    tilt = f"{math.degrees(THROWING_CALIBRATION.hole_tilt):.2f}°"  # a constant: exact digits
+    side = "low" if res.errors[0] < 0 else "high"
+    miss_cm = 100 * abs(res.errors[0])
     hit = _ORDINAL[res.first_hit]
     readme = " ".join(README.read_text().split())
-    assert tilt in readme and f"lands {miss} and the {hit} hits" in readme
+    typed = re.search(r"lands (\d+) cm (low|high) and the (\w+) hits", readme)
+    assert tilt in readme and typed is not None
+    assert agrees(typed[1], miss_cm, unit=1) and typed[2] == side and typed[3] == hit
     nb = json.loads((README.parent / "notebooks" / "03_planar_arm_and_the_paper.ipynb")
                     .read_text())
     texts = ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown"]
     texts += ["".join(o["data"]["text/markdown"]) for c in nb["cells"] if c["cell_type"] == "code"
               for o in c["outputs"] if "text/markdown" in o.get("data", {})]
     prose = " ".join(" ".join(texts).split())
-    assert tilt in prose and f"lands about {miss.replace('low', '*low*')}" in prose
+    stated = re.findall(r"lands about (\d+) cm \*(low|high)\*", prose)
+    assert tilt in prose and stated
+    assert all(agrees(n, miss_cm, unit=1) and s == side for n, s in stated)
     assert f"{hit} throw hits" in prose
