@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ilc._validate import DimensionError, as_array
+
 __all__ = [
     "CURVES_PER_AXIS",
     "LOG_FLOOR",
@@ -331,8 +333,26 @@ def plot_error_norms(result, ax=None, *, label=None, relative=False, **kwargs):
     Returns
     -------
     matplotlib.axes.Axes
+
+    Raises
+    ------
+    TypeError
+        If ``result`` is neither a result with ``error_norms`` nor a sequence of numbers.
+    DimensionError
+        If the norms are not one sequence (1-D), or a sequence given directly is empty.
+    ValueError
+        If a norm is negative or NaN (an infinite one is drawn at the top).
     """
-    norms = np.asarray(getattr(result, "error_norms", result), dtype=float)
+    given = getattr(result, "error_norms", None)
+    if given is None and (result is None or isinstance(result, str | bytes)):
+        raise TypeError("result must be an ILCResult (or any result with error_norms) or a "
+                        f"sequence of error norms, got {type(result).__name__}")
+    norms = as_array(result if given is None else given, "result", ndim=1, finite=False)
+    if given is None and norms.size == 0:
+        raise DimensionError("result holds no error norm (an empty sequence): nothing to plot")
+    if np.any(np.isnan(norms)) or np.any(norms < 0):
+        raise ValueError("result's error norms must be non-negative numbers, got "
+                         f"{float(norms[np.isnan(norms) | (norms < 0)][0])!r}")
     if relative and norms.size and norms[0] > 0:
         norms = norms / norms[0]
     return plot_sequence(norms, ax, label=label,

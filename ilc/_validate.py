@@ -34,6 +34,8 @@ The checkers, by kind:
 :func:`as_signal`           a signal shaped ``(n_signals, N)``
 :func:`per_joint`           a scalar or per-joint non-negative coefficient
 :func:`finite_result`       a computed array: raise :class:`DivergenceError` if not finite
+:func:`check_size`          an array about to be allocated: at most :data:`MAX_DENSE_ELEMENTS`
+:func:`array_ndim`          the number of dimensions of an array argument (ragged refused)
 ==========================  ==================================================
 
 Signals are arrays shaped ``(n_signals, N)``: rows are signals, columns are
@@ -63,12 +65,14 @@ __all__ = [
     "RecordError",
     "UnsafeUpdateError",
     "all_finite",
+    "array_ndim",
     "as_array",
     "as_signal",
     "boolean",
     "bound_pair",
     "check_dense",
     "check_executor",
+    "check_size",
     "choice",
     "count",
     "discrete_system",
@@ -159,21 +163,55 @@ def shape_text(shape) -> str:
 
 
 def _kind(value, name: str, what: str = "a real number or an array of real numbers"):
-    """Raise TypeError for strings, booleans and complex numbers (never converted)."""
-    if value is None or isinstance(value, str | bytes | bool | np.bool_) or np.iscomplexobj(value):
-        got = "complex values" if np.iscomplexobj(value) else (
-            f"{type(value).__name__} {value!r}")
-        raise TypeError(f"{name} must be {what}, got {got}")
+    """Raise TypeError for strings, booleans and complex numbers (never converted), and
+    DimensionError for a ragged nested sequence (rows of different lengths)."""
+    if value is None or isinstance(value, str | bytes | bool | np.bool_):
+        raise TypeError(f"{name} must be {what}, got {type(value).__name__} {value!r}")
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError):
-        return  # ragged or exotic: the float conversion reports it
+        if isinstance(value, list | tuple):
+            raise DimensionError(
+                f"{name} must be a rectangular array (every row of one length), got a ragged "
+                f"nested sequence of row lengths {_row_lengths(value)}") from None
+        return  # exotic: the float conversion reports it
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be {what}, got complex values")
     if arr.dtype.kind in "USb":
         raise TypeError(f"{name} must be {what}, got an array of {arr.dtype.name} values")
     if arr.dtype.kind == "O":
         for item in arr.flat:
             if item is None or isinstance(item, str | bytes | bool | np.bool_ | complex):
                 raise TypeError(f"{name} must be {what}, got an entry {item!r}")
+
+
+def _row_lengths(value) -> str:
+    lengths = [len(v) if isinstance(v, list | tuple | np.ndarray) else "scalar" for v in value]
+    return ", ".join(map(str, lengths[:6])) + (", ..." if len(lengths) > 6 else "")
+
+
+def array_ndim(value, name: str) -> int:
+    """The number of dimensions of an array argument, read without converting it silently.
+
+    Raises
+    ------
+    TypeError
+        For strings, booleans, ``None`` and complex numbers.
+    DimensionError
+        For a ragged nested sequence (rows of different lengths).
+
+    Examples
+    --------
+    >>> array_ndim([[1.0, 2.0]], "gain")
+    2
+    >>> array_ndim([[1.0, 2.0], [3.0]], "gain")
+    Traceback (most recent call last):
+    ...
+    ilc._validate.DimensionError: gain must be a rectangular array (every row of one length), \
+got a ragged nested sequence of row lengths 2, 1
+    """
+    _kind(value, name)
+    return int(np.ndim(value))
 
 
 def all_finite(arr: np.ndarray) -> bool:
@@ -469,6 +507,39 @@ def check_dense(shape, what: str = "lifted matrix") -> None:
         )
 
 
+
+
+def check_size(entries: int, what: str, name: str, value, *, too: str = "large") -> None:
+    """Refuse an array of more than :data:`MAX_DENSE_ELEMENTS` entries before allocating it.
+
+    Parameters
+    ----------
+    entries : int
+        How many float64 entries the array would have.
+    what : str
+        What the array is, for the message.
+    name, value : str, object
+        The argument that sets its size, and its value.
+    too : str, default "large"
+        ``"small"`` for an argument whose small values make the array large (a step).
+
+    Raises
+    ------
+    MemoryError
+        If ``entries > MAX_DENSE_ELEMENTS``; the message names ``name``.
+
+    Examples
+    --------
+    >>> check_size(10**12, "the Markov parameters", "count", 10**12)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    MemoryError: count = 1000000000000 is too large: the Markov parameters would have ...
+    """
+    if int(entries) > MAX_DENSE_ELEMENTS:
+        raise MemoryError(
+            f"{name} = {value!r} is too {too}: {what} would have {int(entries)} entries "
+            f"({8e-9 * int(entries):.3g} GB), more than ilc._validate.MAX_DENSE_ELEMENTS = "
+            f"{MAX_DENSE_ELEMENTS}")
 
 
 # --------------------------------------------------------------------- scalars
@@ -796,7 +867,8 @@ def discrete_system(plant, name: str = "plant", *, dt=None, dt_of: str = "the pl
     NotDiscreteError
         If it is continuous-time.
     ValueError
-        If its matrices hold NaN or infinite entries, or its sample time is not ``dt``.
+        If it is not proper (a transfer function with more zeros than poles), its
+        matrices hold NaN or infinite entries, or its sample time is not ``dt``.
     """
     import control as ct
 
@@ -805,12 +877,20 @@ def discrete_system(plant, name: str = "plant", *, dt=None, dt_of: str = "the pl
             f"{name} must be a discrete python-control LTI system (StateSpace or "
             f"TransferFunction), got {type(plant).__name__}"
         )
-    sys = ct.ss(plant)
-    if not ct.isdtime(sys, strict=True):
+    if not ct.isdtime(plant, strict=True):
         raise NotDiscreteError(
             f"{name} is a continuous-time system; ILC works on sampled trials: discretise it "
             f"first, for example with control.c2d({name}, dt, method='zoh')"
         )
+    try:
+        sys = ct.ss(plant)
+    except ValueError as exc:
+        if "proper" not in str(exc):
+            raise
+        raise ValueError(
+            f"{name} is not proper (its transfer function has more zeros than poles): it is "
+            "not causal and has no state space; give a proper system (numerator degree at "
+            "most the denominator's)") from None
     for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
         if np.iscomplexobj(mat) or not np.all(np.isfinite(mat)):
             raise ValueError(f"{name} has non-finite or complex entries in its {label} matrix")

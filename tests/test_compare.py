@@ -84,8 +84,14 @@ def test_user_plant_model_and_laws():
     assert list(df2.index) == ["mine"]
     md = to_markdown(df2)
     assert md.splitlines()[0].startswith("| law | verdict |") and "| mine |" in md
-    with pytest.raises(TypeError, match="model must be a python-control LTI system or a dict"):
+    with pytest.raises(TypeError, match=r"model\['bad'\] must be a python-control LTI system"):
         compare(plant, {"bad": "model"}, N=20)
+    with pytest.raises(ilc.NotDiscreteError, match="^model is a continuous-time system"):
+        compare(plant, ct.tf([1.0], [1.0, 1.0]), N=20)
+    with pytest.raises(ValueError, match="model has sample time dt = 0.02, but the plant"):
+        compare(plant, ct.c2d(ct.tf([1.0], [1.0, 1.0]), 0.02), N=20)
+    with pytest.raises(ilc.DimensionError, match="default laws of compare need a square plant"):
+        compare(ct.ss(0.5, 1.0, [[1.0], [2.0]], 0.0, 0.01), N=20)
     with pytest.raises(ilc.DimensionError, match=r"reference must have shape \(1, 40\)"):
         compare(ilc.LiftedSystem(plant, 40), laws=laws, reference=np.ones(3))
 

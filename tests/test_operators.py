@@ -180,3 +180,15 @@ def test_operator_errors():
         PType(1.0).apply(G1, np.zeros(9))
     with pytest.raises(DimensionError, match=r"model has lifted shape \(20, 20\)"):
         ModelInverse(LiftedMatrix(np.eye(20), 1, 1, 0.01)).bind(G1)
+
+
+def test_a_singular_lifted_model_is_pseudo_inverted_with_a_warning_and_a_zero_one_refused():
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), 6)
+    Gm = np.diag([1.0, 2.0, 1.0, 1.0, 1.0, 0.0])  # the last sample is reached by no input
+    e = np.arange(1.0, 7.0)
+    with pytest.warns(IllConditionedWarning, match="singular; ModelInverse uses its pseudo"):
+        u = ilc.UpdateLaw(ModelInverse(LiftedMatrix(Gm, 1, 1, 0.1))).update(G, np.zeros(6), e)
+    np.testing.assert_allclose(u, np.linalg.pinv(Gm) @ e, atol=1e-12)  # not NaN, not inf
+    with pytest.raises(ValueError, match="model's lifted matrix is zero: it predicts no effect"):
+        ilc.UpdateLaw(ModelInverse(LiftedMatrix(np.zeros((6, 6)), 1, 1, 0.1))).update(
+            G, np.zeros(6), e)

@@ -237,7 +237,7 @@ def test_remaining_error_messages():
                               N=5, starts=1, samples_per_axis=3)
     with pytest.raises(ValueError, match=r"error must be in \[0, 1\)"):
         model_parameters(1.5)
-    with pytest.raises(ValueError, match="output must be 'motor' or 'load'"):
+    with pytest.raises(ValueError, match="output must be one of 'motor', 'load'"):
         flexible_servo(output="tip")
     with pytest.raises(ValueError, match="horizon must be at most the trajectory's 1500"):
         linearised_trials(2000)

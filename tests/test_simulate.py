@@ -150,3 +150,14 @@ def test_simulate_errors(rng):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ilc.simulate(G, law, np.ones(10), 0)  # zero trials: one trial, no update, no warning
+
+
+def test_a_run_that_diverges_before_its_first_trial_prints_and_tabulates():
+    G = LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), 5)
+    with pytest.warns(DivergenceWarning):
+        res = ilc.simulate(lambda u: np.full(5, np.nan), UpdateLaw(PType(0.5)), np.ones(5), 3,
+                           lifted=G)
+    assert res.diverged and res.error_norms.shape == (0,)
+    assert "diverged in the first trial (no trial recorded)" in repr(res)
+    numbers = res.to_dict()
+    assert numbers["first error norm"] is None and numbers["final error norm"] is None

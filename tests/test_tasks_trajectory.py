@@ -512,3 +512,13 @@ def test_velocity_sensor_scale_and_the_reference_adjustment():
 def test_bad_sensor_arguments(kwargs, error, match):
     with pytest.raises(error, match=match):
         trajectory_learning("model", 1, **kwargs)
+
+
+def test_a_run_that_diverges_in_its_first_movement_prints_and_tabulates():
+    with pytest.warns(DivergenceWarning):
+        res = trajectory_learning(movements=2, dt=0.1, cutoff_hz=3.0)
+    assert res.diverged and res.movements == 0
+    assert "diverged in the first movement" in repr(res)
+    assert res.to_dict()["first RMS error (rad/s)"] is None
+    with pytest.raises(ValueError, match="no movement was recorded: the run diverged"):
+        res.reduction()

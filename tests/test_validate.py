@@ -60,6 +60,109 @@ def test_checker_messages(call, error, message):
         call()
 
 
+_DT = 0.01
+_UNSTABLE = ct.ss(1.5, 1.0, 1.0, 0.0, _DT)
+_CONT = ct.tf([1.0], [1.0, 1.0])
+_IMPROPER = ct.tf([1.0, 0.0, 0.0], [1.0, 0.5], _DT)
+
+
+def _coarse_arm_trial():
+    _, q, qd, _ = ilc.TABLE1.sample(0.5)
+    return ilc.ArmTrial(ilc.direct_drive_arm(), q[:, :-1], qd[:, :-1], kp=[2500.0, 400.0],
+                        kd=[100.0, 20.0], dt=0.5)
+
+
+def _servo(**kw):
+    from ilc.reporting.examples import ServoParameters, flexible_servo
+
+    params = kw.pop("params", None)
+    return flexible_servo(params=None if params is None else ServoParameters(**params), **kw)
+
+
+def _plot_none():
+    from ilc.reporting.figures import plot_error_norms
+
+    return plot_error_norms(None)
+
+
+@pytest.mark.parametrize(("call", "error", "message"), [
+    # ragged nested lists and improper systems: the package's error, not numpy's or control's
+    (lambda: v.as_array([[1.0, 2.0], [3.0]], "reference"), ilc.DimensionError,
+     r"^reference must be a rectangular array \(every row of one length\), got a ragged "
+     "nested sequence of row lengths 2, 1$"),
+    (lambda: v.array_ndim([[1.0], 2.0], "gain"), ilc.DimensionError,
+     "gain must be a rectangular array .* row lengths 1, scalar$"),
+    (lambda: ilc.PType([[1.0, 2.0], [3.0]]), ilc.DimensionError,
+     "^gain must be a rectangular array"),
+    (lambda: ilc.LiftedSystem(_UNSTABLE, 4).apply([[1.0, 2.0], [3.0]]), ilc.DimensionError,
+     "^u must be a rectangular array"),
+    (lambda: ilc.LiftedSystem(_IMPROPER, 5), ValueError,
+     r"^plant is not proper \(its transfer function has more zeros than poles\)"),
+    (lambda: ilc.ModelInverse(_IMPROPER), ValueError, "^model is not proper"),
+    (lambda: ilc.Gradient(_CONT, 0.1), ilc.NotDiscreteError, "^model is a continuous-time"),
+    # the argument named is the one that was wrong
+    (lambda: ilc.ModelInverse(_CONT), ilc.NotDiscreteError,
+     r"^model is a continuous-time system.*control.c2d\(model"),
+    (lambda: ilc.UpdateLaw(ilc.ModelInverse(ct.ss(0.5, 1.0, 0.0, 0.0, _DT))).update(
+        ilc.LiftedSystem(_UNSTABLE, 4), np.zeros(4), np.ones(4)), ValueError,
+     "every Markov parameter of the model vanishes .* the model predicts no effect"),
+    (lambda: ilc.robust_margin(ilc.UpdateLaw(ilc.PType(0.5)), "G"), TypeError,
+     "^model must be a discrete python-control LTI system"),
+    (lambda: ilc.robustness_tradeoff(_CONT), ilc.NotDiscreteError, "^model is a continuous"),
+    (lambda: ilc.parametric_worst_case(lambda p: None, ilc.UpdateLaw(ilc.PType(0.5)), [0.1],
+                                       [0.2], N=4), TypeError,
+     r"^plant_fn must return a python-control LTI system or a lifted plant .*, but "
+     r"plant_fn\(\[0.15\]\) returned NoneType$"),
+    # the unstable plant and the diverged integration: named, with a way out
+    (lambda: ilc.LiftedSystem(_UNSTABLE, 3000).markov, ilc.DivergenceError,
+     r"^G.markov overflowed: the plant is unstable \(pole z = 1.5, \|z\| = 1.5 > 1\) and its "
+     r"response over the N = 3000-sample trial .*from k ≈ 1750\); shorten the trial"),
+    (lambda: ilc.markov_parameters(_UNSTABLE, 3000), ilc.DivergenceError,
+     r"^markov_parameters\(plant, count=3000\) overflowed: .*pole z = 1.5"),
+    (lambda: _coarse_arm_trial().jacobian(np.zeros((2, 3))), ilc.DivergenceError,
+     r"^the trial at the linearisation point diverged at sample \d of 3 .*\(dt = 0.5 s, "
+     r"substeps = 1\) is too large .* use a smaller dt or more substeps"),
+    (lambda: ilc.direct_drive_arm().inverse_dynamics([0.1, 0.2], [1e200, 0.0], [0.0, 0.0]),
+     ilc.DivergenceError, r"^inverse_dynamics is not finite: the velocities qd are too large "
+     r"\(max \|qd\| = 1e\+200 rad/s\): the Coriolis and centrifugal torques"),
+    (lambda: ilc.direct_drive_arm().forward_dynamics([0.1, 0.2], [1e200, 0.0], [0.0, 0.0]),
+     ilc.DivergenceError, "^forward_dynamics is not finite: the velocities qd are too large"),
+    (lambda: ilc.direct_drive_arm().forward_dynamics([0.1, 0.2], [0.0, 0.0], [1e308, 1e308]),
+     ilc.DivergenceError, r"^forward_dynamics is not finite: tau is too large \(max \|tau\|"),
+    # bad values that computed NaN, or a system, silently
+    (lambda: ilc.quintic(0.0, 1.0, 1e-320, [0.0]), ValueError,
+     "^duration = 1e-320 s is too short for a move of 1: its velocity"),
+    (lambda: ilc.PointToPoint((), (), 1.0), ilc.DimensionError,
+     "^q0 must hold one start angle per joint, got an empty sequence"),
+    (lambda: _servo(dt=0.0), ValueError, "^dt must be positive and finite, got 0.0$"),
+    (lambda: _servo(dt=NAN), ValueError, "^dt must be positive and finite, got nan$"),
+    (lambda: _servo(params={"J_motor": 0.0}), ValueError, "^J_motor must be positive and finite"),
+    (lambda: _servo(params={"damping": -1.0}), ValueError, "^damping must be non-negative"),
+    (_plot_none, TypeError, "^result must be an ILCResult .* got NoneType$"),
+    # no ZeroDivisionError
+    (lambda: ilc.converged_error_covariance(ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, _DT), 4),
+                                            ilc.UpdateLaw(ilc.PType(0.5))), ValueError,
+     "^noise and trial_disturbance are both zero"),
+    (lambda: ilc.robustness_tradeoff(ct.ss(0.5, 1, 1, 0, _DT), N=10, reference=np.zeros(10)),
+     ValueError, r"^reference is zero: the unlearned share of the reference"),
+    (lambda: ilc.robustness_tradeoff(ct.ss(0.5, 1, 1, 0, _DT), gains=0.5), TypeError,
+     "^gains must be a sequence of values, got float"),
+    # a MemoryError that names the argument, raised before anything is allocated
+    (lambda: ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, _DT), 10**12).markov, MemoryError,
+     r"^N = 1000000000000 is too large: G.markov would have 1000000000001 entries \(8e\+03 GB\)"),
+    (lambda: ilc.markov_parameters(ct.ss(0.5, 1, 1, 0, _DT), 10**12), MemoryError,
+     "^count = 1000000000000 is too large: the Markov parameters would have"),
+    (lambda: ilc.smooth_step(10**12, 0.1), MemoryError, "^N = 1000000000000 is too large"),
+    (lambda: ilc.TABLE1.sample(1e-12), MemoryError,
+     "^dt = 1e-12 is too small: the sampled motion would have"),
+])
+def test_boundary_messages(call, error, message):
+    """Edge values that once gave a silent wrong result or a confusing error (see the
+    boundary scenarios of ``tests/fuzz_harness.py``): each message names the argument."""
+    with pytest.raises(error, match=message):
+        call()
+
+
 def test_checkers_return_clean_values():
     assert v.count(np.int64(3), "n") == 3 and type(v.count(np.int64(3), "n")) is int
     assert v.boolean(np.bool_(False), "flag") is False

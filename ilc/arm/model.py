@@ -31,6 +31,7 @@ from ilc._typing import ArrayLike
 from ilc._validate import (
     DimensionError,
     DivergenceError,
+    all_finite,
     as_array,
     choice,
     frozen,
@@ -381,6 +382,8 @@ class PlanarArm:
             If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
         ValueError
             If an argument holds NaN or infinite values.
+        DivergenceError
+            If the torques overflow; the message names the argument that is too large.
 
         Examples
         --------
@@ -388,7 +391,8 @@ class PlanarArm:
         >>> arm.inverse_dynamics([0.0], [0.0], [1.0]).round(12)
         array([10.6])
         """
-        return self._evaluate("inverse_dynamics", q=q, qd=qd, qdd=qdd)
+        tau = self._evaluate("inverse_dynamics", q=q, qd=qd, qdd=qdd)
+        return self._finite_dynamics(tau, "inverse_dynamics", q, qd, qdd, "qdd")
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Joint accelerations: ``M(q) qdd = tau - C(q, qd) qd - g(q) - friction``.
@@ -408,6 +412,9 @@ class PlanarArm:
             If an argument is not shaped ``(n,)`` or ``(n, N)``, or the shapes differ.
         ValueError
             If an argument holds NaN or infinite values.
+        DivergenceError
+            If the accelerations are not finite: the message says whether ``M(q)`` is
+            singular or which argument is too large.
 
         Examples
         --------
@@ -416,10 +423,34 @@ class PlanarArm:
         array([1.])
         """
         qdd = self._evaluate("forward_dynamics", q=q, qd=qd, tau=tau)
-        if not np.all(np.isfinite(qdd)):
-            raise DivergenceError("forward_dynamics is not finite: the mass matrix M(q) is "
-                                  "singular at the given q (or the torques are too large)")
-        return qdd
+        return self._finite_dynamics(qdd, "forward_dynamics", q, qd, tau, "tau")
+
+    def _finite_dynamics(self, out, what: str, q, qd, other, other_name: str):
+        """``out`` if finite, else :class:`DivergenceError` naming the cause: a singular
+        ``M(q)``, or the argument whose size overflows (found by setting it to zero)."""
+        if all_finite(np.asarray(out, dtype=float)):
+            return out
+        M = np.asarray(self.mass_matrix(q), dtype=float)
+        blocks = (M[..., None] if M.ndim == 2 else M).transpose(2, 0, 1)
+        with np.errstate(all="ignore"):
+            cond = np.linalg.cond(blocks) if all_finite(blocks) else np.array([np.inf])
+        fname = what
+        zero = {"qd": np.zeros_like(np.asarray(qd, dtype=float)),
+                other_name: np.zeros_like(np.asarray(other, dtype=float))}
+        args = {"q": q, "qd": qd, other_name: other}
+        if not np.all(cond < 1e15):
+            cause = "the mass matrix M(q) is singular at the given q"
+        elif all_finite(np.asarray(self._evaluate(fname, **{**args, "qd": zero["qd"]}))):
+            cause = (f"the velocities qd are too large (max |qd| = "
+                     f"{np.abs(np.asarray(qd, dtype=float)).max():.3g} rad/s): the Coriolis "
+                     "and centrifugal torques C(q, qd) qd, quadratic in qd, overflow")
+        elif all_finite(np.asarray(self._evaluate(fname, **{**args, other_name: zero[
+                other_name]}))):
+            cause = (f"{other_name} is too large (max |{other_name}| = "
+                     f"{np.abs(np.asarray(other, dtype=float)).max():.3g})")
+        else:
+            cause = "qd and " + other_name + " are too large for floating-point arithmetic"
+        raise DivergenceError(f"{what} is not finite: {cause}")
 
     def energy(self, q: ArrayLike, qd: ArrayLike) -> float | np.ndarray:
         """Mechanical energy, kinetic plus potential (potential zero at y = 0).

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilc._typing import ArrayLike
-from ilc._validate import DimensionError, as_array, positive, shape_text
+from ilc._validate import DimensionError, all_finite, as_array, check_size, positive, shape_text
 
 __all__ = [
     "TABLE1",
@@ -59,8 +59,8 @@ def quintic(q0: ArrayLike, qf: ArrayLike, duration: float, t: ArrayLike
     Raises
     ------
     ValueError
-        If ``duration`` is not positive and finite, or ``q0``, ``qf`` or ``t`` holds
-        NaN or infinite values.
+        If ``duration`` is not positive and finite (or so short that the velocity or
+        acceleration overflows), or ``q0``, ``qf`` or ``t`` holds NaN or infinite values.
     DimensionError
         (a ValueError) If ``duration`` is not a scalar, ``t`` is not 1-D, or ``q0``
         and ``qf`` are vectors of different lengths.
@@ -82,10 +82,15 @@ def quintic(q0: ArrayLike, qf: ArrayLike, duration: float, t: ArrayLike
     scalar = q0.ndim == 0 and qf.ndim == 0
     q0, qf = np.broadcast_arrays(np.atleast_1d(q0), np.atleast_1d(qf))
     delta = (qf - q0)[:, None]
-    s = np.clip(t / T, 0.0, 1.0)[None, :]
-    q = q0[:, None] + delta * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))
-    qd = delta / T * (s**2 * (30.0 + s * (-60.0 + 30.0 * s)))
-    qdd = delta / T**2 * (s * (60.0 + s * (-180.0 + 120.0 * s)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = np.clip(t / T, 0.0, 1.0)[None, :]
+        q = q0[:, None] + delta * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))
+        qd = delta / T * (s**2 * (30.0 + s * (-60.0 + 30.0 * s)))
+        qdd = delta / T / T * (s * (60.0 + s * (-180.0 + 120.0 * s)))
+    if not (all_finite(q) and all_finite(qd) and all_finite(qdd)):
+        raise ValueError(
+            f"duration = {T!r} s is too short for a move of {float(np.abs(delta).max()):g}: "
+            "its velocity Δ/T or acceleration Δ/T² overflows the floating-point range")
     if scalar:
         return q[0], qd[0], qdd[0]
     return q, qd, qdd
@@ -107,7 +112,7 @@ class PointToPoint:
     ValueError
         If ``duration`` is not positive and finite or an angle is NaN/infinite.
     DimensionError
-        If ``q0`` and ``qf`` differ in length or are not 1-D.
+        If ``q0`` and ``qf`` differ in length, are empty or are not 1-D.
 
     Examples
     --------
@@ -122,6 +127,9 @@ class PointToPoint:
 
     def __post_init__(self):
         q0 = as_array(self.q0, "q0", ndim=1)
+        if q0.size == 0:
+            raise DimensionError("q0 must hold one start angle per joint, got an empty "
+                                 "sequence (a motion needs at least one joint)")
         qf = as_array(self.qf, "qf", shape=q0.shape)
         object.__setattr__(self, "q0", tuple(float(v) for v in q0))
         object.__setattr__(self, "qf", tuple(float(v) for v in qf))
@@ -168,6 +176,9 @@ class PointToPoint:
         ------
         ValueError
             If ``dt`` is not positive and finite or exceeds ``duration``.
+        MemoryError
+            If ``dt`` is so small that the samples would exceed
+            :data:`~ilc._validate.MAX_DENSE_ELEMENTS` entries.
 
         Examples
         --------
@@ -181,6 +192,7 @@ class PointToPoint:
         if step > self.duration:
             raise ValueError(f"dt = {step} exceeds the duration {self.duration}")
         N = round(self.duration / step)
+        check_size((N + 1) * (1 + 3 * self.n), "the sampled motion", "dt", dt, too="small")
         t = step * np.arange(N + 1)
         q, qd, qdd = quintic(np.array(self.q0), np.array(self.qf), self.duration, t)
         return t, q, qd, qdd

@@ -210,20 +210,35 @@ class ArmTrial(NonlinearTrial):
         n = self.n_inputs
         _, X = self._evaluate(u, np.vstack([self._q_ref, self._qd_ref, w]))
         X = np.asarray(X)
+        self._check_states(X)
+        meas = np.hstack([self.x0[:, None], X[:, :-1]]) + w
+        tau_fb = self.kp[:, None] * (self._q_ref - meas[:n]) + self.kd[:, None] * (
+            self._qd_ref - meas[n:])
+        return X, tau_fb
+
+    def _check_states(self, X, what: str = "the arm's integration") -> None:
+        """Raise :class:`DivergenceError` if a state of ``X`` (``(2n, N)``) left the state
+        limit: the integration step is too large for the arm's dynamics."""
         with np.errstate(invalid="ignore"):
             bad = ~(np.abs(X) <= STATE_LIMIT).all(axis=0)
         if bad.any():
             k = int(np.argmax(bad)) + 1
             h = self.dt / self.substeps
             raise DivergenceError(
-                f"the arm's integration diverged at sample {k} of {self.N} (a joint state "
-                f"beyond {STATE_LIMIT:g} or not finite): the RK4 step h = dt / substeps = {h:g} s "
-                "is too large for the arm's dynamics and the PD gains; use a smaller dt or more "
-                "substeps (or smaller torques)")
-        meas = np.hstack([self.x0[:, None], X[:, :-1]]) + w
-        tau_fb = self.kp[:, None] * (self._q_ref - meas[:n]) + self.kd[:, None] * (
-            self._qd_ref - meas[n:])
-        return X, tau_fb
+                f"{what} diverged at sample {k} of {self.N} (a joint state beyond "
+                f"{STATE_LIMIT:g} or not finite): the RK4 step h = dt / substeps = {h:g} s "
+                f"(dt = {self.dt:g} s, substeps = {self.substeps}) is too large for the arm's "
+                "dynamics and the PD gains; use a smaller dt or more substeps (or smaller "
+                "torques)")
+
+    def _step_jacobians(self, u2, P=None):
+        # the Jacobians along a diverged integration are NaN or astronomically large
+        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearisation point")
+        return super()._step_jacobians(u2, P)
+
+    def _products(self, u2, P=None):
+        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearisation point")
+        return super()._products(u2, P)
 
     def __call__(self, u, noise=True):
         """Run a trial and return the measured outputs at samples ``1..N``.

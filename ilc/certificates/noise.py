@@ -157,7 +157,7 @@ def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
     ------
     ValueError
         If the learning iteration is not asymptotically stable (no stationary
-        covariance exists), or a standard deviation is negative.
+        covariance exists), a standard deviation is negative, or both are zero.
 
     Examples
     --------
@@ -174,6 +174,10 @@ def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
     check_lifted(G)
     check_law(law)
     sn, sw = non_negative(noise, "noise"), non_negative(trial_disturbance, "trial_disturbance")
+    if sn == 0 and sw == 0:
+        raise ValueError("noise and trial_disturbance are both zero: without noise the "
+                         "converged error has no covariance to predict (it is exactly e∞); "
+                         "give noise > 0 or trial_disturbance > 0")
     Au, Be = law.affine(G)
     Gm = G.matrix
     T = Au - Be @ Gm

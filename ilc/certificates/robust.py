@@ -44,11 +44,14 @@ from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import (
     DimensionError,
     as_array,
+    as_signal,
     check_executor,
     choice,
     count,
     discrete_system,
     freeze_fields,
+    positive,
+    real_scalar,
 )
 from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law, check_law
@@ -191,7 +194,7 @@ def robust_margin(law: Law, model: LTI | LiftedSystem, weight: LTI | None = None
     """
     check_law(law)
     n_freq = count(n_freq, "n_freq", minimum=2)
-    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, 2)
+    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, 2, name="model")
     W = _weight(weight, G)
     omega = np.linspace(0.0, np.pi / G.dt, n_freq)[1:]
     t0, b = _curves(law, G, omega, W)
@@ -214,6 +217,16 @@ def robust_margin(law: Law, model: LTI | LiftedSystem, weight: LTI | None = None
         if res.fun < best:
             best, w_best = float(res.fun), float(res.x)
     return RobustMargin(best, w_best, nominal, omega, ratio)
+
+
+def _sequence(values, name: str) -> list:
+    """A non-empty sequence of grid values (a lone number or a string is refused)."""
+    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+        raise TypeError(f"{name} must be a sequence of values, got {type(values).__name__}")
+    values = list(values)
+    if not values:
+        raise ValueError(f"{name} must hold at least one value, got an empty sequence")
+    return values
 
 
 def _tradeoff_row(G, gain, cutoff, weight, reference, ref_norm):
@@ -263,13 +276,30 @@ def robustness_tradeoff(model: LTI | LiftedSystem, *,
     -------
     list of dict
         Keys ``gain``, ``cutoff_hz``, ``margin``, ``rate``, ``residual``, ``frequency_bound``.
+
+    Raises
+    ------
+    TypeError
+        If ``model`` is not a python-control system or LiftedSystem, or a gain or
+        cut-off is not a real number.
+    ValueError
+        If ``reference`` is zero (the residual share is undefined), a cut-off is not
+        positive, or ``model`` is continuous-time or not proper.
     """
     from ilc.core.signals import smooth_step
 
-    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, N)
+    N = count(N, "N", minimum=1)
+    G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, N, name="model")
+    gains = [real_scalar(g, "gains") for g in _sequence(gains, "gains")]
+    cutoffs_hz = [None if c is None else positive(c, "cutoffs_hz")
+                  for c in _sequence(cutoffs_hz, "cutoffs_hz")]
     if reference is None:
         reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
+    reference = as_signal(reference, "reference", G.n_outputs, G.N)[0]
     ref_norm = float(np.linalg.norm(reference))
+    if ref_norm == 0:
+        raise ValueError("reference is zero: the unlearned share of the reference "
+                         "‖e∞‖ / ‖y_d‖ is undefined; give a non-zero reference")
     tasks = [(G, gain, cutoff, weight, reference, ref_norm)
              for cutoff in cutoffs_hz for gain in gains]
     return run_tasks(_tradeoff_row, tasks, check_executor(executor))
@@ -373,10 +403,15 @@ class _Measure:
 
     def lift(self, p):
         plant = self.plant_fn(p)
+        if not isinstance(plant, LiftedBase | ct.LTI):
+            at = ", ".join(f"{v:.6g}" for v in p)
+            raise TypeError(f"plant_fn must return a python-control LTI system or a lifted "
+                            f"plant (ilc.LiftedSystem, ...), but plant_fn([{at}]) returned "
+                            f"{type(plant).__name__}")
         if not isinstance(plant, LiftedBase):
             if self.N is None:
                 raise ValueError("N must be given when plant_fn returns an LTI system")
-            plant = LiftedSystem(plant, self.N)
+            plant = LiftedSystem(plant, self.N, name="plant_fn(p)")
         return plant
 
     def __call__(self, s):

@@ -40,6 +40,7 @@ from ilc._validate import (
     all_finite,
     as_array,
     check_dense,
+    check_size,
     count,
     discrete_system,
     frozen,
@@ -138,13 +139,38 @@ def markov_parameters(plant: LTI, count: int) -> np.ndarray:
     sys = discrete_system(plant)
     count = check_count(count, "count", minimum=1)
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    check_size(count * C.shape[0] * B.shape[1], "the Markov parameters", "count", count)
+    h = _markov(A, B, C, D, count)
+    if not all_finite(h):
+        raise DivergenceError(f"markov_parameters(plant, count={count}) overflowed: "
+                              + _overflow_cause(A, f"count = {count} samples"))
+    return h
+
+
+def _markov(A, B, C, D, count: int) -> np.ndarray:
+    """``h_0 .. h_{count-1}``; an unstable ``A`` may overflow them (unchecked)."""
     h = np.empty((count, C.shape[0], B.shape[1]))
     h[0] = D
     X = B
-    for j in range(1, count):
-        h[j] = C @ X
-        X = A @ X
+    with np.errstate(over="ignore", invalid="ignore"):
+        for j in range(1, count):
+            h[j] = C @ X
+            X = A @ X
     return h
+
+
+def _overflow_cause(A, over: str) -> str:
+    """Why a response ``over`` a window (``"the N = 3000-sample trial"``) overflowed: the
+    unstable pole, and from which sample its powers overflow."""
+    poles = np.linalg.eigvals(A) if A.size else np.zeros(0)
+    if not poles.size or np.abs(poles).max() <= 1:
+        return "the signal is too large for floating-point arithmetic"
+    z = complex(poles[int(np.argmax(np.abs(poles)))])
+    pole = f"{z.real:.6g}" if abs(z.imag) <= 1e-12 * abs(z) else f"{z:.4g}"
+    fit = int(np.log(np.finfo(float).max) / np.log(abs(z)))
+    return (f"the plant is unstable (pole z = {pole}, |z| = {abs(z):.6g} > 1) and its response "
+            f"over {over} grows like |z|^k beyond the floating-point range (from k ≈ {fit}); "
+            "shorten the trial or stabilise the plant first (learn in closed loop)")
 
 
 class LiftedSystem(LiftedBase):
@@ -163,6 +189,8 @@ class LiftedSystem(LiftedBase):
         detected as the index of the first Markov parameter whose norm exceeds
         ``DELAY_RTOL`` times the largest of ``h_0 .. h_n``.  Give it to lift a
         *model* on the window of the true plant.
+    name : str, default "plant"
+        What the system is called in error messages (``"model"`` when a model is lifted).
 
     Attributes
     ----------
@@ -206,8 +234,8 @@ class LiftedSystem(LiftedBase):
 
     is_lti = True
 
-    def __init__(self, plant: LTI, N: int, *, delay: int | None = None):
-        sys = discrete_system(plant)
+    def __init__(self, plant: LTI, N: int, *, delay: int | None = None, name: str = "plant"):
+        sys = discrete_system(plant, name)
         self.N = count(N, "N", minimum=1)
         self.plant: LTI = sys
         self.dt = sample_time(sys)
@@ -225,10 +253,11 @@ class LiftedSystem(LiftedBase):
             scale = norms.max()
             if scale == 0:
                 raise ValueError(
-                    "no input reaches the output: every Markov parameter of the plant vanishes "
-                    f"(D = 0 and C A^j B = 0 for all j), so the lifted {self.N}-sample system "
-                    "is zero and nothing can be learned"
-                )
+                    f"no input reaches the output: every Markov parameter of the {name} "
+                    "vanishes (D = 0 and C A^j B = 0 for all j), so " + (
+                        "its lifted system is zero at every N and nothing can be learned"
+                        if name == "plant" else
+                        f"the {name} predicts no effect of any command"))
             self.delay = int(np.flatnonzero(norms > DELAY_RTOL * scale)[0])
         else:
             self.delay = count(delay, "delay")
@@ -266,8 +295,20 @@ class LiftedSystem(LiftedBase):
 
     @functools.cached_property
     def markov(self) -> np.ndarray:
-        """``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}`` (computed on first use)."""
-        return markov_parameters(self.plant, self.delay + self.N)[self.delay :]
+        """``(N, ny, nu)``: the Markov parameters ``h_r .. h_{r+N-1}`` (computed on first use).
+
+        Raises
+        ------
+        MemoryError
+            If they would exceed :data:`~ilc._validate.MAX_DENSE_ELEMENTS` entries (use
+            the matrix-free :meth:`apply` and :meth:`adjoint`).
+        DivergenceError
+            If they overflow: an unstable plant over a trial too long for floating point.
+        """
+        count = self.delay + self.N
+        check_size(count * self.n_outputs * self.n_inputs, "G.markov", "N", self.N)
+        h = _markov(self._A, self._B, self._C, self._D, count)[self.delay :]
+        return self._finite(h, "G.markov")
 
     def __repr__(self) -> str:
         return (
@@ -355,11 +396,7 @@ class LiftedSystem(LiftedBase):
         """Raise :class:`DivergenceError` naming the cause if ``out`` overflowed."""
         if all_finite(out):
             return out
-        rho = self.spectral_radius
-        cause = (f"the plant is unstable (spectral radius of A = {rho:.6g} > 1) and its "
-                 f"response over the {self.N}-sample trial exceeds the floating-point range; "
-                 "shorten the trial or stabilise the plant first (learn in closed loop)"
-                 if rho > 1 else "the signal is too large for floating-point arithmetic")
+        cause = _overflow_cause(self._A, f"the N = {self.N}-sample trial")
         raise DivergenceError(f"{what} overflowed: {cause}")
 
     @functools.cached_property
@@ -405,22 +442,26 @@ class LiftedSystem(LiftedBase):
             H = np.asarray(resp.complex).reshape(self.n_outputs, self.n_inputs, len(omega))
         return H * np.exp(1j * omega * self.dt * self.delay)
 
-    def lifted_like(self, plant: LTI) -> LiftedSystem:
-        """Lift another plant (for example a model) on this system's window (same N, delay)."""
+    def lifted_like(self, plant: LTI, name: str = "model") -> LiftedSystem:
+        """Lift another plant (for example a model) on this system's window (same N, delay).
+
+        ``name`` is what the other plant is called in error messages.
+        """
         if isinstance(plant, LiftedSystem):
             if plant.N == self.N and plant.delay == self.delay:
                 other = plant
             else:
-                other = LiftedSystem(plant.plant, self.N, delay=self.delay)
+                other = LiftedSystem(plant.plant, self.N, delay=self.delay, name=name)
         else:
-            other = LiftedSystem(plant, self.N, delay=self.delay)
+            other = LiftedSystem(plant, self.N, delay=self.delay, name=name)
         if (other.n_inputs, other.n_outputs) != (self.n_inputs, self.n_outputs):
             raise DimensionError(
-                f"model has {other.n_outputs} outputs and {other.n_inputs} inputs, but the "
+                f"{name} has {other.n_outputs} outputs and {other.n_inputs} inputs, but the "
                 f"plant has {self.n_outputs} and {self.n_inputs}"
             )
         if not np.isclose(other.dt, self.dt, rtol=1e-9, atol=0):
-            raise ValueError(f"model sample time {other.dt:g} differs from the plant's {self.dt:g}")
+            raise ValueError(f"{name} sample time {other.dt:g} differs from the plant's "
+                             f"{self.dt:g}")
         return other
 
 

@@ -14,7 +14,15 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ilc._typing import ArrayLike
-from ilc._validate import DimensionError, as_array, as_signal, count, positive, real_scalar
+from ilc._validate import (
+    DimensionError,
+    as_array,
+    as_signal,
+    check_size,
+    count,
+    positive,
+    real_scalar,
+)
 
 __all__ = [
     "DELAY_RTOL",
@@ -72,11 +80,14 @@ def smooth_step(N: int, dt: float, amplitude: float = 1.0, fraction: float = 0.6
     TypeError, ValueError
         If ``N`` is not an integer >= 1, ``dt`` or ``fraction`` not positive and
         finite, ``fraction > 1`` or ``amplitude`` not a finite real number.
+    MemoryError
+        If ``N`` exceeds :data:`~ilc._validate.MAX_DENSE_ELEMENTS`.
     """
     N, dt = count(N, "N", minimum=1), positive(dt, "dt")
     amplitude, fraction = real_scalar(amplitude, "amplitude"), positive(fraction, "fraction")
     if fraction > 1:
         raise ValueError(f"fraction must be at most 1 (a share of the trial), got {fraction}")
+    check_size(N, "the reference", "N", N)
     t = np.arange(N) * dt
     T = fraction * N * dt
     s = np.clip(t / T, 0.0, 1.0)

@@ -114,7 +114,8 @@ class ILCResult(Result):
 
     def _headline(self) -> str:
         if self.diverged:
-            return "diverged"
+            return ("diverged in the first trial (no trial recorded)" if not len(self.error_norms)
+                    else f"diverged after {len(self.error_norms)} recorded trial(s)")
         e0, last = self.error_norms[0], self.error_norms[-1]
         return f"final error {last / e0:.3g} of the first" if e0 > 0 else "no error"
 
@@ -125,8 +126,9 @@ class ILCResult(Result):
                                            self.reference.shape[-1]),
             "dt": float(self.dt),
             "delay": int(self.delay),
-            "first error norm": float(self.error_norms[0]),
-            "final error norm": float(self.error_norms[-1]),
+            # None when the run diverged before its first trial was recorded
+            "first error norm": float(self.error_norms[0]) if len(self.error_norms) else None,
+            "final error norm": float(self.error_norms[-1]) if len(self.error_norms) else None,
             "trials to 1e-3": self.first_below(1e-3),
             "diverged": bool(self.diverged),
         }

@@ -24,10 +24,12 @@ import pandas as pd
 
 from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import (
+    DimensionError,
     DivergenceWarning,
     as_signal,
     check_executor,
     count,
+    discrete_system,
     non_negative,
     positive,
 )
@@ -401,6 +403,19 @@ def compare(plant: LTI | LiftedSystem | None = None,
         chosen (``"given"`` for rows passed in ``laws``).  Each warning raised
         while computing the table is emitted once.
 
+    Raises
+    ------
+    TypeError
+        If ``plant`` or a model is not a python-control system, or an argument has
+        the wrong type.
+    NotDiscreteError
+        If ``plant`` or a model is continuous-time.
+    DimensionError
+        If a model's size differs from the plant's, the reference's shape is not
+        ``(ny, N)``, or the default laws are asked for a non-square plant.
+    ValueError
+        If a model's sample time differs from the plant's, or a number is out of range.
+
     Examples
     --------
     >>> import ilc
@@ -426,8 +441,20 @@ def compare(plant: LTI | LiftedSystem | None = None,
         models = dict(model)
     else:
         models = {"exact": G.plant, "model": model}
-    if not all(isinstance(m, ct.LTI) for m in models.values()):
-        raise TypeError("model must be a python-control LTI system or a dict of them")
+    for key, m in models.items():
+        label = "model" if not isinstance(model, dict) else f"model[{key!r}]"
+        if not isinstance(m, ct.LTI):
+            raise TypeError(f"{label} must be a python-control LTI system (model: one, or a "
+                            f"dict of them), got {type(m).__name__}")
+        discrete_system(m, label, dt=G.dt, dt_of="the plant")
+        if (m.ninputs, m.noutputs) != (G.n_inputs, G.n_outputs):
+            raise DimensionError(f"{label} has {m.noutputs} outputs and {m.ninputs} inputs, "
+                                 f"but the plant has {G.n_outputs} and {G.n_inputs}")
+    if laws is None and G.n_inputs != G.n_outputs:
+        raise DimensionError(
+            f"the default laws of compare need a square plant (scalar P- and D-type gains, "
+            f"an exact model inverse); this plant has {G.n_outputs} outputs and "
+            f"{G.n_inputs} inputs: give laws= (gains shaped ({G.n_inputs}, {G.n_outputs}))")
     if reference is None:
         reference = np.tile(smooth_step(G.N, G.dt), (G.n_outputs, 1))
     reference, _ = as_signal(reference, "reference", G.n_outputs, G.N)

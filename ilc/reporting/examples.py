@@ -15,6 +15,8 @@ from dataclasses import dataclass, replace
 import control as ct
 import numpy as np
 
+from ilc._validate import choice, instance, non_negative, positive, real_scalar
+
 __all__ = [
     "MODEL_PARAMETERS",
     "ServoParameters",
@@ -37,6 +39,14 @@ class ServoParameters:
         Viscous friction at the motor (N m s/rad).
     kp, kd : float
         PD feedback gains on the motor angle (N m/rad, N m s/rad).
+
+    Raises
+    ------
+    TypeError
+        If a parameter is not a real number.
+    ValueError
+        If an inertia or the stiffness is not positive and finite, or the damping,
+        friction or a gain is negative or not finite.
     """
 
     J_motor: float = 0.01
@@ -46,6 +56,12 @@ class ServoParameters:
     friction: float = 0.02
     kp: float = 2.0
     kd: float = 0.2
+
+    def __post_init__(self):
+        for name in ("J_motor", "J_load", "stiffness"):  # divided by, or a zero mode
+            object.__setattr__(self, name, positive(getattr(self, name), name))
+        for name in ("damping", "friction", "kp", "kd"):
+            object.__setattr__(self, name, non_negative(getattr(self, name), name))
 
 
 def model_parameters(error: float, params: ServoParameters | None = None) -> ServoParameters:
@@ -59,9 +75,10 @@ def model_parameters(error: float, params: ServoParameters | None = None) -> Ser
     >>> model_parameters(0.5).J_load
     0.01
     """
+    error = real_scalar(error, "error")
     if not (0.0 <= error < 1.0):
         raise ValueError(f"error must be in [0, 1), got {error!r}")
-    p = ServoParameters() if params is None else params
+    p = ServoParameters() if params is None else instance(params, "params", ServoParameters)
     return replace(p, J_load=p.J_load * (1 - error), stiffness=p.stiffness * (1 + error),
                    damping=p.damping * (1 - error), friction=p.friction * (1 - error))
 
@@ -90,8 +107,22 @@ def flexible_servo(dt: float = 1e-3, params: ServoParameters | None = None, *,
     -------
     control.StateSpace
         States: motor angle and velocity, load angle and velocity.
+
+    Raises
+    ------
+    TypeError
+        If ``dt`` is not a real number or ``params`` not a :class:`ServoParameters`.
+    ValueError
+        If ``dt`` is not positive and finite or ``output`` is unknown.
+
+    Examples
+    --------
+    >>> flexible_servo(dt=1e-3).dt
+    0.001
     """
-    p = ServoParameters() if params is None else params
+    dt = positive(dt, "dt")
+    choice(output, "output", ("motor", "load"))
+    p = ServoParameters() if params is None else instance(params, "params", ServoParameters)
     J1, J2, k, c, b = p.J_motor, p.J_load, p.stiffness, p.damping, p.friction
     A = np.array([
         [0.0, 1.0, 0.0, 0.0],
@@ -101,7 +132,5 @@ def flexible_servo(dt: float = 1e-3, params: ServoParameters | None = None, *,
     ])
     B = np.array([[0.0], [1.0 / J1], [0.0], [0.0]])
     rows = {"motor": [[1.0, 0.0, 0.0, 0.0]], "load": [[0.0, 0.0, 1.0, 0.0]]}
-    if output not in rows:
-        raise ValueError(f"output must be 'motor' or 'load', got {output!r}")
     sys = ct.ss(A, B, np.array(rows[output]), 0.0)
     return ct.c2d(sys, dt, method="zoh")

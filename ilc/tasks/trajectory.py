@@ -695,21 +695,32 @@ class TrajectoryResult(Result):
         return len(self.error_norms)
 
     def reduction(self, movement: int = -1) -> float:
-        """``error_norms[0] / error_norms[movement]``: how much practice reduced the error."""
+        """``error_norms[0] / error_norms[movement]``: how much practice reduced the error.
+
+        Raises
+        ------
+        ValueError
+            If no movement was recorded (the run diverged in its first movement).
+        """
+        if not len(self.error_norms):
+            raise ValueError("no movement was recorded: the run diverged in its first movement "
+                             f"(dt = {self.dt:g} s); there is no error to reduce")
         return float(self.error_norms[0] / self.error_norms[movement])
 
     index_name = "movement"
     frame_columns = ("error_norms", "true_error_norms", "predicted_errors")
 
     def _headline(self) -> str:
-        state = "diverged" if self.diverged else f"reduced {self.reduction():.3g}x"
+        state = ("diverged in the first movement" if not len(self.error_norms) else
+                 "diverged" if self.diverged else f"reduced {self.reduction():.3g}x")
         return f"{self.operator} operator{', refined model' if self.refine_model else ''}, {state}"
 
     def _numbers(self) -> dict:
         return {"movements": self.movements, "operator": self.operator,
                 "joints x samples": self.desired_velocities.shape,
-                "dt": self.dt, "first RMS error (rad/s)": float(self.error_norms[0]),
-                "final RMS error (rad/s)": float(self.error_norms[-1]),
+                "dt": self.dt,  # the errors are None when no movement was recorded
+                "first RMS error (rad/s)": float(self.error_norms[0]) if self.movements else None,
+                "final RMS error (rad/s)": float(self.error_norms[-1]) if self.movements else None,
                 "diverged": self.diverged, "refine_model": self.refine_model}
 
     def movements_to(self, target_rms) -> int | None:

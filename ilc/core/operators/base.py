@@ -27,7 +27,15 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ilc._typing import ArrayLike, Trial
-from ilc._validate import DimensionError, as_array, as_signal, check_dense, frozen, real_scalar
+from ilc._validate import (
+    DimensionError,
+    array_ndim,
+    as_array,
+    as_signal,
+    check_dense,
+    frozen,
+    real_scalar,
+)
 from ilc.core.lifted import LiftedSystem
 from ilc.core.signals import LiftedBase, restore_shape
 
@@ -268,7 +276,7 @@ def _linear_operator(b) -> spla.LinearOperator:
 
 def _gain_value(gain, name: str):
     """Validate a gain at construction: a finite real scalar or a finite real 2-D matrix."""
-    if np.ndim(gain) == 0:
+    if array_ndim(gain, name) == 0:
         return real_scalar(gain, name)
     return frozen(as_array(gain, name, ndim=2))
 
@@ -306,15 +314,15 @@ def lift_model(model, G, name="model"):
             )
         return model
     if isinstance(G, LiftedSystem):
-        lifted = G.lifted_like(model)
+        lifted = G.lifted_like(model, name=name)
     else:
         lifted = (model if isinstance(model, LiftedSystem)
-                  else LiftedSystem(model, G.N, delay=G.delay))
+                  else LiftedSystem(model, G.N, delay=G.delay, name=name))
         if lifted.shape != _trial_shape(G):
             raise DimensionError(
                 f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
             )
-    own = LiftedSystem(lifted.plant, 1).delay  # the model's own delay, detected
+    own = LiftedSystem(lifted.plant, 1, name=name).delay  # the model's own delay, detected
     if own >= lifted.delay + lifted.N:
         raise ValueError(
             f"{name} has delay {own}: no input reaches its output within the trial window "

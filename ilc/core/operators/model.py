@@ -38,11 +38,19 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
+import control as ct
 import numpy as np
 import scipy.linalg as sla
 
 from ilc._typing import LTI
-from ilc._validate import IllConditionedWarning, choice, non_negative, real_scalar, user_stacklevel
+from ilc._validate import (
+    IllConditionedWarning,
+    choice,
+    discrete_system,
+    non_negative,
+    real_scalar,
+    user_stacklevel,
+)
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
 from ilc.core.operators.base import Operator, _FunctionBound, check_model, lift_model
 from ilc.core.operators.inversion import (
@@ -57,6 +65,7 @@ from ilc.core.riccati import LQSolver
 __all__ = [
     "COND_WARN",
     "NMP_GROWTH_MAX",
+    "SINGULAR_COND",
     "ForwardInverse",
     "Gradient",
     "ModelInverse",
@@ -66,6 +75,19 @@ __all__ = [
 #: Condition number of a model's lifted matrix above which :class:`ModelInverse`
 #: warns with :class:`~ilc._validate.IllConditionedWarning`.
 COND_WARN = 1e10
+
+
+#: Condition number beyond which a model's lifted matrix counts as singular: its LU
+#: factors would be inverted into NaN or overflow, so :class:`ModelInverse` uses the
+#: pseudo-inverse (and warns), as it does for a singular first Markov parameter ``h_r``.
+SINGULAR_COND = 1e15
+
+
+def _check_model(model) -> None:
+    """A model: a lifted map, or a discrete, proper python-control system (named "model")."""
+    check_model(model)
+    if isinstance(model, ct.LTI):
+        discrete_system(model, "model")
 
 
 #: With ``method="auto"``, :class:`ModelInverse` uses the exact lifted inverse of a
@@ -106,6 +128,18 @@ class ModelInverse(Operator):
         while the lifted dimension is at most :data:`~ilc.core.lifted.DENSE_AUTO_MAX`
         and ``|z_max|^N <=`` :data:`NMP_GROWTH_MAX`, stable inversion beyond.
 
+    Raises
+    ------
+    TypeError
+        If ``model`` is not a python-control system or a lifted map, or ``gain`` /
+        ``regularization`` is not a real number.
+    NotDiscreteError
+        If ``model`` is continuous-time.
+    ValueError
+        If ``model`` is not proper or not finite, ``regularization`` is negative or
+        ``method`` unknown; when applied, if no input of the model reaches its output
+        within the trial (a zero lifted model).
+
     Notes
     -----
     How each case is applied, all O(N) on an LTI model unless noted:
@@ -127,7 +161,9 @@ class ModelInverse(Operator):
     * non-square model or singular ``h_r``: the dense pseudo-inverse at short
       trials, LSQR on the matrix-free model (:class:`~ilc.core.operators.inversion.LsqrInverse`)
       at long trials;
-    * :class:`~ilc.LiftedMatrix` model: dense LU / Cholesky / pseudo-inverse.
+    * :class:`~ilc.LiftedMatrix` model: dense LU / Cholesky / pseudo-inverse (a
+      singular matrix, condition number above :data:`SINGULAR_COND`: the
+      pseudo-inverse, with a warning; a zero matrix is refused).
 
     For short trials (lifted dimension up to :data:`~ilc.core.lifted.DENSE_AUTO_MAX`)
     the condition number of the lifted model is computed and a warning is
@@ -141,7 +177,7 @@ class ModelInverse(Operator):
     method: str = "auto"
 
     def __post_init__(self):
-        check_model(self.model)
+        _check_model(self.model)
         object.__setattr__(self, "gain", real_scalar(self.gain, "gain"))
         object.__setattr__(self, "regularization",
                            non_negative(self.regularization, "regularization"))
@@ -166,10 +202,18 @@ class ModelInverse(Operator):
                 return _FunctionBound(n_in, n_out, N, apply=lambda e: g * lsqr.apply(e),
                                       adjoint=lambda w: g * lsqr.adjoint(w))
             return self._lti_inverse(Gh)
-        if not square:
-            return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gh.matrix))
         Gm = Gh.matrix
+        if not np.any(Gm):
+            raise ValueError("model's lifted matrix is zero: it predicts no effect of any "
+                             "command, so ModelInverse has nothing to invert; give a model "
+                             "whose inputs reach its outputs within the trial")
+        if not square:
+            return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gm))
         cond = np.linalg.cond(Gm)
+        if not cond <= SINGULAR_COND:  # singular (inf or NaN): the pseudo-inverse, as for h_r
+            _warn_cond(np.inf, "the model's lifted matrix is singular; ModelInverse uses its "
+                       "pseudo-inverse")
+            return _FunctionBound(n_in, n_out, N, matrix=g * np.linalg.pinv(Gm))
         if cond > COND_WARN:
             _warn_cond(cond, "")
         lu = sla.lu_factor(Gm)
@@ -397,7 +441,7 @@ class Gradient(Operator):
     step: float = 1.0
 
     def __post_init__(self):
-        check_model(self.model)
+        _check_model(self.model)
         object.__setattr__(self, "step", real_scalar(self.step, "step"))
 
     def _bind(self, G):
