@@ -9,7 +9,10 @@ continuous-time and mismatched sample times, cutoffs above Nyquist) and
 * **clear**: the documented exception type, with the argument's name (or the
   cause of an overflow) in the message;
 * **correct**: a result that agrees with an independent computation;
-* **other**: a silent wrong result or a confusing error,
+* **other**: a silent wrong result (a wrong or unusable result, or a result where an
+  error was due) or a confusing error (the wrong type, a message that does not name
+  the argument or names another one, an error from inside numpy, scipy,
+  python-control, matplotlib or CasADi),
 
 and writes the counts per entry point to ``analysis/results/fuzz.md``, with every
 *other* case listed (there should be none).
@@ -33,7 +36,14 @@ sys.path.insert(0, str(ROOT / "tests"))
 import fuzz_harness as fh  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 
-__all__ = ["main", "run", "write"]
+__all__ = ["kind_of_other", "main", "run", "write"]
+
+
+def kind_of_other(detail: str) -> str:
+    """``"silent"`` (the call returned: a wrong or unusable result, or no error where one
+    was due) or ``"confusing"`` (it raised, but not a clear error) for an *other* outcome."""
+    returned = ("wrong result", "returned ", "the result cannot be shown", "check raised")
+    return "silent" if detail.startswith(returned) else "confusing"
 
 
 def run(examples: int, seed: int = 0) -> list[tuple[fh.Case, str, str, str]]:
@@ -89,6 +99,10 @@ def write(rows, out: Path, examples: int) -> str:
     lines.append(f"| **all** | **{total['tried']}** | **{total['clear']}** | "
                  f"**{total['correct']}** | **{total['other']}** |")
     others = [(case, detail) for case, _, verdict, detail in rows if verdict == "other"]
+    kinds = Counter(kind_of_other(d) for _, d in others)
+    share = 100 * kinds["confusing"] / max(total["tried"], 1)
+    lines += ["", f"Silent: {kinds['silent']}; confusing: {kinds['confusing']} "
+              f"({share:.1f} % of the cases tried)."]
     lines += ["", "## Other outcomes", ""]
     if others:
         lines += [f"- `{c.entry}` with `{c.label}`: " + " ".join(d.split()) for c, d in others]

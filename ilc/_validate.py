@@ -814,7 +814,7 @@ def weight_matrix(value, name: str, n: int | None) -> np.ndarray:
     ValueError
         If a scalar is negative or not finite, or a matrix is not symmetric PSD.
     """
-    if np.ndim(value) == 0:
+    if array_ndim(value, name) == 0:
         return non_negative(value, name) * np.eye(1 if n is None else n)
     W = as_array(value, name, shape=(n, n))
     if (W.shape[0] != W.shape[1] or not np.allclose(W, W.T)

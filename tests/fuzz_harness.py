@@ -3,15 +3,19 @@
 A *case* is one call of a public entry point with one argument replaced by a
 bad or edge value, and an *expectation*:
 
-- :class:`Error`: the call raises the documented exception type and the message
-  names the argument (or the cause, for a computation that overflows);
-- :class:`Correct`: the call returns, and a check against an independent
-  computation (closed form, dense matrix, definition) holds.
+- :class:`Error`: the call raises the documented exception type, the message
+  names the argument (or the cause, for a computation that overflows) and does
+  not name another one (``avoid``: "plant" when the model was wrong), and the
+  package raised it (not numpy, scipy, python-control, matplotlib or CasADi);
+- :class:`Correct`: the call returns, a check against an independent
+  computation (closed form, dense matrix, definition) holds, and the result
+  prints (``repr``) and tabulates (``to_dict``, where it has one).
 
 :func:`outcome` classifies what actually happened as ``"clear"``, ``"correct"``
 or ``"other"`` (a silent wrong result, a confusing error: the wrong type, a
-message that does not name the argument, a numpy/scipy/CasADi traceback).
-The harness passes when no case is ``"other"``.
+message that does not name the argument or names the wrong one, an error raised
+from inside numpy/scipy/python-control/matplotlib/CasADi, a result whose repr
+fails). The harness passes when no case is ``"other"``.
 
 Two sources of cases share the argument kinds of :mod:`ilc._validate`:
 
@@ -48,10 +52,11 @@ __all__ = ["SPECS", "Case", "Correct", "Error", "case_strategy", "fixed_cases", 
 
 @dataclass(frozen=True)
 class Error:
-    """The call must raise ``types`` with ``needle`` in the message."""
+    """The call must raise ``types`` with ``needle`` in the message and no ``avoid`` text."""
 
     types: tuple
     needle: str
+    avoid: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,36 @@ def _stable_repr(value) -> str:
     return re.sub(r" at 0x[0-9A-Fa-f]+", "", repr(value))
 
 
+#: Libraries whose own errors are confusing at the package's boundary: a traceback from
+#: inside them means an argument reached them unchecked.
+LIBRARIES = ("numpy", "scipy", "control", "matplotlib", "casadi", "pandas")
+
+
+def raised_inside(exc: BaseException) -> str | None:
+    """The library (of :data:`LIBRARIES`) whose code raised ``exc``, or None (the package,
+    the caller or a builtin)."""
+    import re
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return None
+    found = re.search(r"[/\\]site-packages[/\\](\w+)[/\\]", frames[-1].filename)
+    return found[1] if found and found[1] in LIBRARIES else None
+
+
+def _usable(result) -> str | None:
+    """Why a returned result cannot be shown (its ``repr`` or ``to_dict`` raises), or None."""
+    try:
+        repr(result)
+        to_dict = getattr(result, "to_dict", None)
+        if callable(to_dict) and not isinstance(result, type):
+            to_dict()
+    except Exception as exc:
+        return f"the result cannot be shown: {type(exc).__name__}: {exc}"
+    return None
+
+
 def outcome(case: Case) -> tuple[str, str]:
     """``("clear" | "correct" | "other", detail)`` for one case."""
     with warnings.catch_warnings():
@@ -85,17 +120,33 @@ def outcome(case: Case) -> tuple[str, str]:
         except Exception as exc:
             text = f"{type(exc).__name__}: {exc}"
             exp = case.expect
+            library = raised_inside(exc)
+            if library is not None:
+                return "other", f"raised inside {library}: {text}"
             if isinstance(exp, Error) and isinstance(exc, exp.types) and exp.needle in str(exc):
+                named = [w for w in exp.avoid if w in str(exc)]
+                if named:
+                    return "other", f"names {named[0]!r} instead of {exp.needle!r}: {text}"
                 return "clear", text
             return "other", text
-    exp = case.expect
-    if isinstance(exp, Correct):
-        try:
-            ok = bool(exp.check(result))
-        except Exception as exc:
-            return "other", f"check raised {type(exc).__name__}: {exc}"
-        return ("correct", "") if ok else ("other", f"wrong result: {result!r}"[:300])
-    return "other", f"returned {result!r}"[:300] + f" instead of raising {exp.types}"
+        exp = case.expect
+        if isinstance(exp, Correct):
+            try:
+                ok = bool(exp.check(result))
+            except Exception as exc:
+                return "other", f"check raised {type(exc).__name__}: {exc}"
+            if not ok:
+                return "other", f"wrong result: {_safe_repr(result)}"[:300]
+            unusable = _usable(result)
+            return ("other", unusable) if unusable else ("correct", "")
+    return "other", f"returned {_safe_repr(result)}"[:300] + f" instead of raising {exp.types}"
+
+
+def _safe_repr(value) -> str:
+    try:
+        return repr(value)
+    except Exception as exc:
+        return f"<{type(value).__name__} whose repr raises {type(exc).__name__}>"
 
 
 # ----------------------------------------------------------------- argument kinds
@@ -104,7 +155,7 @@ T, V = TypeError, ValueError
 
 #: Bad values shared by every real-number argument, with the exception they must raise.
 REAL_BAD = [("1", T), (True, T), (None, T), (1 + 2j, T), (NAN, V), (INF, V), (-INF, V),
-            ([1.0, 2.0], V)]
+            ([1.0, 2.0], V), ([[1.0], [2.0, 3.0]], V)]
 
 
 def bad_values(kind: str, minimum: int = 0, options=()) -> list[tuple[Any, type]]:
@@ -148,9 +199,11 @@ def good_values(kind: str, minimum: int = 0, options=()) -> list[Any]:
 
 def value_strategy(kind: str, minimum: int = 0, options=()):
     """``(value, expected exception or None)`` pairs drawn for one kind of argument."""
+    ragged = st.tuples(st.lists(st.floats(-5, 5), min_size=1, max_size=2),
+                       st.lists(st.floats(-5, 5), min_size=3, max_size=4)).map(list)
     junk = st.one_of(st.text(max_size=4), st.booleans(), st.none(),
                      st.complex_numbers(max_magnitude=10).filter(lambda z: z.imag != 0),
-                     st.lists(st.floats(-5, 5), min_size=0, max_size=3),
+                     st.lists(st.floats(-5, 5), min_size=0, max_size=3), ragged,
                      st.dictionaries(st.text(max_size=2), st.integers(), max_size=1))
 
     def junk_error(v):
@@ -273,8 +326,8 @@ SPECS: list[Spec] = [
     Spec("LiftedMatrix", "dt", "positive",
          lambda v: ilc.LiftedMatrix(np.eye(3), 1, 1, v), lambda G_, v: G_.dt == float(v)),
     Spec("LiftedMatrix", "n_inputs", "count",
-         lambda v: ilc.LiftedMatrix(np.eye(12), v, v, 0.1),
-         lambda G_, v: G_.N * v == 12, minimum=1),
+         lambda v: ilc.LiftedMatrix(np.eye(60), v, v, 0.1),  # 60 = N * v for v = 1 .. 6
+         lambda G_, v: G_.N * v == 60, minimum=1),
     Spec("markov_parameters", "count", "count", lambda v: markov_parameters(PLANT, v),
          lambda h, v: h.shape == (v, 1, 1) and _close(h[1:, 0, 0], _h(v - 1)), minimum=1),
     Spec("PType", "gain", "real", lambda v: _update(ilc.UpdateLaw(ilc.PType(v))),
@@ -372,6 +425,12 @@ SPECS: list[Spec] = [
                                 substeps=v)(np.full((1, 4), 0.25)),
          # free inertia 0.25 under torque 0.25: qdd = 1, q = t²/2 exactly (RK4 on a quadratic)
          lambda y, v: _close(y[0], 0.5 * (0.1 * np.arange(1, 5)) ** 2), minimum=1),
+    # the servo's static gain from torque to motor angle is 1 / kp = 0.5 (the PD loop holds
+    # the motor, the coupling carries the load along), whatever the sample time and inertia
+    Spec("flexible_servo", "dt", "positive", lambda v: _servo(dt=v),
+         lambda sys, v: sys.dt == float(v) and _close(ct.dcgain(sys), 0.5, 1e-4)),
+    Spec("ServoParameters", "J_motor", "positive", lambda v: _servo(params={"J_motor": v}),
+         lambda sys, v: _close(ct.dcgain(sys), 0.5, 1e-4)),
     Spec("ArmTrial.__call__", "noise", "boolean",
          lambda v: ilc.ArmTrial(_one_link(), ARM_TRIAL_Q, ARM_TRIAL_Q, kp=0.0, kd=0.0, dt=0.1,
                                 noise=0.0)(np.zeros((1, 4)), noise=v),
@@ -597,6 +656,146 @@ def _scenarios() -> list[Case]:
     ]
 
 
+def _plot_none():
+    from ilc.reporting.figures import plot_error_norms
+
+    return plot_error_norms(None)
+
+
+def _servo(**kw):
+    from ilc.reporting.examples import ServoParameters, flexible_servo
+
+    params = kw.pop("params", None)
+    return flexible_servo(params=None if params is None else ServoParameters(**params), **kw)
+
+
+def _singular_lifted_matrix():
+    """A LiftedMatrix model whose last sample no input reaches: singular, not zero."""
+    return ilc.LiftedMatrix(np.diag([1.0] * (N - 1) + [0.0]), 1, 1, DT)
+
+
+def _boundary_scenarios() -> list[Case]:
+    """Edge inputs where a call once returned a wrong result silently (NaN, inf, an empty
+    system, empty axes, a result that cannot be printed) or raised a confusing error (the
+    wrong argument named, a ZeroDivisionError, a bare MemoryError, a traceback from inside
+    numpy, scipy or python-control, the wrong cause blamed)."""
+    D, Dim, M = ilc.DivergenceError, ilc.DimensionError, MemoryError
+    law = ilc.UpdateLaw(ilc.PType(0.25))
+    cont = ct.tf([1.0], [1.0, 1.0])
+    improper = ct.tf([1.0, 0.0, 0.0], [1.0, 0.5], DT)
+    unstable = ct.ss(1.5, 1.0, 1.0, 0.0, DT)
+    zero_model = ilc.LiftedMatrix(np.zeros((N, N)), 1, 1, DT)
+    arm = ilc.direct_drive_arm()
+    not_plant = ("plant ",)  # the message must name the model, not the plant
+    return [
+        # silent results
+        Case("ArmTrial.jacobian", "dt = 0.5: the integration diverges",
+             lambda: _coarse_arm_trial().jacobian(np.zeros((2, 3))), Error((D,), "dt")),
+        Case("ArmTrial.linearised", "dt = 0.5: the integration diverges",
+             lambda: _coarse_arm_trial().linearised(np.zeros((2, 3))), Error((D,), "dt")),
+        Case("LiftedSystem.markov", "unstable plant, N = 3000",
+             lambda: ilc.LiftedSystem(unstable, 3000).markov, Error((D,), "N = 3000")),
+        Case("LiftedSystem.markov", "unstable plant: the pole is named",
+             lambda: ilc.LiftedSystem(unstable, 3000).markov, Error((D,), "pole z = 1.5")),
+        Case("markov_parameters", "unstable plant, count = 3000",
+             lambda: markov_parameters(unstable, 3000), Error((D,), "count = 3000")),
+        Case("LiftedSystem.markov", "unstable plant, N = 12 is finite",
+             lambda: ilc.LiftedSystem(unstable, 12).markov[:, 0, 0],
+             Correct(lambda h: _close(h, 1.5 ** np.arange(12)))),
+        Case("quintic", "duration 1e-320", lambda: ilc.quintic(0.0, 1.0, 1e-320, [0.0, 1e-320]),
+             Error((V,), "duration")),
+        Case("quintic", "duration 1e-320, no move", lambda: ilc.quintic(0.0, 0.0, 1e-320, [0.0]),
+             Correct(lambda r: _close(np.concatenate(r), 0.0))),
+        Case("PointToPoint", "no joints", lambda: ilc.PointToPoint((), (), 1.0),
+             Error((Dim,), "q0")),
+        Case("flexible_servo", "dt = 0", lambda: _servo(dt=0.0), Error((V,), "dt")),
+        Case("flexible_servo", "dt = nan", lambda: _servo(dt=NAN), Error((V,), "dt")),
+        Case("plot_error_norms", "None", _plot_none, Error((T,), "result")),
+        Case("tasks.trajectory_learning", "dt = 0.1, cutoff 3 Hz: diverges in movement 1",
+             lambda: ilc.tasks.trajectory_learning(movements=2, dt=0.1, cutoff_hz=3.0),
+             Correct(lambda r: r.diverged and r.movements == 0
+                     and "diverged in the first movement" in repr(r)
+                     and r.to_dict()["first RMS error (rad/s)"] is None)),
+        # the argument named is the one that was wrong
+        Case("ModelInverse", "continuous-time model", lambda: ilc.ModelInverse(cont),
+             Error((ilc.NotDiscreteError,), "model", not_plant)),
+        Case("ModelInverse", "improper model", lambda: ilc.ModelInverse(improper),
+             Error((V,), "model is not proper", not_plant)),
+        Case("ModelInverse", "zero model", lambda: _update(ilc.UpdateLaw(
+            ilc.ModelInverse(ct.ss(0.5, 1.0, 0.0, 0.0, DT)))), Error((V,), "model", not_plant)),
+        Case("compare", "continuous-time model", lambda: ilc.compare(PLANT, cont, N=10),
+             Error((ilc.NotDiscreteError,), "model", not_plant)),
+        Case("compare", "model at another dt", lambda: ilc.compare(
+            PLANT, ct.ss(0.5, 1.0, 2.0, 0.0, 0.02), N=10), Error((V,), "model has sample time")),
+        Case("robust_margin", "model not LTI", lambda: ilc.robust_margin(law, "model"),
+             Error((T,), "model", not_plant)),
+        Case("robust_margin", "continuous-time model", lambda: ilc.robust_margin(law, cont),
+             Error((ilc.NotDiscreteError,), "model", not_plant)),
+        Case("robustness_tradeoff", "model not LTI", lambda: ilc.robustness_tradeoff("model"),
+             Error((T,), "model", not_plant)),
+        Case("robustness_tradeoff", "continuous-time model", lambda: ilc.robustness_tradeoff(
+            cont), Error((ilc.NotDiscreteError,), "model", not_plant)),
+        Case("parametric_worst_case", "plant_fn returns None", lambda: ilc.parametric_worst_case(
+            lambda p: None, law, [0.1], [0.2], N=4), Error((T,), "plant_fn", ("plant must",))),
+        # a clear error instead of a ZeroDivisionError
+        Case("converged_error_covariance", "no noise", lambda: ilc.converged_error_covariance(
+            G, law, noise=0.0), Error((V,), "noise")),
+        Case("robustness_tradeoff", "zero reference", lambda: ilc.robustness_tradeoff(
+            PLANT, N=20, reference=np.zeros(20)), Error((V,), "reference")),
+        Case("ServoParameters", "J_motor = 0", lambda: _servo(params={"J_motor": 0.0}),
+             Error((V,), "J_motor")),
+        # a MemoryError that names the argument, before anything is allocated
+        Case("LiftedSystem.markov", "N = 10**12", lambda: ilc.LiftedSystem(PLANT, 10**12).markov,
+             Error((M,), "N = ")),
+        Case("markov_parameters", "count = 10**12", lambda: markov_parameters(PLANT, 10**12),
+             Error((M,), "count = ")),
+        Case("smooth_step", "N = 10**12", lambda: ilc.smooth_step(10**12, 0.1),
+             Error((M,), "N = ")),
+        Case("TABLE1.sample", "dt = 1e-12", lambda: ilc.TABLE1.sample(1e-12),
+             Error((M,), "dt = ")),
+        Case("simulate", "trials = 10**15", lambda: _sim(trials=10**15), Error((M,), "trials = ")),
+        Case("robust_margin", "n_freq = 10**15", lambda: ilc.robust_margin(
+            law, PLANT, n_freq=10**15), Error((M,), "n_freq = ")),
+        Case("convergence", "n_freq = 10**15", lambda: ilc.convergence(G, law, n_freq=10**15),
+             Error((M,), "n_freq = ")),
+        # errors of the package, not tracebacks from inside numpy, scipy or python-control
+        Case("LiftedSystem.apply", "ragged list", lambda: G.apply([[1.0, 2.0], [3.0]]),
+             Error((Dim,), "u")),
+        Case("simulate", "ragged reference", lambda: _sim(reference=[[1.0] * N, [1.0]]),
+             Error((Dim,), "reference")),
+        Case("PType", "ragged gain", lambda: ilc.PType([[1.0, 2.0], [3.0]]),
+             Error((Dim,), "gain")),
+        Case("LiftedSystem", "improper plant", lambda: ilc.LiftedSystem(improper, 5),
+             Error((V,), "plant is not proper")),
+        Case("compare", "model {}", lambda: ilc.compare(PLANT, {}, N=10), Error((V,), "model")),
+        Case("compare", "laws 'x'", lambda: ilc.compare(PLANT, laws="x", N=10),
+             Error((T,), "laws")),
+        Case("compare", "laws {}", lambda: ilc.compare(PLANT, laws={}, N=10), Error((V,), "laws")),
+        Case("compare", "an operator as a law", lambda: ilc.compare(
+            PLANT, laws={"p": ilc.PType(0.5)}, N=10), Error((T,), "laws['p']")),
+        Case("compare", "progress 'x'", lambda: ilc.compare(PLANT, N=10, progress="x"),
+             Error((T,), "progress")),
+        Case("compare", "plant with 2 outputs and 1 input", lambda: ilc.compare(
+            ct.ss(0.5, 1.0, [[1.0], [2.0]], 0.0, DT), N=10), Error((Dim,), "square plant")),
+        # the cause that is named is the cause
+        Case("ModelInverse", "zero lifted model", lambda: _update(ilc.UpdateLaw(
+            ilc.ModelInverse(zero_model))), Error((V,), "model's lifted matrix is zero",
+                                                  ("overflow",))),
+        Case("ModelInverse", "singular lifted model: the pseudo-inverse",
+             lambda: _update(ilc.UpdateLaw(ilc.ModelInverse(_singular_lifted_matrix())),
+                             u=np.zeros(N)),
+             Correct(lambda u: _close(u, np.linalg.pinv(_singular_lifted_matrix().matrix) @ E))),
+        Case("convergence", "zero lifted model", lambda: ilc.convergence(
+            G, ilc.UpdateLaw(ilc.ModelInverse(zero_model))), Error((V,), "model", ("SVD",))),
+        Case("PlanarArm.inverse_dynamics", "qd = 1e200", lambda: arm.inverse_dynamics(
+            [0.1, 0.2], [1e200, 0.0], [0.0, 0.0]), Error((D,), "qd", ("M(q)",))),
+        Case("PlanarArm.forward_dynamics", "qd = 1e200", lambda: arm.forward_dynamics(
+            [0.1, 0.2], [1e200, 0.0], [0.0, 0.0]), Error((D,), "qd", ("M(q)",))),
+        Case("PlanarArm.forward_dynamics", "tau = 1e308", lambda: arm.forward_dynamics(
+            [0.1, 0.2], [0.0, 0.0], [1e308, 1e308]), Error((D,), "tau", ("M(q)",))),
+    ]
+
+
 def _task_scenarios() -> list[Case]:
     """The tasks' argument checks (seeds and counts), before any task is run."""
     from ilc import tasks
@@ -625,5 +824,5 @@ def _task_scenarios() -> list[Case]:
 
 def fixed_cases(*, tasks: bool = True) -> list[Case]:
     """Every canonical value of every spec, and every scenario."""
-    cases = [c for spec in SPECS for c in spec_cases(spec)] + _scenarios()
+    cases = [c for spec in SPECS for c in spec_cases(spec)] + _scenarios() + _boundary_scenarios()
     return cases + (_task_scenarios() if tasks else [])

@@ -38,6 +38,34 @@ def test_the_harness_tells_a_silent_wrong_result_and_a_confusing_error_apart():
     assert outcome(named)[0] == "clear"
 
 
+def _raise(exc):
+    raise exc
+
+
+class _Unprintable:
+    def __repr__(self):
+        return [][0]
+
+
+def test_the_harness_sees_a_wrong_name_a_library_traceback_and_an_unusable_result():
+    """Confusing errors the needle alone misses: the wrong argument named, an error raised
+    inside numpy (even one whose text holds the needle), a result whose repr raises."""
+    import numpy as np
+
+    wrong_name = Case("x", "wrong name", lambda: _raise(ValueError("plant is continuous-time")),
+                      Error((ValueError,), "continuous", ("plant ",)))
+    right_name = Case("x", "right name", lambda: _raise(ValueError("model is continuous-time")),
+                      Error((ValueError,), "continuous", ("plant ",)))
+    inside = Case("x", "numpy", lambda: np.linalg.inv(np.zeros((2, 3))),
+                  Error((np.linalg.LinAlgError,), "square"))
+    unusable = Case("x", "repr", _Unprintable, Correct(lambda r: True))
+    verdicts = [outcome(c) for c in (wrong_name, right_name, inside, unusable)]
+    assert [v for v, _ in verdicts] == ["other", "clear", "other", "other"]
+    assert verdicts[0][1].startswith("names 'plant ' instead of 'continuous'")
+    assert verdicts[2][1].startswith("raised inside numpy: LinAlgError")
+    assert verdicts[3][1].startswith("the result cannot be shown: IndexError")
+
+
 def test_figures_script_counts_each_outcome(tmp_path):
     """``analysis/fuzz_figures.py`` tabulates tried / clear / correct / other per entry point."""
     import importlib.util
@@ -55,4 +83,7 @@ def test_figures_script_counts_each_outcome(tmp_path):
     assert "| `f` | 2 | 1 | 1 | 0 |" in text and "| `g` | 1 | 0 | 0 | 1 |" in text
     assert "| **all** | **3** | **1** | **1** | **1** |" in text
     assert "- `g` with `c`: wrong result: 1.0" in text
+    assert "Silent: 1; confusing: 0 (0.0 % of the cases tried)." in text
+    assert figures.kind_of_other("raised inside numpy: ValueError: x") == "confusing"
+    assert figures.kind_of_other("returned 1.0 instead of raising") == "silent"
     assert (tmp_path / "fuzz.md").read_text() == text

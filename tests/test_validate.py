@@ -155,6 +155,20 @@ def _plot_none():
     (lambda: ilc.smooth_step(10**12, 0.1), MemoryError, "^N = 1000000000000 is too large"),
     (lambda: ilc.TABLE1.sample(1e-12), MemoryError,
      "^dt = 1e-12 is too small: the sampled motion would have"),
+    (lambda: ilc.simulate(ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, _DT), 4),
+                          ilc.UpdateLaw(ilc.PType(0.5)), np.ones(4), 10**15), MemoryError,
+     "^trials = 1000000000000000 is too large: the run's records would have"),
+    (lambda: ilc.robust_margin(ilc.UpdateLaw(ilc.PType(0.5)), ct.ss(0.5, 1, 1, 0, _DT),
+                               n_freq=10**15), MemoryError, "^n_freq = 1000000000000000 is too"),
+    # compare's own arguments
+    (lambda: ilc.compare(ct.ss(0.5, 1, 1, 0, _DT), {}, N=10), ValueError,
+     "^model must hold at least one model, got an empty dict$"),
+    (lambda: ilc.compare(ct.ss(0.5, 1, 1, 0, _DT), laws=[], N=10), TypeError,
+     "^laws must be a dict of row label -> law, got list$"),
+    (lambda: ilc.compare(ct.ss(0.5, 1, 1, 0, _DT), laws={}, N=10), ValueError,
+     "^laws must hold at least one law"),
+    (lambda: ilc.compare(ct.ss(0.5, 1, 1, 0, _DT), N=10, progress=1), TypeError,
+     r"^progress must be None or a callable progress\(done, total, label\), got int$"),
 ])
 def test_boundary_messages(call, error, message):
     """Edge values that once gave a silent wrong result or a confusing error (see the

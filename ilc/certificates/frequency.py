@@ -47,7 +47,7 @@ import warnings
 import control as ct
 import numpy as np
 
-from ilc._validate import as_array, count
+from ilc._validate import as_array, check_size, count
 from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import check_lifted
@@ -340,6 +340,7 @@ def frequency_bound(G, law: Law, n_freq: int = 2048) -> float | None:
     check_lifted(G)
     check_law(law)
     n_freq = count(n_freq, "n_freq", minimum=2)
+    check_size(n_freq, "the frequency grid", "n_freq", n_freq)
     if isinstance(G, LiftedMatrix) or not isinstance(G, LiftedSystem):
         return None
     return _Curve(G, law).supremum(n_freq)

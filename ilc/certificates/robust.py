@@ -46,6 +46,7 @@ from ilc._validate import (
     as_array,
     as_signal,
     check_executor,
+    check_size,
     choice,
     count,
     discrete_system,
@@ -194,6 +195,7 @@ def robust_margin(law: Law, model: LTI | LiftedSystem, weight: LTI | None = None
     """
     check_law(law)
     n_freq = count(n_freq, "n_freq", minimum=2)
+    check_size(n_freq, "the frequency grid", "n_freq", n_freq)
     G = model if isinstance(model, LiftedSystem) else LiftedSystem(model, 2, name="model")
     W = _weight(weight, G)
     omega = np.linspace(0.0, np.pi / G.dt, n_freq)[1:]

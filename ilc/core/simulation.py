@@ -24,6 +24,7 @@ from ilc._validate import (
     DivergenceWarning,
     as_array,
     as_signal,
+    check_size,
     count,
     freeze_fields,
     per_joint,
@@ -240,6 +241,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     check_law(law)
     trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
+    # the run keeps every trial's input, output, error and true error
+    check_size((trials + 1) * N * (nu + 3 * ny), "the run's records", "trials", trials)
     r, _ = as_signal(reference, "reference", ny, N)
     d = np.zeros((ny, N)) if disturbance is None else as_signal(disturbance, "disturbance",
                                                                  ny, N)[0]

@@ -37,7 +37,7 @@ from ilc._validate import seed as check_seed
 from ilc.certificates.bounds import DIVERGENT, MONOTONE, convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import Law, check_law
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
@@ -439,6 +439,8 @@ def compare(plant: LTI | LiftedSystem | None = None,
         models = {"exact": G.plant}
     elif isinstance(model, dict):
         models = dict(model)
+        if not models:
+            raise ValueError("model must hold at least one model, got an empty dict")
     else:
         models = {"exact": G.plant, "model": model}
     for key, m in models.items():
@@ -450,6 +452,16 @@ def compare(plant: LTI | LiftedSystem | None = None,
         if (m.ninputs, m.noutputs) != (G.n_inputs, G.n_outputs):
             raise DimensionError(f"{label} has {m.noutputs} outputs and {m.ninputs} inputs, "
                                  f"but the plant has {G.n_outputs} and {G.n_inputs}")
+    if progress is not None and not callable(progress):
+        raise TypeError("progress must be None or a callable progress(done, total, label), "
+                        f"got {type(progress).__name__}")
+    if laws is not None:
+        if not isinstance(laws, dict):
+            raise TypeError(f"laws must be a dict of row label -> law, got {type(laws).__name__}")
+        if not laws:
+            raise ValueError("laws must hold at least one law, got an empty dict")
+        for label, law in laws.items():
+            check_law(law, f"laws[{label!r}]")
     if laws is None and G.n_inputs != G.n_outputs:
         raise DimensionError(
             f"the default laws of compare need a square plant (scalar P- and D-type gains, "

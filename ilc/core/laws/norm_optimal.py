@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ilc._typing import LTI, ArrayLike
-from ilc._validate import choice, frozen, positive, weight_matrix
+from ilc._validate import array_ndim, choice, frozen, positive, weight_matrix
 from ilc.core.laws.base import Law
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
@@ -55,8 +55,9 @@ def check_weights(law) -> None:
     """
     for name in ("error_weight", "input_weight", "change_weight"):
         v = getattr(law, name)
-        weight_matrix(v, name, np.shape(v)[0] if np.ndim(v) == 2 else None)
-        if np.ndim(v):  # a matrix: keep a read-only copy, not the caller's array
+        ndim = array_ndim(v, name)
+        weight_matrix(v, name, np.shape(v)[0] if ndim == 2 else None)
+        if ndim:  # a matrix: keep a read-only copy, not the caller's array
             object.__setattr__(law, name, frozen(v))
 
 
