@@ -110,3 +110,19 @@ def test_gain_and_cutoff_rules():
     laws = default_laws(G, {"exact": G.plant, "50 %": worst}, cutoff_hz=5.0)
     curves = frequency_curves(G, laws, np.array([1.0, 10.0]))
     assert curves["model inverse (exact)"] == pytest.approx([0, 0], abs=1e-12)
+
+
+def test_a_spectral_radius_is_printed_to_the_digits_its_certificate_knows():
+    from ilc.reporting.comparison import format_known
+
+    assert format_known(0.7617562840949563, 1e-12) == "0.762"
+    assert format_known(0.7617562840949563, 4e-3) == "≈0.76"
+    assert format_known(0.7617562840949563, 0.04) == "≈0.8"
+    assert format_known(0.7559530521319116, 1.2e4) == "unknown (ill-conditioned)"
+    assert format_known(2.5e-16, 4.4e-15) == "≈0" and format_known(0.5, None) == "0.5"
+    # two values the tolerance cannot tell apart (1 and 2 BLAS threads) print alike
+    assert format_known(0.7617562840949563, 0.01) == format_known(0.7559530521319116, 0.01) \
+        == "≈0.76"
+    table = pd.DataFrame({"spectral_radius": [0.7617562840949563]}, index=["D + Q"])
+    table.attrs["spectral_radius_tolerance"] = {"D + Q": 1.2e4}
+    assert "| D + Q | unknown (ill-conditioned) |" in to_markdown(table)

@@ -60,6 +60,7 @@ __all__ = [
     "compare",
     "default_laws",
     "default_rows",
+    "format_known",
     "frequency_curves",
     "glossary",
     "q_cutoff",
@@ -397,7 +398,9 @@ def compare(plant: LTI | LiftedSystem | None = None,
         part of the true error over the last quarter of the trials, divided by
         the noise level (how much the law amplifies measurement noise).
         ``table.attrs`` holds ``"error_norms"`` (the noise-free run's error norms
-        per law), ``"lifted"`` (the plant) and ``"laws"``.  ``growing`` is true when
+        per law), ``"lifted"`` (the plant), ``"laws"`` and
+        ``"spectral_radius_tolerance"`` (per law, how well the certificate knows ρ:
+        :func:`to_markdown` prints no digit of ρ below it).  ``growing`` is true when
         the error passed :data:`GROWTH_LIMIT` ``× ‖e₀‖`` (whatever the simulation's
         divergence threshold); ``gain_rule`` says how each default row's gain was
         chosen (``"given"`` for rows passed in ``laws``).  Each warning raised
@@ -490,7 +493,9 @@ def compare(plant: LTI | LiftedSystem | None = None,
             if progress is not None:
                 for i, name in enumerate(laws):
                     progress(i + 1, len(laws), name)
+        accuracy = {}
         for name, (row, norms) in zip(laws, results, strict=True):
+            accuracy[name] = row.pop("spectral_radius_tolerance")
             rows[name] = {**row, "gain_rule": rules.get(name, "given")}
             runs[name] = norms
     _reemit_once(caught)
@@ -500,6 +505,7 @@ def compare(plant: LTI | LiftedSystem | None = None,
     df.attrs["lifted"] = G
     df.attrs["laws"] = laws
     df.attrs["tolerance"] = tolerance
+    df.attrs["spectral_radius_tolerance"] = accuracy
     return df
 
 
@@ -507,6 +513,7 @@ def _row(G, law, reference, trials, tolerance, noise, seed):
     """One row of :func:`compare`: the certificate's columns, the simulation's, the norms."""
     rep = convergence(G, law, reference)
     row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
+    row["spectral_radius_tolerance"] = rep.tolerances.get("spectral_radius")
     sim, norms = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
     return {**row, **sim}, norms
 
@@ -519,6 +526,34 @@ def _reemit_once(caught) -> None:
         if key not in seen:
             seen.add(key)
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def format_known(value: float, tolerance: float | None = None, digits: int = 3) -> str:
+    """``value`` with ``digits`` significant digits, none of them below ``tolerance``.
+
+    A quantity known only to ``± tolerance`` (an ill-conditioned spectral radius)
+    is printed with the digits that are known, after ``≈``; a value within its
+    tolerance of zero as ``≈0`` (a tolerance below 1e-6) or ``unknown
+    (ill-conditioned)``: the digits beyond the tolerance differ from one CPU or
+    BLAS to the next, and a stored table must not depend on them.
+
+    Examples
+    --------
+    >>> format_known(0.76175, 1e-12), format_known(0.76175, 0.004), format_known(0.76, 1e4)
+    ('0.762', '≈0.76', 'unknown (ill-conditioned)')
+    >>> format_known(2.5e-16, 4.4e-15)
+    '≈0'
+    """
+    v = float(value)
+    if tolerance is None or not math.isfinite(v) or not tolerance > 0 or v == 0:
+        return f"{v:.{digits}g}"
+    if not tolerance < abs(v):  # the value is within its tolerance of 0
+        return "≈0" if tolerance < 1e-6 else "unknown (ill-conditioned)"
+    # the last digit printed is the one whose half-unit still exceeds the tolerance
+    known = math.floor(math.log10(abs(v)) - math.log10(2 * tolerance)) + 1
+    if known >= digits:
+        return f"{v:.{digits}g}"
+    return f"≈{v:.{max(known, 1)}g}"
 
 
 def _fmt(v) -> str:
@@ -561,7 +596,8 @@ GLOSSARY = {
                "with transient growth: it converges after growing; marginal: ρ = 1 within the "
                "stated tolerance; divergent; not certified: a bound could not be computed)",
     "spectral_radius": "ρ(T): spectral radius of the input iteration T = A_u − B_e G "
-                       "(< 1: converges)",
+                       "(< 1: converges; printed to the digits its certificate knows: ≈ "
+                       "fewer, unknown when ill-conditioned)",
     "monotone_bound": "‖T‖₂: the input error shrinks every trial when below 1",
     "error_monotone_bound": "‖E‖₂: 2-norm of the error iteration E (the tracking error "
                             "shrinks every trial when below 1)",
@@ -593,11 +629,27 @@ def to_markdown(table: pd.DataFrame, columns=None) -> str:
         As returned by :func:`compare` (or any frame).
     columns : sequence of str, optional
         The columns to show, in order; all by default.
+
+    Returns
+    -------
+    str
+        The table, then its glossary line. Numbers have 3 significant digits; a
+        spectral radius has no digit below its certificate's tolerance
+        (:func:`format_known`), so that the table is the same on every machine.
     """
     cols = list(table.columns if columns is None else columns)
     head = [table.index.name or ""] + [TITLES.get(c, c) for c in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    accuracy = table.attrs.get("spectral_radius_tolerance", {})
+
+    def cell(name, column, v):
+        if column == "spectral_radius" and isinstance(v, float | np.floating) \
+                and math.isfinite(v) and accuracy.get(name) is not None:
+            return format_known(v, accuracy[name])  # no digit the certificate does not know
+        return _fmt(v)
+
     for name, row in table.iterrows():
-        lines.append("| " + " | ".join([str(name)] + [_fmt(row[c]) for c in cols]) + " |")
+        lines.append("| " + " | ".join([str(name)] + [cell(name, c, row[c]) for c in cols])
+                     + " |")
     note = glossary(cols)
     return "\n".join(lines) + ("\n\n" + note if note else "")
