@@ -221,6 +221,7 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
 
 def test_the_study_in_worker_processes_equals_the_serial_one():
     import pandas as pd
+    from threadpoolctl import threadpool_limits
 
     from ilc.reporting.examples import flexible_servo
     from ilc.reporting.report import render_study
@@ -228,7 +229,11 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
 
     user = UserPlant(flexible_servo(), uncertainty=0.3, name="servo")
     serial_steps, pool_steps = [], []
-    serial = run_study(True, 1, serial_steps.append, user)
+    # bit for bit on one machine with one BLAS setting: the workers (and `ilc report`) run
+    # on one BLAS thread, so the serial study does too, whatever the suite's thread count
+    with threadpool_limits(limits=1, user_api="blas"):
+        serial = run_study(True, 1, serial_steps.append, user)
+        here = render_study(serial)
     pool = study_pool(2)
     try:
         parallel = run_study(True, 1, pool_steps.append, user, executor=pool)
@@ -238,7 +243,6 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
     assert sorted(pool_steps) == sorted(serial_steps) and len(serial_steps) > 2
     pd.testing.assert_frame_equal(parallel.linear.table, serial.linear.table)
     assert parallel.design.result.table.equals(serial.design.result.table)
-    here = render_study(serial)
     assert [s.text for s in rendered] == [s.text for s in here]
     for a, b in zip(rendered, here, strict=True):  # figures come back as PNG bytes
         assert a.figures.keys() == b.figures.keys()
