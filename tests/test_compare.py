@@ -84,8 +84,14 @@ def test_user_plant_model_and_laws():
     assert list(df2.index) == ["mine"]
     md = to_markdown(df2)
     assert md.splitlines()[0].startswith("| law | verdict |") and "| mine |" in md
-    with pytest.raises(TypeError, match="model must be a python-control LTI system or a dict"):
+    with pytest.raises(TypeError, match=r"model\['bad'\] must be a python-control LTI system"):
         compare(plant, {"bad": "model"}, N=20)
+    with pytest.raises(ilc.NotDiscreteError, match="^model is a continuous-time system"):
+        compare(plant, ct.tf([1.0], [1.0, 1.0]), N=20)
+    with pytest.raises(ValueError, match="model has sample time dt = 0.02, but the plant"):
+        compare(plant, ct.c2d(ct.tf([1.0], [1.0, 1.0]), 0.02), N=20)
+    with pytest.raises(ilc.DimensionError, match="default laws of compare need a square plant"):
+        compare(ct.ss(0.5, 1.0, [[1.0], [2.0]], 0.0, 0.01), N=20)
     with pytest.raises(ilc.DimensionError, match=r"reference must have shape \(1, 40\)"):
         compare(ilc.LiftedSystem(plant, 40), laws=laws, reference=np.ones(3))
 
@@ -104,3 +110,19 @@ def test_gain_and_cutoff_rules():
     laws = default_laws(G, {"exact": G.plant, "50 %": worst}, cutoff_hz=5.0)
     curves = frequency_curves(G, laws, np.array([1.0, 10.0]))
     assert curves["model inverse (exact)"] == pytest.approx([0, 0], abs=1e-12)
+
+
+def test_a_spectral_radius_is_printed_to_the_digits_its_certificate_knows():
+    from ilc.reporting.comparison import format_known
+
+    assert format_known(0.7617562840949563, 1e-12) == "0.762"
+    assert format_known(0.7617562840949563, 4e-3) == "≈0.76"
+    assert format_known(0.7617562840949563, 0.04) == "≈0.8"
+    assert format_known(0.7559530521319116, 1.2e4) == "unknown (ill-conditioned)"
+    assert format_known(2.5e-16, 4.4e-15) == "≈0" and format_known(0.5, None) == "0.5"
+    # two values the tolerance cannot tell apart (1 and 2 BLAS threads) print alike
+    assert format_known(0.7617562840949563, 0.01) == format_known(0.7559530521319116, 0.01) \
+        == "≈0.76"
+    table = pd.DataFrame({"spectral_radius": [0.7617562840949563]}, index=["D + Q"])
+    table.attrs["spectral_radius_tolerance"] = {"D + Q": 1.2e4}
+    assert "| D + Q | unknown (ill-conditioned) |" in to_markdown(table)

@@ -24,6 +24,7 @@ from ilc._validate import (
     DivergenceWarning,
     as_array,
     as_signal,
+    check_size,
     count,
     freeze_fields,
     per_joint,
@@ -114,7 +115,8 @@ class ILCResult(Result):
 
     def _headline(self) -> str:
         if self.diverged:
-            return "diverged"
+            return ("diverged in the first trial (no trial recorded)" if not len(self.error_norms)
+                    else f"diverged after {len(self.error_norms)} recorded trial(s)")
         e0, last = self.error_norms[0], self.error_norms[-1]
         return f"final error {last / e0:.3g} of the first" if e0 > 0 else "no error"
 
@@ -125,8 +127,9 @@ class ILCResult(Result):
                                            self.reference.shape[-1]),
             "dt": float(self.dt),
             "delay": int(self.delay),
-            "first error norm": float(self.error_norms[0]),
-            "final error norm": float(self.error_norms[-1]),
+            # None when the run diverged before its first trial was recorded
+            "first error norm": float(self.error_norms[0]) if len(self.error_norms) else None,
+            "final error norm": float(self.error_norms[-1]) if len(self.error_norms) else None,
             "trials to 1e-3": self.first_below(1e-3),
             "diverged": bool(self.diverged),
         }
@@ -238,6 +241,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     check_law(law)
     trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
+    # the run keeps every trial's input, output, error and true error
+    check_size((trials + 1) * N * (nu + 3 * ny), "the run's records", "trials", trials)
     r, _ = as_signal(reference, "reference", ny, N)
     d = np.zeros((ny, N)) if disturbance is None else as_signal(disturbance, "disturbance",
                                                                  ny, N)[0]
