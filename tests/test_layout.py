@@ -7,9 +7,11 @@ then ``core`` < ``certificates`` < ``nonlinear`` < ``arm`` < ``tasks`` = ``pract
 """
 
 import ast
+import functools
 import importlib
 import inspect
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -43,9 +45,18 @@ def _room(module: str) -> str:
     return "_base" if parts[1].startswith("_") else parts[1]
 
 
-def _imports(path: Path):
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    return ast.parse(path.read_text())
+
+
+@functools.cache
+def _imports(path: Path) -> tuple:
     """``(module, names)`` of every ``ilc`` import in a file, wherever it stands."""
-    tree = ast.parse(path.read_text())
+    return tuple(_walk_imports(_tree(path)))
+
+
+def _walk_imports(tree):
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "ilc":
             assert node.level == 0
@@ -128,10 +139,23 @@ def test_no_module_imports_its_own_package():
 
 @pytest.mark.parametrize("module", sorted(MODULES))
 def test_every_module_imports_in_isolation(module):
+    """The module and what it imports load on their own, not through ``ilc/__init__.py``.
+
+    Importing ``ilc.x.y`` normally runs the package's ``__init__`` first, which imports
+    every module in its own order, so a module that works only because something else
+    was imported before it would go unnoticed.  The package is therefore replaced by a
+    bare namespace while the module is imported: only the module's own imports (and its
+    subpackages' ``__init__``) run.
+    """
     saved = {k: v for k, v in sys.modules.items() if k == "ilc" or k.startswith("ilc.")}
     for k in saved:
         del sys.modules[k]
+    bare = types.ModuleType("ilc")
+    bare.__path__ = [str(PACKAGE)]
+    bare.__file__ = str(PACKAGE / "__init__.py")
     try:
+        if module != "ilc":
+            sys.modules["ilc"] = bare
         importlib.import_module(module)
     finally:
         for k in [k for k in sys.modules if k == "ilc" or k.startswith("ilc.")]:
@@ -159,7 +183,7 @@ def test_every_module_declares_all():
     missing = [m for m, p in MODULES.items()
                if not any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "__all__"
                                                              for t in n.targets)
-                          for n in ast.parse(p.read_text()).body)
+                          for n in _tree(p).body)
                and p.name != "_version.py"]
     assert missing == []
 
