@@ -259,7 +259,7 @@ def test_a_failing_or_missing_solver_hands_over_to_the_next(monkeypatch):
     assert law.bind(G).last_solve["attempts"] == {
         "hpipm": "failed (RuntimeError: numerical trouble)"}
     monkeypatch.undo()
-    monkeypatch.setattr(constrained, "hpipm_library", lambda: None)
+    monkeypatch.setattr(constrained, "hpipm_available", lambda: False)
     law = ilc.ConstrainedNormOptimal(G, **kw)
     np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
     assert law.bind(G).last_solve["attempts"]["hpipm"].startswith("not available")
@@ -269,6 +269,26 @@ def test_a_failing_or_missing_solver_hands_over_to_the_next(monkeypatch):
     law = ilc.ConstrainedNormOptimal(G, **kw)
     law.update(G, np.zeros(20), np.ones(20))
     assert law.bind(G).last_solve["solver"] == "osqp"
+
+
+def test_hpipm_is_used_only_when_it_solves_a_problem_with_a_known_answer(monkeypatch):
+    from ilc.core.laws import _hpipm
+
+    _hpipm.hpipm_available.cache_clear()
+    assert _hpipm.hpipm_available()  # the library CasADi ships: u = 0.2, and 0.1 when bounded
+    solve = _hpipm.HpipmOCP.solve
+
+    def off_by_a_little(self, *args):
+        u, info = solve(self, *args)
+        return u + 1e-6, info
+
+    monkeypatch.setattr(_hpipm.HpipmOCP, "solve", off_by_a_little)
+    _hpipm.hpipm_available.cache_clear()
+    try:
+        assert not _hpipm.hpipm_available()
+    finally:
+        monkeypatch.undo()
+        _hpipm.hpipm_available.cache_clear()
 
 
 def test_a_damped_step_from_outside_the_bounds_meets_them():

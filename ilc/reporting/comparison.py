@@ -127,18 +127,19 @@ def arimoto_choice(G, family: str, Q) -> tuple[float, bool, str]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             rep = convergence(G, UpdateLaw(op(frac * scale), Q), max_power=1)
-        bound = rep.error_monotone_bound if rep.error_monotone_bound is not None \
-            else rep.monotone_bound
+        # the error's norm where E is known, else the input's (a monotone input)
+        name, bound = (("‖E‖₂", rep.error_monotone_bound) if rep.error_monotone_bound
+                       is not None else ("‖T‖₂", rep.monotone_bound))
         if rep.verdict == MONOTONE and (monotone is None or bound < monotone[1]):
-            monotone = (frac * scale, bound)
+            monotone = (frac * scale, bound, name)
         if rep.verdict != DIVERGENT and (stable is None or bound < stable[1]):
-            stable = (frac * scale, bound)
+            stable = (frac * scale, bound, name)
     if monotone is not None:
-        return monotone[0], True, (f"min ‖E‖₂ = {monotone[1]:.3g} with Q (no monotone gain "
-                                   "without Q)")
+        return monotone[0], True, (f"min {monotone[2]} = {monotone[1]:.3g} with Q (no monotone "
+                                   "gain without Q)")
     if stable is not None:
-        return stable[0], True, (f"min ‖E‖₂ = {stable[1]:.3g} over non-diverging gains with Q "
-                                 "(no monotone gain)")
+        return stable[0], True, (f"min {stable[2]} = {stable[1]:.3g} over non-diverging gains "
+                                 "with Q (no monotone gain)")
     return GAIN_CANDIDATES[0] * scale, True, "smallest candidate gain, with Q (all diverge)"
 
 
@@ -592,7 +593,9 @@ TITLES = {
 
 #: What each column of a comparison table means: the glossary line under a table.
 GLOSSARY = {
-    "verdict": "verdict of `ilc.convergence` (monotone: the error norm never rises; asymptotic "
+    "verdict": "verdict of `ilc.convergence` (monotone: the error norm never rises, or, where "
+               "E = G T G⁻¹ cannot be formed, the input error never rises and the error "
+               "converges; asymptotic "
                "with transient growth: it converges after growing; marginal: ρ = 1 within the "
                "stated tolerance; divergent; not certified: a bound could not be computed)",
     "spectral_radius": "ρ(T): spectral radius of the input iteration T = A_u − B_e G "

@@ -22,7 +22,7 @@ import os
 
 import numpy as np
 
-__all__ = ["HPIPM_STATUS", "HpipmOCP", "hpipm_library"]
+__all__ = ["HPIPM_STATUS", "HpipmOCP", "hpipm_available", "hpipm_library"]
 
 #: HPIPM's return flags.
 HPIPM_STATUS = {0: "solved", 1: "maximum number of iterations reached",
@@ -250,3 +250,31 @@ class HpipmOCP:
 
 def _align(n):
     return int(n) + (-int(n)) % 64
+
+
+@functools.cache
+def hpipm_available() -> bool:
+    """Whether the library loads and solves a problem whose answer is known.
+
+    The functions are found by name, so a library whose arguments differ from the
+    ones typed here would return wrong numbers without an error: a two-stage QP,
+    ``min (u₀ − 1)² + x₁²`` with ``x₁ = 2 u₀`` (optimum ``u₀ = 0.2``) and, bounded by
+    ``u₀ ≤ 0.1``, ``u₀ = 0.1``, is solved once, and the library is used only if both
+    answers are right.
+    """
+    if hpipm_library() is None:
+        return False
+    z = np.zeros
+    try:
+        ocp = HpipmOCP([0, 1], [1, 0], [0, 0], A=z((1, 1, 1)), B=np.full((1, 1, 1), 2.0),
+                       Q=np.array([z((1, 1)), 2 * np.ones((1, 1))]), S=z((1, 1, 1)),
+                       R=2 * np.ones((1, 1, 1)), C=z((1, 0, 1)), D=z((1, 0, 1)))
+        answers = []
+        for hi, mask in ((0.0, 0.0), (0.1, 1.0)):
+            ocp.set_masks(z((2, 1)), np.array([[mask], [0.0]]), z((2, 0)), z((2, 0)))
+            u, info = ocp.solve(z((2, 1)), np.array([[-2.0], [0.0]]), z((2, 1)),
+                                np.array([[hi], [0.0]]), z((2, 0)), z((2, 0)))
+            answers.append(info["status"] == 0 and abs(u[0, 0] - (hi or 0.2)) < 1e-8)
+    except (OSError, ValueError, ctypes.ArgumentError):  # pragma: no cover - a foreign build
+        return False
+    return all(answers)

@@ -47,7 +47,7 @@ from ilc._validate import (
     bound_pair,
     weight_matrix,
 )
-from ilc.core.laws._hpipm import hpipm_library
+from ilc.core.laws._hpipm import hpipm_available
 from ilc.core.laws._ocp_qp import CondensedQP, StageQP
 from ilc.core.laws.base import Law
 from ilc.core.laws.norm_optimal import check_weights
@@ -329,7 +329,7 @@ class _HpipmSolver:
         self._masks = None
 
     def solve(self, g, lbx, ubx, lba, uba):
-        if hpipm_library() is None:
+        if not hpipm_available():
             return None, "not available in this CasADi installation", False
         if self._ocp is None:
             self._ocp = self.qp.hpipm(mode="robust", iter_max=HPIPM_ITERATIONS,
