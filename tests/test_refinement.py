@@ -13,6 +13,7 @@ import pytest
 
 import ilc
 from ilc._validate import DimensionError
+from ilc.arm.model import COULOMB_SMOOTHING
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
 from ilc.tasks.refinement import MAX_CONDITION, InertialRefinement, SecantCorrection
 from ilc.tasks.trajectory import _perturbed, _Task
@@ -338,12 +339,19 @@ def test_the_safeguard_rejects_unphysical_and_badly_predicting_parameters(first_
     assert refiner.predicted_error(refiner.physical(truth, run), truth, run.tau_ff, run) < rms / 5
 
 
-def test_the_operators_coulomb_gain_is_capped_at_the_feedback_damping(first_movement):
-    task, refiner, _, _ = first_movement
-    coulomb = refiner.true_parameters[6:]
-    eps = refiner.operator_smoothing(refiner.true_parameters)
-    eps_arm = ilc.arm.model.COULOMB_SMOOTHING
-    np.testing.assert_allclose(coulomb / eps, np.minimum(coulomb / eps_arm, task.kd))
-    np.testing.assert_allclose(eps, [1.5 / 40.0, 0.5 / 5.0])  # the default arm: capped
-    undamped = InertialRefinement(_Task(kd=(40.0, 0.0)))
-    assert undamped.operator_smoothing(refiner.true_parameters)[1] == np.inf
+def test_the_operator_is_the_estimated_arm_with_its_own_coulomb_smoothing(first_movement,
+                                                                         true_arm):
+    """With the reflected filter the learning needs no widened Coulomb term (the trajectory
+    tests): the operator of the true parameters is the true arm's inverse dynamics, at
+    rest too, where its Coulomb slope is coulomb / COULOMB_SMOOTHING."""
+    _, refiner, _, _ = first_movement
+    rng = np.random.default_rng(7)
+    q, qd, qdd = _states(rng, 2, 30)
+    qd[:, :10] = rng.uniform(-0.02, 0.02, (2, 10))  # within the smoothing of the friction
+    dynamics = refiner._dynamics(refiner.true_parameters)
+    np.testing.assert_allclose(dynamics(q, qd, qdd), true_arm.inverse_dynamics(q, qd, qdd),
+                               rtol=0, atol=1e-10)
+    h, zero = 1e-7, np.zeros((2, 1))
+    slope = (dynamics(zero, zero + h, zero) - dynamics(zero, zero - h, zero))[:, 0] / (2 * h)
+    np.testing.assert_allclose(slope, true_arm.viscous + true_arm.coulomb / COULOMB_SMOOTHING,
+                               rtol=1e-6)

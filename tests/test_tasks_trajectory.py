@@ -5,7 +5,7 @@ import pytest
 
 import ilc
 from ilc._validate import DimensionError, DivergenceWarning
-from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
+from ilc.arm.model import COULOMB_SMOOTHING, DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
 from ilc.arm.regressor import InertialRegressor
 from ilc.tasks.trajectory import (
     DEFAULT_NOISE,
@@ -263,6 +263,7 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
     ({"cutoff_hz": 0.0}, ValueError, "cutoff_hz must be positive"),
     ({"cutoff_hz": 600.0}, ValueError, "cutoff_hz = 600 Hz must be below the Nyquist"),
     ({"filter_on": "both"}, ValueError, "filter_on must be one of"),
+    ({"filter_edges": "even"}, ValueError, "filter_edges must be one of"),
     ({"noise": [1e-4, 1e-3, 1e-3]}, DimensionError, "noise must be a scalar or have shape"),
     ({"noise": -1e-3}, ValueError, "noise must be non-negative"),
     ({"kp": [1.0, 2.0, 3.0]}, DimensionError, "kp must be a scalar or have shape"),
@@ -330,7 +331,8 @@ def test_bad_arguments_of_arimoto_condition():
 
 @pytest.fixture(scope="module")
 def refined_run():
-    return trajectory_learning("model", movements=8, refine_model=True)
+    """40 movements (the tests of the first eight and of the forty share them)."""
+    return trajectory_learning("model", movements=40, refine_model=True)
 
 
 @pytest.fixture(scope="module")
@@ -366,8 +368,9 @@ def test_parameter_estimates_converge_to_the_true_arms(refined_run, noise_free_r
     reg = InertialRegressor(ilc.direct_drive_arm())
     np.testing.assert_allclose(res.true_parameters, reg.parameters(_documented_true_arm()))
     np.testing.assert_allclose(res.prior_parameters, reg.parameters(ilc.direct_drive_arm()))
-    assert res.parameter_names == reg.names and res.parameters.shape == (8, 8)
-    error = np.abs(res.parameters - res.true_parameters) / np.abs(res.true_parameters)
+    assert res.parameter_names == reg.names and res.parameters.shape == (res.movements, 8)
+    estimates = res.parameters[:8]
+    error = np.abs(estimates - res.true_parameters) / np.abs(res.true_parameters)
     prior = np.abs(res.prior_parameters - res.true_parameters) / np.abs(res.true_parameters)
     # the model is 4-56 % off in its inertial parameters and lacks friction (100 % off);
     # one movement brings every parameter within 2 %, at least 20 times closer.  The 2 %
@@ -375,8 +378,8 @@ def test_parameter_estimates_converge_to_the_true_arms(refined_run, noise_free_r
     # not noise: the noisy and the noise-free estimates agree to 1 %.
     assert np.all(error < 0.02)
     assert np.all(error.max(axis=0) < 0.05 * prior)
-    other = (noise_free_runs[1] if noisy else refined_run).parameters
-    np.testing.assert_allclose(res.parameters, other, rtol=0.01)
+    other = (noise_free_runs[1] if noisy else refined_run).parameters[:8]
+    np.testing.assert_allclose(estimates, other, rtol=0.01)
 
 
 def test_the_safeguards_prediction_matches_the_next_movement(noise_free_runs):
@@ -402,17 +405,175 @@ def test_refinement_rescues_a_model_with_twice_the_masses():
           f"{fixed.error_norms[-1]:.3g}, refined {refined.error_norms[-1]:.3g} rad/s")
 
 
-def test_the_operators_coulomb_term_is_widened_for_stability():
-    """The exact arm, Coulomb friction at its 0.01 rad/s smoothing, as the learning operator
-    makes the error grow again after ~20 movements; the refined operator does not."""
-    exact = trajectory_learning("model", movements=40, model_arm=_documented_true_arm(),
-                                true_arm=_documented_true_arm())
-    assert exact.error_norms[-1] > 3 * exact.error_norms[10]
-    start = np.sqrt(np.mean(exact.velocity_errors[-1][:, :100] ** 2))
-    assert start > 3 * exact.error_norms[-1]  # it grows at the start of the motion
-    refined = trajectory_learning("model", movements=40, refine_model=True)
+# -- the filter's edges: odd padding against the reflected filter ----------------------------
+
+EDGES = ("odd", "reflect")
+VELOCITY_NOISE = float(np.sqrt(np.mean(np.square(DEFAULT_NOISE[2:]))))  # 2e-3 rad/s RMS
+
+
+@pytest.fixture(scope="module")
+def exact_operator_runs():
+    """40 movements with the true arm itself, Coulomb friction included, as the model."""
+    arm = _documented_true_arm()
+    return {edges: trajectory_learning("model", movements=40, model_arm=arm, true_arm=arm,
+                                       filter_edges=edges) for edges in EDGES}
+
+
+def test_odd_padding_makes_the_exact_operator_grow_again_at_the_start(exact_operator_runs):
+    odd, reflect = exact_operator_runs["odd"], exact_operator_runs["reflect"]
+    assert (odd.filter_edges, reflect.filter_edges) == EDGES
+    floor = 1.2 * VELOCITY_NOISE
+    # odd padding: at the noise floor for about 20 movements, then an order of magnitude
+    # more by movement 40, and the growth sits at the start of the motion
+    assert np.all(odd.error_norms[:21] < floor)
+    assert odd.error_norms[39] > 8 * odd.error_norms[20]
+    assert np.all(np.diff(odd.error_norms[25:]) > 0)
+    last = odd.velocity_errors[-1]
+    assert _rms(last[:, :100]) > 10 * _rms(last[:, 100:])
+    # the reflected filter: the same run stays at the floor for all 40 movements
+    assert np.all(reflect.error_norms < floor)
+
+
+def _start_error(res, movement):
+    return _rms(res.velocity_errors[movement][:, :100])
+
+
+def test_the_edges_are_part_of_the_setting():
+    from ilc.tasks.trajectory import _Task
+
+    odd, default = _Task(filter_edges="ODD"), _Task()
+    assert (odd.lowpass.edges, default.lowpass.edges) == ("odd", "reflect")
+    assert odd.key() != default.key()  # the Arimoto gains are cached per edge treatment
+
+
+def test_odd_padding_corrects_the_start_faster_with_a_model_without_friction(model_run):
+    odd = trajectory_learning("model", movements=4, filter_edges="odd")
+    assert model_run.filter_edges == "reflect"
+    np.testing.assert_array_equal(odd.error_norms[0], model_run.error_norms[0])
+    assert odd.error_norms[3] < model_run.error_norms[3]
+    assert _start_error(odd, 3) < _start_error(model_run, 3)
+    assert odd.reduction(3) > 10 and model_run.reduction(3) > 10
+    np.testing.assert_allclose([odd.error_norms[3], model_run.error_norms[3]],
+                               [0.0039, 0.0052], atol=5e-5)  # the module docstring's numbers
+
+
+PREFIX = 150  # samples of the start of Table 1 on which the learning is linearised
+
+
+def _linearised_model_iteration(edges):
+    """Eqs. 21–22 with the exact arm as the model, linearised at their fixed point on the
+    first PREFIX samples of Table 1: the lifted plant G and the operator L with
+    ``δu_{k+1} = (I - L G) δu_k``.  L is built from the filters' lifted matrices and the
+    arm's inverse-dynamics derivatives (finite differences), not from the task's step;
+    the test checks it against a finite difference of that step."""
+    from ilc.tasks.trajectory import _Task
+
+    arm = _documented_true_arm()
+    _, q, qd, qdd = ilc.TABLE1.sample(1e-3)
+    start = (q[:, :PREFIX + 1], qd[:, :PREFIX + 1], qdd[:, :PREFIX + 1])
+    task = _Task(true_arm=arm, model_arm=arm, noise=None, reference=start, filter_edges=edges)
+    u = task.learn(task.model_step, 16)["ff"][-1]  # at the fixed point (noise-free)
+    trial = task.trial()
+    run = trial.run(u, noise=False)
+    n, N, dt = task.n, task.N, task.dt
+    Q = ilc.ZeroPhaseLowPass(8.0, edges=edges)
+    Qs = Q.filter(np.eye(N + 1), dt).T  # one signal of samples 0..N
+    D = np.gradient(np.eye(N + 1), dt, axis=1).T
+    QDQ = Qs @ D @ Qs  # the differentiating filter
+    x = [Qs @ run.q_meas.T, Qs @ run.qd_meas.T]
+    states = [x[0].T, x[1].T, (QDQ @ run.qd_meas.T).T]
+    h, slope = 1e-6, {}
+    for k in range(3):
+        for j in range(n):
+            up, down = [s.copy() for s in states], [s.copy() for s in states]
+            up[k][j] += h
+            down[k][j] -= h
+            slope[k, j] = (arm.inverse_dynamics(*up) - arm.inverse_dynamics(*down)) / (2 * h)
+    # r = tau_fb + F̂_d − F̂(filtered y): d r_i(t) / d y(s), time-major
+    R = np.zeros((n * N, 2 * n * N))
+    for i in range(n):
+        for j in range(n):
+            Rq = -(slope[0, j][i][:, None] * Qs)[:N, 1:]
+            Rqd = -(slope[1, j][i][:, None] * Qs + slope[2, j][i][:, None] * QDQ)[:N, 1:]
+            if i == j:
+                Rq[1:, :-1] -= task.kp[i] * np.eye(N - 1)
+                Rqd[1:, :-1] -= task.kd[i] * np.eye(N - 1)
+            R[i::n, j::2 * n], R[i::n, n + j::2 * n] = Rq, Rqd
+    L = -np.kron(Q.filter(np.eye(N), dt).T, np.eye(n)) @ R
+    return task, trial, u, trial.linearised(u), L
+
+
+@pytest.mark.parametrize("edges", EDGES)
+def test_the_linearised_iteration_grows_at_the_start_only_with_odd_padding(edges):
+    task, trial, u, G, L = _linearised_model_iteration(edges)
+    T = np.eye(L.shape[0]) - L @ G.matrix
+    # the linearisation is the task's step: a finite difference of one movement and update
+    rng = np.random.default_rng(0)
+    v = 1e-3 * rng.normal(size=u.shape)
+
+    def update(w):
+        return task.model_step(trial, w, trial.run(w, noise=False))
+
+    np.testing.assert_allclose(ilc.lift(update(u + v) - update(u - v)) / 2, T @ ilc.lift(v),
+                               rtol=0, atol=1e-6 * np.linalg.norm(T @ ilc.lift(v)))
+    eigenvalues, modes = np.linalg.eig(T)
+    rho = float(np.abs(eigenvalues).max())
+    # noise-free learning: its increments grow (shrink) at the rate of the largest eigenvalue
+    ff = task.learn(task.model_step, 40)["ff"]
+    increments = np.linalg.norm(np.diff(ff, axis=0).reshape(len(ff) - 1, -1), axis=1)
+    rate = (increments[38] / increments[30]) ** (1 / 8)
+    if edges == "odd":
+        assert rho == pytest.approx(1.09, abs=0.005)
+        mode = np.abs(modes[:, np.argmax(np.abs(eigenvalues))]).reshape(task.N, task.n)
+        energy = np.cumsum(np.sum(mode**2, axis=1)) / np.sum(mode**2)
+        assert np.searchsorted(energy, 0.9) < 20  # 90 % of it in the first 20 samples
+        assert rate == pytest.approx(rho, rel=0.02)
+        report = ilc.convergence(G, ilc.UpdateLaw(ilc.UserOperator(L)), method="dense",
+                                 max_power=10)
+        assert report.verdict == "divergent"
+        assert report.spectral_radius == pytest.approx(rho, rel=1e-9)
+    else:
+        assert rho < 1 + 1e-6
+        assert rate < 1
+    # where the motion starts, the desired velocity is below the Coulomb smoothing for
+    # 17 samples, and the friction a velocity gain of coulomb / eps far above kd there
+    assert np.sum(np.abs(task.qd_d[:, :100]) < COULOMB_SMOOTHING, axis=1).tolist() == [17, 17]
+    np.testing.assert_allclose(np.divide(TRUE_ARM_ERRORS["coulomb"], COULOMB_SMOOTHING),
+                               [150.0, 50.0])
+    np.testing.assert_array_equal(task.kd, [40.0, 5.0])
+
+
+def test_the_odd_padded_filter_amplifies_from_its_first_sample():
+    odd, reflect = (ilc.ZeroPhaseLowPass(8.0, edges=edges) for edges in EDGES)
+    M = odd.filter(np.eye(150), 1e-3).T
+    U, s, Vt = np.linalg.svd(M)
+    assert s[0] == pytest.approx(3.49, abs=0.005)
+    assert np.argmax(np.abs(Vt[0])) == 0 and Vt[0, 0] ** 2 > 0.9  # the first sample in ...
+    assert np.searchsorted(np.cumsum(U[:, 0] ** 2), 0.9) < 20  # ... the first 20 samples out
+    assert np.linalg.norm(reflect.filter(np.eye(150), 1e-3), 2) <= 1 + 1e-12
+    # on Table 1's 1501 samples an impulse at the first sample comes out at full height and
+    # decays over the first 20 samples; the reflected filter passes a sixth of it
+    impulse = np.zeros(1501)
+    impulse[0] = 1.0
+    y = odd.filter(impulse, 1e-3)
+    assert y[0] == pytest.approx(1.0, abs=1e-6) and np.all(y[:15] > 0.5)
+    assert np.linalg.norm(y) == pytest.approx(3.33, abs=0.005)
+    assert np.searchsorted(np.cumsum(y**2) / np.sum(y**2), 0.9) < 20
+    assert np.linalg.norm(reflect.filter(impulse, 1e-3)) == pytest.approx(0.16, abs=0.005)
+    # a linear trend: odd padding follows it towards the edge, the reflected filter flattens it
+    ramp = 1e-3 * np.arange(1501)
+    y_odd, y_reflect = odd.filter(ramp, 1e-3), reflect.filter(ramp, 1e-3)
+    assert abs(y_odd[0] - ramp[0]) < 0.3 * abs(y_reflect[0] - ramp[0])
+    assert (y_reflect[1] - y_reflect[0]) < 0.1 * 1e-3 < (y_odd[1] - y_odd[0])
+
+
+def test_the_refined_model_stays_at_the_floor_with_the_arms_own_coulomb_smoothing(refined_run):
+    """The refined model's Coulomb term keeps the arm's 0.01 rad/s smoothing; with the
+    reflected filter its learning reaches the noise floor and stays there, 40 movements."""
+    refined = refined_run
+    assert refined.movements == 40 and refined.refinements_adopted.all()
+    assert np.all(refined.error_norms[3:] < 1.3 * VELOCITY_NOISE)
     assert refined.error_norms[10:].max() < 1.2 * refined.error_norms[10]
-    assert refined.error_norms[-1] < 0.003
 
 
 def test_the_physical_check_rejects_estimates_the_motion_does_not_excite():

@@ -59,23 +59,20 @@ with the model's parameters as the prior (standard deviations
 for the friction the model lacks), a row noise of :data:`TORQUE_NOISE_STD` and the
 forgetting factor :data:`FORGETTING` (none: the parameters are constant).
 
-The estimate after movement ``k`` is a *candidate*.  It is adopted as the model
-``F̂`` of the correction after movement ``k`` (eqs. 21–22, through ``F̂(q_d, qd_d,
-qdd_d)`` and ``F̂`` of the measured motion; the feedforward itself is not re-based:
-eq. 22 already replaces the command by ``tau^k`` plus the model's correction), with
-one change: in the operator the Coulomb term of joint ``j`` is smoothed over
-``eps_j = max(COULOMB_SMOOTHING, coulomb_j / kd_j)`` instead of the arm's 0.01 rad/s
-(:meth:`InertialRefinement.operator_smoothing`).  Linearised, ``coulomb *
-tanh(qd / eps)`` of ``F̂(measured)`` is a velocity gain ``coulomb / eps`` at rest: with
-the arm's ``eps`` 150 and 50 N m s/rad on the true arm, far above the PD loop's
-damping ``kd`` (40 and 5), acting on the filtered velocity where the filter is least
-accurate, at the ends of the motion.  Even the *exact* arm, friction included, used as
-the learning operator then makes the error grow again after about 20 movements, at the
-start of the motion (a test shows it); with the gain capped at ``kd`` (``eps`` = 0.04
-and 0.1 rad/s) the default refined run stays at the noise floor for 40 movements (with
-30 times the default noise it still creeps up after about 20).  The Coulomb
-coefficients are still estimated with the arm's own smoothing.  Adoption requires the
-candidate to be
+The estimate after movement ``k`` is a *candidate*.  It is adopted as the model ``F̂``
+of the correction after movement ``k`` (eqs. 21–22, through ``F̂(q_d, qd_d, qdd_d)``
+and ``F̂`` of the measured motion; the feedforward itself is not re-based: eq. 22
+already replaces the command by ``tau^k`` plus the model's correction), friction
+included, its Coulomb term smoothed as the arm's (``COULOMB_SMOOTHING``).  At rest
+that term is a velocity gain ``coulomb / COULOMB_SMOOTHING``, 150 and 50 N m s/rad on
+the true arm, far above the PD loop's damping, and the motion starts at rest; with the
+task's reflected filter the learning is nonetheless stable: the exact arm as the model
+stays at the noise floor for 40 movements, and so does the default refined run once it
+has reached it.  With the odd-padded filter of earlier releases
+(``filter_edges="odd"``) the filter's edge gain and this velocity gain together make
+the exact arm's error grow again at the start of the motion after about 20 movements
+(:mod:`ilc.tasks.trajectory`), and the refined run's too (the table of
+``analysis/trajectory_edges.py``).  Adoption requires the candidate to be
 
 1. *physical*: non-negative friction, a mass matrix positive definite at every
    sample of the desired and the measured motion, and an arm with positive masses and
@@ -101,7 +98,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilc._validate import freeze_fields
-from ilc.arm.model import COULOMB_SMOOTHING
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
 from ilc.arm.trial import ArmTrial
 
@@ -353,23 +349,12 @@ class InertialRefinement:
         self._noise = float(np.sqrt(np.mean(noise[n:] ** 2)))  # RMS velocity noise
         self._use(prior)
 
-    def operator_smoothing(self, pi) -> np.ndarray:
-        """Per-joint ``eps`` of the operator's Coulomb term, ``max(eps_arm, coulomb / kd)``."""
-        n, kd = self.regressor.n, self.task.kd
-        coulomb = np.asarray(pi, dtype=float)[3 * n:]
-        eps = np.full(n, np.inf)  # no damping to compare with: no Coulomb term
-        eps[kd > 0] = np.maximum(COULOMB_SMOOTHING, coulomb[kd > 0] / kd[kd > 0])
-        return eps
-
     def _dynamics(self, pi):
-        """``F̂`` of the learning operator: ``pi``, its Coulomb term widened (module docstring)."""
+        """``F̂`` of the learning operator: the regressor's inverse dynamics with ``pi``."""
         reg, pi = self.regressor, np.array(pi, dtype=float)
-        coulomb = pi[3 * reg.n:, None].copy()
-        eps = self.operator_smoothing(pi)[:, None]
-        pi[3 * reg.n:] = 0.0
 
         def dynamics(q, qd, qdd):
-            return reg.inverse_dynamics(q, qd, qdd, pi) + coulomb * np.tanh(qd / eps)
+            return reg.inverse_dynamics(q, qd, qdd, pi)
 
         return dynamics
 

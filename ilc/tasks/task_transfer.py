@@ -200,8 +200,8 @@ def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movemen
     **setting
         The experiment as in :func:`ilc.tasks.trajectory.trajectory_learning`
         (``true_arm``, ``model_arm``, ``dt``, ``noise``, ``seed``, ``cutoff_hz``,
-        ``kp``, ``kd``, ``filter_order``, ``filter_on``, and ``reference``: the
-        practised trajectory, default Table 1).
+        ``kp``, ``kd``, ``filter_order``, ``filter_on``, ``filter_edges``, and
+        ``reference``: the practised trajectory, default Table 1).
 
     Returns
     -------

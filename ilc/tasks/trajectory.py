@@ -1,9 +1,75 @@
-"""The setting of the trajectory-learning experiment (:mod:`ilc.tasks.trajectory`).
+"""Trajectory learning on a direct-drive arm: the third experiment of Atkeson et al. (1988).
 
-:class:`_Task` validates an experiment's arms, sample time, filter, noise and seed,
-samples the Table 1 quintic and runs the movements of a learning run; the learning
-operators (:mod:`ilc.tasks.trajectory`, :mod:`ilc.tasks.trajectory`,
-:mod:`ilc.tasks.refinement`) plug into :meth:`_Task.learn` as a step function.
+The arm follows the quintic of Table 1 (:data:`ilc.TABLE1`: 1.5 s, joint 1 from 0.5
+to 4.5 rad, joint 2 from 5.0 to 1.0 rad) under a digital PD loop
+(:class:`ilc.ArmTrial`).  The *true* arm is not the *model*: its masses, centres of
+mass and inertias are 10–25 % off and it has viscous and Coulomb friction that the
+model lacks (:data:`TRUE_ARM_ERRORS`).  The model is the rigid-body inverse dynamics
+of eq. 18, ``F̂(q, qd, qdd)``.  Movement ``i`` applies ``tau^i = tau_ff^i + tau_fb^i``
+(eq. 20; learning never modifies the PD feedback ``tau_fb``) and measures ``q_i``,
+``qd_i`` with seeded sensor noise (:data:`DEFAULT_NOISE`).
+
+* eq. 19: the first movement's feedforward is ``tau_ff^0 = F̂(q_d, qd_d, qdd_d)`` for
+  every operator, and every operator gets the same noise draws: they differ only in
+  how they learn;
+* ``"model"``, eqs. 21–22: ``tau_ff^{i+1} = tau^i + F̂(q_d, qd_d, qdd_d) − F̂(q_i,
+  qd_i, qdd_i)``: the model explains which command produced the movement actually
+  made and corrects by its difference to the desired one.  ``q_i`` and ``qd_i`` go
+  through the 8 Hz zero-phase low-pass (a second-order Butterworth run forward and
+  backward, :class:`ilc.ZeroPhaseLowPass`); ``qdd_i`` comes from a differentiating
+  filter, the filtered velocity differentiated by central differences
+  (:func:`numpy.gradient`, one-sided at the ends) and filtered again.  The desired
+  trajectory goes through the same filters, so their distortion cancels;
+* ``"p"``, ``"d"``, ``"pd"``: Arimoto-style ``tau_ff^{i+1} = tau_ff^i + Q L e_i`` with
+  :class:`ilc.PType`, :class:`ilc.DType`, :class:`ilc.PDType` on the measured error
+  ``e = [q_d − q; qd_d − qd]`` (``2n`` rows, samples ``1..N``), ``Q`` the same 8 Hz
+  low-pass.  The gains are chosen by :func:`arimoto_gains`.
+
+Where the filter acts (``filter_on``): by default on the learning *increment*,
+``tau_ff^i + Q(tau_fb^i + F̂_d − F̂_i)`` and ``tau_ff^i + Q(L e_i)``.  With
+``filter_on="command"`` it filters the whole next command, ``Q(tau^i + F̂_d − F̂_i)``
+and ``Q(tau_ff^i + L e_i)``: repeated every movement, that erodes the command at the
+ends of the motion, a bias that grows over the movements even with an exact model.
+
+The filter's edges (``filter_edges``).  By default the low-pass mirrors the motion
+at both ends (``edges="reflect"`` of :class:`ilc.ZeroPhaseLowPass`, the package's
+default): a symmetric filter with ``‖Q‖₂ ≤ 1``.  ``filter_edges="odd"`` is the
+:func:`scipy.signal.sosfiltfilt` odd padding of earlier releases.  At 8 Hz and 1 kHz
+its lifted norm is 3.49, from its first sample: an impulse there comes out at full
+height and decays over the first 20 samples (norm 3.33; the reflected filter passes
+0.16 of it).  That is where a model with Coulomb friction is most sensitive: the
+motion starts at rest, the desired velocity stays below the friction's smoothing
+(``COULOMB_SMOOTHING`` = 0.01 rad/s) for the first 17 samples, and there ``coulomb *
+tanh(qd / 0.01)`` is a velocity gain ``coulomb / 0.01``, 150 and 50 N m s/rad on the
+default true arm against the PD loop's damping of 40 and 5.  With the exact arm,
+friction included, as the model (``model_arm=true_arm``) and odd padding, eqs.
+21–22 linearised at their fixed point on the first 150 samples have an eigenvalue
+1.09, 90 % of its mode within the first 20 samples, and the noise-free learning
+grows at that rate; with noise the error stays at the floor for about 20 movements,
+then grows at the start of the motion, by an order of magnitude by movement 40.
+With the reflected filter that linearisation has no eigenvalue above 1 + 1e-6 and
+the same run stays at the noise floor for 40 movements; so does the default refined
+model (``refine_model=True``) once it has reached the floor.  Odd padding follows a
+linear trend towards the edge more closely than the reflected filter, which flattens
+it: with the default model, which lacks the friction, odd padding corrects the start
+of the motion faster in the first movements (RMS error 0.0039 rad/s in the fourth
+movement against 0.0052; both are more than ten times smaller than the first).
+``analysis/trajectory_edges.py`` tabulates every operator with both edge treatments
+over 40 movements, at the default and at 30 times the default noise
+(``docs/paper.md``).
+
+The performance measure is the RMS joint velocity error of a movement (both joints,
+all samples) from the measured velocities (with their noise), as in Figure 7.
+
+``refine_model=True`` (``"model"`` only) improves the model during practice: after
+each movement, recursive least squares of the arm's base inertial parameters and
+joint friction on the filtered measured motion and the applied torque; a refined
+model that is physical and whose correction is predicted not to increase the error
+becomes ``F̂`` of eqs. 21–22 for the next correction (:mod:`ilc.tasks.refinement`).
+
+:class:`_Task` holds the validated setting of an experiment (arms, sample time, filter,
+noise, seed), samples the trajectory and runs the movements of a learning run; the
+learning operators plug into :meth:`_Task.learn` as a step function.
 """
 
 from __future__ import annotations
@@ -39,7 +105,7 @@ from ilc.arm.trajectories import TABLE1, PointToPoint
 from ilc.arm.trial import ArmTrial
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.operators.arimoto import DType, PDType, PType
-from ilc.core.operators.filters import ZeroPhaseLowPass
+from ilc.core.operators.filters import ZERO_PHASE_EDGES, ZeroPhaseLowPass
 from ilc.tasks.refinement import InertialRefinement
 
 __all__ = [
@@ -136,7 +202,7 @@ class _Task:
     def __init__(self, true_arm=None, model_arm=None, dt=1e-3, noise=DEFAULT_NOISE, seed=0,
                  cutoff_hz=8.0, kp=None, kd=None, filter_order=2,
                  filter_on="increment", reference=None, velocity_scale=None,
-                 adjust_reference=False):
+                 adjust_reference=False, filter_edges="reflect"):
         self.dt = positive(dt, "dt")
         q, qd, qdd, self._reference_key = _reference(reference, self.dt)
         n = self.n = q.shape[0]
@@ -149,9 +215,10 @@ class _Task:
             raise ValueError(f"cutoff_hz = {self.cutoff_hz:g} Hz must be below the Nyquist "
                              f"frequency {0.5 / self.dt:g} Hz of dt = {self.dt:g} s")
         self.filter_order = count(filter_order, "filter_order", minimum=1)
-        # odd padding (sosfiltfilt), as the task's results were established with; the
-        # package default (reflected edges, ‖Q‖₂ ≤ 1) changes its runs near the ends
-        self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order, edges="odd")
+        self.filter_edges = choice(filter_edges, "filter_edges", ZERO_PHASE_EDGES,
+                                   fold_case=True)
+        self.lowpass = ZeroPhaseLowPass(self.cutoff_hz, self.filter_order,
+                                        edges=self.filter_edges)
         self.filter_on = choice(filter_on, "filter_on", _FILTER_ON, fold_case=True)
         if noise is DEFAULT_NOISE and n != 2:
             noise = _default_noise(n)
@@ -181,8 +248,8 @@ class _Task:
         """A hashable description of the setting (for the gain cache)."""
         noise = None if self.noise is None else tuple(self.noise.tolist())
         return (repr(self.true_arm), repr(self.model_arm), self.dt, noise, self.seed,
-                self.cutoff_hz, self.filter_order, self.filter_on, tuple(self.kp.tolist()),
-                tuple(self.kd.tolist()), self._reference_key,
+                self.cutoff_hz, self.filter_order, self.filter_edges, self.filter_on,
+                tuple(self.kp.tolist()), tuple(self.kd.tolist()), self._reference_key,
                 tuple(self.velocity_scale.tolist()), self.adjust_reference)
 
     def filt(self, x):
@@ -542,8 +609,8 @@ def arimoto_gains(family, *, fractions=DEFAULT_FRACTIONS, scan_movements=3,
         Practice movements per scanned gain (3: the fourth movement is compared).
     **setting
         The experiment: ``true_arm``, ``model_arm``, ``dt``, ``noise``, ``seed``,
-        ``cutoff_hz``, ``kp``, ``kd``, ``filter_order``, ``filter_on`` as in
-        :func:`trajectory_learning`.
+        ``cutoff_hz``, ``kp``, ``kd``, ``filter_order``, ``filter_on``,
+        ``filter_edges`` as in :func:`trajectory_learning`.
 
     Returns
     -------
@@ -632,7 +699,7 @@ class TrajectoryResult(Result):
         ``tau_ff^0 = F̂(q_d, qd_d, qdd_d)``.
     gains : ArimotoGains or None
         The gains of a P-, D- or PD-type run; ``None`` for ``"model"``.
-    dt, cutoff_hz, noise, seed, filter_on
+    dt, cutoff_hz, noise, seed, filter_on, filter_edges
         The setting (``noise``: the standard deviations ``(2n,)`` or ``None``).
     diverged : bool
         True if the run stopped early (``M`` smaller than asked) as its error diverged.
@@ -678,6 +745,7 @@ class TrajectoryResult(Result):
     seed: int | None
     filter_on: str
     diverged: bool
+    filter_edges: str = "reflect"
     refine_model: bool = False
     parameter_names: tuple = ()
     parameters: np.ndarray | None = None
@@ -753,7 +821,7 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
                         dt=1e-3, noise=DEFAULT_NOISE, seed=0, cutoff_hz=8.0, gains=None,
                         kp=None, kd=None, filter_order=2, filter_on="increment",
                         refine_model=False, reference=None, velocity_scale=None,
-                        adjust_reference=False) -> TrajectoryResult:
+                        adjust_reference=False, filter_edges="reflect") -> TrajectoryResult:
     """Learn a joint trajectory (default: the Table 1 quintic) on an arm whose model is wrong.
 
     Any trajectory, any arm: ``reference`` is a :class:`~ilc.arm.trajectories.PointToPoint`
@@ -805,6 +873,12 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         Butterworth order of each pass of the low-pass.
     filter_on : {"increment", "command"}, default "increment"
         Filter the learning increment or the whole next command (module docstring).
+    filter_edges : {"reflect", "odd"}, default "reflect"
+        The low-pass's treatment of the ends of the motion (``edges`` of
+        :class:`ilc.ZeroPhaseLowPass`): ``"reflect"``, the package's default, is
+        symmetric with ``‖Q‖₂ ≤ 1``; ``"odd"``, the :func:`scipy.signal.sosfiltfilt`
+        padding of earlier releases, amplifies at the edges and makes learning with a
+        friction model unstable at the start of the motion (module docstring).
     refine_model : bool, default False
         ``"model"`` only: refine the model's inertial and friction parameters by
         recursive least squares after each movement, adopting an estimate only if it
@@ -827,9 +901,9 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     Raises
     ------
     ValueError
-        On an unknown operator or ``filter_on``, ``movements < 1``, ``dt <= 0``,
-        ``cutoff_hz <= 0`` or at/above Nyquist, negative noise, gains for ``"model"``,
-        ``refine_model=True`` for another operator; a DimensionError (a ValueError) on
+        On an unknown operator, ``filter_on`` or ``filter_edges``, ``movements < 1``,
+        ``dt <= 0``, ``cutoff_hz <= 0`` or at/above Nyquist, negative noise, gains for
+        ``"model"``, ``refine_model=True`` for another operator; a DimensionError (a ValueError) on
         a wrong shape of ``gains``, ``noise``, ``kp``, ``kd`` or an arm without two links.
     TypeError
         If an arm is not a PlanarArm, ``seed`` not an integer or ``refine_model`` not a bool.
@@ -846,7 +920,7 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     >>> bool(res.reduction(3) > 10)
     True
     >>> refined = trajectory_learning("model", movements=4, refine_model=True)
-    >>> bool(refined.first_below(0.005, relative=False) <= res.first_below(0.005, relative=False))
+    >>> bool(refined.error_norms[1] < 0.5 * res.error_norms[1])
     True
     """
     operator = choice(operator, "operator", OPERATORS, fold_case=True)
@@ -858,8 +932,8 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
     setting = {"true_arm": true_arm, "model_arm": model_arm, "dt": dt, "noise": noise,
                "seed": seed, "cutoff_hz": cutoff_hz, "kp": kp, "kd": kd,
                "reference": reference, "velocity_scale": velocity_scale,
-               "adjust_reference": adjust_reference,
-               "filter_order": filter_order, "filter_on": filter_on}
+               "adjust_reference": adjust_reference, "filter_order": filter_order,
+               "filter_on": filter_on, "filter_edges": filter_edges}
     task = _Task(**setting)
     if operator == "model":
         if gains is not None:
@@ -888,7 +962,7 @@ def trajectory_learning(operator="model", movements=4, *, true_arm=None, model_a
         true_error_norms=_rms(qd_d[None] - rec["qd_true"]), feedforward=rec["ff"],
         feedback=rec["fb"], model_feedforward=task.u0, gains=chosen, dt=task.dt,
         cutoff_hz=task.cutoff_hz, noise=task.noise, seed=task.seed,
-        filter_on=task.filter_on, diverged=rec["diverged"],
+        filter_on=task.filter_on, filter_edges=task.filter_edges, diverged=rec["diverged"],
         **({} if refiner is None else _refinement_fields(refiner)),
     )
 
