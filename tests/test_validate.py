@@ -79,6 +79,18 @@ def _servo(**kw):
     return flexible_servo(params=None if params is None else ServoParameters(**params), **kw)
 
 
+def _stage(**params):
+    from ilc.reporting.examples import StageParameters
+
+    return StageParameters(**params)
+
+
+def _stage_system(**kw):
+    from ilc.reporting.examples import motion_stage
+
+    return motion_stage(**kw)
+
+
 def _plot_none():
     from ilc.reporting.figures import plot_error_norms
 
@@ -138,6 +150,10 @@ def _plot_none():
     (lambda: _servo(dt=NAN), ValueError, "^dt must be positive and finite, got nan$"),
     (lambda: _servo(params={"J_motor": 0.0}), ValueError, "^J_motor must be positive and finite"),
     (lambda: _servo(params={"damping": -1.0}), ValueError, "^damping must be non-negative"),
+    (lambda: _stage(m_load=0.0), ValueError, "^m_load must be positive and finite"),
+    (lambda: _stage(kd=-1.0), ValueError, "^kd must be non-negative"),
+    (lambda: _stage_system(params={"m_load": 0.5}), TypeError,
+     "^params must be a StageParameters"),
     (_plot_none, TypeError, "^result must be an ILCResult .* got NoneType$"),
     # no ZeroDivisionError
     (lambda: ilc.converged_error_covariance(ilc.LiftedSystem(ct.ss(0.5, 1, 1, 0, _DT), 4),

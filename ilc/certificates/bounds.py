@@ -1077,25 +1077,10 @@ def _power_norm_matrix_free(T, K, levels):
     level so that nothing overflows): ``(estimate of the scaled norm, log ‖T^K‖)``."""
     prev = levels[-1]  # ‖T^(K/2)‖
     scale = prev ** (2.0 / K) if np.isfinite(prev) and prev > 0 else 1.0
-    est = matrix_free.norm_estimate(_scaled_power_operator(T, K, scale),
+    est = matrix_free.norm_estimate(matrix_free.scaled_power(T, K, scale),
                                     maxiter=POWER_LANCZOS_STEPS)
     log_value = np.log(est.value) + K * np.log(scale) if est.value > 0 else -np.inf
     return est, log_value
-
-
-def _scaled_power_operator(T, K, scale):
-    """``(T / scale)^K`` as a LinearOperator."""
-    def mv(v):
-        for _ in range(K):
-            v = T.matvec(v) / scale
-        return v
-
-    def rmv(w):
-        for _ in range(K):
-            w = T.rmatvec(w) / scale
-        return w
-
-    return spla.LinearOperator(T.shape, matvec=mv, rmatvec=rmv, dtype=float)
 
 
 def _converged_error_bound(G, bound, r2, monotone, monotone_tol) -> float:

@@ -91,6 +91,7 @@ __all__ = [
     "norm_estimate",
     "operator_norm",
     "plant_diagonal",
+    "scaled_power",
     "spectral_radius_matrix_free",
     "top_singular_vector",
     "transient_growth_matrix_free",
@@ -557,7 +558,7 @@ def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRA
         if steps < 3:
             break
         scale = np.exp(best / peak)  # ‖(E/scale)^k̂‖ ≈ 1: no overflow in the products
-        theta, history, w = _lanczos(_scaled_power(E, peak, scale), NORM_RTOL, steps, v0=v,
+        theta, history, w = _lanczos(scaled_power(E, peak, scale), NORM_RTOL, steps, v0=v,
                                      window=2, keep=True)
         budget -= 2 * peak * len(history)
         if theta > 0.0 and np.isfinite(theta):
@@ -574,8 +575,9 @@ def transient_growth_matrix_free(E, max_power: int, starts, *, refine: int = TRA
     return (float(np.exp(best)) if best < 700 else np.inf), int(peak), False
 
 
-def _scaled_power(E, k, scale):
-    """``(E / scale)^k`` as a LinearOperator."""
+def scaled_power(E, k, scale) -> spla.LinearOperator:
+    """``(E / scale)^k`` as a LinearOperator: ``k`` products per application, each scaled,
+    so that a power whose norm is far from 1 neither overflows nor underflows."""
     def mv(v):
         for _ in range(k):
             v = E.matvec(v) / scale

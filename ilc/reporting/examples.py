@@ -161,6 +161,12 @@ class StageParameters:
         anti-resonance zeros of the sampled plant lie on the unit circle.
     kp, kd : float
         PD feedback gains on the motor position (N/m, N s/m).
+
+    Raises
+    ------
+    ValueError
+        If a mass or the stiffness is not positive and finite, or the damping or a
+        gain is negative or not finite.
     """
 
     m_motor: float = 1.0
@@ -169,6 +175,12 @@ class StageParameters:
     damping: float = 0.0
     kp: float = 9.5e4
     kd: float = 530.0
+
+    def __post_init__(self):
+        for name in ("m_motor", "m_load", "stiffness"):  # divided by, or a zero mode
+            object.__setattr__(self, name, positive(getattr(self, name), name))
+        for name in ("damping", "kp", "kd"):
+            object.__setattr__(self, name, non_negative(getattr(self, name), name))
 
 
 def motion_stage(dt: float = 1e-4, params: StageParameters | None = None) -> ct.StateSpace:
@@ -193,8 +205,9 @@ def motion_stage(dt: float = 1e-4, params: StageParameters | None = None) -> ct.
     Raises
     ------
     ValueError
-        If ``dt`` or a mass or the stiffness is not a positive finite number, or the
-        damping or a gain is negative.
+        If ``dt`` is not a positive finite number.
+    TypeError
+        If ``params`` is not a :class:`StageParameters`.
 
     Examples
     --------
@@ -210,11 +223,8 @@ def motion_stage(dt: float = 1e-4, params: StageParameters | None = None) -> ct.
     (398, 0.9912)
     """
     dt = positive(dt, "dt")
-    p = StageParameters() if params is None else params
-    m1, m2 = positive(p.m_motor, "m_motor"), positive(p.m_load, "m_load")
-    k = positive(p.stiffness, "stiffness")
-    c, kp, kd = (non_negative(p.damping, "damping"), non_negative(p.kp, "kp"),
-                 non_negative(p.kd, "kd"))
+    p = StageParameters() if params is None else instance(params, "params", StageParameters)
+    m1, m2, k, c, kp, kd = p.m_motor, p.m_load, p.stiffness, p.damping, p.kp, p.kd
     A = np.array([
         [0.0, 1.0, 0.0, 0.0],
         [-(k + kp) / m1, -(c + kd) / m1, k / m1, c / m1],
