@@ -542,11 +542,14 @@ def format_known(value: float, tolerance: float | None = None, digits: int = 3) 
     --------
     >>> format_known(0.76175, 1e-12), format_known(0.76175, 0.004), format_known(0.76, 1e4)
     ('0.762', '≈0.76', 'unknown (ill-conditioned)')
-    >>> format_known(2.5e-16, 4.4e-15)
-    '≈0'
+    >>> format_known(2.5e-16, 4.4e-15), format_known(0.0, 4.4e-15)
+    ('≈0', '≈0')
+
+    An exact zero is no exception: where one machine's round-off gives 0, another's
+    gives 1e-17.
     """
     v = float(value)
-    if tolerance is None or not math.isfinite(v) or not tolerance > 0 or v == 0:
+    if tolerance is None or not math.isfinite(v) or not tolerance > 0:
         return f"{v:.{digits}g}"
     if not tolerance < abs(v):  # the value is within its tolerance of 0
         return "≈0" if tolerance < 1e-6 else "unknown (ill-conditioned)"
