@@ -172,21 +172,19 @@ def case(solver, N, bounds, out):
         name = solver.split()[0]
         law = ilc.ConstrainedNormOptimal(G, **kw, solver=name)
         bound = constrained._ConstrainedBound(law, G, condensed=dense)
-        bound.set_reference(r[None])
         bound.chain = [name]
         try:
-            u1 = bound.update(u, e)
-            status, ok = bound.last_solve["status"], True
+            u1, (_, status, _, _) = bound.solve(u, e, r[None])
+            ok = True
         except ilc.BoundViolationError as exc:
             u1, status, ok = None, f"no answer met the bounds: {exc.statuses[name]}", False
     else:  # one answer of a CasADi conic solver (or the package's OSQP on the dense QP)
         dense = solver.endswith("(dense)")
         bound = constrained._ConstrainedBound(law, G, condensed=dense)
-        bound.set_reference(r[None])
         qp = bound.qp("condensed" if dense else "stage")
         name = solver.split()[0]
         solve = constrained._ConicSolver(name, qp).solve if name == "osqp" else _conic(name, qp)
-        problem = bound._problem(qp, u, e, bound._signals(u, e, u), 1.0)
+        problem = bound._problem(qp, u, e, bound._signals(u, e, u, r[None]), 1.0)
         delta, status, ok = solve(*problem)
         u1 = u + delta
     elapsed = time.perf_counter() - t0

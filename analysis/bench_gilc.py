@@ -94,12 +94,11 @@ def _laws(model, bound):
 
 
 def _run(law, setting, start, target, updates=UPDATES):
-    law.clear_records()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.DivergenceWarning)
         res = ilc.simulate(setting.plant if target == "plant" else setting.model, law,
                            setting.reference, updates, initial_input=start)
-    rec = law.records
+    rec = res.log
     row = {
         "error_norms": [float(v) for v in res.error_norms],
         "seconds_per_update": [float(r.seconds) for r in rec],

@@ -48,17 +48,17 @@ def _child(N, name, queue):
     plant, model = _trial(N, 0.5, 0.05), _trial(N, 0.5 * 1.05, 0.05 * 0.95)
     t = np.arange(N) * 1e-3
     reference = np.sin(2 * np.pi * t / (N * 1e-3)) * 0.5
-    law = ilc.NewtonILC(model, **LAWS[name])
+    ws = ilc.NewtonILC(model, **LAWS[name]).start(plant, reference=reference)
     u = np.zeros(N)
     e = reference - plant(u)
     t0 = time.perf_counter()
-    u1 = law.update(plant, u, e, reference=reference)
+    u1 = ws.update(u, e)
     seconds = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     e1 = reference - plant(u1)
     queue.put({"N": N, "law": name, "kib": max(after - base, 0), "peak_kib": after,
                "seconds": seconds,
-               "iterations": law.records[-1].iterations,
+               "iterations": ws.log[-1].iterations,
                "reduction": float(np.linalg.norm(e1) / np.linalg.norm(e))})
 
 

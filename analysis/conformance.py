@@ -197,7 +197,7 @@ def check(G, law, trials: int = 200) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.IllConditionedWarning)
         rep = ilc.convergence(G, law, reference, method="dense")
-        Au, Be = law.affine(G)
+        Au, Be = law.affine_form(G).matrices()
         T = Au - Be @ G.matrix
         runs = _runs(G, law, rep, reference, trials, T)
     e_peak = e_rise = u_peak = u_rise = 0.0

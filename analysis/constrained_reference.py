@@ -178,9 +178,9 @@ def solve(case, solver=None):
     """One update of the law (its default solver, or ``solver`` first): ``(u1, solved by)``."""
     G = ilc.LiftedSystem(case["plant"], case["N"])
     kw = _law_kwargs(case) | ({} if solver is None else {"solver": solver})
-    law = ilc.ConstrainedNormOptimal(G, **kw)
-    u1 = law.update(G, case["u"], case["e"], reference=case["reference"])
-    return u1, law.bind(G).last_solve["solver"]
+    ws = ilc.ConstrainedNormOptimal(G, **kw).start(G, reference=case["reference"])
+    u1 = ws.update(case["u"], case["e"])
+    return u1, ws.log[-1].solver
 
 
 def run_case(case, others=("osqp", "qpoases")):

@@ -193,7 +193,7 @@ def test_ill_conditioned_spectral_radius_warns_and_both_paths_agree_within_it():
     assert d.verdict == it.verdict == ASYMPTOTIC
     assert d.monotone_bound > 1 and d.error_monotone_bound > 1
     assert d.power_certificate["K"] == it.power_certificate["K"] == 64
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     T = Au - Be @ G.matrix
     assert np.linalg.norm(np.linalg.matrix_power(T, 64), 2) == pytest.approx(
         d.power_certificate["norm"], rel=1e-6)
@@ -342,7 +342,7 @@ def test_an_input_norm_below_one_certifies_a_filtered_inverse_when_e_cannot_be_f
     d, it = reps
     np.testing.assert_allclose(it.converged_error, d.converged_error, atol=1e-9 * 1e-3)
     # independent: the dense fixed point, and the simulated inputs never move away from it
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     T = Au - Be @ G.matrix
     u_inf = np.linalg.solve(np.eye(N) - T, Be @ r)
     res = ilc.simulate(G, law, r, 40)
@@ -415,7 +415,7 @@ def test_a_contracting_power_certifies_an_iteration_whose_eigenvalues_are_lost()
     assert it.power_certificate["norm"] == pytest.approx(d.power_certificate["norm"], rel=1e-6)
     assert d.transient_exact and it.transient_growth <= d.transient_growth * (1 + 1e-9)
     # independent: ‖T^8‖₂ from the dense matrix, and the simulation
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     T = Au - Be @ G.matrix
     assert np.linalg.norm(np.linalg.matrix_power(T, 8), 2) == pytest.approx(
         d.power_certificate["norm"], rel=1e-6)

@@ -64,8 +64,7 @@ def test_qpoases_and_the_condensed_qp_agree_with_the_sparse_qp():
     law = ilc.ConstrainedNormOptimal(G, **kw)
     condensed = _ConstrainedBound(law, G, condensed=True)
     assert condensed.nw == 30 and _ConstrainedBound(law, G).nw > 30  # the states are variables
-    condensed.set_reference(r[None])
-    dense = condensed.update(u[None], e[None])[0]
+    dense = condensed.solve(u[None], e[None], r[None])[0][0]
     assert np.max(sparse) == pytest.approx(0.12, abs=TOL)  # the bound is active
     np.testing.assert_allclose(qpoases, sparse, atol=1e-6)
     np.testing.assert_allclose(dense, sparse, atol=1e-6)
@@ -219,12 +218,12 @@ def test_an_answer_that_breaks_a_bound_is_solved_again_by_the_next_solver(monkey
     # HPIPM "succeeds" with an input 1e-5 beyond the upper bound
     monkeypatch.setattr(constrained._HpipmSolver, "candidates",
                         _wrong(lambda N, nu: np.full((nu, N), 0.12 + 1e-5)))
-    law = ilc.ConstrainedNormOptimal(G, **kw)
-    u = law.update(G, np.zeros(30), r)
+    ws = ilc.ConstrainedNormOptimal(G, **kw).start(G)
+    u = ws.update(np.zeros(30), r)
     np.testing.assert_allclose(u, right, atol=1e-7)
-    info = law.bind(G).last_solve
-    assert info["solver"] == "osqp"
-    assert "input_bounds broken by 1e-05 at sample 0" in info["attempts"]["hpipm"]
+    (info,) = ws.log
+    assert info.solver == "osqp"
+    assert "input_bounds broken by 1e-05 at sample 0" in info.attempts["hpipm"]
 
 
 def test_when_no_solver_meets_the_bounds_the_error_names_the_bound(monkeypatch):
@@ -254,21 +253,20 @@ def test_a_failing_or_missing_solver_hands_over_to_the_next(monkeypatch):
         raise RuntimeError("numerical trouble")
 
     monkeypatch.setattr(constrained._HpipmSolver, "solve", boom)
-    law = ilc.ConstrainedNormOptimal(G, **kw)
-    np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
-    assert law.bind(G).last_solve["attempts"] == {
-        "hpipm": "failed (RuntimeError: numerical trouble)"}
+    ws = ilc.ConstrainedNormOptimal(G, **kw).start(G)
+    np.testing.assert_allclose(ws.update(np.zeros(20), np.ones(20)), right, atol=1e-8)
+    assert ws.log[-1].attempts == {"hpipm": "failed (RuntimeError: numerical trouble)"}
     monkeypatch.undo()
     monkeypatch.setattr(constrained, "hpipm_available", lambda: False)
-    law = ilc.ConstrainedNormOptimal(G, **kw)
-    np.testing.assert_allclose(law.update(G, np.zeros(20), np.ones(20)), right, atol=1e-8)
-    assert law.bind(G).last_solve["attempts"]["hpipm"].startswith("not available")
+    ws = ilc.ConstrainedNormOptimal(G, **kw).start(G)
+    np.testing.assert_allclose(ws.update(np.zeros(20), np.ones(20)), right, atol=1e-8)
+    assert ws.log[-1].attempts["hpipm"].startswith("not available")
     # a solver that reports failure is not trusted even when its answer meets the bounds
     monkeypatch.setattr(constrained._HpipmSolver, "candidates",
                         _wrong(lambda N, nu: np.zeros((nu, N)), ok=False, status="max iter"))
-    law = ilc.ConstrainedNormOptimal(G, **kw)
-    law.update(G, np.zeros(20), np.ones(20))
-    assert law.bind(G).last_solve["solver"] == "osqp"
+    ws = ilc.ConstrainedNormOptimal(G, **kw).start(G)
+    ws.update(np.zeros(20), np.ones(20))
+    assert ws.log[-1].solver == "osqp"
 
 
 def test_hpipm_is_used_only_when_it_solves_a_problem_with_a_known_answer(monkeypatch):
@@ -296,9 +294,10 @@ def test_a_damped_step_from_outside_the_bounds_meets_them():
     G = ilc.LiftedSystem(PLANT, 25)
     law = ilc.ConstrainedNormOptimal(G, change_weight=1e-3, input_bounds=(-0.1, 0.1), step=0.5)
     u0 = np.full(25, 0.3)
-    u = law.update(G, u0, np.ones(25))
+    ws = law.start(G)
+    u = ws.update(u0, np.ones(25))
     assert _broken(u, -0.1, 0.1) == 0.0
-    assert law.bind(G).last_solve["scale"] == 0.5
+    assert ws.log[-1].scale == 0.5
     # from inside the bounds the damped step is the full step's half
     u0 = np.full(25, 0.05)
     full = ilc.ConstrainedNormOptimal(G, change_weight=1e-3, input_bounds=(-0.1, 0.1))

@@ -47,7 +47,7 @@ def test_every_certified_row_is_monotone_in_simulation_at_the_ends(gain_design):
             G = ilc.LiftedSystem(k * PLANT, N)
             res = ilc.simulate(G, law, ref, 10)
             if "monotone in the input" in gain_design.table.loc[name, "reason"]:
-                Au, Be = law.affine(G)
+                Au, Be = law.affine_form(G).matrices()
                 u_inf = np.linalg.solve(np.eye(N) - Au + Be @ G.matrix, Be @ ref)
                 norms = np.linalg.norm(res.inputs[:, 0, :] - u_inf, axis=1)
             else:

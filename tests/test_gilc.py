@@ -93,14 +93,15 @@ def test_output_correction_learns_under_feedback_not_open_loop(coarse):
 def test_newton_from_zero_on_the_model_decreases_every_trial(coarse):
     setting, _ = coarse
     law = ilc.NewtonILC(setting.model)
-    norms = _run(setting, law, 6, None, on="model").error_norms
+    res = _run(setting, law, 6, None, on="model")
+    norms = res.error_norms
     k = int(np.argmax(norms < 1e-9))
     assert norms[k] < 1e-9 and k <= 6
     assert np.all(np.diff(norms[:k + 1]) < 0)
     # on the model the predicted error is the next trial's error
-    predicted = [r.predicted_error for r in law.records]
+    predicted = [r.predicted_error for r in res.log]
     np.testing.assert_allclose(predicted[:k], norms[1:k + 1], rtol=1e-6, atol=1e-12)
-    assert all(r.step_length > 0 for r in law.records[:k])
+    assert all(r.step_length > 0 for r in res.log[:k])
     # without the correction and the globalisation the first step throws the model off
     old = ilc.NewtonILC(setting.model, correction="output", globalization="none")
     assert _run(setting, old, 1, None, on="model").error_norms[1] > 10 * norms[0]
@@ -124,7 +125,7 @@ def test_bounded_newton_holds_the_bound_and_learns(coarse):
     assert np.all(np.abs(res.inputs) <= bound + 1e-12)
     assert np.abs(res.inputs[-1]).max() > bound - 1e-6
     assert res.error_norms[-1] < 0.01 * res.error_norms[0]
-    assert all(r.predicted_error < r.model_error for r in law.records)  # on the model
+    assert all(r.predicted_error < r.model_error for r in res.log)  # on the model
 
 
 def test_bounded_step_interior_point_against_two_other_solvers():

@@ -21,7 +21,7 @@ def test_update_law_is_q_of_u_plus_l_e(rng):
     u, e = rng.normal(size=(2, 30)), rng.normal(size=(2, 30))
     expected = Q.matrix(G) @ (ilc.lift(u) + L.matrix(G) @ ilc.lift(e))
     np.testing.assert_allclose(ilc.lift(law.update(G, u, e)), expected, rtol=1e-10, atol=1e-12)
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     np.testing.assert_allclose(Au @ ilc.lift(u) + Be @ ilc.lift(e), expected, rtol=1e-10,
                                atol=1e-12)
     np.testing.assert_allclose(law.iteration_matrix(G), Au - Be @ G.matrix)
@@ -58,7 +58,7 @@ def test_norm_optimal_minimises_its_cost(rng):
     delta = np.linalg.lstsq(Amat, b, rcond=None)[0]
     np.testing.assert_allclose(ilc.lift(law.update(G, u, e)), ilc.lift(u) + delta, rtol=1e-8,
                                atol=1e-10)
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     np.testing.assert_allclose(Au @ ilc.lift(u) + Be @ ilc.lift(e), ilc.lift(u) + delta,
                                rtol=1e-8, atol=1e-10)
 

@@ -416,7 +416,7 @@ def test_error_iteration_of_a_non_minimum_phase_plant_with_a_q_filter_agrees_on_
     assert it.monotone_bound == pytest.approx(dense.monotone_bound, rel=1e-6)
     # independent: the simulated input error never grows
     r = np.sin(np.linspace(0, 3, G.N))
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     T = Au - Be @ G.matrix
     u_inf = np.linalg.solve(np.eye(G.N) - T, Be @ r)
     res = ilc.simulate(G, law, r, 100)

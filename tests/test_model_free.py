@@ -33,8 +33,8 @@ def test_model_free_equals_gradient_with_the_true_adjoint(plant):
     grad = ilc.UpdateLaw(ilc.Gradient(G, 0.3))
     np.testing.assert_allclose(got, grad.update(G, u, e), atol=1e-10)
     assert len(calls) == 1 + G.n_inputs * G.n_outputs  # y_k, then one per channel pair
-    Au, Be = law.affine(G)
-    np.testing.assert_allclose(Be, grad.affine(G)[1], atol=1e-12)
+    Au, Be = law.affine_form(G).matrices()
+    np.testing.assert_allclose(Be, grad.affine_form(G).matrices()[1], atol=1e-12)
     np.testing.assert_array_equal(Au, np.eye(40 * G.n_inputs))
     T, Tg = law.iteration_operator(G), grad.iteration_operator(G)
     v = rng.standard_normal(40 * G.n_inputs)
@@ -62,7 +62,7 @@ def test_model_free_on_a_time_varying_plant_measures_the_reversed_plant():
     A = (0.5 + 0.3 * np.sin(0.3 * t)).reshape(T, 1, 1)
     G = ilc.LTVSystem(A, np.ones((T, 1, 1)), np.ones((T, 1, 1)), np.zeros((T, 1, 1)), 0.1)
     J = np.eye(G.N)[::-1]
-    _, Be = ilc.ModelFree(1.0).affine(G)
+    _, Be = ilc.ModelFree(1.0).affine_form(G).matrices()
     np.testing.assert_allclose(Be, J @ G.matrix @ J, atol=1e-12)
     assert not np.allclose(Be, G.matrix.T)
     B = ilc.ModelFree(1.0).bind(G)
@@ -143,7 +143,7 @@ def test_norm_optimal_step(method):
     half = ilc.NormOptimal(G, input_weight=0.1, method=method, step=0.5)
     np.testing.assert_allclose(half.update(G, u, e), u + 0.5 * (full.update(G, u, e) - u),
                                atol=1e-12)
-    Au, Be = half.affine(G)
+    Au, Be = half.affine_form(G).matrices()
     np.testing.assert_allclose(Au @ u + Be @ e, half.update(G, u, e), atol=1e-10)
     T = half.iteration_operator(G)
     Td = half.iteration_matrix(G)

@@ -177,7 +177,7 @@ def test_newton_errors(short):
     with pytest.raises(DimensionError, match="model_trial has N = 100, but the trial"):
         ilc.NewtonILC(short.model).update(other.plant, np.zeros(50), np.zeros(50))
     with pytest.raises(TypeError, match="NewtonILC is nonlinear: certify it"):
-        ilc.NewtonILC(short.model).affine(short.plant)
+        ilc.NewtonILC(short.model).affine_form(short.plant)
     with pytest.raises(ValueError, match="globalization must be one of 'projection', "
                                          "'line search', 'none', got 'trust'"):
         ilc.NewtonILC(short.model, globalization="trust")
@@ -202,13 +202,13 @@ def test_optimal_errors(short):
                                          "differs from the one it is run with"):
         ilc.simulate(short.plant, given, 0.5 * short.reference, 1)
     with pytest.raises(DimensionError, match=r"reference must have shape \(1, 100\)"):
-        law.bind(short.plant, reference=np.ones(3))
+        law.start(short.plant, reference=np.ones(3))
     with pytest.raises(ValueError, match="input_weight must be non-negative"):
         ilc.OptimalNonlinearILC(short.model, input_weight=-1.0)
     with pytest.raises(ValueError, match="error_weight must be positive"):
         ilc.OptimalNonlinearILC(short.model, error_weight=0.0)
     with pytest.raises(TypeError, match="no affine form"):
-        ilc.OptimalNonlinearILC(short.model).affine(short.plant)
+        ilc.OptimalNonlinearILC(short.model).affine_form(short.plant)
 
 
 def test_convergence_needs_an_operating_input(short):
@@ -228,8 +228,8 @@ def _observed_and_predicted(plant, law, u_star, delta, trials):
     res = ilc.simulate(plant, law, reference, trials, initial_input=u_star + delta)
     rep = ilc.convergence(plant, law, operating_input=u_star)
     G = plant.linearize(u_star)
-    linear = law.linearized(plant, u_star) if hasattr(law, "linearized") else law
-    Au, Be = linear.affine(G)
+    linear = law.linearized(plant, u_star)
+    Au, Be = linear.affine_form(G).matrices()
     assert np.array_equal(Au, np.eye(Au.shape[0]))
     E = np.eye(G.shape[0]) - G.matrix @ Be  # A_u = I: the error iteration
     e = lift(res.errors[0])
@@ -237,21 +237,21 @@ def _observed_and_predicted(plant, law, u_star, delta, trials):
     for _ in range(trials):
         e = E @ e
         predicted.append(np.linalg.norm(e))
-    return res.error_norms, np.array(predicted), rep
+    return res.error_norms, np.array(predicted), rep, res.log
 
 
 def test_local_rate_predicts_the_pendulum(short):
     u_star = 0.5 * np.sin(np.linspace(0, 3, short.N))
     delta = 1e-4 * np.cos(np.linspace(0, 7, short.N))
     law = ilc.NewtonILC(short.model, damping=1e-6, adaptive_damping=False)
-    observed, predicted, rep = _observed_and_predicted(short.plant, law, u_star, delta, 3)
+    observed, predicted, rep, log = _observed_and_predicted(short.plant, law, u_star, delta, 3)
     np.testing.assert_allclose(observed, predicted, rtol=2e-3)
     rates = observed[1:] / observed[:-1]
     assert np.all(rates <= rep.error_monotone_bound * (1 + 1e-6))
     # monotone; the damping λ = 1e-6 ‖Ĵ‖² leaves the weakest directions of Ĵ slow (ρ near 1)
     assert rep.verdict == "monotone" and 0.9 < rep.spectral_radius < 1
     assert observed[1] < 0.2 * observed[0]  # but a smooth error goes fast
-    assert all(r.step_length == 1.0 for r in law.records)  # the full step, as linearised
+    assert all(r.step_length == 1.0 for r in log)  # the full step, as linearised
     # the adaptive damping ends at the floor: the local law is the floor's, and faster
     adaptive = ilc.NewtonILC(short.model)
     assert adaptive.local_damping == DAMPING_FLOOR
@@ -259,7 +259,7 @@ def test_local_rate_predicts_the_pendulum(short):
     assert fast.verdict == "monotone" and fast.spectral_radius < 0.5 * rep.spectral_radius
     # the default optimal law, linearised through its NLP's first-order response
     optimal = ilc.OptimalNonlinearILC(short.model)
-    observed, predicted, _ = _observed_and_predicted(short.plant, optimal, u_star, delta, 1)
+    observed, predicted, *_ = _observed_and_predicted(short.plant, optimal, u_star, delta, 1)
     np.testing.assert_allclose(observed, predicted, rtol=2e-3)
     with pytest.raises(ValueError, match="input_weight: the law with input_weight > 0"):
         ilc.OptimalNonlinearILC(short.model, input_weight=1e-3).linearized(short.plant, u_star)
@@ -275,13 +275,13 @@ def test_local_rate_predicts_the_arm():
     u_star = model_arm.inverse_dynamics(q[:, :N], qd[:, :N], qdd[:, :N])
     delta = 1e-3 * np.vstack([np.sin(np.arange(N) / 5), np.cos(np.arange(N) / 7)])
     law = ilc.NewtonILC(model, damping=1e-6, adaptive_damping=False)
-    observed, predicted, rep = _observed_and_predicted(plant, law, u_star, delta, 3)
+    observed, predicted, rep, _ = _observed_and_predicted(plant, law, u_star, delta, 3)
     np.testing.assert_allclose(observed, predicted, rtol=1e-2)
     assert rep.spectral_radius < 1 and observed[-1] < 0.5 * observed[0]
     # a P-type law on the same plant: linear, certified through the same linearisation
     gain = np.hstack([np.zeros((2, 2)), 5.0 * np.eye(2)])
     p_law = ilc.UpdateLaw(ilc.PType(gain))
-    obs_p, pred_p, _ = _observed_and_predicted(plant, p_law, u_star, delta, 2)
+    obs_p, pred_p, *_ = _observed_and_predicted(plant, p_law, u_star, delta, 2)
     np.testing.assert_allclose(obs_p, pred_p, rtol=1e-2)
 
 
@@ -312,7 +312,7 @@ def test_swing_up_is_learned_in_five_experiments(swing_up):
         if "bounded" in name:
             assert np.all(np.abs(res.inputs) <= 2.0 + 1e-12), name
             assert np.abs(res.inputs[-1]).max() > 2.0 - 1e-3, name  # active
-        assert len(law.records) == 4
+        assert len(res.log) == 4
 
 
 # -- the arm on Table 1 with a 20 % inertia error ------------------------------------------

@@ -18,7 +18,7 @@ WEIGHT = ct.c2d(ct.tf([1 / (2 * np.pi * 15), 0.1], [1 / (2 * np.pi * 150), 1]), 
 def _perturbed_bound(law, model, delta_fn, omega):
     """sup σ(T) for the plant Ĝ (1 + W Δ) with Δ(ω) given pointwise (brute force)."""
     G = ilc.LiftedSystem(model, 2)
-    Au, Be = law.bind(G).affine_frequency(omega)
+    Au, Be = law.affine_form(G).frequency(omega)
     H = G.frequency_response(omega)[0, 0]
     W = np.array([WEIGHT(np.exp(1j * w * DT)) for w in omega])
     Hp = H * (1 + W * delta_fn(omega))
@@ -42,7 +42,7 @@ def test_robust_margin_against_sampled_perturbations(cutoff):
     # the worst perturbation just outside the margin, at the critical frequency, breaks it
     G = ilc.LiftedSystem(model, 2)
     w0 = np.array([rm.frequency])
-    Au, Be = law.bind(G).affine_frequency(w0)
+    Au, Be = law.affine_form(G).frequency(w0)
     H = G.frequency_response(w0)[0, 0, 0]
     T0 = Au[0, 0, 0] - Be[0, 0, 0] * H
     B = Be[0, 0, 0] * H * WEIGHT(np.exp(1j * w0[0] * DT))

@@ -23,7 +23,7 @@ def test_simulation_matches_a_hand_written_trial_loop(rng):
     d = rng.normal(size=(2, N)) * 0.1
     res = ilc.simulate(G, law, ref, 6, disturbance=d)
     u = np.zeros((2, N))
-    Gm, (Au, Be) = G.matrix, law.affine(G)
+    Gm, (Au, Be) = G.matrix, law.affine_form(G).matrices()
     for k in range(7):
         y = ilc.unlift(Gm @ ilc.lift(u), 2) + d
         np.testing.assert_allclose(res.inputs[k], u, atol=1e-12)

@@ -133,6 +133,7 @@ from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.base import check_lifted
 from ilc.core.operators.model import condition_estimate
 from ilc.core.signals import restore_shape
+from ilc.core.time_varying import LinearizableTrial
 
 __all__ = [
     "ASYMPTOTIC",
@@ -710,15 +711,17 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     Parameters
     ----------
     G : LiftedSystem, LiftedMatrix or nonlinear trial map
-        The (true) plant over one trial.  A nonlinear trial map (with a
-        ``linearize(u)`` method, such as :class:`~ilc.NonlinearTrial` and
-        :class:`~ilc.ArmTrial`) is linearised along the trial of
-        ``operating_input``: the report is then *local*, the rate of the
-        learning iteration near that input (a learned fixed point).
+        The (true) plant over one trial.  A nonlinear trial map (a
+        :class:`~ilc.core.time_varying.LinearizableTrial`, such as
+        :class:`~ilc.NonlinearTrial` and :class:`~ilc.ArmTrial`) is linearised
+        along the trial of ``operating_input``: the report is then *local*, the
+        rate of the learning iteration near that input (a learned fixed point).
     law : Law
-        The update law (its operators may use a model that differs from ``G``).
-        A nonlinear law (with a ``linearized(trial, u)`` method, such as
-        :class:`~ilc.NewtonILC`) is linearised at ``operating_input`` too.
+        The update law (its operators may use a model that differs from ``G``);
+        an affine law (``law.affine``).  On a nonlinear trial map the law's
+        local affine law at ``operating_input`` is certified
+        (``law.linearized(G, u)``: a nonlinear law such as :class:`~ilc.NewtonILC`
+        is linearised there, an affine law is its own).
     reference : array_like, optional
         ``y_d`` on the output window ``(ny, N)``; gives ``converged_error``.
     disturbance : array_like, optional
@@ -747,6 +750,10 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         If ``method`` is not one of :data:`CONVERGENCE_METHODS`, or
         ``operating_input`` is missing for a nonlinear trial map or given for a
         lifted plant.
+    TypeError
+        If the law is not affine (``law.affine`` is false: a constrained law, or a
+        nonlinear law on a lifted plant); the message names what to certify
+        instead (``law.certify_instead``).
     DimensionError
         If ``reference`` or ``disturbance`` is not shaped ``(ny, N)`` (naming it, with
         the expected and the actual shape).
@@ -805,7 +812,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
             r2, was_1d = np.zeros_like(d2), d_1d
         r2 = r2 - d2
     progress = _Progress(f"convergence ({method})")
-    bound = law.bind(G)
+    bound = law.affine_form(G)
     progress.step("tolerances")
     tol = certificate_tolerances(G, bound)
     progress.step("iteration")
@@ -942,8 +949,7 @@ def _rho_upper(rho, rho_tol, monotone, monotone_tol, error_bound, norm_tol):
 
 def _local(G, law, operating_input):
     """A nonlinear trial map (and law) linearised at ``operating_input``."""
-    nonlinear = callable(getattr(G, "linearize", None))
-    if not nonlinear:
+    if not isinstance(G, LinearizableTrial):
         if operating_input is not None:
             raise ValueError("operating_input is only for a nonlinear trial map (with a "
                              f"linearize method); G is a {type(G).__name__}")
@@ -951,8 +957,7 @@ def _local(G, law, operating_input):
     if operating_input is None:
         raise ValueError(f"operating_input must be given to certify the nonlinear trial map "
                          f"{type(G).__name__}: the input at which it is linearised")
-    lin = getattr(law, "linearized", None)
-    return G.linearize(operating_input), (law if lin is None else lin(G, operating_input))
+    return G.linearize(operating_input), law.linearized(G, operating_input)
 
 
 def _contracts(norm: float, norm_tol: float) -> bool:
@@ -1242,7 +1247,7 @@ def _auto_method(G, max_power) -> str:
 
 
 def _dense_parts(G, bound, max_power, tol, progress):
-    Au, Be = bound.affine()
+    Au, Be = bound.matrices()
     Gm = G.matrix
     T = Au - Be @ Gm
     rho, kappa, source = _spectral_radius_condition(T, G.n_inputs,

@@ -41,14 +41,13 @@ peak); the supremum is the largest value found, accurate to about
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import warnings
 
 import control as ct
 import numpy as np
 
 from ilc._validate import as_array, check_size, count
-from ilc.core.laws.base import Law, check_law
+from ilc.core.laws.base import Law, check_law, fields_of
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.base import check_lifted
 
@@ -96,22 +95,19 @@ def _frequency_grid(dt: float, n: int) -> np.ndarray:
     return np.linspace(0.0, np.pi / dt, n)
 
 
-def _lti_parts(obj, seen=None) -> list:
-    """Every python-control LTI system in ``obj`` (a lifted system, a law, an operator)."""
-    seen = set() if seen is None else seen
-    if id(obj) in seen:
+def _lti_parts(obj) -> list:
+    """Every python-control LTI system in ``obj`` (a lifted system, a law, an operator), once."""
+    if obj is None:
         return []
-    seen.add(id(obj))
-    if isinstance(obj, ct.LTI):
-        return [obj]
-    if isinstance(obj, LiftedSystem):
-        return [obj.plant]
-    if isinstance(obj, list | tuple):
-        return [s for x in obj for s in _lti_parts(x, seen)]
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return [s for f in dataclasses.fields(obj)
-                for s in _lti_parts(getattr(obj, f.name), seen)]
-    return []
+    found = [obj] if isinstance(obj, ct.LTI | LiftedSystem) else [
+        v for _, v in fields_of(obj) if isinstance(v, ct.LTI | LiftedSystem)]
+    seen, out = set(), []
+    for v in found:
+        sys = v.plant if isinstance(v, LiftedSystem) else v
+        if id(v) not in seen:
+            seen.add(id(v))
+            out.append(sys)
+    return out
 
 
 def _roots(sys) -> np.ndarray:
@@ -164,7 +160,7 @@ class _Curve:
     """``σ_max(T(e^{jω}))`` with the limits at singular frequencies."""
 
     def __init__(self, G, law):
-        self.G, self.bound = G, law.bind(G)
+        self.G, self.bound = G, law.affine_form(G)
         self.dt, self.wmax = G.dt, np.pi / G.dt
         self.h0 = LIMIT_STEP / G.dt
         sing, self.near = singular_frequencies(G, law)
@@ -186,7 +182,7 @@ class _Curve:
     def _raw_sorted(self, omega):
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            ab = self.bound.affine_frequency(omega)
+            ab = self.bound.frequency(omega)
             if ab is None:
                 return None
             Au, Be = ab

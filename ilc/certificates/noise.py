@@ -178,7 +178,7 @@ def converged_error_covariance(G: Lifted, law: Law, *, noise: float = 0.0,
         raise ValueError("noise and trial_disturbance are both zero: without noise the "
                          "converged error has no covariance to predict (it is exactly e∞); "
                          "give noise > 0 or trial_disturbance > 0")
-    Au, Be = law.affine(G)
+    Au, Be = law.affine_form(G).matrices()
     Gm = G.matrix
     T = Au - Be @ Gm
     rho = np.max(np.abs(np.linalg.eigvals(T)))

@@ -31,7 +31,7 @@ several starts, and checks the optimum against a dense grid of the box.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -139,7 +139,7 @@ class RobustMargin(Result):
 
 
 def _curves(law, G, omega, weight):
-    ab = law.bind(G).affine_frequency(omega)
+    ab = law.affine_form(G).frequency(omega)
     if ab is None:
         raise ValueError("robust_margin needs a law whose operators are LTI (their frequency "
                          "response exists); this law has a time-varying or non-LTI part")
@@ -223,7 +223,7 @@ def robust_margin(law: Law, model: LTI | LiftedSystem, weight: LTI | None = None
 
 def _sequence(values, name: str) -> list:
     """A non-empty sequence of grid values (a lone number or a string is refused)."""
-    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+    if isinstance(values, str | bytes) or not isinstance(values, Iterable):
         raise TypeError(f"{name} must be a sequence of values, got {type(values).__name__}")
     values = list(values)
     if not values:
@@ -394,8 +394,9 @@ class _Measure:
         self.calls, self._cache = 0, {}
         G0 = self.lift(self.params(np.full(lower.size, 0.5)))
         self.shape, self.delay, self.nu = G0.shape, G0.delay, G0.n_inputs
-        self.Au, self.Be = law.affine(G0)
-        self.identity = bool(law.bind(G0).input_identity)
+        form = law.affine_form(G0)
+        self.Au, self.Be = form.matrices()
+        self.identity = bool(form.input_identity)
         if measure == "error_monotone_bound" and not self.identity:
             raise ValueError("measure='error_monotone_bound' needs a law without a Q filter "
                              "(A_u = I); use 'monotone_bound'")

@@ -80,6 +80,14 @@ class ILCResult(Result):
         Experiments on the plant besides the trials themselves (those a
         :class:`~ilc.ModelFree` law runs to measure the adjoint); see
         :attr:`experiments`.
+    log : tuple
+        The law's log of the run, one entry per learning update (its workspace's
+        :attr:`~ilc.core.laws.base.Workspace.log`): an
+        :class:`~ilc.nonlinear.newton.UpdateRecord` per update of the nonlinear
+        laws (time, iterations, step length, damping, predicted error), a
+        :class:`~ilc.core.laws.constrained.SolveRecord` per update of
+        :class:`~ilc.ConstrainedNormOptimal` (the solver that answered); empty
+        for the laws that keep none.
     """
 
     inputs: np.ndarray
@@ -92,6 +100,7 @@ class ILCResult(Result):
     delay: int
     diverged: bool
     extra_experiments: int = 0
+    log: tuple = ()
 
     @property
     def experiments(self) -> int:
@@ -166,7 +175,9 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
 
     Trial ``k`` applies ``u_k``; the plant's output is ``plant(u_k) + d + w_k``
     (``w_k`` a trial-varying disturbance), the measurement adds noise ``n_k``, and
-    the law makes ``u_{k+1} = law.update(G, u_k, y_d − y_k)`` from the measured error.
+    the law makes ``u_{k+1}`` from the measured error ``y_d − y_k``: the run has one
+    workspace, ``law.start(G, reference=y_d)``, whose log the result keeps
+    (:attr:`ILCResult.log`).
 
     Parameters
     ----------
@@ -195,8 +206,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         or per output ``(ny,)``), drawn anew every trial: it acts on the true
         output (unlike ``noise``, which only corrupts the measurement).
     lifted : LiftedSystem, LiftedMatrix or trial map, optional
-        What ``law.update`` is given as ``G`` (trial length, sample time, window,
-        signal sizes); defaults to ``plant`` when that is lifted or a trial map
+        What the law is started on, ``law.start(G)`` (trial length, sample time,
+        window, signal sizes); defaults to ``plant`` when that is lifted or a trial map
         with ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs`` (such as
         :class:`~ilc.ArmTrial`), required for any other callable.
     divergence_threshold : float, default :data:`DIVERGENCE_THRESHOLD`
@@ -225,13 +236,14 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         run = plant._apply2d  # type: ignore[attr-defined]
     elif callable(plant):
         if lifted is None:
-            if not all(hasattr(plant, a) for a in TRIAL_ATTRIBUTES):
+            try:
+                lifted = check_trial(plant, "plant")
+            except TypeError:
                 raise TypeError(
                     "lifted must be given when plant is a callable without the attributes "
                     f"{', '.join(TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
                     "tells the law the trial's length, sample time and window"
-                )
-            lifted = plant  # type: ignore[assignment]
+                ) from None
         G = check_trial(lifted, "lifted")
         run = plant
     else:
@@ -267,9 +279,8 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
         return y_true, y
 
-    bound = (law.bind(G, reference=r)  # type: ignore[call-arg]
-             if getattr(law, "uses_reference", False) else law.bind(G))
-    measures = getattr(law, "uses_experiments", False)
+    ws = law.start(G, reference=r if law.needs_reference else None)
+    measures = law.needs_experiments
     extra = 0
     inputs, outputs, errors, true_errors = [], [], [], []
     limit = None
@@ -300,10 +311,11 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
             if k < trials:
                 try:
                     if measures:
-                        u, n_extra = bound.update_measured(u, e, y, lambda v: experiment(v)[1])
+                        u, n_extra = ws.compute_input_measured(u, e, y,
+                                                               lambda v: experiment(v)[1])
                         extra += n_extra
                     else:
-                        u = bound.update(u, e)
+                        u = ws.compute_input(u, e)
                 except DivergenceError as exc:
                     cause, diverged = str(exc), True
                     break
@@ -334,4 +346,5 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         delay=G.delay,
         diverged=diverged,
         extra_experiments=extra,
+        log=ws.log,
     )

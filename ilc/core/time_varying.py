@@ -17,10 +17,14 @@ recursion, ``Gᵀ e`` the backward dual (costate) recursion
 ``λ_t = A_tᵀ λ_{t+1} + C_tᵀ ẽ_t``, ``(Gᵀe)_t = B_tᵀ λ_{t+1} + D_tᵀ ẽ_t`` (``ẽ`` the
 window signal placed at plant times ``r..T-1``), both blocked as in the Riccati
 sweeps.  The dense ``G.matrix`` is built only on demand.
+
+:class:`LinearizableTrial` is what a nonlinear trial map declares: it is
+linearised along a trial into an :class:`LTVSystem` (for local certificates).
 """
 
 from __future__ import annotations
 
+import abc
 import functools
 
 import numpy as np
@@ -32,6 +36,7 @@ from ilc.core.signals import DELAY_RTOL, LiftedBase, restore_shape
 
 __all__ = [
     "LTVSystem",
+    "LinearizableTrial",
 ]
 
 
@@ -290,3 +295,28 @@ class LTVSystem(LiftedBase):
         r = self.delay
         x = self._states(np.zeros((self._T, self.n_inputs)), x0)
         return np.ascontiguousarray(np.einsum("tij,tj->ti", self.C_t[r:], x[r:]).T)
+
+
+class LinearizableTrial(abc.ABC):
+    """A nonlinear trial map that can be linearised along a trial.
+
+    Subclasses (:class:`~ilc.NonlinearTrial`, :class:`~ilc.ArmTrial`) map an input
+    ``(nu, N)`` to the output window ``(ny, N)`` (``__call__``), carry the trial's
+    shape (``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``) and give the
+    lifted linearisation along the trial of an input: :func:`ilc.convergence`
+    certifies a law on it, locally, at an operating input.
+    """
+
+    N: int
+    dt: float
+    delay: int
+    n_inputs: int
+    n_outputs: int
+
+    @abc.abstractmethod
+    def __call__(self, u: ArrayLike) -> np.ndarray:
+        """The output window ``(ny, N)`` of the trial with the input ``u`` ``(nu, N)``."""
+
+    @abc.abstractmethod
+    def linearize(self, u: ArrayLike) -> LTVSystem:
+        """The time-varying lifted linearisation along the trial of ``u`` ``(nu, N)``."""

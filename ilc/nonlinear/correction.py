@@ -9,9 +9,9 @@ one that reproduces the trial just measured:
   unexplained (nothing when the fit is exact, as with one output per input)
   stays as an output offset, so that the corrected model
   ``F̂(· + δu) + y_k − F̂(u_k + δu)`` reproduces the last trial exactly.  This
-  needs the measured output ``y_k = y_d − e_k``, so the reference: the law
-  takes it from its binding (:func:`ilc.simulate` and :class:`ilc.Learner`
-  give it), or from ``reference=``.
+  needs the measured output ``y_k = y_d − e_k``, so the reference: the law's
+  workspace takes it from ``law.start(G, reference=r)`` (:func:`ilc.simulate`
+  and :class:`ilc.Learner` give theirs), or from the law's ``reference=``.
 * ``correction="output"``: the output offset ``δy = y_k − F̂(u_k)``, exact with
   the error alone, but the corrected model ``F̂(·) + δy`` is linearised along
   the model's own trajectory under ``u_k``.
@@ -35,12 +35,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ilc._validate import as_signal, finite_result
-from ilc.core.signals import restore_shape
+from ilc.core.laws.base import Workspace
 
 __all__ = [
     "CORRECTIONS",
-    "ReferenceBinding",
+    "ReferenceWorkspace",
     "TrackingNLP",
     "missing_reference",
 ]
@@ -111,6 +110,8 @@ class TrackingNLP:
 
         ``warm`` is the ``warm`` of an earlier solve (its input, states and
         multipliers), or ``None`` to start from ``initial`` (states from zero).
+        Every parameter and initial value is set here, so a solve depends on its
+        arguments alone: one compiled problem serves every run, interleaved or not.
         """
         opti = self.opti
         opti.set_value(self.T, target)
@@ -135,80 +136,45 @@ class TrackingNLP:
                 (u, x, sol.value(opti.lam_g)))
 
 
-class ReferenceBinding:
-    """The reference of a law that corrects its model by the measured output.
+class ReferenceWorkspace(Workspace):
+    """The workspace of a law that corrects its model by the measured output.
 
-    :func:`ilc.simulate` and :class:`ilc.Learner` bind such a law with the
-    reference they run it with (``uses_reference``); ``bind(G, reference=r)``
-    starts a new run (it forgets the warm starts of the last one).  The law's
-    own ``reference`` field, when given, must be the same signal.
+    The input correction reads the measured output as ``y_d − e``: the workspace's
+    reference is the one the run was started with (:func:`ilc.simulate` and
+    :class:`ilc.Learner` give theirs), else the law's own ``reference`` field.
+    When both are given they must be the same signal.
+
+    Raises
+    ------
+    ValueError
+        If ``reference`` differs from the law's own ``reference``.
+    DimensionError
+        If ``reference`` is not shaped ``(ny, N)``.
     """
 
-    #: :func:`ilc.simulate` and :class:`ilc.Learner` give this law the reference.
-    uses_reference = True
-    reference: object
-    model_trial: object
+    overflow_hint = "the model's prediction overflowed; bound the input or increase the damping"
 
-    def bind(self, G, reference=None):
-        """Bind the law to the trial ``G`` (cached per ``G``); with ``reference``, start a run.
+    def __init__(self, law, G, reference=None):
+        super().__init__(law, G, reference)
+        own = law.reference
+        if self._reference is None:
+            self._reference = own
+        elif own is not None and not np.allclose(own, self._reference, rtol=1e-12, atol=0.0):
+            raise ValueError("reference: the law was given a reference that differs from "
+                             "the one it is run with; give it once (ilc.simulate and "
+                             "ilc.Learner pass theirs to the law)")
 
-        Parameters
-        ----------
-        G : NonlinearTrial or trial map
-            The trial the law is applied to.
-        reference : array_like, shape (ny, N), optional
-            ``y_d`` on the output window: the input correction reads the measured
-            output as ``y_d − e``.  Given, it starts a new run.
-
-        Raises
-        ------
-        ValueError
-            If ``reference`` differs from the law's own ``reference``.
-        DimensionError
-            If ``reference`` is not shaped ``(ny, N)``.
-        """
-        b = super().bind(G)  # type: ignore[misc]
-        if reference is not None:
-            r = as_signal(reference, "reference", G.n_outputs, G.N)[0]
-            own = self.reference
-            if own is not None and not np.allclose(own, r, rtol=1e-12, atol=0.0):
-                raise ValueError("reference: the law was given a reference that differs from "
-                                 "the one it is run with; give it once (ilc.simulate and "
-                                 "ilc.Learner pass theirs to the law)")
-            b.start(r)
-        return b
-
-    def update(self, G, u, e, *, reference=None):
-        """One learning update: the next trial's input (as :meth:`ilc.Law.update`).
-
-        Parameters
-        ----------
-        G, u, e
-            As :meth:`ilc.Law.update`.
-        reference : array_like, shape (ny, N), optional
-            ``y_d`` (as :meth:`bind`): needed by the input correction unless the
-            law was given ``reference=``.
-
-        Returns
-        -------
-        numpy.ndarray
-            The next input ``(nu, N)``; 1-D when ``u`` was 1-D.
+    def measured(self, e: np.ndarray) -> np.ndarray:
+        """The measured output ``y_d − e`` of the last trial (the input correction's data).
 
         Raises
         ------
         ValueError
-            If the input correction has no reference.
-        DivergenceError
-            If the next input is not finite.
+            If the workspace has no reference.
         """
-        b = self.bind(G, reference=reference)
-        u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
-        e2, _ = as_signal(e, "e", G.n_outputs, G.N)
-        with np.errstate(over="ignore", invalid="ignore"):
-            nxt = b.update(u2, e2)
-        finite_result(nxt, f"{type(self).__name__}.update", "the model's prediction "
-                      "overflowed; bound the input or increase the damping")
-        return restore_shape(nxt, was_1d)
+        if self._reference is None:
+            raise missing_reference(self._law)
+        return self._reference - e
 
 
 def missing_reference(law) -> ValueError:
@@ -217,5 +183,5 @@ def missing_reference(law) -> ValueError:
     return ValueError(
         f"reference: {name} with correction='input' reads the measured output as y_d − e, "
         "so it needs the reference: run it with ilc.simulate or ilc.Learner (they pass "
-        f"theirs), or give law.update(G, u, e, reference=r), law.bind(G, reference=r) or "
+        f"theirs), or give law.update(G, u, e, reference=r), law.start(G, reference=r) or "
         f"{name}(..., reference=r); correction='output' needs the error alone")

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ilc._validate import DimensionError, as_array
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import AffineForm, Law, StatelessWorkspace
 
 __all__ = [
     "AffineLaw",
@@ -66,6 +66,10 @@ class AffineLaw(Law):
     def __repr__(self) -> str:
         return f"AffineLaw(inputs={self.Au.shape[0]}, errors={self.Be.shape[1]})"
 
+    def start(self, G, reference=None) -> StatelessWorkspace:
+        """A fresh workspace on ``G`` (the law keeps no state: the reference is not used)."""
+        return StatelessWorkspace(self, G, reference)
+
     def _bind(self, G):
         if self.Be.shape != (G.N * G.n_inputs, G.N * G.n_outputs):
             raise DimensionError(f"Be has shape {self.Be.shape}, the trial needs "
@@ -73,18 +77,13 @@ class AffineLaw(Law):
         return _AffineBound(self, G)
 
 
-class _AffineBound:
-    causal = False
-
+class _AffineBound(AffineForm):
     def __init__(self, law, G):
         self.Au, self.Be, self.G = law.Au, law.Be, G
         self.input_identity = bool(np.array_equal(law.Au, np.eye(law.Au.shape[0])))
 
     def _sig(self, v, n):
         return v.reshape(self.G.N, n).T
-
-    def update(self, u, e):
-        return self.apply_au(u) + self.apply_be(e)
 
     def apply_au(self, v):
         if self.input_identity:  # A_u = I: no dense product
@@ -102,11 +101,5 @@ class _AffineBound:
     def apply_be_adjoint(self, w):
         return self._sig(self.Be.T @ _lift(w), self.G.n_outputs)
 
-    def affine(self):
+    def matrices(self):
         return self.Au, self.Be
-
-    def affine_frequency(self, omega):
-        return None
-
-    def diagonal_blocks(self):
-        return None

@@ -38,8 +38,9 @@ the same step to the solvers' tolerance, faster).
 
 from __future__ import annotations
 
+import functools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -49,7 +50,7 @@ import scipy.sparse.linalg as spla
 
 from ilc._validate import DimensionError, as_signal, boolean, bound_pair, choice, real_scalar
 from ilc.core.laws.base import Law
-from ilc.nonlinear.correction import CORRECTIONS, ReferenceBinding, missing_reference
+from ilc.nonlinear.correction import CORRECTIONS, ReferenceWorkspace
 from ilc.nonlinear.projection import Projection
 from ilc.nonlinear.sparse_step import gauss_newton_step
 from ilc.nonlinear.trial import check_nonlinear_trial
@@ -106,26 +107,6 @@ class UpdateRecord:
     predicted_error: float = float("nan")
 
 
-class _Logged:
-    """A frozen law that keeps the :class:`UpdateRecord` of every update it made."""
-
-    _log: list[UpdateRecord]
-
-    @property
-    def records(self) -> tuple[UpdateRecord, ...]:
-        """One :class:`UpdateRecord` per update made so far (all trials, all bindings)."""
-        return tuple(self._log)
-
-    @property
-    def seconds_per_update(self) -> np.ndarray:
-        """Wall-clock seconds of each update so far."""
-        return np.array([r.seconds for r in self._log])
-
-    def clear_records(self) -> None:
-        """Forget the records (before a new run)."""
-        self._log.clear()
-
-
 def check_model_shape(model, G, name: str = "model_trial") -> None:
     """The model trial must have the shape of the trial ``G`` the law is applied to."""
     for attr in ("N", "n_inputs", "n_outputs"):
@@ -135,7 +116,7 @@ def check_model_shape(model, G, name: str = "model_trial") -> None:
 
 
 @dataclass(frozen=True, eq=False)
-class NewtonILC(ReferenceBinding, _Logged, Law):
+class NewtonILC(Law):
     """Globalised Gauss–Newton learning on a nonlinear model (module docstring).
 
     Parameters
@@ -170,8 +151,9 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
         along its own trajectory under ``u_k`` (the law before the correction
         was added).
     reference : array_like, shape (ny, N), optional
-        ``y_d``; the input correction takes it from the binding
-        (:func:`ilc.simulate`, :class:`ilc.Learner`) when it is not given here.
+        ``y_d``; the input correction takes it from the run
+        (``law.start(G, reference=r)``: :func:`ilc.simulate`, :class:`ilc.Learner`)
+        when it is not given here.
     globalization : {"projection", "line search", "none"}, default "projection"
         How the step length is chosen: a line search on the predicted error along
         the feedback projection of the step, along the straight line
@@ -179,10 +161,13 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
     adaptive_damping : bool, default True
         Adapt the damping between updates (ignored with ``globalization="none"``).
 
-    Attributes
-    ----------
-    records : tuple of UpdateRecord
-        Time, iterations, step length, damping and predicted error of every update.
+    Notes
+    -----
+    The law keeps nothing of a run: the adaptive damping and the correction's warm
+    start live in the run's workspace (:meth:`start`), whose log holds an
+    :class:`UpdateRecord` per update (time, iterations, step length, damping,
+    predicted error): :attr:`ilc.ILCResult.log` after
+    :func:`ilc.simulate`.
 
     Raises
     ------
@@ -219,7 +204,13 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
     reference: Any = None
     globalization: str = "projection"
     adaptive_damping: bool = True
-    _log: list = field(default_factory=list, init=False, repr=False, compare=False)
+
+    #: The input correction reads the measured output as ``y_d − e``.
+    needs_reference = True
+    #: Nonlinear: :meth:`linearized` is its affine law at an operating input.
+    affine = False
+    certify_instead = ("NewtonILC is nonlinear: certify it at an operating input with "
+                       "ilc.convergence(trial, law, operating_input=u)")
 
     def __post_init__(self):
         m = check_nonlinear_trial(self.model_trial, "model_trial")
@@ -262,9 +253,35 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
         """
         return min(self.damping, DAMPING_FLOOR) if self.adapts else self.damping
 
+    def start(self, G, reference=None) -> _NewtonWorkspace:
+        """A fresh workspace on the trial ``G``: one run from the first update's damping.
+
+        Parameters
+        ----------
+        G : NonlinearTrial or trial map
+            The trial the law is applied to (the model trial's shape).
+        reference : array_like, shape (ny, N), optional
+            ``y_d``: the input correction reads the measured output as ``y_d − e``.
+
+        Returns
+        -------
+        Workspace
+            It holds the adaptive damping and the correction's warm start; its
+            :attr:`~ilc.core.laws.base.Workspace.log` an :class:`UpdateRecord` per update.
+
+        Raises
+        ------
+        DimensionError
+            If the model trial's shape differs from ``G``'s, or ``reference`` is
+            not shaped ``(ny, N)``.
+        ValueError
+            If ``reference`` differs from the law's own ``reference``.
+        """
+        return _NewtonWorkspace(self, G, reference)
+
     def _bind(self, G):
         check_model_shape(self.model_trial, G)
-        return _NewtonBound(self)
+        return _NewtonShared(self.model_trial)
 
     def direction(self, u, e) -> np.ndarray:
         """The damped Gauss–Newton step ``Δu`` of the model linearised at ``u`` (2-D).
@@ -287,7 +304,7 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
         DimensionError
             If ``u`` or ``e`` has the wrong shape.
         """
-        b = _NewtonBound(self)
+        b = _NewtonWorkspace(self, self.model_trial)
         u2, e2 = self._signals(u, e)
         box = None if self.bounds is None else (self.bounds[0] - u2, self.bounds[1] - u2)
         return b.direction(u2, e2, b.damping_value(*self.model_trial._products(u2)), box)[0]
@@ -327,7 +344,7 @@ class NewtonILC(ReferenceBinding, _Logged, Law):
         v = u2
         if self.correction == "input":
             y = as_signal(trial(u2), "the trial's output", m.n_outputs, m.N)[0]
-            v = u2 + _NewtonBound(self).estimate(u2, y)[0]
+            v = u2 + _NewtonWorkspace(self, trial).estimate(u2, y)[0]
         J = m.jacobian(v)
         N = m.N
         lam = self.local_damping
@@ -372,23 +389,36 @@ def norm_squared(jvp, vjp, shape, *, rtol: float = 1e-3, maxiter: int = 50) -> f
     return s_new
 
 
-class _NewtonBound:
-    input_identity = True
-    causal = False
+class _NewtonShared:
+    """What :class:`NewtonILC` precomputes for a trial: its model's feedback projection.
 
-    def __init__(self, law: NewtonILC):
-        self.law = law
+    Built on first use and shared by every run on the trial (it depends on the
+    model alone).
+    """
+
+    def __init__(self, model):
+        self.model = model
+
+    @functools.cached_property
+    def projection(self) -> Projection:
+        return Projection(self.model)
+
+
+class _NewtonWorkspace(ReferenceWorkspace):
+    """One run of :class:`NewtonILC`: the adaptive damping, the correction's warm start, the log."""
+
+    def __init__(self, law: NewtonILC, G, reference=None):
+        super().__init__(law, G, reference)
         self.model = law.model_trial
-        self.reference = law.reference
-        self._projection = None
-        self.start(None)
-
-    def start(self, reference):
-        """A new run: the reference (if given), the first update's damping, cold estimates."""
-        if reference is not None:
-            self.reference = reference
+        self._shared = law.bind(G)
         self._scale = 1.0  # the adaptive damping, in units of `damping`
-        self._offset = None
+        self._offset = None  # the input correction of the last update (a warm start)
+        self.linear = 0.0  # the linear model's decrease of the last step
+
+    @property
+    def law(self) -> NewtonILC:
+        """The law this workspace runs."""
+        return self._law  # type: ignore[return-value]
 
     def damping_value(self, jvp, vjp, scale: float = 1.0) -> float:
         """``λ``: ``damping · scale``, times ``‖Ĵ‖₂²`` along this trial when relative."""
@@ -513,14 +543,13 @@ class _NewtonBound:
         self.linear = f0 - float(np.sum((e - step * Jd) ** 2))
         slope = 2.0 * float(np.sum(e * Jd))
         if project:
-            if self._projection is None:
-                self._projection = Projection(m)
-            K = self._projection.gains(*jac, lam)
+            projection = self._shared.projection
+            K = projection.gains(*jac, lam)
             xbar = np.hstack([m.x0[:, None], X[:, :m.N - 1]])  # states 0..N-1
         alpha = step
         for _ in range(_HALVINGS + 1):
             if project:
-                cand, y = self._projection.rollout(u, d, xbar, dx, K, alpha, offset, bounds)
+                cand, y = projection.rollout(u, d, xbar, dx, K, alpha, offset, bounds)
             else:
                 cand = u + alpha * d
                 if bounds is not None:  # the first input may lie outside the box
@@ -532,16 +561,14 @@ class _NewtonBound:
             alpha /= 2
         return u, f0, 0.0, its
 
-    def update(self, u, e):
+    def compute_input(self, u, e):
         law, m = self.law, self.model
         start = time.perf_counter()
         iterations = 0
         offset = None
         v = u
         if law.correction == "input":
-            if self.reference is None:
-                raise missing_reference(law)
-            offset, iterations = self.estimate(u, self.reference - e)
+            offset, iterations = self.estimate(u, self.measured(e))
             v = u + offset
         # the corrected model reproduces the last trial: ŷ(u') = F̂(u' + δu) + y_k − F̂(u_k + δu)
         target = m._evaluate(v)[0] + e  # y_d minus the output offset
@@ -554,7 +581,7 @@ class _NewtonBound:
             u_next = u + law.step * d
             if law.bounds is not None:  # also repairs an infeasible first input
                 u_next = np.clip(u_next, *law.bounds)
-            law._log.append(UpdateRecord(time.perf_counter() - start, iterations + its,
+            self._log.append(UpdateRecord(time.perf_counter() - start, iterations + its,
                                          float(law.step), lam, np.sqrt(f0)))
             return u_next
         u_next, f, alpha, its = self.descend(u, offset, target, lam, jvp, law.bounds, law.step,
@@ -569,13 +596,6 @@ class _NewtonBound:
                 self._scale = max(self._scale * factor, DAMPING_FLOOR / law.damping)
         if law.bounds is not None:  # the projected input is saturated; clip the round-off
             u_next = np.clip(u_next, *law.bounds)
-        law._log.append(UpdateRecord(time.perf_counter() - start, iterations, alpha, lam,
-                                     np.sqrt(f0), np.sqrt(f)))
+        self._log.append(UpdateRecord(time.perf_counter() - start, iterations, alpha, lam,
+                                      np.sqrt(f0), np.sqrt(f)))
         return u_next
-
-    def _nonlinear(self, *args):
-        raise TypeError("NewtonILC is nonlinear: certify it at an operating input with "
-                        "ilc.convergence(trial, law, operating_input=u)")
-
-    affine = affine_frequency = apply_au = apply_be = _nonlinear
-    apply_au_adjoint = apply_be_adjoint = diagonal_blocks = _nonlinear

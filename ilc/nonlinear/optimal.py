@@ -31,20 +31,15 @@ correction linearises along a model trajectory that has left the measured one
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ilc._validate import as_signal, bound_pair, choice, real_scalar
 from ilc.core.laws.base import Law
-from ilc.nonlinear.correction import (
-    CORRECTIONS,
-    ReferenceBinding,
-    TrackingNLP,
-    missing_reference,
-)
-from ilc.nonlinear.newton import UpdateRecord, _Logged, check_model_shape
+from ilc.nonlinear.correction import CORRECTIONS, ReferenceWorkspace, TrackingNLP
+from ilc.nonlinear.newton import UpdateRecord, check_model_shape
 from ilc.nonlinear.trial import check_nonlinear_trial
 
 __all__ = [
@@ -54,7 +49,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
+class OptimalNonlinearILC(Law):
     """Correction estimate + constrained tracking NLP per trial (module docstring).
 
     Parameters
@@ -76,16 +71,18 @@ class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
         outputs ``(ny, N)`` on the window (the model's prediction, without the
         output correction).
     reference : array_like, shape (ny, N), optional
-        ``y_d``; the input correction takes it from the binding
-        (:func:`ilc.simulate`, :class:`ilc.Learner`, ``law.update(G, u, e,
-        reference=r)``) when it is not given here.
+        ``y_d``; the input correction takes it from the run
+        (``law.start(G, reference=r)``: :func:`ilc.simulate`, :class:`ilc.Learner`,
+        ``law.update(G, u, e, reference=r)``) when it is not given here.
     estimation_weight : float, default 1e-8
         ``ε`` of the input-correction estimate.
 
-    Attributes
-    ----------
-    records : tuple of UpdateRecord
-        Time (both NLPs) and IPOPT iterations of every update.
+    Notes
+    -----
+    The two NLPs are built once per trial and shared by every run; the warm starts
+    live in the run's workspace (:meth:`start`), whose log holds an
+    :class:`~ilc.nonlinear.newton.UpdateRecord` per update (time of both NLPs,
+    IPOPT iterations): :attr:`ilc.ILCResult.log` after :func:`ilc.simulate`.
 
     Raises
     ------
@@ -123,8 +120,14 @@ class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
     output_bounds: Any = None
     reference: Any = None
     estimation_weight: float = 1e-8
-    _log: list = field(default_factory=list, init=False, repr=False, compare=False)
-    _nlp: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    #: The input correction reads the measured output as ``y_d − e``.
+    needs_reference = True
+    #: Nonlinear: :meth:`linearized` is its affine law at an operating input.
+    affine = False
+    certify_instead = ("OptimalNonlinearILC is nonlinear and has no affine form: certify it "
+                       "at an operating input with ilc.convergence(trial, law, "
+                       "operating_input=u)")
 
     def __post_init__(self):
         m = check_nonlinear_trial(self.model_trial, "model_trial")
@@ -151,9 +154,36 @@ class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
                 f"weights=({self.error_weight:g}, {self.input_weight:g}, "
                 f"{self.change_weight:g}), bounded={self.bounds is not None})")
 
+    def start(self, G, reference=None) -> _OptimalWorkspace:
+        """A fresh workspace on the trial ``G``: one run, cold starts for both NLPs.
+
+        Parameters
+        ----------
+        G : NonlinearTrial or trial map
+            The trial the law is applied to (the model trial's shape).
+        reference : array_like, shape (ny, N), optional
+            ``y_d``: the input correction reads the measured output as ``y_d − e``.
+
+        Returns
+        -------
+        Workspace
+            It holds the NLPs' warm starts; its
+            :attr:`~ilc.core.laws.base.Workspace.log` an
+            :class:`~ilc.nonlinear.newton.UpdateRecord` per update.
+
+        Raises
+        ------
+        DimensionError
+            If the model trial's shape differs from ``G``'s, or ``reference`` is
+            not shaped ``(ny, N)``.
+        ValueError
+            If ``reference`` differs from the law's own ``reference``.
+        """
+        return _OptimalWorkspace(self, G, reference)
+
     def _bind(self, G):
         check_model_shape(self.model_trial, G)
-        return _OptimalBound(self)
+        return _OptimalShared(self)
 
     def linearized(self, trial, u):
         """The law linearised at the operating input ``u``:
@@ -196,71 +226,72 @@ class OptimalNonlinearILC(ReferenceBinding, _Logged, Law):
         v = u2
         if self.correction == "input":
             y = as_signal(trial(u2), "the trial's output", m.n_outputs, m.N)[0]
-            v = u2 + self._problem("estimate").solve(y, u2, np.zeros_like(u2),
-                                                     np.zeros_like(u2))[0]
+            v = u2 + self.bind(trial).problem("estimate").solve(
+                y, u2, np.zeros_like(u2), np.zeros_like(u2))[0]
         J = m.jacobian(v)
         H = self.error_weight * (J.T @ J) + self.change_weight * np.eye(J.shape[1])
         Be = self.error_weight * np.linalg.solve(H, J.T)
         return AffineLaw(np.eye(J.shape[1]), Be)
 
-    def _problem(self, key):
+
+
+class _OptimalShared:
+    """The two NLPs of :class:`OptimalNonlinearILC` (built on first use), shared by every run.
+
+    :meth:`TrackingNLP.solve <ilc.nonlinear.correction.TrackingNLP.solve>` sets
+    every parameter and initial value, so a shared problem carries nothing from
+    one run to another.
+    """
+
+    def __init__(self, law):
+        self.law = law
+        self._nlp: dict[str, TrackingNLP] = {}
+
+    def problem(self, key: str) -> TrackingNLP:
+        """The tracking NLP (``"control"``) or the input-correction estimate (``"estimate"``)."""
         nlp = self._nlp.get(key)
         if nlp is None:
-            m = self.model_trial
+            law = self.law
+            m = law.model_trial
             if key == "control":
-                nlp = TrackingNLP(m, (self.error_weight, self.input_weight, self.change_weight),
-                                  self.bounds, self.state_bounds, self.output_bounds)
+                nlp = TrackingNLP(m, (law.error_weight, law.input_weight, law.change_weight),
+                                  law.bounds, law.state_bounds, law.output_bounds)
             else:
-                nlp = TrackingNLP(m, (1.0, self.estimation_weight, 0.0))
+                nlp = TrackingNLP(m, (1.0, law.estimation_weight, 0.0))
             self._nlp[key] = nlp
         return nlp
 
 
-class _OptimalBound:
-    input_identity = True
-    causal = False
+class _OptimalWorkspace(ReferenceWorkspace):
+    """One run of :class:`OptimalNonlinearILC`: the NLPs' warm starts and the log."""
 
-    def __init__(self, law):
-        self.law = law
-        self.reference = law.reference
-        self.start(None)
-
-    def start(self, reference):
-        """A new run: the reference (if given), cold starts for both NLPs."""
-        if reference is not None:
-            self.reference = reference
+    def __init__(self, law, G, reference=None):
+        super().__init__(law, G, reference)
+        self._shared = law.bind(G)
         self._warm = {"estimate": None, "control": None}
         self._offset = None
 
-    def update(self, u, e):
-        law, m = self.law, self.law.model_trial
+    def compute_input(self, u, e):
+        law, m = self._law, self._law.model_trial
         start = time.perf_counter()
         iterations = 0
         if law.correction == "output":
             target = m._evaluate(u)[0] + e  # y_d − δy = F̂(u_k) + e_k
             offset = np.zeros_like(u)
         else:
-            if self.reference is None:
-                raise missing_reference(law)
-            measured = self.reference - e
+            measured = self.measured(e)
             first = np.zeros_like(u) if self._offset is None else self._offset
-            offset, its, _, self._warm["estimate"] = law._problem("estimate").solve(
+            offset, its, _, self._warm["estimate"] = self._shared.problem("estimate").solve(
                 measured, u, np.zeros_like(u), first, self._warm["estimate"])
             self._offset = offset
             iterations += its
             # what the input offset leaves unexplained stays as an output offset, so that
             # the corrected model reproduces the last trial exactly
             target = m._evaluate(u + offset)[0] + e
-        u_next, its, _, self._warm["control"] = law._problem("control").solve(
+        u_next, its, _, self._warm["control"] = self._shared.problem("control").solve(
             target, offset, u, u, self._warm["control"])
         iterations += its
         if law.bounds is not None:  # IPOPT's interior iterate, to the box's round-off
             u_next = np.clip(u_next, *law.bounds)
-        law._log.append(UpdateRecord(time.perf_counter() - start, iterations))
+        self._log.append(UpdateRecord(time.perf_counter() - start, iterations))
         return u_next
-
-    def _nonlinear(self, *args):
-        raise TypeError("OptimalNonlinearILC is nonlinear and has no affine form")
-
-    affine = affine_frequency = apply_au = apply_be = _nonlinear
-    apply_au_adjoint = apply_be_adjoint = diagonal_blocks = _nonlinear

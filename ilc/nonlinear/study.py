@@ -89,7 +89,7 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
             warnings.simplefilter("ignore", DivergenceWarning)
             res = simulate(plant, law, r, trials, initial_input=u0)
         tol = 10 * tolerance if with_bound else tolerance
-        seconds = getattr(law, "seconds_per_update", None)
+        seconds = [r.seconds for r in res.log]  # the nonlinear laws' UpdateRecords
         rho = err = verdict = None
         if certify and not with_bound and not isinstance(law, OptimalNonlinearILC):
             rep = convergence(plant, law, operating_input=res.inputs[-1], max_power=30)
@@ -102,8 +102,7 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
             "error_norms": res.error_norms,
             "trials_to_tolerance": res.first_below(tol, relative=False),
             "tolerance": tol,
-            "seconds_per_trial": None if seconds is None or not len(seconds)
-            else float(np.mean(seconds)),
+            "seconds_per_trial": float(np.mean(seconds)) if seconds else None,
             "spectral_radius": rho,
             "error_bound": err,
             "verdict": verdict,

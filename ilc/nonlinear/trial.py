@@ -29,7 +29,7 @@ from ilc._validate import (
     frozen,
     real_scalar,
 )
-from ilc.core.time_varying import LTVSystem
+from ilc.core.time_varying import LinearizableTrial, LTVSystem
 
 __all__ = [
     "INTEGRATORS",
@@ -105,7 +105,7 @@ def check_nonlinear_trial(trial, name: str = "trial"):
     return trial
 
 
-class NonlinearTrial:
+class NonlinearTrial(LinearizableTrial):
     """One trial of any CasADi dynamics: input sequence ``(nu, N)`` -> output window ``(ny, N)``.
 
     Parameters

@@ -11,7 +11,6 @@ law, checks the safety limits, and appends every trial to an HDF5 record
 
 from __future__ import annotations
 
-import dataclasses
 import numbers
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +20,7 @@ import numpy as np
 
 from ilc._validate import DimensionError, UnsafeUpdateError, as_array, as_signal, count
 from ilc.certificates.bounds import convergence
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import Law, fields_of
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.signals import restore_shape
 from ilc.practice import records
@@ -43,26 +42,15 @@ class _TrialShape:
     n_outputs: int
 
 
-def _fields(obj):
-    """``(name, value)`` of the constructor fields of a dataclass and its nested dataclasses."""
-    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
-        return
-    for f in dataclasses.fields(obj):
-        if f.init:
-            value = getattr(obj, f.name)
-            yield f.name, value
-            yield from _fields(value)
-
-
 def _law_model(law):
-    for name, value in _fields(law):
+    for name, value in fields_of(law):
         if name == "model" and isinstance(value, ct.LTI | LiftedSystem | LiftedMatrix):
             return value
     return None
 
 
 def _gain_rows(law):
-    for name, value in _fields(law):
+    for name, value in fields_of(law):
         if name in ("gain", "kp", "kd") and np.ndim(value) == 2:
             return np.shape(value)[0]
     return None
@@ -182,8 +170,9 @@ class Learner:
         self.limits = SafetyLimits() if limits is None else limits
         if not isinstance(self.limits, SafetyLimits):
             raise TypeError(f"limits must be an ilc.SafetyLimits, got {type(limits).__name__}")
-        for name in ("amplitude", "rate", "change"):
-            v = getattr(self.limits, name)
+        limits = self.limits
+        for name, v in (("amplitude", limits.amplitude), ("rate", limits.rate),
+                        ("change", limits.change)):
             if np.ndim(v) == 1 and np.shape(v) != (nu,):
                 raise DimensionError(f"limits.{name} must be a scalar or have shape ({nu},) "
                                      f"(one per input), got {np.shape(v)}")
@@ -193,12 +182,9 @@ class Learner:
         if bad is not None:
             raise ValueError(f"initial_input breaks the safety limits: {bad}")
         self.initial_input = u0
-        # fail now, not after the first trial, if the law cannot bind; a law that reads
-        # the measured output from the error gets the reference (as ilc.simulate gives it)
-        if getattr(self.law, "uses_reference", False):
-            self.law.bind(G, reference=self.reference)
-        else:
-            self.law.bind(G)
+        # the campaign's run of the law (failing now, not after the first trial, if the law
+        # cannot run on G); a law that reads the reference gets it, as ilc.simulate gives it
+        self._ws = self.law.start(G, reference=self.reference if law.needs_reference else None)
         self._trials: dict[str, list] = {k: [] for k in (
             "input", "measured", "error", "proposed_input", "next_input", "status", "reason",
             "error_norm")}
@@ -227,6 +213,15 @@ class Learner:
     def delay(self) -> int:
         """Delay of the output window."""
         return self._G.delay
+
+    @property
+    def log(self) -> tuple:
+        """The law's log of this learner's updates (its workspace's
+        :attr:`~ilc.core.laws.base.Workspace.log`; empty for laws that keep none).
+
+        Since this learner was made: a resumed campaign starts a new log.
+        """
+        return self._ws.log
 
     @property
     def lifted(self):
@@ -317,7 +312,7 @@ class Learner:
         else:
             last_safe, smallest = u, norm if smallest is None else min(smallest, norm)
             with np.errstate(over="ignore", invalid="ignore"):  # checked just below
-                proposed = self.law.bind(G).update(u, e)
+                proposed = self._ws.compute_input(u, e)
             if not np.all(np.isfinite(proposed)):
                 reason = "the law's next input is not finite"
             else:

@@ -23,7 +23,8 @@ the fallback chain (:data:`FALLBACK_ORDER`).  When none meets the bounds,
 :class:`~ilc.BoundViolationError` names the bound, the amount and each
 solver's status; when the bounds cannot all hold, :class:`~ilc.InfeasibleError`
 names the bounds that conflict.  The update keeps no state between calls (no
-warm start): it depends on ``(u_k, e_k, r)`` alone.
+warm start): it depends on ``(u_k, e_k, r)`` alone; each run's workspace logs
+which solver answered (:class:`SolveRecord`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import io
 import numbers
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,11 +51,10 @@ from ilc._validate import (
 )
 from ilc.core.laws._hpipm import hpipm_available
 from ilc.core.laws._ocp_qp import CondensedQP, StageQP
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import Law, Workspace
 from ilc.core.laws.norm_optimal import check_weights
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
-from ilc.core.signals import restore_shape
 from ilc.core.time_varying import LTVSystem
 
 __all__ = [
@@ -63,6 +64,7 @@ __all__ = [
     "FALLBACK_ORDER",
     "SOLVER_TOLERANCE",
     "ConstrainedNormOptimal",
+    "SolveRecord",
 ]
 
 #: The QP solvers of :class:`ConstrainedNormOptimal`: ``"hpipm"`` (the
@@ -158,7 +160,7 @@ class ConstrainedNormOptimal(Law):
     output_bounds : pair, optional
         ``(lo, hi)`` on the predicted output ``y_k + Ĝ (u_{k+1} − u_k)`` on the
         window, with ``y_k = r − e_k``: scalars or ``(ny, N)`` arrays.  Needs the
-        reference (``law.bind(G, reference=r)``, or :func:`ilc.simulate`).
+        reference (``law.start(G, reference=r)``, or :func:`ilc.simulate`).
     constrained_outputs : list of tuple, optional
         Bounds on extra LTI outputs of the input: ``(system, lo, hi)`` or
         ``(system, lo, hi, offset)``.  ``system`` is a discrete python-control
@@ -206,9 +208,13 @@ class ConstrainedNormOptimal(Law):
     Clarabel, on the dense lifted QP) to 1e-6 in cost on a random family
     (``analysis/results/constrained_reference.md``).
 
-    The law is not affine: :func:`ilc.convergence` does not certify it
-    (certify the unconstrained :class:`~ilc.NormOptimal`, its behaviour while
-    no bound is active).
+    The law is not affine (``affine = False``): :func:`ilc.convergence` does
+    not certify it (certify the unconstrained :class:`~ilc.NormOptimal`, its
+    behaviour while no bound is active).
+
+    *Runs.*  The QP's structure is built once per trial ``G`` and shared; a run's
+    reference and its log of solves (:class:`SolveRecord`) live in its workspace
+    (``law.start(G, reference=r)``).
 
     Raises
     ------
@@ -247,8 +253,13 @@ class ConstrainedNormOptimal(Law):
     step: float = 1.0
     solver: str = DEFAULT_SOLVER
 
-    #: :func:`ilc.simulate` gives this law the reference (``bind(G, reference=r)``).
-    uses_reference = True
+    #: Output bounds and constrained outputs of the reference read it (``start(G, reference=r)``).
+    needs_reference = True
+    #: The bounds make the law piecewise affine.
+    affine = False
+    certify_instead = ("ConstrainedNormOptimal is not an affine law (its bounds make it "
+                       "piecewise affine); certify the unconstrained ilc.NormOptimal with the "
+                       "same weights instead")
 
     def __post_init__(self):
         check_model(self.model)
@@ -281,26 +292,30 @@ class ConstrainedNormOptimal(Law):
         return (f"ConstrainedNormOptimal(bounds=[{', '.join(active)}], step={self.step:g}, "
                 f"solver={self.solver!r})")
 
-    def bind(self, G, reference=None):
-        """Precompute the QP for the trial ``G`` (cached per ``G``); set the reference.
+    def start(self, G, reference=None) -> _ConstrainedWorkspace:
+        """A fresh workspace on ``G``: one run, its reference and its log of solves.
 
         Parameters
         ----------
         G : LiftedSystem, LTVSystem, LiftedMatrix or trial map
-            The trial.
+            The trial; the QP's structure is precomputed once per ``G``
+            (``law.bind(G)``) and shared by every run.
         reference : array_like, optional
             ``y_d`` on the output window ``(ny, N)``: needed by output bounds and by
             constrained outputs that take the reference.
+
+        Returns
+        -------
+        Workspace
+            Its :attr:`~ilc.core.laws.base.Workspace.log` holds a :class:`SolveRecord`
+            per update.
         """
-        b = super().bind(G)
-        if reference is not None:
-            b.set_reference(as_signal(reference, "reference", G.n_outputs, G.N)[0])
-        return b
+        return _ConstrainedWorkspace(self, G, reference)
 
     def update(self, G, u, e, *, reference=None) -> np.ndarray:
         """One constrained learning update: the next trial's input.
 
-        As :meth:`ilc.Law.update`; ``reference`` as in :meth:`bind`.
+        As :meth:`ilc.Law.update`; ``reference`` as in :meth:`start`.
 
         Raises
         ------
@@ -309,13 +324,52 @@ class ConstrainedNormOptimal(Law):
         BoundViolationError
             When no solver's answer meets every bound to :data:`BOUND_TOLERANCE`.
         """
-        b = self.bind(G, reference=reference)
-        u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
-        e2, _ = as_signal(e, "e", G.n_outputs, G.N)
-        return restore_shape(b.update(u2, e2), was_1d)
+        return self.start(G, reference).update(u, e)
 
     def _bind(self, G):
         return _ConstrainedBound(self, G)
+
+
+@dataclass(frozen=True)
+class SolveRecord:
+    """What one constrained update's QP solve did.
+
+    Attributes
+    ----------
+    solver : str
+        The solver whose answer was returned (``"hpipm"``, ``"osqp"``, ``"qpoases"``).
+    status : str
+        Its status (with its refinement, if any).
+    attempts : dict
+        The earlier solvers of the chain that were tried: ``solver -> status``
+        (what each answered, and which bound its answer broke).
+    scale : float
+        1, or the ``step`` when the bounds were imposed on the step itself (the
+        last input or output broke them).
+    seconds : float
+        Wall-clock time of the update.
+    """
+
+    solver: str
+    status: str
+    attempts: dict
+    scale: float
+    seconds: float = float("nan")
+
+
+class _ConstrainedWorkspace(Workspace):
+    """One run of :class:`ConstrainedNormOptimal`: the reference and the log of solves."""
+
+    def __init__(self, law, G, reference=None):
+        super().__init__(law, G, reference)
+        self._qp = law.bind(G)
+
+    def compute_input(self, u, e):
+        start = time.perf_counter()
+        u1, (solver, status, attempts, scale) = self._qp.solve(u, e, self._reference)
+        self._log.append(SolveRecord(solver, status, attempts, scale,
+                                     time.perf_counter() - start))
+        return u1
 
 
 class _HpipmSolver:
@@ -418,10 +472,11 @@ class _ConicSolver:
 
 
 class _ConstrainedBound:
-    """One trial's constrained update: the bounds, the QPs, the solver chain, the checks."""
+    """One trial's constrained update: the bounds, the QPs, the solver chain, the checks.
 
-    causal = False
-    input_identity = True
+    Shared by every run on the trial: :meth:`solve` depends on its arguments alone
+    (the solvers are not warm-started, and their problem data are set at each solve).
+    """
 
     def __init__(self, law, G, *, condensed=None):
         self.law = law
@@ -431,7 +486,6 @@ class _ConstrainedBound:
         self.Wu = weight_matrix(law.input_weight, "input_weight", nu)
         self.Wd = weight_matrix(law.change_weight, "change_weight", nu)
         self.model = lift_model(law.model, G)
-        self.reference = None
         # -- bounds (validated against the trial's shape) --------------------------------
         self.ubounds = None if law.input_bounds is None else bound_pair(
             law.input_bounds, "input_bounds", nu, N)
@@ -454,7 +508,6 @@ class _ConstrainedBound:
         self.chain = [s for s in chain if s == law.solver or s != "qpoases"
                       or N * nu <= CONDENSED_FALLBACK_SIZE]
         self._solvers = {}
-        self.last_solve = None
 
     # -- inputs of the problem -----------------------------------------------------------
     def _constrained_output(self, k, item):
@@ -482,15 +535,13 @@ class _ConstrainedBound:
         return {"ss": ss_u, "nz": nz, "u": lifted_u, "r": lifted_r, "offset": offset,
                 "lo": lo, "hi": hi, "name": name}
 
-    def set_reference(self, r):
-        self.reference = r
-
-    def _reference(self, name):
-        if self.reference is None:
+    @staticmethod
+    def _reference(reference, name):
+        if reference is None:
             raise ValueError(
-                f"{name} need the reference: give it by law.bind(G, reference=r), "
+                f"{name} need the reference: give it by law.start(G, reference=r), "
                 "law.update(G, u, e, reference=r), or run the law with ilc.simulate")
-        return self.reference
+        return reference
 
     # -- the QPs and the solvers -----------------------------------------------------------
     def qp(self, kind=None):
@@ -525,7 +576,7 @@ class _ConstrainedBound:
         return self._solvers[name]
 
     # -- the signals the bounds are on ----------------------------------------------------
-    def _signals(self, u, e, u1):
+    def _signals(self, u, e, u1, reference):
         """``{group: (signal, lo, hi)}`` of the input ``u1``, from the trial ``(u, e)``."""
         out = {}
         if self.ubounds is not None:
@@ -533,14 +584,14 @@ class _ConstrainedBound:
         if self.rbounds is not None:
             out["rate_bounds"] = (np.diff(u1, axis=1), *self.rbounds)
         if self.ybounds is not None:
-            y = self._reference("output_bounds") - e
+            y = self._reference(reference, "output_bounds") - e
             if u1 is not u:
                 y = y + self.model._apply2d(u1 - u)
             out["output_bounds"] = (y, *self.ybounds)
         for o in self.outputs:
             z = o["u"]._apply2d(u1) + o["offset"]
             if o["r"] is not None:
-                z = z + o["r"]._apply2d(self._reference(o["name"]))
+                z = z + o["r"]._apply2d(self._reference(reference, o["name"]))
             out[o["name"]] = (z, o["lo"], o["hi"])
         return out
 
@@ -576,9 +627,10 @@ class _ConstrainedBound:
                 for name, (s, lo, hi) in base.items() if name != "input_bounds"}
         return (g, *qp.bounds(dlo, dhi, rows))
 
-    def update(self, u, e):
+    def solve(self, u, e, reference):
+        """``(u_{k+1}, (solver, status, attempts, scale))`` of one update from ``(u_k, e_k)``."""
         step = self.law.step
-        base = self._signals(u, e, u)  # the bounds' signals at u_k (Δ = 0)
+        base = self._signals(u, e, u, reference)  # the bounds' signals at u_k (Δ = 0)
         # a step < 1 along the optimum meets the bounds when u_k does (convexity);
         # otherwise the bounds are imposed on the step itself
         scale = 1.0 if step == 1 or self._worst(base) is None else step
@@ -605,11 +657,9 @@ class _ConstrainedBound:
                         tried.append(f"{status}; no finite solution")
                         continue
                     u1 = u + step * delta
-                    worst = self._worst(self._signals(u, e, u1))
+                    worst = self._worst(self._signals(u, e, u1, reference))
                     if ok and worst is None:
-                        self.last_solve = {"solver": name, "status": status,
-                                           "attempts": statuses, "scale": scale}
-                        return u1
+                        return u1, (name, status, statuses, scale)
                     if worst is not None:
                         last_worst = worst
                     tried.append(status + ("" if worst is None else
@@ -660,14 +710,3 @@ class _ConstrainedBound:
         detail = "; ".join(f"{k}: {v}" for k, v in statuses.items())
         raise InfeasibleError(
             f"the constrained norm-optimal update is infeasible ({detail}): {what}")
-
-    # -- not affine -----------------------------------------------------------------------
-    def affine(self, *args):
-        raise TypeError(
-            "ConstrainedNormOptimal is not an affine law (its bounds make it piecewise affine); "
-            "certify the unconstrained ilc.NormOptimal with the same weights instead")
-
-    affine_frequency = apply_au = apply_be = apply_au_adjoint = apply_be_adjoint = affine
-
-    def diagonal_blocks(self):
-        return None

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilc._validate import as_signal, positive
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import AffineForm, Law, Workspace
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import _matrix_by_columns
 from ilc.core.signals import LiftedBase, restore_shape
@@ -79,8 +79,8 @@ class ModelFree(Law):
     step: float
     perturbation: float = 1.0
 
-    #: :func:`ilc.simulate` gives this law extra experiments on the plant.
-    uses_experiments = True
+    #: The update runs ``nu · ny`` experiments on the plant, which :func:`ilc.simulate` counts.
+    needs_experiments = True
 
     def __post_init__(self):
         object.__setattr__(self, "step", positive(self.step, "step"))
@@ -92,7 +92,12 @@ class ModelFree(Law):
     def _bind(self, G):
         return _ModelFreeBound(self, G)
 
-    def update(self, G, u, e, *, experiment=None, output=None) -> np.ndarray:
+    def start(self, G, reference=None) -> _ModelFreeWorkspace:
+        """A fresh workspace on ``G``: its :meth:`~ilc.core.laws.base.Workspace.update`
+        takes ``experiment=`` (the reference is not used)."""
+        return _ModelFreeWorkspace(self, G, reference)
+
+    def update(self, G, u, e, *, experiment=None, output=None, reference=None) -> np.ndarray:
         """One model-free update: runs the adjoint experiments and returns the next input.
 
         Parameters
@@ -107,6 +112,8 @@ class ModelFree(Law):
         output : array_like, optional
             The last trial's measured output ``y_k`` ``(ny, N)``; by default
             ``experiment(u)`` measures it (one more experiment).
+        reference : array_like, optional
+            Not used (the law reads the output from the experiments).
 
         Returns
         -------
@@ -118,16 +125,7 @@ class ModelFree(Law):
         TypeError
             If ``experiment`` is not given: the law has no model.
         """
-        if not callable(experiment):
-            raise TypeError(
-                "ModelFree measures the adjoint on the plant: give experiment= (a callable "
-                "input -> measured output) or run the law with ilc.simulate")
-        u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
-        e2, _ = as_signal(e, "e", G.n_outputs, G.N)
-        run = _checked(experiment, G.n_outputs, G.N)
-        y = run(u2) if output is None else as_signal(output, "output", G.n_outputs, G.N)[0]
-        u_next, _ = self.bind(G).update_measured(u2, e2, y, run)
-        return restore_shape(u_next, was_1d)
+        return self.start(G, reference).update(u, e, experiment=experiment, output=output)
 
 
 def _checked(experiment, ny, N):
@@ -142,7 +140,7 @@ def _checked(experiment, ny, N):
     return run
 
 
-class _ModelFreeBound:
+class _ModelFreeBound(AffineForm):
     causal = False
     input_identity = True
 
@@ -153,6 +151,7 @@ class _ModelFreeBound:
 
     @property
     def experiments_per_update(self) -> int:
+        """``nu · ny``: one experiment per input and output channel."""
         return self.nu * self.ny
 
     def adjoint_estimate(self, u, e, y, run):
@@ -166,14 +165,8 @@ class _ModelFreeBound:
                 w[i] += (run(v)[j] - y[j])[::-1] / p
         return w
 
-    def update_measured(self, u, e, y, run):
-        """``(u_{k+1}, experiments run)`` for the last input, error and measured output."""
-        return u + self.law.step * self.adjoint_estimate(u, e, y, run), self.experiments_per_update
-
     def update(self, u, e):
-        raise TypeError(
-            "ModelFree measures the adjoint on the plant: call law.update(G, u, e, "
-            "experiment=...) or run the law with ilc.simulate")
+        raise TypeError(_NEEDS_EXPERIMENT)
 
     # -- the affine form on a lifted plant (what the experiments measure) -----------------
     def _plant(self):
@@ -203,16 +196,55 @@ class _ModelFreeBound:
                 out[j] += G._adjoint2d(s)[i, ::-1]
         return self.law.step * out
 
-    def affine(self):
+    def matrices(self):
         B = _matrix_by_columns(self.apply_be, self.ny, self.nu, self.N, "B_e of ModelFree")
         return np.eye(self.N * self.nu), B
 
-    def affine_frequency(self, omega):
+    def frequency(self, omega):
         if not isinstance(self.G, LiftedSystem):
             return None
         H = self.G.frequency_response(omega).transpose(2, 0, 1)
         return (np.broadcast_to(np.eye(self.nu), (len(omega), self.nu, self.nu)),
                 self.law.step * H.conj().transpose(0, 2, 1))
 
-    def diagonal_blocks(self):
-        return None
+
+class _ModelFreeWorkspace(Workspace):
+    """One run of :class:`ModelFree`: the adjoint measured on the plant at every update."""
+
+    def __init__(self, law, G, reference=None):
+        super().__init__(law, G, reference)
+        self._form = law.bind(G)
+
+    def compute_input(self, u, e):
+        raise TypeError(_NEEDS_EXPERIMENT)
+
+    def compute_input_measured(self, u, e, y, experiment):
+        form = self._form
+        return u + self._law.step * form.adjoint_estimate(u, e, y, experiment), \
+            form.experiments_per_update
+
+    def update(self, u, e, *, experiment=None, output=None) -> np.ndarray:
+        """One model-free update: runs the adjoint experiments and returns the next input.
+
+        As :meth:`ModelFree.update` (without ``G``).
+
+        Raises
+        ------
+        TypeError
+            If ``experiment`` is not given: the law has no model.
+        """
+        if not callable(experiment):
+            raise TypeError(
+                "ModelFree measures the adjoint on the plant: give experiment= (a callable "
+                "input -> measured output) or run the law with ilc.simulate")
+        G = self._G
+        u2, was_1d = as_signal(u, "u", G.n_inputs, G.N)
+        e2, _ = as_signal(e, "e", G.n_outputs, G.N)
+        run = _checked(experiment, G.n_outputs, G.N)
+        y = run(u2) if output is None else as_signal(output, "output", G.n_outputs, G.N)[0]
+        u_next, _ = self.compute_input_measured(u2, e2, y, run)
+        return restore_shape(u_next, was_1d)
+
+
+_NEEDS_EXPERIMENT = ("ModelFree measures the adjoint on the plant: call law.update(G, u, e, "
+                     "experiment=...) or run the law with ilc.simulate")

@@ -1,25 +1,10 @@
-"""Update laws: how the next trial's input is made from the last input and error.
+"""Norm-optimal ILC (Amann & Owens): the next input minimises a cost predicted with a model.
 
-Every law is affine in the last input and error::
-
-    u_{k+1} = A_u u_k + B_e e_k
-
-:class:`UpdateLaw` is ``u_{k+1} = Q (u_k + L e_k)`` (``A_u = Q``, ``B_e = Q L``);
-:class:`NormOptimal` minimises a quadratic cost predicted with a model and
-brings its own ``A_u`` and ``B_e``.  With the plant ``e_k = r − G u_k`` the input
-obeys ``u_{k+1} = T u_k + B_e r`` with the *iteration matrix* ``T = A_u − B_e G``,
-whose spectral radius and norms :func:`ilc.convergence` certifies.
-
-``law.update(G, u, e)`` is the only call a trial loop needs; the lifted system
-``G`` gives the trial's shape and sample time, and a law caches its
-precomputations (bound operators, factorisations, Riccati gains) for each ``G``.
-
-Besides the dense ``(A_u, B_e)`` (the reference, for short trials) a bound law
-applies ``A_u``, ``B_e`` and their transposes matrix-free
-(``apply_au``, ``apply_be``, ``apply_au_adjoint``, ``apply_be_adjoint`` on 2-D
-signals), so :meth:`Law.iteration_operator` gives ``T`` and ``Tᵀ`` as a
-:class:`scipy.sparse.linalg.LinearOperator` in O(N) per product; a causal law
-also gives the diagonal blocks of ``A_u`` and ``B_e`` (``diagonal_blocks()``).
+:class:`NormOptimal` brings its own ``A_u`` and ``B_e`` (see
+:mod:`ilc.core.laws.base` for the protocol).  Its precomputation for a trial
+``G`` (the Riccati gains of the two-pass solution, or the Cholesky factor of the
+dense ``M``) is cached per ``G`` and shared by every run; the law keeps no state
+from trial to trial.
 """
 
 from __future__ import annotations
@@ -32,7 +17,7 @@ import scipy.linalg as sla
 
 from ilc._typing import LTI, ArrayLike
 from ilc._validate import array_ndim, choice, frozen, positive, weight_matrix
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import AffineForm, Law, StatelessWorkspace
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import check_model, lift_model
 from ilc.core.riccati import LQSolver, _SingularProblem
@@ -95,7 +80,7 @@ class NormOptimal(Law):
 
     Notes
     -----
-    ``affine(G)`` always returns the dense ``(A_u, B_e)`` (from the dense
+    ``affine_form(G).matrices()`` always returns the dense ``(A_u, B_e)`` (from the dense
     factorisation), so it is an independent reference for the Riccati updates
     at short trials.
 
@@ -117,6 +102,10 @@ class NormOptimal(Law):
         object.__setattr__(self, "step", positive(self.step, "step"))
         check_weights(self)
         choice(self.method, "method", NORM_OPTIMAL_METHODS)
+
+    def start(self, G, reference=None) -> StatelessWorkspace:
+        """A fresh workspace on ``G`` (the law keeps no state: the reference is not used)."""
+        return StatelessWorkspace(self, G, reference)
 
     def _bind(self, G):
         nu, ny = G.n_inputs, G.n_outputs
@@ -162,7 +151,7 @@ def _dense_factor(Gh, We, Wu, Wd):
         raise ValueError(_SINGULAR) from None
 
 
-class _NormOptimalBase:
+class _NormOptimalBase(AffineForm):
     causal = False
 
     def __init__(self, Gh, We, Wu, Wd, step=1.0):
@@ -189,14 +178,11 @@ class _NormOptimalBase:
     def apply_be_adjoint(self, w):
         return self.step * (self.We @ self.Gh._apply2d(self.solve(b=w)))
 
-    def diagonal_blocks(self):
-        return None
-
     @functools.cached_property
     def _cho(self):
         return _dense_factor(self.Gh, self.We, self.Wu, self.Wd)
 
-    def affine(self):
+    def matrices(self):
         N = self.N
         IN = np.eye(N)
         a = self.step
@@ -204,7 +190,7 @@ class _NormOptimalBase:
         Au = np.eye(N * self.nu) - a * sla.cho_solve(self._cho, np.kron(IN, self.Wu))
         return Au, Be
 
-    def affine_frequency(self, omega):
+    def frequency(self, omega):
         if not isinstance(self.Gh, LiftedSystem):
             return None
         H = self.Gh.frequency_response(omega).transpose(2, 0, 1)

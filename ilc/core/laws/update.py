@@ -13,7 +13,7 @@ import control as ct
 import numpy as np
 
 from ilc._validate import DimensionError
-from ilc.core.laws.base import Law
+from ilc.core.laws.base import AffineForm, Law, StatelessWorkspace
 from ilc.core.operators.base import Operator
 from ilc.core.operators.filters import LTIFilter
 
@@ -67,6 +67,10 @@ class UpdateLaw(Law):
             )
         object.__setattr__(self, "Q", _as_filter(self.Q))
 
+    def start(self, G, reference=None) -> StatelessWorkspace:
+        """A fresh workspace on ``G`` (the law keeps no state: the reference is not used)."""
+        return StatelessWorkspace(self, G, reference)
+
     def _bind(self, G):
         Lb = self.L.bind(G)
         if (Lb.n_in, Lb.n_out) != (G.n_outputs, G.n_inputs):
@@ -83,7 +87,7 @@ class UpdateLaw(Law):
         return _UpdateBound(Lb, Qb, G)
 
 
-class _UpdateBound:
+class _UpdateBound(AffineForm):
     def __init__(self, Lb, Qb, G):
         self.Lb, self.Qb, self.G = Lb, Qb, G
         self.input_identity = Qb is None
@@ -106,7 +110,6 @@ class _UpdateBound:
         return self.Lb.apply_adjoint(self.apply_au_adjoint(w))
 
     def diagonal_blocks(self):
-        """Diagonal blocks of ``(A_u, B_e)``, each ``(n, m)`` or ``(N, n, m)``, or ``None``."""
         if not self.causal:
             return None
         Ld = self.Lb.diagonal()
@@ -115,14 +118,14 @@ class _UpdateBound:
         Qd = self.Qb.diagonal()
         return Qd, Qd @ Ld
 
-    def affine(self):
+    def matrices(self):
         Lm = self.Lb.matrix()
         if self.Qb is None:
             return np.eye(Lm.shape[0]), Lm
         Qm = self.Qb.matrix()
         return Qm, Qm @ Lm
 
-    def affine_frequency(self, omega):
+    def frequency(self, omega):
         Lf = self.Lb.frequency_response(omega)
         if Lf is None:
             return None
