@@ -691,8 +691,8 @@ def _boundary_scenarios() -> list[Case]:
         # silent results
         Case("ArmTrial.jacobian", "dt = 0.5: the integration diverges",
              lambda: _coarse_arm_trial().jacobian(np.zeros((2, 3))), Error((D,), "dt")),
-        Case("ArmTrial.linearised", "dt = 0.5: the integration diverges",
-             lambda: _coarse_arm_trial().linearised(np.zeros((2, 3))), Error((D,), "dt")),
+        Case("ArmTrial.linearize", "dt = 0.5: the integration diverges",
+             lambda: _coarse_arm_trial().linearize(np.zeros((2, 3))), Error((D,), "dt")),
         Case("LiftedSystem.markov", "unstable plant, N = 3000",
              lambda: ilc.LiftedSystem(unstable, 3000).markov, Error((D,), "N = 3000")),
         Case("LiftedSystem.markov", "unstable plant: the pole is named",

@@ -32,7 +32,7 @@ def short():
 
 
 # -- NonlinearTrial ------------------------------------------------------------------------
-def test_delay_is_detected_from_the_linearisation():
+def test_delay_is_detected_from_the_linearization():
     x, u = ca.SX.sym("x"), ca.SX.sym("u")
     f = ca.Function("f", [x, u], [0.5 * x + u])
     assert ilc.NonlinearTrial(f, ca.Function("h", [x, u], [x + u]), [0.0], 5, 0.1).delay == 0
@@ -43,7 +43,7 @@ def test_delay_is_detected_from_the_linearisation():
     np.testing.assert_allclose(trial.jacobian(np.zeros(6))[0, 0], 0.01)  # C A B = dt²
 
 
-def test_trial_jacobian_products_and_linearisation_agree(short):
+def test_trial_jacobian_products_and_linearization_agree(short):
     trial, rng = short.plant, np.random.default_rng(1)
     u = 0.3 * rng.standard_normal((1, trial.N))
     J = trial.jacobian(u)
@@ -223,7 +223,7 @@ def test_convergence_needs_an_operating_input(short):
 # -- local certificates: predicted and observed rates --------------------------------------
 def _observed_and_predicted(plant, law, u_star, delta, trials):
     """Run the nonlinear iteration from ``u* + δ`` with ``y_d = plant(u*)`` and the
-    linearised error iteration ``E = I − J B_e`` from the same start."""
+    linearized error iteration ``E = I − J B_e`` from the same start."""
     reference = plant(u_star)
     res = ilc.simulate(plant, law, reference, trials, initial_input=u_star + delta)
     rep = ilc.convergence(plant, law, operating_input=u_star)
@@ -251,13 +251,13 @@ def test_local_rate_predicts_the_pendulum(short):
     # monotone; the damping λ = 1e-6 ‖Ĵ‖² leaves the weakest directions of Ĵ slow (ρ near 1)
     assert rep.verdict == "monotone" and 0.9 < rep.spectral_radius < 1
     assert observed[1] < 0.2 * observed[0]  # but a smooth error goes fast
-    assert all(r.step_length == 1.0 for r in log)  # the full step, as linearised
+    assert all(r.step_length == 1.0 for r in log)  # the full step, as linearized
     # the adaptive damping ends at the floor: the local law is the floor's, and faster
     adaptive = ilc.NewtonILC(short.model)
     assert adaptive.local_damping == DAMPING_FLOOR
     fast = ilc.convergence(short.plant, adaptive, operating_input=u_star)
     assert fast.verdict == "monotone" and fast.spectral_radius < 0.5 * rep.spectral_radius
-    # the default optimal law, linearised through its NLP's first-order response
+    # the default optimal law, linearized through its NLP's first-order response
     optimal = ilc.OptimalNonlinearILC(short.model)
     observed, predicted, *_ = _observed_and_predicted(short.plant, optimal, u_star, delta, 1)
     np.testing.assert_allclose(observed, predicted, rtol=2e-3)
@@ -278,7 +278,7 @@ def test_local_rate_predicts_the_arm():
     observed, predicted, rep, _ = _observed_and_predicted(plant, law, u_star, delta, 3)
     np.testing.assert_allclose(observed, predicted, rtol=1e-2)
     assert rep.spectral_radius < 1 and observed[-1] < 0.5 * observed[0]
-    # a P-type law on the same plant: linear, certified through the same linearisation
+    # a P-type law on the same plant: linear, certified through the same linearization
     gain = np.hstack([np.zeros((2, 2)), 5.0 * np.eye(2)])
     p_law = ilc.UpdateLaw(ilc.PType(gain))
     obs_p, pred_p, *_ = _observed_and_predicted(plant, p_law, u_star, delta, 2)

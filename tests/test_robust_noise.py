@@ -218,7 +218,7 @@ def test_parametric_worst_case_errors():
 def test_remaining_error_messages():
     from ilc.certificates.robust import parametric_worst_case
     from ilc.reporting.examples import flexible_servo, model_parameters
-    from ilc.tasks.trajectory import linearised_trials
+    from ilc.tasks.trajectory import linearized_trials
 
     model = ct.ss(0.5, 1.0, 1.0, 0.0, 0.1)
     with pytest.raises(ValueError, match=r"weight must be 1 x 1 \(input multiplicative\)"):
@@ -240,4 +240,4 @@ def test_remaining_error_messages():
     with pytest.raises(ValueError, match="output must be one of 'motor', 'load'"):
         flexible_servo(output="tip")
     with pytest.raises(ValueError, match="horizon must be at most the trajectory's 1500"):
-        linearised_trials(2000)
+        linearized_trials(2000)

@@ -298,7 +298,7 @@ def test_offsets_follow_eq_16(fixed):
 
 
 def test_learning_rate_is_predicted_by_the_slopes(task):
-    """Linearised, e_{i+1} = (1 - h'/ĥ') e_i: with a model error the slopes predict the ratio."""
+    """Linearized, e_{i+1} = (1 - h'/ĥ') e_i: with a model error the slopes predict the ratio."""
     res = throwing(4, model_gravity=1.3 * task.gravity)
     wrong = ThrowingTask(model_gravity=1.3 * task.gravity)
     T = res.commands[1]

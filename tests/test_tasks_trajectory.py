@@ -498,11 +498,11 @@ def test_the_generated_table_is_what_the_task_does_and_docs_quote_it(exact_opera
     assert {key[:2] for key in _table()} == {(e, f) for e in EDGES for f in ("1×", "30×")}
 
 
-PREFIX = 150  # samples of the start of Table 1 on which the learning is linearised
+PREFIX = 150  # samples of the start of Table 1 on which the learning is linearized
 
 
-def _linearised_model_iteration(edges):
-    """Eqs. 21–22 with the exact arm as the model, linearised at their fixed point on the
+def _linearized_model_iteration(edges):
+    """Eqs. 21–22 with the exact arm as the model, linearized at their fixed point on the
     first PREFIX samples of Table 1: the lifted plant G and the operator L with
     ``δu_{k+1} = (I - L G) δu_k``.  L is built from the filters' lifted matrices and the
     arm's inverse-dynamics derivatives (finite differences), not from the task's step;
@@ -541,14 +541,14 @@ def _linearised_model_iteration(edges):
                 Rqd[1:, :-1] -= task.kd[i] * np.eye(N - 1)
             R[i::n, j::2 * n], R[i::n, n + j::2 * n] = Rq, Rqd
     L = -np.kron(Q.filter(np.eye(N), dt).T, np.eye(n)) @ R
-    return task, trial, u, trial.linearised(u), L
+    return task, trial, u, trial.linearize(u), L
 
 
 @pytest.mark.parametrize("edges", EDGES)
-def test_the_linearised_iteration_grows_at_the_start_only_with_odd_padding(edges):
-    task, trial, u, G, L = _linearised_model_iteration(edges)
+def test_the_linearized_iteration_grows_at_the_start_only_with_odd_padding(edges):
+    task, trial, u, G, L = _linearized_model_iteration(edges)
     T = np.eye(L.shape[0]) - L @ G.matrix
-    # the linearisation is the task's step: a finite difference of one movement and update
+    # the linearization is the task's step: a finite difference of one movement and update
     rng = np.random.default_rng(0)
     v = 1e-3 * rng.normal(size=u.shape)
 

@@ -147,17 +147,17 @@ def test_laws_and_certificates_on_a_time_varying_plant():
     assert rho == pytest.approx(np.max(np.abs(1 - 0.1 * G.diagonal[:, 0, 0])), rel=1e-12)
 
 
-def test_arm_linearisation_is_time_varying():
-    from ilc.tasks.trajectory import linearised_trials
+def test_arm_linearization_is_time_varying():
+    from ilc.tasks.trajectory import linearized_trials
 
-    true, model = linearised_trials(8)
+    true, model = linearized_trials(8)
     assert isinstance(model, ilc.LTVSystem)
     assert isinstance(true, ilc.LTVSystem) and (true.N, true.delay) == (8, 1)
     arm = ilc.PlanarArm([1.0, 0.8], [1.0, 0.7], [0.5, 0.4], [0.05, 0.03], gravity=9.81)
     q = np.tile(np.array([[0.1], [0.3]]), (1, 6))
     trial = ilc.ArmTrial(arm, q, np.zeros((2, 6)), kp=20.0, kd=2.0, dt=0.01)
     u = np.full((2, 6), 0.4)
-    G = trial.linearised(u)
+    G = trial.linearize(u)
     np.testing.assert_allclose(G.matrix, trial.jacobian(u), atol=1e-12)
     v = np.linspace(-1, 1, 12).reshape(2, 6)
     np.testing.assert_allclose(G.apply(v), trial.jvp(u, v), atol=1e-10)

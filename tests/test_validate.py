@@ -132,7 +132,7 @@ def _plot_none():
     (lambda: ilc.markov_parameters(_UNSTABLE, 3000), ilc.DivergenceError,
      r"^markov_parameters\(plant, count=3000\) overflowed: .*pole z = 1.5"),
     (lambda: _coarse_arm_trial().jacobian(np.zeros((2, 3))), ilc.DivergenceError,
-     r"^the trial at the linearisation point diverged at sample \d of 3 .*\(dt = 0.5 s, "
+     r"^the trial at the linearization point diverged at sample \d of 3 .*\(dt = 0.5 s, "
      r"substeps = 1\) is too large .* use a smaller dt or more substeps"),
     (lambda: ilc.direct_drive_arm().inverse_dynamics([0.1, 0.2], [1e200, 0.0], [0.0, 0.0]),
      ilc.DivergenceError, r"^inverse_dynamics is not finite: the velocities qd are too large "

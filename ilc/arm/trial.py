@@ -4,7 +4,7 @@
 :class:`~ilc.arm.model.PlanarArm` and maps a feedforward torque sequence to the
 measured joint states of one trial: the plant that a learning law refines its
 command on.  The whole trial is one CasADi ``mapaccum`` call; its Jacobian
-along a trial (the lifted, time-varying linearisation) comes from CasADi
+along a trial (the lifted, time-varying linearization) comes from CasADi
 automatic differentiation.
 """
 
@@ -31,7 +31,6 @@ from ilc._validate import (
 )
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm
-from ilc.core.time_varying import LTVSystem
 from ilc.nonlinear.trial import NonlinearTrial, integrate
 
 __all__ = [
@@ -138,6 +137,13 @@ class ArmTrial(NonlinearTrial):
     >>> trial(np.full((1, 5), 0.25)).round(12)  # free inertia 0.25: qdd = 1
     array([[0.005, 0.02 , 0.045, 0.08 , 0.125],
            [0.1  , 0.2  , 0.3  , 0.4  , 0.5  ]])
+
+    Linearized along a trial it is an LTV system whose output is the measured state:
+    delay 1, and its lifted matrix is :meth:`jacobian`, applied without forming it.
+
+    >>> G = trial.linearize(np.zeros((1, 5)))
+    >>> G.N, G.delay, bool(np.allclose(G.matrix, trial.jacobian(np.zeros((1, 5)))))
+    (5, 1, True)
     """
 
     def __init__(self, arm: PlanarArm, q_ref: ArrayLike, qd_ref: ArrayLike, *, kp: ArrayLike,
@@ -233,11 +239,11 @@ class ArmTrial(NonlinearTrial):
 
     def _step_jacobians(self, u2, P=None):
         # the Jacobians along a diverged integration are NaN or astronomically large
-        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearisation point")
+        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearization point")
         return super()._step_jacobians(u2, P)
 
     def _products(self, u2, P=None):
-        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearisation point")
+        self._check_states(self._evaluate(u2, P)[1], "the trial at the linearization point")
         return super()._products(u2, P)
 
     def __call__(self, u, noise=True):
@@ -350,38 +356,3 @@ class ArmTrial(NonlinearTrial):
         """
         A, B, _, _ = super().step_jacobians(u)
         return A[: self.N], B[: self.N]
-
-    def linearised(self, u: ArrayLike) -> LTVSystem:
-        """The trial map linearised along the noise-free trajectory of ``u``, as an LTV system.
-
-        The step Jacobians (:meth:`step_jacobians`) with the measured state as
-        output: ``x(t+1) = A_t x(t) + B_t u(t)``, ``y(t) = x(t)`` over ``N + 1``
-        samples, so the window is ``y(1..N)`` (delay 1) and the lifted matrix is
-        :meth:`jacobian`, applied in O(N) without forming it.
-
-        Parameters
-        ----------
-        u : array_like, shape (n, N)
-            Feedforward torques (the linearisation point).
-
-        Returns
-        -------
-        LTVSystem
-            ``N`` samples, ``n`` inputs, ``2n`` outputs, delay 1.
-
-        Raises
-        ------
-        DimensionError
-            If ``u`` is not shaped ``(n, N)``.
-        ValueError
-            If ``u`` contains NaN or infinite values.
-
-        Examples
-        --------
-        >>> arm = PlanarArm([1.0], [1.0], [0.5], [0.0], gravity=0.0)
-        >>> trial = ArmTrial(arm, np.zeros((1, 2)), np.zeros((1, 2)), kp=0.0, kd=0.0, dt=0.1)
-        >>> G = trial.linearised(np.zeros((1, 2)))
-        >>> G.N, G.delay, bool(np.allclose(G.matrix, trial.jacobian(np.zeros((1, 2)))))
-        (2, 1, True)
-        """
-        return self.linearize(u)

@@ -713,7 +713,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     G : LiftedSystem, LiftedMatrix or nonlinear trial map
         The (true) plant over one trial.  A nonlinear trial map (a
         :class:`~ilc.core.time_varying.LinearizableTrial`, such as
-        :class:`~ilc.NonlinearTrial` and :class:`~ilc.ArmTrial`) is linearised
+        :class:`~ilc.NonlinearTrial` and :class:`~ilc.ArmTrial`) is linearized
         along the trial of ``operating_input``: the report is then *local*, the
         rate of the learning iteration near that input (a learned fixed point).
     law : Law
@@ -721,7 +721,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         an affine law (``law.affine``).  On a nonlinear trial map the law's
         local affine law at ``operating_input`` is certified
         (``law.linearized(G, u)``: a nonlinear law such as :class:`~ilc.NewtonILC`
-        is linearised there, an affine law is its own).
+        is linearized there, an affine law is its own).
     reference : array_like, optional
         ``y_d`` on the output window ``(ny, N)``; gives ``converged_error``.
     disturbance : array_like, optional
@@ -737,7 +737,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
         matrix-free, O(N) per product (:mod:`ilc.certificates.matrix_free`); ``"auto"``:
         the cheaper by :func:`estimated_cost` (see the module notes).
     operating_input : array_like, optional
-        ``(nu, N)``: the input at which a nonlinear ``G`` (and law) is linearised;
+        ``(nu, N)``: the input at which a nonlinear ``G`` (and law) is linearized;
         required for a nonlinear trial map, refused for a lifted plant.
 
     Returns
@@ -948,7 +948,7 @@ def _rho_upper(rho, rho_tol, monotone, monotone_tol, error_bound, norm_tol):
 
 
 def _local(G, law, operating_input):
-    """A nonlinear trial map (and law) linearised at ``operating_input``."""
+    """A nonlinear trial map (and law) linearized at ``operating_input``."""
     if not isinstance(G, LinearizableTrial):
         if operating_input is not None:
             raise ValueError("operating_input is only for a nonlinear trial map (with a "
@@ -956,7 +956,7 @@ def _local(G, law, operating_input):
         return G, law
     if operating_input is None:
         raise ValueError(f"operating_input must be given to certify the nonlinear trial map "
-                         f"{type(G).__name__}: the input at which it is linearised")
+                         f"{type(G).__name__}: the input at which it is linearized")
     return G.linearize(operating_input), law.linearized(G, operating_input)
 
 

@@ -25,7 +25,7 @@ Parametric uncertainty
 ----------------------
 :func:`parametric_worst_case` maximises the spectral radius or a monotone bound of
 the lifted iteration over a box of plant parameters (a python-control model built
-from them, or the arm's linearised trial map) with CasADi's ``nlpsol`` from
+from them, or the arm's linearized trial map) with CasADi's ``nlpsol`` from
 several starts, and checks the optimum against a dense grid of the box.
 """
 
@@ -525,7 +525,7 @@ def parametric_worst_case(plant_fn: Callable[[np.ndarray], Any], law: Law, lower
     plant_fn : callable
         ``params (n,) -> plant``: a python-control LTI (lifted over ``N``
         samples), a :class:`~ilc.LiftedSystem` or a :class:`~ilc.LiftedMatrix`
-        (e.g. the linearised arm).
+        (e.g. the linearized arm).
     law : Law
         The learning law (its model stays fixed while the plant varies).
     lower, upper : array_like

@@ -466,7 +466,7 @@ class LiftedSystem(LiftedBase):
 
 
 class LiftedMatrix(LiftedBase):
-    """A lifted map given by its matrix (for example a time-varying linearisation).
+    """A lifted map given by its matrix (for example a time-varying linearization).
 
     Parameters
     ----------

@@ -19,7 +19,7 @@ window signal placed at plant times ``r..T-1``), both blocked as in the Riccati
 sweeps.  The dense ``G.matrix`` is built only on demand.
 
 :class:`LinearizableTrial` is what a nonlinear trial map declares: it is
-linearised along a trial into an :class:`LTVSystem` (for local certificates).
+linearized along a trial into an :class:`LTVSystem` (for local certificates).
 """
 
 from __future__ import annotations
@@ -298,12 +298,12 @@ class LTVSystem(LiftedBase):
 
 
 class LinearizableTrial(abc.ABC):
-    """A nonlinear trial map that can be linearised along a trial.
+    """A nonlinear trial map that can be linearized along a trial.
 
     Subclasses (:class:`~ilc.NonlinearTrial`, :class:`~ilc.ArmTrial`) map an input
     ``(nu, N)`` to the output window ``(ny, N)`` (``__call__``), carry the trial's
     shape (``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``) and give the
-    lifted linearisation along the trial of an input: :func:`ilc.convergence`
+    lifted linearization along the trial of an input: :func:`ilc.convergence`
     certifies a law on it, locally, at an operating input.
     """
 
@@ -319,4 +319,4 @@ class LinearizableTrial(abc.ABC):
 
     @abc.abstractmethod
     def linearize(self, u: ArrayLike) -> LTVSystem:
-        """The time-varying lifted linearisation along the trial of ``u`` ``(nu, N)``."""
+        """The time-varying lifted linearization along the trial of ``u`` ``(nu, N)``."""

@@ -1,11 +1,11 @@
 """Learning on any nonlinear CasADi dynamics.
 
 * :mod:`~ilc.nonlinear.trial`: :class:`NonlinearTrial`, the trial map of any
-  CasADi dynamics with its Jacobian products and time-varying linearisation;
+  CasADi dynamics with its Jacobian products and time-varying linearization;
 * :mod:`~ilc.nonlinear.correction`: making the model reproduce the last trial
   (input or output correction), and the tracking NLP (IPOPT);
 * :mod:`~ilc.nonlinear.newton`: :class:`NewtonILC`, globalised Gauss–Newton
-  learning on the corrected model linearised along the last trial;
+  learning on the corrected model linearized along the last trial;
 * :mod:`~ilc.nonlinear.projection`: the feedback projection its line search runs along;
 * :mod:`~ilc.nonlinear.sparse_step`: the (bounded) step as a sparse problem in the states;
 * :mod:`~ilc.nonlinear.optimal`: :class:`OptimalNonlinearILC`, a correction

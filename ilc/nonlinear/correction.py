@@ -13,7 +13,7 @@ one that reproduces the trial just measured:
   workspace takes it from ``law.start(G, reference=r)`` (:func:`ilc.simulate`
   and :class:`ilc.Learner` give theirs), or from the law's ``reference=``.
 * ``correction="output"``: the output offset ``δy = y_k − F̂(u_k)``, exact with
-  the error alone, but the corrected model ``F̂(·) + δy`` is linearised along
+  the error alone, but the corrected model ``F̂(·) + δy`` is linearized along
   the model's own trajectory under ``u_k``.
 
 Where the model's trajectory under the plant's input stays close to the
@@ -21,7 +21,7 @@ plant's (stable or feedback-controlled trials, small model errors) both
 corrections learn alike.  Where it does not (an unstable trial without
 feedback, a pendulum held upright open loop: 1 % of model error moves the
 model's trajectory off the measured one), only the input correction
-linearises along the trajectory the plant actually ran, and the output
+linearizes along the trajectory the plant actually ran, and the output
 correction may fail to converge.
 
 :class:`TrackingNLP` is the optimisation both corrections and the tracking step

@@ -1,8 +1,8 @@
-"""Nonlinear laws linearised at an operating point, for local certificates.
+"""Nonlinear laws linearized at an operating point, for local certificates.
 
-A nonlinear law ``u_{k+1} = U(u_k, e_k)`` linearised at a fixed point is the
+A nonlinear law ``u_{k+1} = U(u_k, e_k)`` linearized at a fixed point is the
 affine law ``δu_{k+1} = A_u δu_k + B_e δe_k``; with the plant's lifted
-linearisation ``J`` along the same trial, :func:`ilc.convergence` certifies
+linearization ``J`` along the same trial, :func:`ilc.convergence` certifies
 ``T = A_u − B_e J`` exactly as for a linear law: its spectral radius is the
 local rate of the learning iteration (the trajectory analogue of the paper's
 eq. 15, ``δθ_{i+1} = (I − Ĵ⁻¹J) δθ_i``) and ``‖·‖₂`` the local monotone bound.

@@ -2,7 +2,7 @@
 
 Each update corrects the *model* so that it reproduces the last trial
 (:mod:`~ilc.nonlinear.correction`: by default an input offset ``δu_k`` with
-``F̂(u_k + δu_k) ≈ y_k``), linearises the corrected model along the last trial
+``F̂(u_k + δu_k) ≈ y_k``), linearizes the corrected model along the last trial
 and takes the damped Gauss–Newton step
 
     (ĴᵀĴ + λ I) Δu = Ĵᵀ ê_k,     Ĵ = ∂F̂/∂u (u_k + δu_k),     ê_k = y_d − F̂(u_k + δu_k) ≈ e_k
@@ -16,7 +16,7 @@ product, for very long trials with a moderate damping).  With box ``bounds``
 the step is the bounded least squares ``lo ≤ u_k + Δu ≤ hi``, so every trial's
 input respects them.
 
-**Globalisation.**  The step is a direction for the linearised model; the
+**Globalisation.**  The step is a direction for the linearized model; the
 next input is chosen along it so that the *predicted* error, the corrected
 model's error ``‖y_d − F̂(u_{k+1} + δu_k)‖``, decreases (an Armijo line
 search on the model's cost, step lengths ``α = step, step/2, …``).  By default
@@ -147,7 +147,7 @@ class NewtonILC(Law):
         Scale ``damping`` by an estimate of ``‖Ĵ‖₂²`` (so it is unit-free).
     correction : {"input", "output"}, default "input"
         How the model is made to reproduce the last trial
-        (:mod:`~ilc.nonlinear.correction`); ``"output"`` linearises the model
+        (:mod:`~ilc.nonlinear.correction`); ``"output"`` linearizes the model
         along its own trajectory under ``u_k`` (the law before the correction
         was added).
     reference : array_like, shape (ny, N), optional
@@ -284,7 +284,7 @@ class NewtonILC(Law):
         return _NewtonShared(self.model_trial)
 
     def direction(self, u, e) -> np.ndarray:
-        """The damped Gauss–Newton step ``Δu`` of the model linearised at ``u`` (2-D).
+        """The damped Gauss–Newton step ``Δu`` of the model linearized at ``u`` (2-D).
 
         The solver's step alone: the model uncorrected, the first update's damping,
         no line search.
@@ -314,7 +314,7 @@ class NewtonILC(Law):
         return as_signal(u, "u", m.n_inputs, m.N)[0], as_signal(e, "e", m.n_outputs, m.N)[0]
 
     def linearized(self, trial, u):
-        """The law linearised at the operating input ``u``: ``u⁺ = u + step (ĴᵀĴ + λI)⁻¹ Ĵᵀ e``.
+        """The law linearized at the operating input ``u``: ``u⁺ = u + step (ĴᵀĴ + λI)⁻¹ Ĵᵀ e``.
 
         Exact to first order at a fixed point with zero error (Gauss–Newton
         neglects the curvature of the model times the error; the line search
@@ -466,7 +466,7 @@ class _NewtonWorkspace(ReferenceWorkspace):
 
     # -- the step ------------------------------------------------------------------------
     def direction(self, v, e, lam, box=None, states=False, jacobians=None):
-        """The damped (bounded) Gauss–Newton step of the model linearised at ``v``.
+        """The damped (bounded) Gauss–Newton step of the model linearized at ``v``.
 
         ``(Δu, iterations, δx)``, ``δx`` the states' response (``None`` unless
         ``states``); ``jacobians`` the step Jacobians at ``v`` if already computed.

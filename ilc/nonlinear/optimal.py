@@ -22,7 +22,7 @@ shooting (the model's states are variables, its step a mapped constraint: the
 problem is sparse, O(N)), warm-started from the previous solution.
 
 The input correction works on unstable and open-loop trials, where the output
-correction linearises along a model trajectory that has left the measured one
+correction linearizes along a model trajectory that has left the measured one
 (:mod:`~ilc.nonlinear.correction`); it needs the reference, which
 :func:`ilc.simulate` and :class:`ilc.Learner` give the law.  Up to version 0.1.0 the default was
 ``"output"``: pass ``correction="output"`` for the results of those versions.
@@ -186,7 +186,7 @@ class OptimalNonlinearILC(Law):
         return _OptimalShared(self)
 
     def linearized(self, trial, u):
-        """The law linearised at the operating input ``u``:
+        """The law linearized at the operating input ``u``:
         ``u⁺ = u + (w_e ĴᵀĴ + w_Δ I)⁻¹ w_e Ĵᵀ e``.
 
         Exact to first order at a fixed point with zero error, where no bound is
@@ -213,13 +213,13 @@ class OptimalNonlinearILC(Law):
         ------
         ValueError
             If ``input_weight > 0``: its fixed points keep an error, and the law's
-            linearisation there needs the model's second derivatives.
+            linearization there needs the model's second derivatives.
         """
         from ilc.nonlinear.linearized import AffineLaw
 
         if self.input_weight > 0:
             raise ValueError("input_weight: the law with input_weight > 0 has fixed points "
-                             "with an error; it is linearised only with input_weight = 0")
+                             "with an error; it is linearized only with input_weight = 0")
         m = self.model_trial
         check_model_shape(m, trial)
         u2 = as_signal(u, "u", m.n_inputs, m.N)[0]

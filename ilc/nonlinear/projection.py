@@ -1,6 +1,6 @@
 """The feedback projection of a Newton step onto the model's trajectories.
 
-A Gauss–Newton step ``(Δu, δx)`` is a direction for the linearised model.
+A Gauss–Newton step ``(Δu, δx)`` is a direction for the linearized model.
 Along the straight line ``u + α Δu`` the nonlinear model drifts away from
 ``x̄ + α δx`` wherever the trial is unstable (a pendulum held upright without
 feedback multiplies a deviation by e⁵ in one second): the cost along that
@@ -8,7 +8,7 @@ line has a narrow valley and a line search accepts only tiny steps.  The
 *projection operator* of Hauser's trajectory-optimisation Newton method
 (J. Hauser, "A projection operator approach to the optimization of trajectory
 functionals", IFAC World Congress 2002) runs the model instead with a
-time-varying feedback around the linearised prediction,
+time-varying feedback around the linearized prediction,
 
     u_α(t) = u(t) + α Δu(t) + K_t (x̂(t) − x̄(t) − α δx(t)),
     x̂(t+1) = f̂(x̂(t), u_α(t) + c(t)),      x̂(0) = x0,
@@ -91,10 +91,10 @@ class Projection:
         Parameters
         ----------
         u, du : numpy.ndarray, shape (nu, N)
-            The feedforward input the model was linearised at (without the
+            The feedforward input the model was linearized at (without the
             correction) and the step.
         xbar, dx : numpy.ndarray, shape (nx, T)
-            The model's states along the linearisation and their linear response
+            The model's states along the linearization and their linear response
             to the step, samples ``0..T-1``.
         K : numpy.ndarray, shape (N, nu, nx)
             The gains (:meth:`gains`).

@@ -95,7 +95,7 @@ def gauss_newton_step(A, B, C, D, e, lam, box=None, *, tol=1e-12, states=False):
     iterations : int
         Sparse KKT factorisations (1 without bounds).
     dx : numpy.ndarray, shape (nx, T)
-        Only with ``states=True``: ``δx(0) = 0`` and the linearised response.
+        Only with ``states=True``: ``δx(0) = 0`` and the linearized response.
     """
     N = e.shape[1]
     T, nx, nu = B.shape[0], B.shape[1], B.shape[2]

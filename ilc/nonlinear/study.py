@@ -5,8 +5,8 @@ each law (their defaults: the input correction, the globalised Newton step) from
 input learned offline on the model, and returns per law the
 error norms, the trials to a tolerance, the time per trial and, for Newton and
 P-type learning, the predicted local rate (the spectral radius and the error
-bound of the linearised iteration at the last input, :func:`ilc.convergence`; the
-optimal laws are linearised the same way by ``law.linearized``, left out here to
+bound of the linearized iteration at the last input, :func:`ilc.convergence`; the
+optimal laws are linearized the same way by ``law.linearized``, left out here to
 spare a dense O(N³) certificate each).
 """
 

@@ -10,7 +10,7 @@ the trial function: O(N) time and memory, no matrix formed.
 
 The output window follows the package's convention: with relative degree ``r``
 (the first ``k`` at which ``y(k)`` depends on ``u(0)``, read from the sparsity of
-the linearisation), the inputs ``u(0..N-1)`` map to the outputs ``y(r..r+N-1)``.
+the linearization), the inputs ``u(0..N-1)`` map to the outputs ``y(r..r+N-1)``.
 """
 
 from __future__ import annotations
@@ -250,7 +250,7 @@ class NonlinearTrial(LinearizableTrial):
         return {"step": step, "step_jacobian": jac}
 
     def _detect_delay(self) -> int:
-        """Relative degree from the structure of the linearisation: the first ``k`` with
+        """Relative degree from the structure of the linearization: the first ``k`` with
         ``∂y(k)/∂u(0)`` structurally non-zero (at most ``nx``)."""
         step = self._step_fn
         nx, nu, n_p = self.n_states, self.n_inputs, self._P.shape[0]
@@ -333,7 +333,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            The linearisation point (inputs beyond ``N-1`` are zero).
+            The linearization point (inputs beyond ``N-1`` are zero).
 
         Returns
         -------
@@ -367,7 +367,7 @@ class NonlinearTrial(LinearizableTrial):
                 C.reshape(ny, M, nx).transpose(1, 0, 2), D.reshape(ny, M, nu).transpose(1, 0, 2))
 
     def linearize(self, u) -> LTVSystem:
-        """The time-varying lifted linearisation along the trial of ``u``.
+        """The time-varying lifted linearization along the trial of ``u``.
 
         The step Jacobians (:meth:`step_jacobians`) over the ``N + r`` samples of
         the trial: an :class:`~ilc.core.time_varying.LTVSystem` with this trial's
@@ -377,7 +377,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            The linearisation point.
+            The linearization point.
 
         Returns
         -------
@@ -411,7 +411,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            The linearisation point.
+            The linearization point.
 
         Returns
         -------
@@ -449,7 +449,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            Linearisation point.
+            Linearization point.
         v : array_like, shape (nu, N)
             Input direction.
 
@@ -474,7 +474,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            The linearisation point.
+            The linearization point.
 
         Returns
         -------
@@ -513,7 +513,7 @@ class NonlinearTrial(LinearizableTrial):
         Parameters
         ----------
         u : array_like, shape (nu, N)
-            Linearisation point.
+            Linearization point.
         w : array_like, shape (ny, N)
             Cotangent of the output window.
 

@@ -317,10 +317,10 @@ def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
     from ilc.certificates.bounds import convergence
     from ilc.core.laws.update import UpdateLaw
     from ilc.core.operators.model import ModelInverse
-    from ilc.tasks.trajectory import arimoto_gains, linearised_trials
+    from ilc.tasks.trajectory import arimoto_gains, linearized_trials
 
     horizon = 60 if quick else 150
-    true, model = linearised_trials(horizon, seed=seed)
+    true, model = linearized_trials(horizon, seed=seed)
     laws = {}
     for family in ("p", "d", "pd"):
         g = arimoto_gains(family, seed=seed)

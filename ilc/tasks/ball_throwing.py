@@ -79,7 +79,7 @@ deciding by how much::
 
     Δ_i = Δ_{i-1} - γ (h_{i-1} - h_target),   T_i = ĥ⁻¹(h_target + Δ_i),   Δ_1 = 0
 
-(throws are numbered from 1; ``γ = gain`` = 1 is the paper's law).  Linearised,
+(throws are numbered from 1; ``γ = gain`` = 1 is the paper's law).  Linearized,
 ``e_{i+1} = (1 - γ h'/ĥ') e_i``.
 
 ``refine_model=True`` also improves the model during practice: the residual

@@ -34,7 +34,7 @@ Convergence (eq. 15)
 --------------------
 Let ``θ*`` be the fixed point, ``F(θ*) = x_d`` (found with a CasADi Newton
 ``rootfinder`` on the symbolic ``F``), ``J = ∂F/∂θ(θ*)`` and ``Ĵ = ∂F̂/∂θ``,
-both from ``casadi.jacobian`` of the symbolic maps.  Linearising one step:
+both from ``casadi.jacobian`` of the symbolic maps.  Linearizing one step:
 
 * input form: ``δθ_{i+1} = (I - Ĵ(θ̂_d)⁻¹ J) δθ_i`` — ``F̂⁻¹`` is differentiated
   at ``x_d``, i.e. ``Ĵ`` is evaluated where the model believes the target is
@@ -334,7 +334,7 @@ class PositioningTask:
         return self.update(form, state, self.true_system(theta), elbow)
 
     def rate(self, form: str, q_start=None) -> PositioningRate:
-        """The linearised iteration (eq. 15) at the fixed point; see the module docstring."""
+        """The linearized iteration (eq. 15) at the fixed point; see the module docstring."""
         form = choice(form, "form", _FORMS)
         first = self.first_command(q_start)
         theta_star = self.fixed_point(first)
@@ -481,7 +481,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
 
 def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_camera=None,
                      target=None, q_start=None, elbow="up") -> PositioningRate:
-    """The linearised learning iteration of :func:`positioning` at its fixed point (eq. 15).
+    """The linearized learning iteration of :func:`positioning` at its fixed point (eq. 15).
 
     Parameters
     ----------
@@ -516,7 +516,7 @@ RATE_FLOOR = 1e-9
 
 @dataclass(frozen=True, repr=False)
 class PositioningRate(RateResult):
-    """The linearised learning iteration at the fixed point (eq. 15).
+    """The linearized learning iteration at the fixed point (eq. 15).
 
     A :class:`~ilc._results.Result`: its performance sequence is
     :attr:`error_bounds`, ``spectral_radius ** k``, the predicted error ratio after
@@ -567,7 +567,7 @@ class PositioningRate(RateResult):
                 "fixed_point": tuple(float(v) for v in self.fixed_point)}
 
     def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
-        """The eigenvalues of the linearised step against the unit circle.
+        """The eigenvalues of the linearized step against the unit circle.
 
         Returns
         -------
@@ -605,7 +605,7 @@ class PositioningResult(Result):
     fixed_point : numpy.ndarray, shape (2,)
         ``θ*`` with ``F(θ*) = x_d``.
     iteration_matrix : numpy.ndarray, shape (2, 2)
-        The linearised step in command-error coordinates, ``I - Ĵ⁻¹J``;
+        The linearized step in command-error coordinates, ``I - Ĵ⁻¹J``;
         ``eigenvalues`` (complex, (2,)) are its eigenvalues and
         ``predicted_rate`` (float) their largest magnitude.
     observed_rate : float

@@ -43,11 +43,11 @@ motion starts at rest, the desired velocity stays below the friction's smoothing
 tanh(qd / 0.01)`` is a velocity gain ``coulomb / 0.01``, 150 and 50 N m s/rad on the
 default true arm against the PD loop's damping of 40 and 5.  With the exact arm,
 friction included, as the model (``model_arm=true_arm``) and odd padding, eqs.
-21–22 linearised at their fixed point on the first 150 samples have an eigenvalue
+21–22 linearized at their fixed point on the first 150 samples have an eigenvalue
 1.09, 90 % of its mode within the first 20 samples, and the noise-free learning
 grows at that rate; with noise the error stays at the floor for about 20 movements,
 then grows at the start of the motion, by an order of magnitude by movement 40.
-With the reflected filter that linearisation has no eigenvalue above 1 + 1e-6 and
+With the reflected filter that linearization has no eigenvalue above 1 + 1e-6 and
 the same run stays at the noise floor for 40 movements; so does the default refined
 model (``refine_model=True``) once it has reached the floor.  Odd padding follows a
 linear trend towards the edge more closely than the reflected filter, which flattens
@@ -118,7 +118,7 @@ __all__ = [
     "TrajectoryResult",
     "arimoto_condition",
     "arimoto_gains",
-    "linearised_trials",
+    "linearized_trials",
     "movements_to_reach",
     "trajectory_learning",
 ]
@@ -399,13 +399,13 @@ def _diagonal_eigenvalues(trial, operator, u) -> np.ndarray:
 
 
 def arimoto_condition(trial, operator, u) -> tuple[float, float]:
-    """Arimoto's stability condition of P-, D-, PD-type learning on the linearised trial.
+    """Arimoto's stability condition of P-, D-, PD-type learning on the linearized trial.
 
     The lifted Jacobian ``J`` of the closed-loop trial at ``u`` is block lower
     triangular, and so is ``L`` of a P-, D- or PD-type operator; with ``Q = I`` the
     iteration ``I − L J`` has the eigenvalues of its diagonal blocks ``I − (Kp +
     Kd/dt) h_1(t)``, with ``h_1(t) = ∂y(t+1)/∂u(t)`` the first Markov block of the
-    time-varying linearisation at sample ``t`` (all equal for an LTI plant).  They
+    time-varying linearization at sample ``t`` (all equal for an LTI plant).  They
     come from :meth:`ilc.ArmTrial.step_jacobians` in O(N), without the dense ``J``.
     With ``μ`` their eigenvalues, ``|1 − g μ| < 1`` iff ``0 < g < 2 Re μ / |μ|²``.
 
@@ -416,7 +416,7 @@ def arimoto_condition(trial, operator, u) -> tuple[float, float]:
     operator : PType, DType or PDType
         With ``(n, 2n)`` matrix gains.
     u : array_like, shape (n, N)
-        The linearisation point (feedforward torques).
+        The linearization point (feedforward torques).
 
     Returns
     -------
@@ -467,7 +467,7 @@ class ArimotoGains(Result):
         ``"p"``: ``[Kp_fb, Kd_fb]`` and 0; ``"d"``: 0 and ``[Kd_fb, M̄]``; ``"pd"``:
         ``[Kp_fb, 0]`` and ``[Kd_fb, M̄]``.
     limit : float
-        ``g_max`` (:func:`arimoto_condition`) on the true arm linearised at ``tau_ff^0``.
+        ``g_max`` (:func:`arimoto_condition`) on the true arm linearized at ``tau_ff^0``.
     spectral_radius : float
         :func:`arimoto_condition` at the chosen gains.
     scales, scan_errors : numpy.ndarray
@@ -586,9 +586,9 @@ def arimoto_gains(family, *, fractions=DEFAULT_FRACTIONS, scan_movements=3,
        of the error); D-type ``g [Kd_fb, M̄]`` on its derivative, ``g (Kd_fb ė + M̄ ë)``
        (Arimoto's ``Γ ≈ M`` on the acceleration error, plus the damping part);
        PD-type ``kp = g [Kp_fb, 0]``, ``kd = g [Kd_fb, M̄]``, so ``Δu = g Z e``: the
-       inverse of the linearised closed loop with a constant inertia and without
+       inverse of the linearized closed loop with a constant inertia and without
        gravity, Coriolis or friction terms.
-    2. *Condition.*  The true arm's closed-loop trial, linearised at ``tau_ff^0``
+    2. *Condition.*  The true arm's closed-loop trial, linearized at ``tau_ff^0``
        (eq. 19), gives the asymptotically stable scales ``0 < g < g_max``
        (:func:`arimoto_condition`, from the first Markov blocks ``h_1(t)`` of the
        full horizon, Q = I).
@@ -1020,10 +1020,10 @@ def movements_to_reach(target_rms, operator, budget=30, **setting) -> int | None
     return res.first_below(target, relative=False)
 
 
-def linearised_trials(horizon: int | None = None, **setting):
-    """The closed-loop trial maps of the true and the model arm, linearised along Table 1.
+def linearized_trials(horizon: int | None = None, **setting):
+    """The closed-loop trial maps of the true and the model arm, linearized along Table 1.
 
-    Both are linearised at the initial feedforward ``tau_ff^0`` of eq. 19 (CasADi
+    Both are linearized at the initial feedforward ``tau_ff^0`` of eq. 19 (CasADi
     automatic differentiation, :meth:`~ilc.ArmTrial.jacobian`) over the first
     ``horizon`` samples of the trajectory (all of it by default): lifted,
     time-varying systems from the feedforward torques ``(n, N)`` to the measured
@@ -1033,14 +1033,14 @@ def linearised_trials(horizon: int | None = None, **setting):
     Parameters
     ----------
     horizon : int, optional
-        Samples of the linearisation (``2 <= horizon <= N``).
+        Samples of the linearization (``2 <= horizon <= N``).
     **setting
         The experiment, as in :func:`trajectory_learning`.
 
     Returns
     -------
     true, model : LTVSystem
-        The true arm's and the model arm's linearised trial maps.
+        The true arm's and the model arm's linearized trial maps.
     """
     task = _Task(**setting)
     N = task.N if horizon is None else count(horizon, "horizon", minimum=2)
@@ -1050,5 +1050,5 @@ def linearised_trials(horizon: int | None = None, **setting):
     for arm in (task.true_arm, task.model_arm):
         trial = ArmTrial(arm, task.q_d[:, :N], task.qd_d[:, :N], kp=task.kp, kd=task.kd,
                          dt=task.dt)
-        lifted.append(trial.linearised(task.u0[:, :N]))
+        lifted.append(trial.linearize(task.u0[:, :N]))
     return tuple(lifted)

@@ -433,7 +433,7 @@ class Law(_Bindable, abc.ABC):
         Raises
         ------
         TypeError
-            If the law is neither affine nor linearisable (:attr:`certify_instead`).
+            If the law is neither affine nor linearizable (:attr:`certify_instead`).
         """
         if not self.affine:
             raise TypeError(self.certify_instead)
