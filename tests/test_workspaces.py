@@ -82,8 +82,9 @@ def _interleaved(law, plant, runs):
                 continue
             e = s["r"] - y
             if law.needs_experiments:
+                zero = np.zeros_like(y)
                 s["u"] = s["ws"].compute_input_measured(
-                    u, e, y, lambda v: _output(plant, v) + np.zeros_like(y))[0]
+                    u, e, y, lambda v, d=zero: _output(plant, v) + d)[0]
             else:
                 s["u"] = s["ws"].update(u, e)
     return [(np.array(s["inputs"]), s["ws"].log) for s in state]
