@@ -86,10 +86,10 @@ def _laws(model, bound):
         "NewtonILC, unglobalised, from zero, on the model":
             (ilc.NewtonILC(model, correction="output", globalization="none"), "unbounded",
              "zero", "model"),
-        f"OptimalNonlinearILC(model, bounds=±{bound:g})":
-            (ilc.OptimalNonlinearILC(model, bounds=b), "bounded", "model-optimal", "plant"),
-        f"NewtonILC(model, bounds=±{bound:g})":
-            (ilc.NewtonILC(model, bounds=b), "bounded", "model-optimal", "plant"),
+        f"OptimalNonlinearILC(model, input_bounds=±{bound:g})":
+            (ilc.OptimalNonlinearILC(model, input_bounds=b), "bounded", "model-optimal", "plant"),
+        f"NewtonILC(model, input_bounds=±{bound:g})":
+            (ilc.NewtonILC(model, input_bounds=b), "bounded", "model-optimal", "plant"),
     }
 
 
@@ -125,7 +125,7 @@ def run(skip_baseline: bool = False) -> dict:
     offline = {
         "unbounded": ilc.simulate(model, ilc.OptimalNonlinearILC(model), setting.reference,
                                   1).inputs[-1],
-        "bounded": ilc.simulate(model, ilc.OptimalNonlinearILC(model, bounds=(-bound, bound)),
+        "bounded": ilc.simulate(model, ilc.OptimalNonlinearILC(model, input_bounds=(-bound, bound)),
                                 setting.reference, 1).inputs[-1],
     }
     offline_seconds = time.perf_counter() - t0
@@ -142,12 +142,12 @@ def run(skip_baseline: bool = False) -> dict:
                         1).inputs[-1]
     pd_rows = {
         "unbounded": _run(ilc.NewtonILC(pd.model), pd, u_pd, "plant"),
-        "bounded": _run(ilc.NewtonILC(pd.model, bounds=(-bound, bound)), pd,
+        "bounded": _run(ilc.NewtonILC(pd.model, input_bounds=(-bound, bound)), pd,
                         np.clip(u_pd, -bound, bound), "plant"),
     }
     baseline = None
     if not skip_baseline:  # one update of the earlier bounded solver (LSMR inside lsq_linear)
-        old = ilc.NewtonILC(model, bounds=(-bound, bound), matrix_free=True,
+        old = ilc.NewtonILC(model, input_bounds=(-bound, bound), matrix_free=True,
                             correction="output", globalization="none")
         baseline = _run(old, setting, offline["bounded"], "plant", updates=1)
     return {
@@ -216,8 +216,8 @@ def render(result) -> str:
     opt = result["rows"][_default_optimal(result)]
     newton = _row(result, "NewtonILC(model)  [default")
     zero = _row(result, "NewtonILC(model), from zero", target="model")
-    nb = _row(result, f"NewtonILC(model, bounds=±{result['bound']:g})", tutorial="bounded")
-    ob = _row(result, f"OptimalNonlinearILC(model, bounds=±{result['bound']:g})",
+    nb = _row(result, f"NewtonILC(model, input_bounds=±{result['bound']:g})", tutorial="bounded")
+    ob = _row(result, f"OptimalNonlinearILC(model, input_bounds=±{result['bound']:g})",
               tutorial="bounded")
     pd = result["pd_swing_up"]
     ratio_pd = pd["bounded"]["mean_seconds"] / pd["unbounded"]["mean_seconds"]

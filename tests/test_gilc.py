@@ -120,7 +120,7 @@ def test_bounded_newton_holds_the_bound_and_learns(coarse):
     setting, u_model = coarse
     bound = 2.0
     assert np.abs(u_model).max() > 1.2 * bound  # the bound is active
-    law = ilc.NewtonILC(setting.model, bounds=(-bound, bound))
+    law = ilc.NewtonILC(setting.model, input_bounds=(-bound, bound))
     res = _run(setting, law, 3, np.clip(u_model, -bound, bound))
     assert np.all(np.abs(res.inputs) <= bound + 1e-12)
     assert np.abs(res.inputs[-1]).max() > bound - 1e-6

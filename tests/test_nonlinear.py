@@ -138,7 +138,7 @@ def test_matrix_free_and_direct_gauss_newton_steps_agree(short):
     u, e = u[:, : model.N], e[:, : model.N]
     J = model.jacobian(u)
     lam = 1e-4 * np.linalg.norm(J, 2) ** 2
-    box = {"damping": lam, "relative_damping": False, "bounds": (-0.15, 0.15)}
+    box = {"damping": lam, "relative_damping": False, "input_bounds": (-0.15, 0.15)}
     u = np.clip(u, -0.15, 0.15)
     bf = ilc.NewtonILC(model, matrix_free=True, **box).direction(u, e)
     bd = ilc.NewtonILC(model, matrix_free=False, **box).direction(u, e)
@@ -171,8 +171,8 @@ def test_newton_errors(short):
         ilc.NewtonILC(short.model, damping=-1.0)
     with pytest.raises(ValueError, match="step must be positive, got 0.0"):
         ilc.NewtonILC(short.model, step=0.0)
-    with pytest.raises(TypeError, match="bounds must be a pair"):
-        ilc.NewtonILC(short.model, bounds=2.0)
+    with pytest.raises(TypeError, match="input_bounds must be a pair"):
+        ilc.NewtonILC(short.model, input_bounds=2.0)
     other = pendulum_swing_up(duration=0.1)
     with pytest.raises(DimensionError, match="model_trial has N = 100, but the trial"):
         ilc.NewtonILC(short.model).update(other.plant, np.zeros(50), np.zeros(50))
@@ -302,7 +302,7 @@ def test_swing_up_is_learned_in_five_experiments(swing_up):
     assert np.linalg.norm(setting.model(u_model) - setting.reference) < 1e-8
     assert np.abs(u_model).max() > 2.0  # the 2 N m bound below is active
     runs = {
-        "optimal bounded": (ilc.OptimalNonlinearILC(setting.model, bounds=(-2, 2)),
+        "optimal bounded": (ilc.OptimalNonlinearILC(setting.model, input_bounds=(-2, 2)),
                             np.clip(u_model, -2, 2), 5e-2),
     }
     for name, (law, u0, tolerance) in runs.items():
@@ -338,7 +338,7 @@ def test_arm_is_learned_by_each_law(arm_setting):
         "newton": ilc.NewtonILC(model),
         "optimal": ilc.OptimalNonlinearILC(model),
         "optimal bounded": ilc.OptimalNonlinearILC(model, correction="output",
-                                                   bounds=(-bound, bound)),
+                                                   input_bounds=(-bound, bound)),
         "D-type on the velocity": ilc.UpdateLaw(ilc.PType(
             np.hstack([np.zeros((2, 2)), 2.0 * np.eye(2)]))),
     }

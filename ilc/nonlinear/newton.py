@@ -12,7 +12,7 @@ the nonlinear counterpart of :class:`~ilc.ModelInverse` (``λ → 0``, square
 the model's states (:mod:`~ilc.nonlinear.sparse_step`, O(N), well conditioned
 on unstable trials); ``matrix_free=True`` solves the damped least squares by
 LSQR on the model's Jacobian products (no Jacobian formed, O(N) memory per
-product, for very long trials with a moderate damping).  With box ``bounds``
+product, for very long trials with a moderate damping).  With ``input_bounds``
 the step is the bounded least squares ``lo ≤ u_k + Δu ≤ hi``, so every trial's
 input respects them.
 
@@ -129,7 +129,7 @@ class NewtonILC(Law):
         adapt it (module docstring); otherwise it stays.
     step : float, default 1.0
         The longest step length (1 is the full Gauss–Newton step).
-    bounds : tuple (lo, hi), optional
+    input_bounds : tuple (lo, hi), optional
         Box bounds on the input (scalars, ``(nu,)`` or ``(nu, N)``; ``None`` sides
         unbounded); every input the law returns satisfies them.
     matrix_free : bool, default False
@@ -175,7 +175,7 @@ class NewtonILC(Law):
         If ``model_trial`` is not a NonlinearTrial, or an option has the wrong type.
     ValueError
         If ``damping < 0``, ``step <= 0`` or ``tol <= 0``; on an unknown
-        ``correction`` or ``globalization``; if ``bounds`` is malformed; at the
+        ``correction`` or ``globalization``; if ``input_bounds`` is malformed; at the
         first update, if the input correction has no reference.
 
     Examples
@@ -195,7 +195,7 @@ class NewtonILC(Law):
     model_trial: Any
     damping: float = 1e-6
     step: float = 1.0
-    bounds: Any = None
+    input_bounds: Any = None
     matrix_free: bool = False
     tol: float = 1e-12
     maxiter: int | None = None
@@ -227,8 +227,9 @@ class NewtonILC(Law):
                                                       CORRECTIONS))
         object.__setattr__(self, "globalization", choice(self.globalization, "globalization",
                                                          GLOBALIZATIONS))
-        if self.bounds is not None:
-            object.__setattr__(self, "bounds", bound_pair(self.bounds, "bounds", m.n_inputs, m.N))
+        if self.input_bounds is not None:
+            object.__setattr__(self, "input_bounds", bound_pair(self.input_bounds, "input_bounds",
+                                                                m.n_inputs, m.N))
         if self.reference is not None:
             object.__setattr__(self, "reference",
                                as_signal(self.reference, "reference", m.n_outputs, m.N)[0])
@@ -236,7 +237,7 @@ class NewtonILC(Law):
     def __repr__(self) -> str:
         return (f"NewtonILC(correction={self.correction!r}, damping={self.damping:g}"
                 f"{' adaptive' if self.adapts else ''}, globalization={self.globalization!r}, "
-                f"bounded={self.bounds is not None}, matrix_free={self.matrix_free})")
+                f"bounded={self.input_bounds is not None}, matrix_free={self.matrix_free})")
 
     @property
     def adapts(self) -> bool:
@@ -306,7 +307,8 @@ class NewtonILC(Law):
         """
         b = _NewtonWorkspace(self, self.model_trial)
         u2, e2 = self._signals(u, e)
-        box = None if self.bounds is None else (self.bounds[0] - u2, self.bounds[1] - u2)
+        lo_hi = self.input_bounds
+        box = None if lo_hi is None else (lo_hi[0] - u2, lo_hi[1] - u2)
         return b.direction(u2, e2, b.damping_value(*self.model_trial._products(u2)), box)[0]
 
     def _signals(self, u, e):
@@ -520,7 +522,7 @@ class _NewtonWorkspace(ReferenceWorkspace):
         dx[:, 1:N] = X[:, :N - 1]
         return d, its, dx
 
-    def descend(self, u, offset, target, lam, jvp, bounds=None, step=1.0, project=True):
+    def descend(self, u, offset, target, lam, jvp, input_bounds=None, step=1.0, project=True):
         """One globalised Gauss–Newton step on ``‖target − F̂(u' + offset)‖²`` from ``u``.
 
         Returns ``(u', f', α, iterations)``; ``f'`` the cost at ``u'``, ``α`` the
@@ -532,7 +534,7 @@ class _NewtonWorkspace(ReferenceWorkspace):
         Y, X = m._evaluate(v)
         e = target - Y
         f0 = float(np.sum(e**2))
-        box = None if bounds is None else (bounds[0] - u, bounds[1] - u)
+        box = None if input_bounds is None else (input_bounds[0] - u, input_bounds[1] - u)
         jac = m._step_jacobians(v) if project else None
         d, its, dx = self.direction(v, e, lam, box, states=project, jacobians=jac)
         self.linear = 0.0
@@ -549,11 +551,11 @@ class _NewtonWorkspace(ReferenceWorkspace):
         alpha = step
         for _ in range(_HALVINGS + 1):
             if project:
-                cand, y = projection.rollout(u, d, xbar, dx, K, alpha, offset, bounds)
+                cand, y = projection.rollout(u, d, xbar, dx, K, alpha, offset, input_bounds)
             else:
                 cand = u + alpha * d
-                if bounds is not None:  # the first input may lie outside the box
-                    cand = np.clip(cand, *bounds)
+                if input_bounds is not None:  # the first input may lie outside the box
+                    cand = np.clip(cand, *input_bounds)
                 y = m._evaluate(cand if offset is None else cand + offset)[0]
             f = float(np.sum((target - y) ** 2))
             if np.isfinite(f) and f <= f0 - _ARMIJO * alpha * max(slope, 0.0):
@@ -576,16 +578,17 @@ class _NewtonWorkspace(ReferenceWorkspace):
         jvp, vjp = m._products(v)
         lam = self.damping_value(jvp, vjp, self._scale if law.adapts else 1.0)
         if law.globalization == "none":
-            box = None if law.bounds is None else (law.bounds[0] - u, law.bounds[1] - u)
+            lo_hi = law.input_bounds
+            box = None if lo_hi is None else (lo_hi[0] - u, lo_hi[1] - u)
             d, its, _ = self.direction(v, e, lam, box)
             u_next = u + law.step * d
-            if law.bounds is not None:  # also repairs an infeasible first input
-                u_next = np.clip(u_next, *law.bounds)
+            if law.input_bounds is not None:  # also repairs an infeasible first input
+                u_next = np.clip(u_next, *law.input_bounds)
             self._log.append(UpdateRecord(time.perf_counter() - start, iterations + its,
                                          float(law.step), lam, np.sqrt(f0)))
             return u_next
-        u_next, f, alpha, its = self.descend(u, offset, target, lam, jvp, law.bounds, law.step,
-                                             project=law.globalization == "projection")
+        u_next, f, alpha, its = self.descend(u, offset, target, lam, jvp, law.input_bounds,
+                                             law.step, project=law.globalization == "projection")
         iterations += its
         if law.adapts:
             if alpha < law.step:
@@ -594,8 +597,8 @@ class _NewtonWorkspace(ReferenceWorkspace):
                 ratio = (f0 - f) / self.linear if self.linear > 0 else 0.0
                 factor = next((fac for least, fac in _SCHEDULE if ratio >= least), 1.0)
                 self._scale = max(self._scale * factor, DAMPING_FLOOR / law.damping)
-        if law.bounds is not None:  # the projected input is saturated; clip the round-off
-            u_next = np.clip(u_next, *law.bounds)
+        if law.input_bounds is not None:  # the projected input is saturated; clip the round-off
+            u_next = np.clip(u_next, *law.input_bounds)
         self._log.append(UpdateRecord(time.perf_counter() - start, iterations, alpha, lam,
                                       np.sqrt(f0), np.sqrt(f)))
         return u_next

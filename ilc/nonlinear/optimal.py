@@ -64,7 +64,7 @@ class OptimalNonlinearILC(Law):
         input stays near the plant's (stable or feedback-controlled trials).
     error_weight, input_weight, change_weight : float, default 1, 0, 0
         ``w_e``, ``w_u``, ``w_Δ`` of the tracking cost (non-negative, ``w_e > 0``).
-    bounds : tuple (lo, hi), optional
+    input_bounds : tuple (lo, hi), optional
         Box bounds on the input (scalars or ``(nu, N)``; ``None`` sides unbounded).
     state_bounds, output_bounds : tuple (lo, hi), optional
         Bounds on the model's states ``(nx, N)`` at samples ``1..N`` and on its
@@ -98,7 +98,7 @@ class OptimalNonlinearILC(Law):
     >>> import casadi as ca, numpy as np, ilc
     >>> x, u = ca.SX.sym("x"), ca.SX.sym("u")
     >>> model = ilc.NonlinearTrial(ca.Function("f", [x, u], [0.5 * x + u]), None, [0.0], 4, 0.1)
-    >>> law = ilc.OptimalNonlinearILC(model, bounds=(-0.8, 0.8))
+    >>> law = ilc.OptimalNonlinearILC(model, input_bounds=(-0.8, 0.8))
     >>> u1 = law.update(model, np.zeros(4), np.ones(4), reference=np.ones(4))
     >>> bool(np.all(np.abs(u1) <= 0.8 + 1e-8)), bool(np.isclose(u1[0], 0.8))
     (True, True)
@@ -115,7 +115,7 @@ class OptimalNonlinearILC(Law):
     error_weight: float = 1.0
     input_weight: float = 0.0
     change_weight: float = 0.0
-    bounds: Any = None
+    input_bounds: Any = None
     state_bounds: Any = None
     output_bounds: Any = None
     reference: Any = None
@@ -140,7 +140,7 @@ class OptimalNonlinearILC(Law):
             object.__setattr__(self, name, value)
         if self.error_weight == 0:
             raise ValueError("error_weight must be positive")
-        for name, n in (("bounds", m.n_inputs), ("state_bounds", m.n_states),
+        for name, n in (("input_bounds", m.n_inputs), ("state_bounds", m.n_states),
                         ("output_bounds", m.n_outputs)):
             value = getattr(self, name)
             if value is not None:
@@ -152,7 +152,7 @@ class OptimalNonlinearILC(Law):
     def __repr__(self) -> str:
         return (f"OptimalNonlinearILC(correction={self.correction!r}, "
                 f"weights=({self.error_weight:g}, {self.input_weight:g}, "
-                f"{self.change_weight:g}), bounded={self.bounds is not None})")
+                f"{self.change_weight:g}), bounded={self.input_bounds is not None})")
 
     def start(self, G, reference=None) -> _OptimalWorkspace:
         """A fresh workspace on the trial ``G``: one run, cold starts for both NLPs.
@@ -255,7 +255,7 @@ class _OptimalShared:
             m = law.model_trial
             if key == "control":
                 nlp = TrackingNLP(m, (law.error_weight, law.input_weight, law.change_weight),
-                                  law.bounds, law.state_bounds, law.output_bounds)
+                                  law.input_bounds, law.state_bounds, law.output_bounds)
             else:
                 nlp = TrackingNLP(m, (1.0, law.estimation_weight, 0.0))
             self._nlp[key] = nlp
@@ -291,7 +291,7 @@ class _OptimalWorkspace(ReferenceWorkspace):
         u_next, its, _, self._warm["control"] = self._shared.problem("control").solve(
             target, offset, u, u, self._warm["control"])
         iterations += its
-        if law.bounds is not None:  # IPOPT's interior iterate, to the box's round-off
-            u_next = np.clip(u_next, *law.bounds)
+        if law.input_bounds is not None:  # IPOPT's interior iterate, to the box's round-off
+            u_next = np.clip(u_next, *law.input_bounds)
         self._log.append(UpdateRecord(time.perf_counter() - start, iterations))
         return u_next

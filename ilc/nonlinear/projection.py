@@ -85,7 +85,7 @@ class Projection:
         K = np.array(K)[:, ::-1][:, :N]  # forward time, the stages with an input
         return K.T.reshape(N, nx, nu).transpose(0, 2, 1)
 
-    def rollout(self, u, du, xbar, dx, K, alpha, offset=None, bounds=None):
+    def rollout(self, u, du, xbar, dx, K, alpha, offset=None, input_bounds=None):
         """The projected input ``u_α`` and the model's output window for it.
 
         Parameters
@@ -102,7 +102,7 @@ class Projection:
             The step length.
         offset : numpy.ndarray, shape (nu, N), optional
             The input correction ``c`` added to the model's input.
-        bounds : tuple of numpy.ndarray, optional
+        input_bounds : tuple of numpy.ndarray, optional
             ``(lo, hi)`` on ``u_α``, each ``(nu, N)``.
 
         Returns
@@ -119,10 +119,10 @@ class Projection:
         Kf = np.zeros((nu * nx, T))
         Kf[:, :N] = K.transpose(0, 2, 1).reshape(N, nu * nx).T  # column-major vec of K_t
         lo, hi = np.zeros((nu, T)), np.zeros((nu, T))  # the padded inputs stay zero
-        if bounds is None:
+        if input_bounds is None:
             lo[:, :N], hi[:, :N] = -np.inf, np.inf
         else:
-            lo[:, :N], hi[:, :N] = bounds
+            lo[:, :N], hi[:, :N] = input_bounds
         c = np.zeros((nu, T))
         if offset is not None:
             c[:, :N] = offset

@@ -70,13 +70,14 @@ def swing_up_comparison(setting=None, *, trials: int = 4, tolerance: float = 5e-
     u_model = offline_input(setting)
     model, plant, r = setting.model, setting.plant, setting.reference
     h_r = abs(model.jacobian(np.zeros(model.N))[0, 0]) if model.N <= 600 else None
+    box = (-bound, bound)
     laws = {
         "Newton (Gauss-Newton)": (NewtonILC(model), False),
         "optimal, output correction": (OptimalNonlinearILC(model, correction="output"), False),
         "optimal, input correction": (OptimalNonlinearILC(model), False),
-        f"Newton, torque bound {bound:g} N m": (NewtonILC(model, bounds=(-bound, bound)), True),
-        f"optimal, torque bound {bound:g} N m": (OptimalNonlinearILC(model, bounds=(-bound, bound)),
-                                       True),
+        f"Newton, torque bound {bound:g} N m": (NewtonILC(model, input_bounds=box), True),
+        f"optimal, torque bound {bound:g} N m": (OptimalNonlinearILC(model, input_bounds=box),
+                                                 True),
     }
     if h_r is not None:
         laws["P-type (g = 0.5 / h_r)"] = (UpdateLaw(PType(0.5 / h_r)), False)
