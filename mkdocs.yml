@@ -64,3 +64,4 @@ nav:
       - ilc.tasks: api/tasks.md
       - ilc.practice: api/practice.md
       - ilc.reporting: api/reporting.md
+      - ilc.errors: api/errors.md

@@ -9,10 +9,10 @@ subpackage: the algebra of learning (``ilc.core``: lifted systems, operators and
 Q filters, laws, simulation), what can be proven (``ilc.certificates``:
 convergence, gains, robustness, noise), nonlinear learning (``ilc.nonlinear``),
 the planar arm (``ilc.arm``), the paper's experiments (``ilc.tasks``, a
-namespace), practice on a machine (``ilc.practice``) and comparison tables
-(``ilc.reporting``); then the package's exceptions and warnings.  Every result
-object follows one protocol: ``first_below``, ``plot``, a short repr,
-``to_dict`` / ``to_frame``.
+namespace), practice on a machine (``ilc.practice``) and comparisons
+(``ilc.reporting``); then the package's exceptions and warnings (``ilc.errors``).
+Every result object follows one protocol: ``first_below``, ``plot``, a short
+repr, ``to_dict`` / ``to_frame``.
 
 >>> import control as ct, ilc
 >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
@@ -21,18 +21,6 @@ object follows one protocol: ``first_below``, ``plot``, a short repr,
 """
 
 from ilc import tasks
-from ilc._validate import (
-    BoundViolationError,
-    DimensionError,
-    DivergenceError,
-    DivergenceWarning,
-    ILCWarning,
-    IllConditionedWarning,
-    InfeasibleError,
-    NotDiscreteError,
-    RecordError,
-    UnsafeUpdateError,
-)
 from ilc._version import __version__
 from ilc.arm import (
     TABLE1,
@@ -85,6 +73,19 @@ from ilc.core import (
     simulate,
     smooth_step,
     unlift,
+)
+from ilc.errors import (
+    BoundViolationError,
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    ILCWarning,
+    IllConditionedWarning,
+    InfeasibleError,
+    NotDiscreteError,
+    RecordError,
+    ReportError,
+    UnsafeUpdateError,
 )
 from ilc.nonlinear import NewtonILC, NonlinearTrial, OptimalNonlinearILC, pendulum_swing_up
 
@@ -187,5 +188,6 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "InfeasibleError",
     "NotDiscreteError",
     "RecordError",
+    "ReportError",
     "UnsafeUpdateError",
 ]

@@ -1,4 +1,4 @@
-"""Argument checks and the package's exceptions: one checker per kind of argument.
+"""Argument checks: one checker per kind of argument.
 
 This module is internal (its name starts with an underscore) but its functions
 are the package's shared validation API: every public entry point of every
@@ -53,6 +53,19 @@ import sys
 
 import numpy as np
 
+from ilc.errors import (
+    BoundViolationError,
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    ILCWarning,
+    IllConditionedWarning,
+    InfeasibleError,
+    NotDiscreteError,
+    RecordError,
+    UnsafeUpdateError,
+)
+
 __all__ = [
     "MAX_DENSE_ELEMENTS",
     "BoundViolationError",
@@ -92,90 +105,6 @@ __all__ = [
     "user_stacklevel",
     "weight_matrix",
 ]
-
-
-class DimensionError(ValueError):
-    """An array argument has the wrong shape."""
-
-
-class NotDiscreteError(ValueError):
-    """A continuous-time system was given where a discrete-time one is needed."""
-
-
-class InfeasibleError(ValueError):
-    """A constrained learning update has no input that meets every bound."""
-
-
-class BoundViolationError(RuntimeError):
-    """No QP solver returned a constrained update that meets every bound to its tolerance.
-
-    Attributes
-    ----------
-    bound : str
-        The bound broken most (relative to its tolerance) by the last solver's answer.
-    violation : float
-        By how much (in the bound's own units).
-    statuses : dict
-        Each solver tried, by name: its status and the worst bound its answer broke.
-    """
-
-    def __init__(self, message: str, *, bound: str, violation: float, statuses: dict):
-        super().__init__(message)
-        self.bound = bound
-        self.violation = violation
-        self.statuses = statuses
-
-
-class RecordError(ValueError):
-    """A file is not a readable experiment record (not HDF5, foreign, corrupt or misused)."""
-
-
-class UnsafeUpdateError(RuntimeError):
-    """A learning update was refused by the safety limits of a trial-by-trial learner.
-
-    Attributes
-    ----------
-    reason : str
-        Why the update was refused (which limit, by how much).
-    trial : int
-        The trial whose measurement led to the refusal.
-    last_safe_input : numpy.ndarray
-        The most recent input whose trial passed every check: the input the
-        learner offers for the next trial.
-    proposed_input : numpy.ndarray or None
-        The refused input (``None`` when the trial's error was refused before
-        any update was computed).
-    """
-
-    def __init__(self, reason: str, *, trial: int, last_safe_input, proposed_input=None):
-        super().__init__(f"update after trial {trial} refused: {reason}; the last safe input "
-                         "is offered as learner.pending_input (also exc.last_safe_input)")
-        self.reason = reason
-        self.trial = trial
-        self.last_safe_input = last_safe_input
-        self.proposed_input = proposed_input
-
-
-class ILCWarning(UserWarning):
-    """Base class of the package's warnings."""
-
-
-class IllConditionedWarning(ILCWarning):
-    """A matrix that is inverted or factorised is ill-conditioned."""
-
-
-class DivergenceWarning(ILCWarning):
-    """A learning simulation was stopped because its error diverged."""
-
-
-class DivergenceError(FloatingPointError):
-    """A computation overflowed or produced NaN; the message names the cause.
-
-    Raised, for example, when an unstable plant's response over the trial
-    exceeds the floating-point range, when the arm's integrator blows up
-    (step too large) or when a mass matrix is singular.  It subclasses
-    :class:`FloatingPointError` (an :class:`ArithmeticError`).
-    """
 
 
 def shape_text(shape) -> str:
@@ -228,7 +157,7 @@ def array_ndim(value, name: str) -> int:
     >>> array_ndim([[1.0, 2.0], [3.0]], "gain")
     Traceback (most recent call last):
     ...
-    ilc._validate.DimensionError: gain must be a rectangular array (every row of one length), \
+    ilc.errors.DimensionError: gain must be a rectangular array (every row of one length), \
 got a ragged nested sequence of row lengths 2, 1
     """
     _kind(value, name)

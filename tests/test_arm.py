@@ -4,7 +4,6 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ilc._validate import DimensionError
 from ilc.arm.model import (
     COULOMB_SMOOTHING,
     DEFAULT_KD,
@@ -16,6 +15,7 @@ from ilc.arm.model import (
 from ilc.arm.trajectories import TABLE1
 from ilc.arm.trial import ArmTrial
 from ilc.core.signals import lift, unlift
+from ilc.errors import DimensionError
 
 THREE_LINKS = {"lengths": [0.5, 0.4, 0.3], "masses": [3.0, 2.0, 1.0], "com": [0.25, 0.2, 0.1],
                "inertias": [0.1, 0.05, 0.02]}

@@ -5,8 +5,9 @@ import sys
 import numpy as np
 import pytest
 
+from ilc.errors import ReportError
 from ilc.reporting.cli import main
-from ilc.reporting.report import MARKER, ReportError, prepare_directory
+from ilc.reporting.report import MARKER, prepare_directory
 
 
 @pytest.fixture(scope="module")

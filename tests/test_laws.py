@@ -4,13 +4,13 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc._validate import DimensionError
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.arimoto import PType
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import ModelInverse
+from ilc.errors import DimensionError
 
 
 def test_update_law_is_q_of_u_plus_l_e(rng):

@@ -1,7 +1,8 @@
 """The package's house rules: imports flow one way, no cycles, no private names across rooms.
 
-Subpackages are ranked as in the design: the private base modules
-(``ilc/_validate.py``, ``ilc/_plotting.py``, ``ilc/_version.py``) below ``core``,
+Subpackages are ranked as in the design: the base modules (the public
+``ilc/errors.py`` and the private ``ilc/_validate.py``, ``ilc/_parallel.py``,
+``ilc/_plotting.py``, ...) below ``core``,
 then ``core`` < ``certificates`` < ``nonlinear`` < ``arm`` < ``tasks`` = ``practice``
 < ``reporting``.  A module may import only from its own subpackage or a lower one.
 """
@@ -37,12 +38,16 @@ def _modules():
 MODULES = dict(_modules())
 
 
+#: The public modules at the package's top level, in the base room with the private ones.
+BASE_MODULES = ("errors",)
+
+
 def _room(module: str) -> str:
-    """The subpackage a module lives in (``_base`` for the private base modules)."""
+    """The subpackage a module lives in (``_base`` for the base modules)."""
     parts = module.split(".")
     if len(parts) == 1:
         return "__init__"
-    return "_base" if parts[1].startswith("_") else parts[1]
+    return "_base" if parts[1].startswith("_") or parts[1] in BASE_MODULES else parts[1]
 
 
 @functools.cache

@@ -4,8 +4,8 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc._validate import DimensionError, NotDiscreteError
 from ilc.core.lifted import LiftedMatrix, LiftedSystem, markov_parameters
+from ilc.errors import DimensionError, NotDiscreteError
 
 
 def _forced(plant, u, delay):

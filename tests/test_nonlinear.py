@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc._validate import DimensionError
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP
 from ilc.core.signals import lift
+from ilc.errors import DimensionError
 from ilc.nonlinear.examples import pendulum_swing_up
 from ilc.nonlinear.newton import DAMPING_FLOOR
 from ilc.nonlinear.sparse_step import gauss_newton_step

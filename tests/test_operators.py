@@ -6,11 +6,11 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc._validate import DimensionError, IllConditionedWarning
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.filters import LTIFilter, ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
+from ilc.errors import DimensionError, IllConditionedWarning
 
 NAMES = ["P", "D", "PD", "inverse", "inverse-reg", "gradient", "lti", "lti-zero-phase", "lowpass"]
 

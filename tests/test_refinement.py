@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc._validate import DimensionError
 from ilc.arm.model import COULOMB_SMOOTHING
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
+from ilc.errors import DimensionError
 from ilc.tasks.refinement import MAX_CONDITION, InertialRefinement, SecantCorrection
 from ilc.tasks.trajectory import _perturbed, _Task
 

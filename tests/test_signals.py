@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from ilc._validate import DimensionError, as_array, as_signal
+from ilc._validate import as_array, as_signal
 from ilc.core.signals import lift, restore_shape, unlift
+from ilc.errors import DimensionError
 
 
 def test_lift_is_time_major_and_unlift_inverts_it():

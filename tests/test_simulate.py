@@ -6,12 +6,12 @@ import pytest
 from conftest import random_plant
 
 import ilc
-from ilc._validate import DivergenceWarning
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.arimoto import PType
 from ilc.core.operators.model import ModelInverse
 from ilc.core.simulation import DIVERGENCE_THRESHOLD
+from ilc.errors import DivergenceWarning
 
 
 def test_simulation_matches_a_hand_written_trial_loop(rng):

@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from ilc._validate import DimensionError
 from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.errors import DimensionError
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.target_positioning import (
     DEFAULT_TARGET,

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ilc._validate import DimensionError
 from ilc.arm.model import direct_drive_arm
+from ilc.errors import DimensionError
 from ilc.tasks.ball_throwing import (
     THROWING_CALIBRATION,
     Ball,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc._validate import DimensionError, DivergenceWarning
 from ilc.arm.model import COULOMB_SMOOTHING, DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
 from ilc.arm.regressor import InertialRegressor
+from ilc.errors import DimensionError, DivergenceWarning
 from ilc.tasks.trajectory import (
     DEFAULT_NOISE,
     TRUE_ARM_ERRORS,

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from ilc._validate import DimensionError
 from ilc.arm.trajectories import TABLE1, PointToPoint, quintic
+from ilc.errors import DimensionError
 
 
 def test_boundary_conditions_and_hold():

@@ -29,8 +29,6 @@ import numpy as np
 
 from ilc._typing import ArrayLike
 from ilc._validate import (
-    DimensionError,
-    DivergenceError,
     all_finite,
     as_array,
     choice,
@@ -41,6 +39,7 @@ from ilc._validate import (
     real_scalar,
     shape_text,
 )
+from ilc.errors import DimensionError, DivergenceError
 
 __all__ = [
     "COULOMB_SMOOTHING",

@@ -54,8 +54,9 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
-from ilc._validate import DimensionError, as_array, boolean, instance, shape_text
+from ilc._validate import as_array, boolean, instance, shape_text
 from ilc.arm.model import COULOMB_SMOOTHING, PlanarArm, _to_numpy
+from ilc.errors import DimensionError
 
 __all__ = [
     "InertialRegressor",

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilc._typing import ArrayLike
-from ilc._validate import DimensionError, all_finite, as_array, check_size, positive, shape_text
+from ilc._validate import all_finite, as_array, check_size, positive, shape_text
+from ilc.errors import DimensionError
 
 __all__ = [
     "TABLE1",

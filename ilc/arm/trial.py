@@ -18,7 +18,6 @@ import numpy as np
 
 from ilc._typing import ArrayLike, Seed
 from ilc._validate import (
-    DivergenceError,
     as_array,
     as_signal,
     boolean,
@@ -32,6 +31,7 @@ from ilc._validate import (
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm
 from ilc.core.time_varying import LTVSystem
+from ilc.errors import DivergenceError
 from ilc.nonlinear.trial import NonlinearTrial, integrate
 
 __all__ = [

@@ -48,7 +48,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from ilc._validate import DivergenceWarning, IllConditionedWarning, as_signal
+from ilc._validate import as_signal
 from ilc.certificates.bounds import DIVERGENT, NOT_CERTIFIED, convergence
 from ilc.certificates.matrix_free import operator_norm
 from ilc.certificates.noise import converged_error_covariance
@@ -63,6 +63,7 @@ from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.signals import smooth_step
 from ilc.core.simulation import simulate
+from ilc.errors import DivergenceWarning, IllConditionedWarning
 from ilc.reporting.comparison import arimoto_gain, q_cutoff
 
 __all__ = [

@@ -96,7 +96,7 @@ SHOW_ROWS = 20
 
 
 def _record_show(args) -> int:
-    from ilc._validate import RecordError
+    from ilc.errors import RecordError
     from ilc.practice import Learner, read_record
     from ilc.practice.serialisation import describe
 
@@ -128,7 +128,7 @@ def _record_plot(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ilc._validate import RecordError
+    from ilc.errors import RecordError
     from ilc.practice import read_record
 
     try:

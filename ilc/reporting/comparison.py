@@ -23,16 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ilc._typing import LTI, ArrayLike, Axes, Seed
-from ilc._validate import (
-    DimensionError,
-    DivergenceWarning,
-    as_signal,
-    check_executor,
-    count,
-    discrete_system,
-    non_negative,
-    positive,
-)
+from ilc._validate import as_signal, check_executor, count, discrete_system, non_negative, positive
 from ilc._validate import seed as check_seed
 from ilc.certificates.bounds import DIVERGENT, MONOTONE, convergence
 from ilc.certificates.frequency import iteration_frequency_response
@@ -46,6 +37,7 @@ from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.simulation import simulate
 from ilc.core.sweeps import run_tasks
+from ilc.errors import DimensionError, DivergenceWarning
 
 __all__ = [
     "CERTIFICATE_COLUMNS",

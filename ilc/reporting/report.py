@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilc.errors import ReportError
 from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
 from ilc.reporting.comparison import _fmt
 from ilc.reporting.study import (
@@ -49,7 +50,6 @@ __all__ = [
     "EXIT_REFUSED",
     "FIGURE_DPI",
     "MARKER",
-    "ReportError",
     "Section",
     "arm_section",
     "linear_section",
@@ -79,22 +79,11 @@ EXIT_REFUSED = 2
 EXIT_OUTPUT = 3
 
 
-class ReportError(RuntimeError):
-    """The report cannot be written (for example, the output directory is not ours).
-
-    ``exit_code`` is the command's exit status: :data:`EXIT_REFUSED` or
-    :data:`EXIT_OUTPUT`.
-    """
-
-    def __init__(self, message: str, exit_code: int = EXIT_REFUSED):
-        super().__init__(message)
-        self.exit_code = exit_code
-
-
 def _os_error(exc: OSError, out) -> ReportError:
     reason = exc.strerror or type(exc).__name__
     where = exc.filename if exc.filename is not None else out
-    return ReportError(f"cannot write the report to {out}: {reason}: {where}", EXIT_OUTPUT)
+    return ReportError(f"cannot write the report to {out}: {reason}: {where}",
+                       exit_code=EXIT_OUTPUT)
 
 
 def write_atomic(path, data: bytes | str | None = None, *, figure=None) -> Path:
@@ -178,16 +167,16 @@ def prepare_directory(out, *, force: bool = False) -> Path:
     out = Path(out)
     try:
         if out.exists() and not out.is_dir():
-            raise ReportError(f"output path {out} exists and is not a directory", EXIT_OUTPUT)
+            raise ReportError(f"output path {out} exists and is not a directory",
+                              exit_code=EXIT_OUTPUT)
         if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
             raise ReportError(
                 f"output directory {out} is not empty and was not written by ilc report; "
-                "choose another --out or pass --force"
-            )
+                "choose another --out or pass --force", exit_code=EXIT_REFUSED)
         out.mkdir(parents=True, exist_ok=True)
         if not os.access(out, os.W_OK | os.X_OK):
             raise ReportError(f"cannot write the report to {out}: permission denied",
-                              EXIT_OUTPUT)
+                              exit_code=EXIT_OUTPUT)
         write_atomic(out / MARKER, "written by ilc report\n")
     except OSError as exc:
         raise _os_error(exc, out) from None

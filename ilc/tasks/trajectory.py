@@ -85,9 +85,6 @@ import numpy as np
 from ilc._results import Result, deprecated_alias
 from ilc._typing import Axes
 from ilc._validate import (
-    DimensionError,
-    DivergenceError,
-    DivergenceWarning,
     as_array,
     as_signal,
     boolean,
@@ -106,6 +103,7 @@ from ilc.arm.trial import ArmTrial
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.filters import ZERO_PHASE_EDGES, ZeroPhaseLowPass
+from ilc.errors import DimensionError, DivergenceError, DivergenceWarning
 from ilc.tasks.refinement import InertialRefinement
 
 __all__ = [

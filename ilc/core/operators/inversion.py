@@ -161,7 +161,7 @@ class LsqrInverse:
     Notes
     -----
     LSQR converges to the minimum-norm least-squares solution, ``Ĝ⁺ e``, with
-    ``atol = btol =`` :data:`LSQR_TOL`; an :class:`~ilc._validate.IllConditionedWarning`
+    ``atol = btol =`` :data:`LSQR_TOL`; an :class:`~ilc.errors.IllConditionedWarning`
     is issued when it stops at :data:`LSQR_MAXITER` iterations (then the result
     is a regularised approximation, as with ``regularization > 0``).
     """

@@ -73,7 +73,7 @@ __all__ = [
 ]
 
 #: Condition number of a model's lifted matrix above which :class:`ModelInverse`
-#: warns with :class:`~ilc._validate.IllConditionedWarning`.
+#: warns with :class:`~ilc.errors.IllConditionedWarning`.
 COND_WARN = 1e10
 
 
@@ -149,7 +149,7 @@ class ModelInverse(Operator):
       time, exactly the lifted inverse; its transpose is the dual inverse system
       run backward in time;
     * non-minimum phase: the lifted inverse grows like ``|z_max|^N``, and an
-      :class:`~ilc._validate.IllConditionedWarning` suggests ``regularization``.
+      :class:`~ilc.errors.IllConditionedWarning` suggests ``regularization``.
       At short trials it is applied through the dense lifted inverse; at long
       trials (or ``method="stable"``) by **stable inversion**, a bounded
       two-sided inverse with frequency response ``Ĝ(e^{jω})⁻¹`` that is *not*
