@@ -101,7 +101,6 @@ __all__ = [
     "sample_time",
     "seed",
     "shape_text",
-    "spawn_seeds",
     "user_stacklevel",
     "weight_matrix",
 ]
@@ -771,18 +770,6 @@ def weight_matrix(value, name: str, n: int | None) -> np.ndarray:
             or np.linalg.eigvalsh(0.5 * (W + W.T)).min() < -1e-12):
         raise ValueError(f"{name} must be symmetric positive semi-definite")
     return W
-
-
-def spawn_seeds(value, n: int, name: str = "seed") -> list:
-    """``n`` independent :class:`numpy.random.SeedSequence` streams from a :func:`seed`.
-
-    The same ``value`` gives the same streams; a ``Generator`` is advanced by one draw.
-    """
-    value = seed(value, name)
-    if isinstance(value, np.random.Generator):
-        value = int(value.integers(2**63))
-    root = value if isinstance(value, np.random.SeedSequence) else np.random.SeedSequence(value)
-    return root.spawn(int(n))
 
 
 # --------------------------------------------------------------------- systems

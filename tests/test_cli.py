@@ -224,9 +224,10 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
     import pandas as pd
     from threadpoolctl import threadpool_limits
 
+    from ilc._parallel import worker_pool
     from ilc.reporting.examples import flexible_servo
     from ilc.reporting.report import render_study
-    from ilc.reporting.study import UserPlant, run_study, study_pool
+    from ilc.reporting.study import UserPlant, run_study
 
     user = UserPlant(flexible_servo(), uncertainty=0.3, name="servo")
     serial_steps, pool_steps = [], []
@@ -235,7 +236,7 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
     with threadpool_limits(limits=1, user_api="blas"):
         serial = run_study(True, 1, serial_steps.append, user)
         here = render_study(serial)
-    pool = study_pool(2)
+    pool = worker_pool(2)
     try:
         parallel = run_study(True, 1, pool_steps.append, user, executor=pool)
         rendered = render_study(parallel, executor=pool)
@@ -263,7 +264,7 @@ def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["report", "--quick"])
     assert "--jobs: expected a positive integer, got 'two'" in capsys.readouterr().err
-    from ilc.reporting.study import study_pool
+    from ilc._parallel import worker_pool
 
     with pytest.raises(ValueError, match="jobs must be"):
-        study_pool(0)
+        worker_pool(0)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import ilc
+from ilc._parallel import run_tasks, task_seeds
 from ilc.certificates.noise import monte_carlo
 from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
-from ilc.core.sweeps import run_tasks, task_seeds
 from ilc.reporting.comparison import compare
 
 
@@ -49,6 +49,12 @@ def test_run_tasks_keeps_order_and_reissues_worker_warnings(pool):
     with pytest.raises(ValueError, match="seed must be None, an integer >= 0 or a numpy"):
         task_seeds(-1, 2)
     assert [s.entropy for s in task_seeds(np.random.SeedSequence(4), 2)] == [4, 4]
+    a, b = task_seeds(5, 2), task_seeds(5, 2)  # the same seed, the same streams
+    assert [s.spawn_key for s in a] == [(0,), (1,)] and [s.entropy for s in a] == [5, 5]
+    assert [s.generate_state(1)[0] for s in a] == [s.generate_state(1)[0] for s in b]
+    rng = np.random.default_rng(2)
+    first = task_seeds(rng, 1)[0].entropy  # a generator is advanced by one draw
+    assert task_seeds(rng, 1)[0].entropy != first
 
 
 def test_monte_carlo_is_bitwise_identical_serially_and_on_a_process_pool(pool, experiment):

@@ -202,8 +202,6 @@ def test_checkers_return_clean_values():
     assert v.seed(rng) is rng and v.seed(None) is None and v.seed(np.int32(4)) == 4
     assert v.positive(np.inf, "t", allow_inf=True) == np.inf
     np.testing.assert_array_equal(v.weight_matrix(2, "w", 3), 2 * np.eye(3))
-    a, b = v.spawn_seeds(5, 2), v.spawn_seeds(5, 2)
-    assert [s.entropy for s in a] == [s.entropy for s in b]
     assert v.sample_time(ct.ss(1, 1, 1, 0, True)) == 1.0
 
 

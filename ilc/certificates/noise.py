@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from ilc._parallel import run_tasks, task_seeds
 from ilc._results import Result
 from ilc._typing import ArrayLike, Axes, Seed
 from ilc._validate import (
@@ -48,7 +49,6 @@ from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import Lifted
 from ilc.core.operators.base import check_lifted
 from ilc.core.simulation import simulate
-from ilc.core.sweeps import run_tasks, task_seeds
 
 __all__ = [
     "MonteCarloResult",
@@ -273,7 +273,7 @@ def monte_carlo(G: Lifted, law: Law, reference: ArrayLike, *, trials: int, runs:
     seed : int or numpy.random.SeedSequence
         Seed of the whole experiment.
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
-        Where the runs execute (see :func:`ilc.core.sweeps.run_tasks`); ``None``
+        Where the runs execute (see :func:`ilc._parallel.run_tasks`); ``None``
         runs them in this process.  Warnings raised in a worker are re-issued here.
     include_diverged : bool, default False
         Include the runs that diverged in the statistics (by default they are

@@ -39,6 +39,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as opt
 
+from ilc._parallel import run_tasks
 from ilc._results import RateResult, Result
 from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import (
@@ -62,7 +63,6 @@ from ilc.core.operators.base import lti_frequency_response
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import ModelInverse
 from ilc.core.signals import LiftedBase
-from ilc.core.sweeps import run_tasks
 
 __all__ = [
     "RobustMargin",

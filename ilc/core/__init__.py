@@ -19,7 +19,6 @@ from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.operators.user import UserOperator
 from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
-from ilc.core.sweeps import run_tasks, task_seeds
 from ilc.core.time_varying import LTVSystem
 
 __all__ = [
@@ -43,9 +42,7 @@ __all__ = [
     "ZeroPhaseLowPass",
     "lift",
     "markov_parameters",
-    "run_tasks",
     "simulate",
     "smooth_step",
-    "task_seeds",
     "unlift",
 ]

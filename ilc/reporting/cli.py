@@ -19,6 +19,7 @@ import argparse
 import os
 import sys
 
+from ilc._parallel import one_blas_thread, usable_cores
 from ilc._version import __version__
 
 __all__ = [
@@ -33,13 +34,10 @@ EXIT_INTERRUPTED = 130
 #: Default ``--jobs`` of ``ilc report`` unless the environment variable ``ILC_REPORT_JOBS``
 #: sets one (the test suite sets 1: its own workers already use the cores): the machine's
 #: cores, at most two (the study has one long section, so more would wait for it).
-DEFAULT_JOBS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                          else (os.cpu_count() or 1)))
+DEFAULT_JOBS = min(2, usable_cores())
 
 
 def _report(args) -> int:
-    from threadpoolctl import threadpool_limits
-
     from ilc.reporting.report import ReportError, write_report
 
     try:
@@ -50,7 +48,7 @@ def _report(args) -> int:
     try:
         # the study's dense problems are small: one BLAS thread per process is faster than
         # several synchronising over them (and does not fight other work for the cores)
-        with threadpool_limits(limits=1, user_api="blas"):
+        with one_blas_thread():
             path = write_report(args.out, quick=args.quick, seed=args.seed, force=args.force,
                                 user=user, jobs=args.jobs)
     except ReportError as exc:

@@ -22,6 +22,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
+from ilc._parallel import run_tasks
 from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import as_signal, check_executor, count, discrete_system, non_negative, positive
 from ilc._validate import seed as check_seed
@@ -36,7 +37,6 @@ from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
 from ilc.core.simulation import simulate
-from ilc.core.sweeps import run_tasks
 from ilc.errors import DimensionError, DivergenceWarning
 
 __all__ = [

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilc._parallel import worker_pool
 from ilc.errors import ReportError
 from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
 from ilc.reporting.comparison import _fmt
@@ -41,7 +42,6 @@ from ilc.reporting.study import (
     TrajectoryStudy,
     UserPlant,
     run_study,
-    study_pool,
     study_steps,
 )
 
@@ -613,7 +613,7 @@ def user_comparison_section(data: LinearStudy, name: str) -> Section:
 def render_study(study: Study, executor=None) -> list[Section]:
     """Every section of the report, rendered from the study's data (the design first).
 
-    With ``executor`` (e.g. :func:`~ilc.reporting.study.study_pool`) the sections are
+    With ``executor`` (e.g. :func:`~ilc._parallel.worker_pool`) the sections are
     rendered in its workers, and their figures come back as PNG bytes (what
     :func:`write_report` writes) rather than matplotlib figures.
     """
@@ -729,7 +729,7 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
         Run the study on the user's plant (``ilc report --plant``).
     jobs : int, default 1
         Processes that run the study's sections side by side
-        (:func:`~ilc.reporting.study.study_pool`); the report is the same for any number.
+        (:func:`~ilc._parallel.worker_pool`); the report is the same for any number.
 
     Returns
     -------
@@ -751,7 +751,7 @@ def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force:
 
     out = prepare_directory(out, force=force)
     progress = _Progress(total=study_steps(quick, user is not None), stream=stream)
-    pool = study_pool(jobs)
+    pool = worker_pool(jobs)
     try:
         study = run_study(quick, seed, progress.step, user, executor=pool)
         sections = render_study(study, executor=pool)

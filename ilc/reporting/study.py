@@ -9,12 +9,13 @@ results its figures are drawn from.  Nothing here writes a file or draws;
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ilc._parallel import as_completed, recorded, reissue
 
 __all__ = [
     "ArmStudy",
@@ -25,7 +26,6 @@ __all__ = [
     "RefinementStudy",
     "RobustnessStudy",
     "Study",
-    "StudyPool",
     "ThrowingStudy",
     "TrajectoryStudy",
     "UserPlant",
@@ -38,7 +38,6 @@ __all__ = [
     "refinement_study",
     "robustness_study",
     "run_study",
-    "study_pool",
     "study_steps",
     "throwing_study",
     "trajectory_study",
@@ -531,115 +530,27 @@ def _run_section(name: str, quick: bool, seed: int, progress: Progress,
 
 
 def _run_sections(names, quick: bool, seed: int, user: UserPlant | None):
-    """Sections in a worker: ``({name: data}, progress labels, warnings as (category,
-    text))``."""
-    import warnings
-
+    """Sections in a worker: ``({name: data}, progress labels)``."""
     labels: list[str] = []
-    data = {}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            for name in names:
-                data[name] = _run_section(name, quick, seed, labels.append, user)
-        except KeyboardInterrupt:  # a pool passes exceptions back, not interrupts
-            return _INTERRUPTED, labels, []
-    return data, labels, [(w.category, str(w.message)) for w in caught]
-
-
-_INTERRUPTED = "interrupted"
-
-
-def _one_blas_thread() -> None:  # pragma: no cover - runs in the workers
-    """Worker initialiser: one BLAS thread per process (the problems are small), and
-    Ctrl-C left to the parent, which stops the workers."""
-    import signal
-
-    from threadpoolctl import threadpool_limits
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    global _BLAS_LIMIT
-    _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
-
-
-_BLAS_LIMIT = None
-
-
-class StudyPool:
-    """Worker processes for :func:`run_study` (:func:`study_pool`): ``submit(fn, *args)``
-    returns a future with ``done()`` and ``result()``; :meth:`close` waits for the
-    workers, :meth:`terminate` stops them at once (Ctrl-C)."""
-
-    def __init__(self, jobs: int):
-        import multiprocessing
-
-        # fork on Linux (the workers start with the study's modules imported); elsewhere
-        # fork is unsafe with the system's libraries, and a fresh interpreter per worker is
-        # the safe choice
-        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux")
-                                              else "spawn")
-        self.jobs = jobs
-        self._pool = context.Pool(jobs, initializer=_one_blas_thread)
-
-    def submit(self, fn, *args):
-        return _PoolFuture(self._pool.apply_async(fn, args))
-
-    def close(self) -> None:
-        self._pool.close()
-        self._pool.join()
-
-    def terminate(self) -> None:
-        self._pool.terminate()
-        self._pool.join()
-
-
-class _PoolFuture:
-    def __init__(self, async_result):
-        self._result = async_result
-
-    def done(self) -> bool:
-        return self._result.ready()
-
-    def result(self):
-        return self._result.get()
-
-
-def study_pool(jobs: int) -> StudyPool | None:
-    """``jobs`` worker processes for :func:`run_study` (one BLAS thread each), or ``None``
-    for ``jobs = 1`` (the sections then run in this process)."""
-    from ilc._validate import count
-
-    jobs = count(jobs, "jobs", minimum=1)
-    return None if jobs == 1 else StudyPool(jobs)
+    data = {name: _run_section(name, quick, seed, labels.append, user) for name in names}
+    return data, labels
 
 
 def _sections(names, quick, seed, step, user, executor) -> dict:
     """Every named section's data, serially or on ``executor``; progress and warnings
     replayed here as each section completes (the data do not depend on where it ran)."""
-    import time
-    import warnings
-
     if executor is None:
         return {n: _run_section(n, quick, seed, step, user) for n in names}
     tasks = [t for t in _POOL_TASKS if set(t) <= set(names)]
     tasks += [(n,) for n in names if not any(n in t for t in tasks)]
-    pending = {executor.submit(_run_sections, t, quick, seed, user): t for t in tasks}
+    futures = [executor.submit(recorded, _run_sections, t, quick, seed, user) for t in tasks]
     out: dict = {}
-    while pending:
-        ready = [f for f in pending if not callable(getattr(f, "done", None)) or f.done()]
-        if not ready:
-            time.sleep(0.02)
-            continue
-        for future in ready:
-            data, labels, caught = future.result()
-            if isinstance(data, str) and data == _INTERRUPTED:
-                raise KeyboardInterrupt
-            for category, message in caught:
-                warnings.warn(message, category, stacklevel=3)
-            for label in labels:
-                step(label)
-            pending.pop(future)
-            out.update(data)
+    for future in as_completed(futures):
+        (data, labels), caught = future.result()
+        reissue(caught, stacklevel=3)
+        for label in labels:
+            step(label)
+        out.update(data)
     return out
 
 
@@ -659,7 +570,7 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
         Run the study on the user's plant: the design table and the operator
         comparison (the paper's experiments, which are about the arm, are left out).
     executor : concurrent.futures.Executor, optional
-        Run the sections as parallel tasks (e.g. :func:`study_pool`); each section
+        Run the sections as parallel tasks (e.g. :func:`ilc._parallel.worker_pool`); each section
         seeds its own randomness, so the study is the same as a serial run.
 
     Returns
