@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import html
 import math
-import warnings
 from typing import Any, ClassVar
 
 import numpy as np
@@ -34,7 +33,6 @@ __all__ = [
     "BOUND_TRIALS",
     "RateResult",
     "Result",
-    "deprecated_alias",
     "first_below",
     "geometric_bounds",
 ]
@@ -103,12 +101,6 @@ def geometric_bounds(rate, factor: float = 1.0, trials: int = BOUND_TRIALS) -> n
     with np.errstate(over="ignore"):
         powers = float(rate) ** k
     return np.minimum(powers, factor) if np.isfinite(factor) else powers
-
-
-def deprecated_alias(old: str, new: str) -> None:
-    """Warn that ``old`` is deprecated in favour of ``new`` (removed in the next release)."""
-    warnings.warn(f"{old} is deprecated and will be removed in the next release; use {new}",
-                  DeprecationWarning, stacklevel=3)
 
 
 def _text(value) -> str:

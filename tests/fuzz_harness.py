@@ -381,7 +381,8 @@ SPECS: list[Spec] = [
     Spec("simulate", "divergence_threshold", "positive",
          lambda v: _sim(divergence_threshold=v),
          lambda r, v: r.diverged == (len(r.error_norms) < 4)),
-    Spec("ILCResult.trials_to", "tolerance", "non_negative", lambda v: _RESULT.trials_to(v),
+    Spec("ILCResult.first_below", "tolerance", "non_negative",
+         lambda v: _RESULT.first_below(v),
          lambda k, v: k == next((i for i, n in enumerate(_RESULT.error_norms)
                                  if n <= float(v) * _RESULT.error_norms[0]), None)),
     Spec("convergence", "method", "choice",
@@ -633,7 +634,8 @@ def _scenarios() -> list[Case]:
         Case("smooth_step", "fraction above 1", lambda: ilc.smooth_step(10, 0.1, fraction=2.0),
              Error((V,), "fraction")),
         # the coercions and results
-        Case("ILCResult.trials_to", "e0 = 0", lambda: _ZERO.trials_to(0.1), ok(lambda k: k == 0)),
+        Case("ILCResult.first_below", "e0 = 0", lambda: _ZERO.first_below(0.1),
+             ok(lambda k: k == 0)),
         Case("gain_interval", "tol = nan", lambda: ilc.gain_interval(G, "p", tol=np.nan),
              Error((V,), "tol")),
         Case("gain_interval", "unknown family", lambda: ilc.gain_interval(G, "q"),

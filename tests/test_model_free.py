@@ -168,9 +168,9 @@ def test_zero_phase_pass_orders():
         np.testing.assert_allclose(op.apply(G, x), op.matrix(G) @ x, atol=1e-12)
         np.testing.assert_allclose(op.apply_adjoint(G, x), op.matrix(G).T @ x, atol=1e-12)
     np.testing.assert_allclose(bf.frequency_response(G, [1.0]), fb.frequency_response(G, [1.0]))
-    with pytest.warns(DeprecationWarning, match=r"zero_phase=True/False\) is deprecated"):
-        old = ilc.LTIFilter(F, zero_phase=True)
-    assert old.zero_phase == "forward-backward"
+    with pytest.raises(TypeError, match="zero_phase must be one of None, 'forward-backward', "
+                       "'backward-forward', got bool True"):
+        ilc.LTIFilter(F, zero_phase=True)  # the booleans of earlier releases are gone
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert ilc.LTIFilter(F).zero_phase is None

@@ -1,7 +1,6 @@
 """The result protocol: every result object has a performance sequence with
 ``first_below``, a ``plot`` that draws, a repr of one screen and its key numbers."""
 
-import warnings
 
 import control as ct
 import matplotlib
@@ -176,26 +175,6 @@ def test_comparison_table_protocol():
     plt.close("all")
     assert type(table[["verdict"]]).__name__ == "DataFrame"
     assert type(table.to_frame()).__name__ == "DataFrame"
-
-
-@pytest.mark.parametrize(("name", "call"), [
-    ("ILCResult.trials_to", lambda r: r["ILCResult"].trials_to(1e-3)),
-    ("PositioningResult.attempts_to", lambda r: r["PositioningResult"].attempts_to(1e-3)),
-    ("TrajectoryResult.movements_to", lambda r: r["TrajectoryResult"].movements_to(0.05)),
-    ("ThrowingResult.throws_to_hit", lambda r: r["ThrowingResult"].throws_to_hit),
-])
-def test_old_names_warn_and_agree(results, name, call):
-    with pytest.warns(DeprecationWarning, match=f"{name} is deprecated"):
-        old = call(results)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        new = {"ILCResult.trials_to": lambda r: r["ILCResult"].first_below(1e-3),
-               "PositioningResult.attempts_to":
-                   lambda r: r["PositioningResult"].first_below(1e-3, relative=False),
-               "TrajectoryResult.movements_to":
-                   lambda r: r["TrajectoryResult"].first_below(0.05, relative=False),
-               "ThrowingResult.throws_to_hit": lambda r: r["ThrowingResult"].first_hit}[name]
-        assert old == new(results)
 
 
 def test_result_classes_are_all_covered():

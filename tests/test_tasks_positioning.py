@@ -500,7 +500,7 @@ def test_the_safeguard_keeps_noisy_secants_from_wrecking_the_learning():
     assert all(r == 0 for _, r in loose)
 
 
-def test_attempts_to():
+def test_first_below_counts_attempts_to_a_tolerance_in_metres():
     res = positioning("output", attempts=4)
     assert _reached(res, 1.0) == 0
     assert _reached(res, res.error_norms[3]) == 3

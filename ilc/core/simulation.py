@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ilc._results import Result, deprecated_alias
+from ilc._results import Result
 from ilc._typing import ArrayLike, Axes, Seed, Trial
 from ilc._validate import (
     DimensionError,
@@ -133,11 +133,6 @@ class ILCResult(Result):
             "trials to 1e-3": self.first_below(1e-3),
             "diverged": bool(self.diverged),
         }
-
-    def trials_to(self, tolerance: float, *, relative: bool = True) -> int | None:
-        """Deprecated alias of :meth:`first_below`."""
-        deprecated_alias("ILCResult.trials_to", "ILCResult.first_below")
-        return self.first_below(tolerance, relative)
 
     def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`.

@@ -101,7 +101,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
-from ilc._results import Result, deprecated_alias
+from ilc._results import Result
 from ilc._typing import Axes
 from ilc._validate import as_array, boolean, count, freeze_fields, non_negative, positive
 from ilc._validate import seed as check_seed
@@ -845,12 +845,6 @@ class ThrowingResult(ThrowSeries):
     refine_model: bool
 
     frame_columns = ("commands", "heights", "predicted_heights", "errors", "offsets")
-
-    @property
-    def throws_to_hit(self) -> int | None:
-        """Deprecated alias of :attr:`first_hit`."""
-        deprecated_alias("ThrowingResult.throws_to_hit", "ThrowingResult.first_hit")
-        return self.first_hit
 
     def _headline(self) -> str:
         hit = self.first_hit

@@ -99,7 +99,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ilc._results import RateResult, Result, deprecated_alias
+from ilc._results import RateResult, Result
 from ilc._typing import Axes
 from ilc._validate import (
     as_array,
@@ -670,15 +670,6 @@ class PositioningResult(Result):
 
     def __post_init__(self):
         freeze_fields(self)
-
-    def attempts_to(self, tolerance) -> int | None:
-        """Deprecated: ``first_below(tolerance, relative=False)``.
-
-        First attempt ``i`` (after ``i`` learning updates) with tip error ≤ ``tolerance`` (m).
-        """
-        deprecated_alias("PositioningResult.attempts_to",
-                         "PositioningResult.first_below(tolerance, relative=False)")
-        return self.first_below(tolerance, relative=False)
 
     def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """Tip distance from the target per attempt (log scale).

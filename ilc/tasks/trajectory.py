@@ -82,7 +82,7 @@ from typing import Any
 
 import numpy as np
 
-from ilc._results import Result, deprecated_alias
+from ilc._results import Result
 from ilc._typing import Axes
 from ilc._validate import (
     as_array,
@@ -790,15 +790,6 @@ class TrajectoryResult(Result):
                 "first RMS error (rad/s)": float(self.error_norms[0]) if self.movements else None,
                 "final RMS error (rad/s)": float(self.error_norms[-1]) if self.movements else None,
                 "diverged": self.diverged, "refine_model": self.refine_model}
-
-    def movements_to(self, target_rms) -> int | None:
-        """Deprecated: ``first_below(target_rms, relative=False)``.
-
-        First movement ``k`` (after ``k`` practice movements) with RMS error ≤ target.
-        """
-        deprecated_alias("TrajectoryResult.movements_to",
-                         "TrajectoryResult.first_below(target_rms, relative=False)")
-        return self.first_below(positive(target_rms, "target_rms"), relative=False)
 
     def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
         """RMS velocity error per movement, measured and noise-free (log scale).

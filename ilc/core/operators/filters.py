@@ -35,7 +35,6 @@ Both names are re-exported by :mod:`ilc.core.operators`.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -358,9 +357,7 @@ class LTIFilter(Operator):
         ``"backward-forward"``: backward first (``F J F J``).  Both have zero
         phase and magnitude ``|F|²`` and need a square system; they differ at the
         ends of the trial: with a strictly proper ``F`` forward-backward zeroes
-        the last sample and backward-forward the first one.  The booleans of
-        earlier releases still work for now (``True`` is ``"forward-backward"``,
-        ``False`` is ``None``) with a :class:`DeprecationWarning`.
+        the last sample and backward-forward the first one.
 
     Notes
     -----
@@ -374,14 +371,7 @@ class LTIFilter(Operator):
     zero_phase: str | None = None
 
     def __post_init__(self):
-        zp = self.zero_phase
-        if isinstance(zp, bool):
-            warnings.warn(
-                "LTIFilter(zero_phase=True/False) is deprecated: use zero_phase='forward-backward' "
-                "(or 'backward-forward') or None", DeprecationWarning, stacklevel=3)
-            object.__setattr__(self, "zero_phase", "forward-backward" if zp else None)
-        else:
-            choice(zp, "zero_phase", (None, *ZERO_PHASE_ORDERS))
+        choice(self.zero_phase, "zero_phase", (None, *ZERO_PHASE_ORDERS))
         sys = discrete_system(self.system, "system")
         if self.zero_phase is not None and sys.ninputs != sys.noutputs:
             raise DimensionError(
