@@ -99,7 +99,7 @@ from ilc.practice import (
     load_record,
     read_record,
 )
-from ilc.reporting import ComparisonTable, DesignResult, ParameterBox, compare, design
+from ilc.reporting import Comparison, DesignResult, ParameterBox, compare, design
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "__version__",
@@ -172,8 +172,8 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "closed_loop",
     "load_record",
     "read_record",
-    # comparison tables and the design assistant
-    "ComparisonTable",
+    # comparisons and the design assistant
+    "Comparison",
     "DesignResult",
     "ParameterBox",
     "compare",

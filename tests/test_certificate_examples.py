@@ -244,14 +244,14 @@ def test_compare_reports_a_run_past_the_growth_limit_as_growing():
     law = ilc.UpdateLaw(ilc.PType(1.9 / hr))  # ρ = 0.9 but large transient growth
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        table = ilc.compare(G, laws={"p": law}, trials=40)
-    worst = max(table.attrs["error_norms"]["p"]) / table.attrs["error_norms"]["p"][0]
-    assert worst > 1e3 and table.loc["p", "growing"]
-    assert table.loc["p", "verdict"] == ASYMPTOTIC  # certified to converge, eventually
+        comparison = ilc.compare(G, laws={"p": law}, trials=40)
+    norms = comparison.runs["p"].error_norms
+    assert max(norms) / norms[0] > 1e3 and comparison.row("p")["growing"]
+    assert comparison.row("p")["verdict"] == ASYMPTOTIC  # certified to converge, eventually
 
 
 def test_default_compare_rows_are_chosen_by_the_stated_rule():
-    table = ilc.compare(N=80, trials=6)
+    table = ilc.compare(N=80, trials=6).to_frame()
     for name in table.index:
         rule = table.loc[name, "gain_rule"]
         if "for reference" in rule:  # the unfiltered law at Arimoto's gain, shown beside

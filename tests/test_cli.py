@@ -7,7 +7,7 @@ import pytest
 
 from ilc.errors import ReportError
 from ilc.reporting.cli import main
-from ilc.reporting.report import MARKER, prepare_directory
+from ilc.reporting.output import MARKER, prepare_directory
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_console_script_entry_point_runs():
 
 
 def test_report_md_symlink_is_replaced_not_followed(tmp_path):
-    from ilc.reporting.report import write_atomic
+    from ilc.reporting.output import write_atomic
 
     out = prepare_directory(tmp_path / "rep")
     victim = tmp_path / "outside.txt"
@@ -88,7 +88,7 @@ def test_report_md_symlink_is_replaced_not_followed(tmp_path):
 
 
 def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
-    from ilc.reporting.report import write_atomic
+    from ilc.reporting.output import write_atomic
 
     class Figure:
         def savefig(self, fh, **kwargs):
@@ -107,8 +107,8 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
 def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkeypatch, where):
     import os
 
-    from ilc.reporting import report
-    from ilc.reporting.report import EXIT_OUTPUT
+    from ilc.reporting import output
+    from ilc.reporting.output import EXIT_OUTPUT
 
     if where == "file_parent":
         (tmp_path / "afile").write_text("x")
@@ -120,7 +120,7 @@ def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkey
         out.mkdir()
         out.chmod(0o555)
         if os.geteuid() == 0:  # root writes anywhere: make the permission check see 0o555
-            monkeypatch.setattr(report.os, "access", lambda path, mode: False)
+            monkeypatch.setattr(output.os, "access", lambda path, mode: False)
     assert main(["report", "--quick", "--out", str(out)]) == EXIT_OUTPUT == 3
     err = capsys.readouterr().err.strip()
     assert err.startswith("ilc report: error: cannot write the report to") and "\n" not in err
@@ -129,7 +129,7 @@ def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkey
 
 def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path, capsys,
                                                                          monkeypatch):
-    from ilc.reporting import report, study
+    from ilc.reporting import output, study
 
     def interrupted(quick, seed, progress):
         progress("servo: first row")
@@ -143,7 +143,7 @@ def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path
     assert "interrupted" in capsys.readouterr().err
     assert prepare_directory(out) == out  # the rerun accepts it
     assert sorted(p.name for p in out.iterdir()) == [MARKER]
-    assert report.EXIT_REFUSED == 2
+    assert output.EXIT_REFUSED == 2 and output.EXIT_INTERRUPTED == 130
 
 
 def test_an_exception_in_the_worst_case_callback_stops_the_solve_and_is_raised_once(capfd):
@@ -204,6 +204,7 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     from ilc.reporting import report, study
 
     monkeypatch.chdir(tmp_path)
+    open_before = plt.get_fignums()
     steps = []
     data = study.throwing_study(True, 0, steps.append)
     pos = study.positioning_study(True, 0, steps.append)
@@ -216,8 +217,10 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     assert f"on throw {data.refined.first_hit}" in sec.text
     text = report.positioning_section(pos).text
     assert f"agree within {100 * pos.rate_mismatch:.2g} %" in text
-    assert list(tmp_path.iterdir()) == []
-    plt.close("all")
+    assert list(tmp_path.iterdir()) == [] and plt.get_fignums() == open_before  # nor drawn
+    fig = sec.figures["figure4_throwing.png"]()  # a figure is drawn when asked for
+    assert plt.get_fignums() == [*open_before, fig.number]
+    plt.close(fig)
 
 
 def test_the_study_in_worker_processes_equals_the_serial_one():
@@ -226,6 +229,7 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
 
     from ilc._parallel import worker_pool
     from ilc.reporting.examples import flexible_servo
+    from ilc.reporting.output import figure_png
     from ilc.reporting.report import render_study
     from ilc.reporting.study import UserPlant, run_study
 
@@ -233,26 +237,25 @@ def test_the_study_in_worker_processes_equals_the_serial_one():
     serial_steps, pool_steps = [], []
     # bit for bit on one machine with one BLAS setting: the workers (and `ilc report`) run
     # on one BLAS thread, so the serial study does too, whatever the suite's thread count
+    import matplotlib.pyplot as plt
+
+    open_before = plt.get_fignums()
     with threadpool_limits(limits=1, user_api="blas"):
         serial = run_study(True, 1, serial_steps.append, user)
         here = render_study(serial)
-    pool = worker_pool(2)
-    try:
+    with worker_pool(2) as pool:
         parallel = run_study(True, 1, pool_steps.append, user, executor=pool)
-        rendered = render_study(parallel, executor=pool)
-    finally:
-        pool.close()
+        rendered = render_study(parallel)
+        # a figure drawn in a worker comes back as PNG bytes, and leaves no figure here
+        drawn = pool.submit(figure_png, rendered[-1].figures["error_norms.png"]).result()
     assert sorted(pool_steps) == sorted(serial_steps) and len(serial_steps) > 2
-    pd.testing.assert_frame_equal(parallel.linear.table, serial.linear.table)
+    pd.testing.assert_frame_equal(parallel.linear.comparison.to_frame(),
+                                  serial.linear.comparison.to_frame())
     assert parallel.design.result.table.equals(serial.design.result.table)
     assert [s.text for s in rendered] == [s.text for s in here]
-    for a, b in zip(rendered, here, strict=True):  # figures come back as PNG bytes
-        assert a.figures.keys() == b.figures.keys()
-        assert all(isinstance(png, bytes) and png.startswith(b"\x89PNG") for png in
-                   a.figures.values())
-    import matplotlib.pyplot as plt
-
-    plt.close("all")
+    assert [s.figures.keys() for s in rendered] == [s.figures.keys() for s in here]
+    assert drawn.startswith(b"\x89PNG")
+    assert plt.get_fignums() == open_before
 
 
 def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):

@@ -15,14 +15,19 @@ from ilc.reporting.comparison import (
     default_laws,
     frequency_curves,
     q_cutoff,
-    to_markdown,
 )
 from ilc.reporting.examples import flexible_servo, model_parameters
+from ilc.reporting.markdown import to_markdown
 
 
 @pytest.fixture(scope="module")
-def table():
+def comparison():
     return compare(N=80, trials=8)
+
+
+@pytest.fixture(scope="module")
+def table(comparison):
+    return comparison.to_frame()
 
 
 def test_rows_and_columns(table):
@@ -37,8 +42,8 @@ def test_rows_and_columns(table):
     assert {"trials_to_tolerance", "final_error", "worst_error", "noise_gain"} <= set(table.columns)
 
 
-def test_certificate_columns_agree_with_convergence(table):
-    G, laws = table.attrs["lifted"], table.attrs["laws"]
+def test_certificate_columns_agree_with_convergence(comparison, table):
+    G, laws = comparison.lifted, comparison.laws
     for name, law in laws.items():
         rep = ilc.convergence(G, law, np.tile(smooth_step(G.N, G.dt), (1, 1)))
         for col in CERTIFICATE_COLUMNS:
@@ -49,14 +54,20 @@ def test_certificate_columns_agree_with_convergence(table):
                 assert a == pytest.approx(b, rel=1e-12), (name, col)
 
 
-def test_simulation_columns_agree_with_simulate(table):
-    G, laws = table.attrs["lifted"], table.attrs["laws"]
+def test_simulation_columns_agree_with_simulate(comparison, table):
+    G, laws = comparison.lifted, comparison.laws
     ref = smooth_step(G.N, G.dt)
     for name, law in laws.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ilc.DivergenceWarning)
             res = ilc.simulate(G, law, ref, 8)
-        np.testing.assert_allclose(table.attrs["error_norms"][name], res.error_norms)
+            noisy = ilc.simulate(G, law, ref, 8, noise=1e-4, seed=0)
+        np.testing.assert_allclose(comparison.runs[name].error_norms, res.error_norms)
+        np.testing.assert_array_equal(comparison.noisy_runs[name].errors, noisy.errors)
+        if not (res.diverged or noisy.diverged):  # the noise gain, by hand
+            tail = noisy.true_errors[-2:] - res.true_errors[-1]
+            assert table.loc[name, "noise_gain"] == pytest.approx(
+                np.sqrt(np.mean(tail ** 2)) / 1e-4, rel=1e-12)
         assert table.loc[name, "diverged"] == res.diverged
         if not res.diverged:
             assert table.loc[name, "final_error"] == pytest.approx(
@@ -77,13 +88,15 @@ def test_better_models_learn_faster(table):
 def test_user_plant_model_and_laws():
     plant = ct.c2d(ct.tf([40.0], [1.0, 4.0, 40.0]), 0.01)
     model = ct.c2d(ct.tf([50.0], [1.0, 5.0, 45.0]), 0.01)
-    df = compare(plant, model, N=50, trials=4)
+    df = compare(plant, model, N=50, trials=4).to_frame()
     assert "model inverse (model)" in df.index and "model inverse (exact)" in df.index
     laws = {"mine": ilc.UpdateLaw(ilc.ModelInverse(model, gain=0.5))}
-    df2 = compare(ilc.LiftedSystem(plant, 40), laws=laws, trials=3)
-    assert list(df2.index) == ["mine"]
-    md = to_markdown(df2)
+    mine = compare(ilc.LiftedSystem(plant, 40), laws=laws, trials=3)
+    assert list(mine.laws) == ["mine"] and mine.gain_rules == {"mine": "given"}
+    md = mine.to_markdown()
     assert md.splitlines()[0].startswith("| law | verdict |") and "| mine |" in md
+    assert to_markdown(mine) == md and to_markdown(mine.to_frame(), ["verdict"]) \
+        == mine.to_markdown(["verdict"])
     with pytest.raises(TypeError, match=r"model\['bad'\] must be a python-control LTI system"):
         compare(plant, {"bad": "model"}, N=20)
     with pytest.raises(ilc.NotDiscreteError, match="^model is a continuous-time system"):
@@ -113,7 +126,7 @@ def test_gain_and_cutoff_rules():
 
 
 def test_a_spectral_radius_is_printed_to_the_digits_its_certificate_knows():
-    from ilc.reporting.comparison import format_known
+    from ilc.reporting.markdown import format_known
 
     assert format_known(0.7617562840949563, 1e-12) == "0.762"
     assert format_known(0.7617562840949563, 4e-3) == "≈0.76"
@@ -124,5 +137,6 @@ def test_a_spectral_radius_is_printed_to_the_digits_its_certificate_knows():
     assert format_known(0.7617562840949563, 0.01) == format_known(0.7559530521319116, 0.01) \
         == "≈0.76"
     table = pd.DataFrame({"spectral_radius": [0.7617562840949563]}, index=["D + Q"])
-    table.attrs["spectral_radius_tolerance"] = {"D + Q": 1.2e4}
-    assert "| D + Q | unknown (ill-conditioned) |" in to_markdown(table)
+    assert "| D + Q | unknown (ill-conditioned) |" in to_markdown(table,
+                                                                  accuracy={"D + Q": 1.2e4})
+    assert "| D + Q | 0.762 |" in to_markdown(table)  # no accuracy given: 3 digits

@@ -324,21 +324,23 @@ def test_design_plot():
 
 
 def test_comparison_plot_splits_into_panels_when_the_laws_do_not_fit():
-    table = ilc.compare(N=40, trials=4)
-    assert len(table) > CURVES_PER_AXIS
-    axes = table.plot_error_norms(tolerance=1e-3)
+    comparison = ilc.compare(N=40, trials=4)
+    assert len(comparison.laws) > CURVES_PER_AXIS
+    axes = comparison.plot(tolerance=1e-3)
     assert len(axes) > 1
     drawn = []
     for ax in axes:
         drawn += check_axes(ax, integer="x", references=("first trial's error",
                                                           "tolerance 0.001"))
-    assert sorted(n for n in drawn if n in table.index) == sorted(table.index)
+    assert sorted(n for n in drawn if n in comparison.laws) == sorted(comparison.laws)
     _fig, ax = plt.subplots()
-    names = list(table.index[:3])
-    assert table.plot_error_norms(ax=ax, names=names) is ax
+    names = list(comparison.laws)[:3]
+    assert comparison.plot(ax=ax, names=names) is ax
     assert check_axes(ax, xlabel="trial", integer="x")[:3] == names
     with pytest.raises(ValueError, match="at most 6 laws share an axes"):
-        table.plot_error_norms(ax=ax)
+        comparison.plot(ax=ax)
+    with pytest.raises(KeyError, match="no law 'nope' in this comparison"):
+        comparison.plot(names=["nope"])
 
 
 def test_positioning_plots():
@@ -422,9 +424,14 @@ def test_record_plot_command(tmp_path, monkeypatch):
 # ---- the report's figures, section by section ---------------------------------------------
 
 
+def _drawn(sec) -> dict:
+    """A section's figures, drawn (each a new figure: the caller closes it)."""
+    return {name: draw() for name, draw in sec.figures.items()}
+
+
 def _check_section(sec):
     assert sec.figures
-    for fig in sec.figures.values():
+    for fig in _drawn(sec).values():
         for ax in fig.axes:
             check_axes(ax, legend=None)
         assert any(ax.get_legend() for ax in fig.axes)
@@ -438,11 +445,11 @@ def test_report_linear_and_user_sections():
     data = study.linear_study(True, 0)
     sec = report.linear_section(data)
     _check_section(sec)
-    for ax in sec.figures["error_norms_servo.png"].axes:
+    for ax in sec.figures["error_norms_servo.png"]().axes:
         assert "tolerance 0.001" in ax.get_legend_handles_labels()[1]
     user = report.user_comparison_section(dataclasses.replace(data), "my plant")
     _check_section(user)
-    fig = user.figures["error_norms.png"]
+    fig = user.figures["error_norms.png"]()
     assert len(fig.axes) > 1 and fig.axes[-1].get_xlabel() == "trial"
 
 
@@ -450,7 +457,7 @@ def test_report_task_sections(throws, movements):
     throwing = study.throwing_study(True, 0)
     _check_section(report.throwing_section(throwing))
     pos = report.positioning_section(study.positioning_study(True, 0))
-    fig = pos.figures["positioning.png"]
+    fig = pos.figures["positioning.png"]()
     eig, err = fig.axes
     check_axes(eig, xlabel="Re λ", references=("unit circle",))
     check_axes(err, xlabel="attempt", units=("(m)",), integer="x")
@@ -459,7 +466,7 @@ def test_report_task_sections(throws, movements):
     traj = report.trajectory_section(study.TrajectoryStudy(runs, {"p": 5, "d": None, "pd": 7},
                                                            0.01, 12, 0))
     _check_section(traj)
-    ax = traj.figures["trajectory_learning.png"].axes[0]
+    ax = traj.figures["trajectory_learning.png"]().axes[0]
     check_axes(ax, xlabel="movement", units=("(rad/s)",), integer="x")
     assert data_lines(ax)[0].get_xdata()[0] == 1  # movement 1 is the first
 

@@ -5,6 +5,7 @@
 import control as ct
 import matplotlib
 import numpy as np
+import pandas as pd
 import pytest
 
 import ilc
@@ -57,6 +58,9 @@ BUILDERS = {
     "ThrowingResult": lambda G: throwing(9),
     "TrajectoryResult": lambda G: trajectory_learning("model", movements=2),
     "ArimotoGains": lambda G: _arimoto_gains(),
+    "Comparison": lambda G: ilc.compare(G, laws={"P": ilc.UpdateLaw(ilc.PType(0.5)),
+                                                 "inverse": ilc.UpdateLaw(ilc.ModelInverse(G))},
+                                        reference=np.ones(N), trials=6),
 }
 
 
@@ -84,7 +88,10 @@ def test_every_result_follows_the_protocol(results, name):
     plt.close(fig)
     assert res.plot() is not None  # a new figure of its own
     plt.close("all")
-    if res.frame_columns:
+    if isinstance(res, ilc.Comparison):  # its table: one row per law
+        frame = res.to_frame()
+        assert list(frame.index) == list(res.laws) and frame.index.name == "law"
+    elif res.frame_columns:
         frame = res.to_frame()
         assert len(frame) > 0 and frame.index.name == res.index_name
     else:
@@ -161,25 +168,37 @@ def test_throwing_first_hit_is_first_below_the_ball_radius(results):
     assert res.first_hit == hits[0] + 1 == res.first_below(res.hit_radius, relative=False) + 1
 
 
-def test_comparison_table_protocol():
-    table = ilc.compare(N=40, trials=4)
-    assert isinstance(table, ilc.reporting.ComparisonTable)
-    assert len(repr(table).splitlines()) <= 40
-    hits = table.first_below(1e-3)
-    for name, norms in table.attrs["error_norms"].items():
-        assert hits[name] == first_below(norms, 1e-3)
-    assert table.loc["model inverse (exact)", "trials_to_tolerance"] == hits[
-        "model inverse (exact)"]
-    axes = table.plot_error_norms()  # more laws than fit one axes: one panel per family
+def test_a_comparison_holds_its_runs_and_certificates_and_its_table_is_theirs():
+    comparison = ilc.compare(N=40, trials=4)
+    assert isinstance(comparison, ilc.Comparison) and not isinstance(comparison, pd.DataFrame)
+    text = repr(comparison)
+    assert len(text.splitlines()) <= 40 and all(name[:40] in text for name in comparison.laws)
+    table = comparison.to_frame()
+    assert type(table).__name__ == "DataFrame" and table.attrs == {}  # nothing hides there
+    assert list(table.index) == list(comparison.laws) == list(comparison.runs) \
+        == list(comparison.certificates)
+    for name, run in comparison.runs.items():
+        assert table.loc[name, "verdict"] == comparison.certificates[name].verdict
+        hit = table.loc[name, "trials_to_tolerance"]
+        assert (None if np.isnan(hit) else hit) == run.first_below(1e-3)
+    # the performance sequence: per trial, the best law's error norm (one first trial for all)
+    best = comparison.best_error_norms
+    assert len({run.error_norms[0] for run in comparison.runs.values()}) == 1
+    assert best[0] == comparison.runs["model inverse (exact)"].error_norms[0]
+    assert comparison.first_below(1e-3) == min(
+        run.first_below(1e-3) for run in comparison.runs.values()
+        if run.first_below(1e-3) is not None) == comparison.fastest[1]
+    axes = comparison.plot()  # more laws than fit one axes: one panel per family
     assert sum(len(data_lines(ax)) for ax in axes) == len(table)
     plt.close("all")
-    assert type(table[["verdict"]]).__name__ == "DataFrame"
-    assert type(table.to_frame()).__name__ == "DataFrame"
+    assert "| model inverse (exact) | monotone |" in comparison.to_markdown()
+    with pytest.raises(KeyError, match="no law 'x' in this comparison; its laws: "):
+        comparison.row("x")
 
 
 def test_result_classes_are_all_covered():
     classes = {ilc.ILCResult, ilc.ConvergenceReport, ilc.GainInterval, ilc.RobustMargin,
                ilc.WorstCase, ilc.NoiseCovariance, ilc.MonteCarloResult, PositioningResult,
-               PositioningRate, ThrowingResult, TrajectoryResult, ArimotoGains}
+               PositioningRate, ThrowingResult, TrajectoryResult, ArimotoGains, ilc.Comparison}
     assert {c.__name__ for c in classes} == set(BUILDERS)
     assert all(issubclass(c, Result) for c in classes)

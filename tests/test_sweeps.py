@@ -77,9 +77,12 @@ def test_worst_case_tradeoff_and_compare_take_an_executor(pool):
     rows = robustness_tradeoff(servo, gains=(1.0, 0.5), N=20)
     assert robustness_tradeoff(servo, gains=(1.0, 0.5), N=20, executor=pool) == rows
     laws = {"p": ilc.UpdateLaw(ilc.PType(0.5)), "inverse": ilc.UpdateLaw(ilc.ModelInverse(servo))}
-    t1 = compare(servo, laws=laws, N=20, trials=4)
-    t2 = compare(servo, laws=laws, N=20, trials=4, executor=pool)
-    assert t1.equals(t2)
+    c1 = compare(servo, laws=laws, N=20, trials=4)
+    c2 = compare(servo, laws=laws, N=20, trials=4, executor=pool)
+    assert c1.to_frame().equals(c2.to_frame())
+    for name in laws:  # the runs and certificates came back from the workers whole
+        np.testing.assert_array_equal(c1.noisy_runs[name].errors, c2.noisy_runs[name].errors)
+        assert c1.certificates[name].as_dict() == c2.certificates[name].as_dict()
 
 
 def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):

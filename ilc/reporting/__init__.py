@@ -1,8 +1,9 @@
 """Comparison tables, the report, figures, example plants and the ``ilc`` command.
 
 * :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
-  as a :class:`ComparisonTable` (a pandas ``DataFrame`` with ``first_below`` and
-  ``plot_error_norms``);
+  as a :class:`Comparison` (each law's certificate and runs; ``to_frame()`` is the
+  table, ``plot()`` the error norms);
+* :mod:`~ilc.reporting.markdown`: tables as markdown, printed alike on every machine;
 * :mod:`~ilc.reporting.assistant`: :func:`design`, the design assistant: which law, and why;
 * :mod:`~ilc.reporting.examples`: the flexible servo and its models;
 * :mod:`~ilc.reporting.study`: the default study as data, section by section;
@@ -12,12 +13,12 @@
 * :mod:`~ilc.reporting.cli`: the command line.
 """
 
-from ilc.reporting import comparison, examples, figures
+from ilc.reporting import comparison, examples, figures, markdown
 from ilc.reporting.assistant import DesignResult, ParameterBox, design
-from ilc.reporting.comparison import ComparisonTable, compare
+from ilc.reporting.comparison import Comparison, compare
 
 __all__ = [
-    "ComparisonTable",
+    "Comparison",
     "DesignResult",
     "ParameterBox",
     "compare",
@@ -25,4 +26,5 @@ __all__ = [
     "design",
     "examples",
     "figures",
+    "markdown",
 ]

@@ -7,10 +7,13 @@ PATH`` summarises an experiment record written by :class:`~ilc.Learner` (trials,
 error norms, refusals, the certificate of its law on its plant model), and ``ilc
 record plot PATH`` draws it.
 
-Exit status: 0 on success; 2 for bad arguments or a refused directory (not
-empty and not written by ``ilc report``); 3 when the output path cannot be
-created or written; 130 when interrupted (Ctrl-C), after which a rerun into the
-same directory is accepted.
+Exit status (the constants of :mod:`ilc.reporting.output`): 0 on success; 2 for
+bad arguments or a refused directory (not empty and not written by ``ilc
+report``); 3 when the output path cannot be created or written; 130 when
+interrupted (Ctrl-C), after which a rerun into the same directory is accepted.
+
+The command, not the library, chooses matplotlib's non-interactive backend and
+closes whatever figures remain when it is done.
 """
 
 from __future__ import annotations
@@ -21,15 +24,16 @@ import sys
 
 from ilc._parallel import one_blas_thread, usable_cores
 from ilc._version import __version__
+from ilc.errors import RecordError, ReportError
+from ilc.reporting.output import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 __all__ = [
-    "EXIT_INTERRUPTED",
+    "DEFAULT_JOBS",
+    "SHOW_ROWS",
     "build_parser",
+    "load_object",
     "main",
 ]
-
-#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
-EXIT_INTERRUPTED = 130
 
 #: Default ``--jobs`` of ``ilc report`` unless the environment variable ``ILC_REPORT_JOBS``
 #: sets one (the test suite sets 1: its own workers already use the cores): the machine's
@@ -37,14 +41,25 @@ EXIT_INTERRUPTED = 130
 DEFAULT_JOBS = min(2, usable_cores())
 
 
+def _pyplot():
+    """matplotlib's pyplot on the non-interactive backend (the command draws files only)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def _report(args) -> int:
-    from ilc.reporting.report import ReportError, write_report
+    from ilc.reporting.output import write_report
 
     try:
         user = _user_plant(args)
     except (ValueError, TypeError) as exc:
         print(f"ilc report: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    plt = _pyplot()
     try:
         # the study's dense problems are small: one BLAS thread per process is faster than
         # several synchronising over them (and does not fight other work for the cores)
@@ -58,15 +73,17 @@ def _report(args) -> int:
         print("\nilc report: interrupted; the directory can be written again by a rerun",
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        plt.close("all")
     print(f"wrote {path}")
-    return 0
+    return EXIT_OK
 
 
 def _user_plant(args):
     """The :class:`~ilc.reporting.study.UserPlant` of ``--plant/--model/--uncertainty``."""
     import control as ct
 
-    from ilc.reporting.study import UserPlant, load_object
+    from ilc.reporting.study import UserPlant
 
     if args.plant is None:
         if args.model is not None or args.uncertainty is not None:
@@ -94,7 +111,6 @@ SHOW_ROWS = 20
 
 
 def _record_show(args) -> int:
-    from ilc.errors import RecordError
     from ilc.practice import Learner, read_record
     from ilc.practice.serialisation import describe
 
@@ -103,7 +119,7 @@ def _record_show(args) -> int:
         learner = Learner.resume(args.path)
     except RecordError as exc:
         print(f"ilc record: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     h = rec.history
     print(f"record {args.path}: {rec.trials} trials of {h.inputs.shape[-1]} samples, "
           f"dt = {h.dt:g}, delay {h.delay}, created {rec.created}\nlaw: {describe(rec.law)}")
@@ -117,45 +133,28 @@ def _record_show(args) -> int:
         print(f"certificate on the recorded plant model:\n{learner.certificate()}")
     except ValueError as exc:
         print(f"certificate: not certified ({exc})")
-    return 0
+    return EXIT_OK
 
 
 def _record_plot(args) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ilc.errors import RecordError
     from ilc.practice import read_record
+    from ilc.reporting.figures import record_figure
+    from ilc.reporting.output import write_atomic
 
     try:
         rec = read_record(args.path)
     except RecordError as exc:
         print(f"ilc record: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     out = args.out or str(args.path) + ".png"
-    from ilc._plotting import curve_style, legend_if_labelled
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
-    rec.plot(ax=ax1)
-    ax1.set_title(f"{rec.trials} trials")
-    h = rec.history
-    t = [(h.delay + i) * h.dt for i in range(h.reference.shape[-1])]
-    style = 0
-    for k in sorted({0, rec.trials - 1}) if rec.trials else []:
-        for j, row in enumerate(h.errors[k]):
-            name = f"trial {k}" + (f", output {j + 1}" if len(h.errors[k]) > 1 else "")
-            ax2.plot(t, row, label=name, **curve_style(style))
-            style += 1
-    ax2.set_xlabel("time (s)")
-    ax2.set_ylabel("error on the output window")
-    ax2.grid(True, alpha=0.3)
-    legend_if_labelled(ax2)
-    fig.savefig(out, dpi=100, bbox_inches="tight")
-    plt.close(fig)
+    plt = _pyplot()
+    fig = record_figure(rec)
+    try:
+        write_atomic(out, figure=fig, dpi=100)
+    finally:
+        plt.close(fig)
     print(f"wrote {out}")
-    return 0
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -219,6 +218,38 @@ def main(argv=None) -> int:
     """Entry point of the ``ilc`` command; returns the exit status."""
     args = build_parser().parse_args(argv)
     return args.func(args)
+
+
+def load_object(spec: str, what: str = "--plant"):
+    """The object ``NAME`` defined by the Python file of ``FILE.py:NAME`` (called if callable).
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` is not ``FILE.py:NAME``, the file does not exist or does not
+        define ``NAME``, naming the argument ``what``.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    path, sep, name = spec.rpartition(":")
+    if not sep or not path.endswith(".py") or not name.isidentifier():
+        raise ValueError(f"{what} must be FILE.py:NAME (a Python file and a name it defines), "
+                         f"got {spec!r}")
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"{what}: no such file {path!r}")
+    module_spec = importlib.util.spec_from_file_location(f"_ilc_user_{file.stem}", file)
+    module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
+    module_spec.loader.exec_module(module)  # type: ignore[union-attr]
+    if not hasattr(module, name):
+        raise ValueError(f"{what}: {path} defines no {name!r}")
+    obj = getattr(module, name)
+    import control as ct
+
+    return obj() if callable(obj) and not isinstance(obj, ct.LTI) else obj
+
+
 
 
 if __name__ == "__main__":  # pragma: no cover

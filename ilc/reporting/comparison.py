@@ -1,14 +1,18 @@
-"""Operator comparison tables: certificates and simulations side by side.
+"""Operator comparisons: certificates and simulations side by side.
 
-:func:`compare` puts learning laws on one plant in a :class:`pandas.DataFrame`,
-one row per law: the certificate of :func:`ilc.convergence` (spectral radius,
-monotone and frequency bounds, transient growth, verdict) next to what
-:func:`ilc.core.simulation` measures (trials to a tolerance, the final and the worst
-error, the error under measurement noise).  :func:`default_laws` builds the
+:func:`compare` certifies learning laws on one plant and simulates them, and
+returns a :class:`Comparison` that holds, law by law, the certificate of
+:func:`ilc.convergence` (spectral radius, monotone and frequency bounds,
+transient growth, verdict) and the runs of :func:`ilc.simulate` (without and with
+measurement noise).  Its :meth:`~Comparison.to_frame` is the table, one row per
+law: the certificate's numbers next to what the runs measure (trials to a
+tolerance, the final and the worst error, the error under measurement noise);
+:meth:`~Comparison.to_markdown` renders it (:mod:`ilc.reporting.markdown`) and
+:meth:`~Comparison.plot` draws the error norms.  :func:`default_laws` builds the
 standard rows with gains chosen by a stated rule (:func:`arimoto_choice`), so
 that every operator is shown at its best; the ``gain_rule`` column says how.
 
-Each warning raised while a table is computed is emitted once.
+Each warning raised while a comparison is computed is emitted once.
 """
 
 from __future__ import annotations
@@ -16,17 +20,19 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import control as ct
 import numpy as np
 import pandas as pd
 
 from ilc._parallel import run_tasks
+from ilc._results import Result
 from ilc._typing import LTI, ArrayLike, Axes, Seed
 from ilc._validate import as_signal, check_executor, count, discrete_system, non_negative, positive
 from ilc._validate import seed as check_seed
-from ilc.certificates.bounds import DIVERGENT, MONOTONE, convergence
+from ilc.certificates.bounds import DIVERGENT, MONOTONE, ConvergenceReport, convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
 from ilc.core.laws.base import Law, check_law
@@ -36,27 +42,23 @@ from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.arimoto import DType, PDType, PType
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import Gradient, ModelInverse
-from ilc.core.simulation import simulate
+from ilc.core.simulation import ILCResult, simulate
 from ilc.errors import DimensionError, DivergenceWarning
+from ilc.reporting.markdown import format_known
 
 __all__ = [
     "CERTIFICATE_COLUMNS",
     "GAIN_CANDIDATES",
-    "GLOSSARY",
     "GROWTH_LIMIT",
     "SIMULATION_COLUMNS",
-    "TITLES",
-    "ComparisonTable",
+    "Comparison",
     "arimoto_choice",
     "arimoto_gain",
     "compare",
     "default_laws",
     "default_rows",
-    "format_known",
     "frequency_curves",
-    "glossary",
     "q_cutoff",
-    "to_markdown",
 ]
 
 #: Columns of :func:`compare` that come from :func:`ilc.convergence`.
@@ -234,36 +236,138 @@ def default_rows(G, models: dict, *, cutoff_hz: float | None = None) -> tuple[di
     return laws, rules
 
 
-class ComparisonTable(pd.DataFrame):
-    """The table of :func:`compare`: a :class:`pandas.DataFrame` with the result protocol.
+@dataclass(frozen=True, eq=False, repr=False)
+class Comparison(Result):
+    """Learning laws compared on one plant (:func:`compare`): their certificates and runs.
 
-    One row per law.  ``attrs`` holds ``"error_norms"`` (each law's noise-free run),
-    ``"lifted"``, ``"laws"`` and ``"tolerance"``.  Beyond the DataFrame it has
-    :meth:`first_below` (per law, the first trial at or below a tolerance),
-    :meth:`plot_error_norms` (the error norm per trial of every law; ``plot``
-    stays pandas' plotting accessor), :meth:`to_frame` and a ``repr`` that does
-    not wrap the columns (one line per law).  Derived frames (a column
-    selection, a sort) are plain DataFrames.
+    A :class:`~ilc._results.Result`: its performance sequence is
+    :attr:`best_error_norms` (per trial, the smallest error norm over the laws, which
+    all start from the same first trial), so ``first_below(1e-3)`` is the first trial
+    at which some law is within ``1e-3 ‖e_0‖``; each law's own run is in :attr:`runs`.
+    :meth:`to_frame` is the table, one row per law (its columns:
+    :data:`CERTIFICATE_COLUMNS`, :data:`SIMULATION_COLUMNS`, ``diverged`` and
+    ``gain_rule``); :meth:`to_markdown` renders it; :meth:`plot` draws every law's
+    error norm per trial; the ``repr`` is one line per law.
+
+    Attributes
+    ----------
+    lifted : LiftedSystem
+        The plant.
+    laws : dict of str to Law
+        The laws, by row label, in the table's order.
+    certificates : dict of str to ConvergenceReport
+        :func:`ilc.convergence` of each law on :attr:`lifted`, with :attr:`reference`.
+    runs : dict of str to ILCResult
+        Each law's noise-free run of :attr:`trials` learning updates.
+    noisy_runs : dict of str to ILCResult
+        The same runs with measurement noise of standard deviation :attr:`noise`
+        (seed :attr:`seed`): the ``noise_gain`` column.
+    gain_rules : dict of str to str
+        How each default row's gain was chosen; ``"given"`` for rows passed in ``laws``.
+    reference : numpy.ndarray
+        ``(ny, N)``.
+    trials : int
+    tolerance : float
+        Relative error of the ``trials_to_tolerance`` column.
+    noise : float
+    seed : int, numpy.random.Generator, numpy.random.SeedSequence or None
     """
 
+    lifted: LiftedSystem
+    laws: dict[str, Law]
+    certificates: dict[str, ConvergenceReport]
+    runs: dict[str, ILCResult]
+    noisy_runs: dict[str, ILCResult]
+    gain_rules: dict[str, str]
+    reference: np.ndarray
+    trials: int
+    tolerance: float
+    noise: float
+    seed: Any = 0
+
+    performance_name = "best_error_norms"
+    index_name = "trial"
+
     @property
-    def _constructor(self):
-        return pd.DataFrame
+    def best_error_norms(self) -> np.ndarray:
+        """Per trial, the smallest error norm over the laws (NaN where no run has one)."""
+        norms = [r.error_norms for r in self.runs.values()]
+        out = np.full(max((len(n) for n in norms), default=0), np.nan)
+        for n in norms:
+            out[:len(n)] = np.fmin(out[:len(n)], n)
+        return out
 
-    def first_below(self, tolerance: float, relative: bool = True) -> pd.Series:
-        """Per law, the first trial whose error norm is at most ``tolerance`` (× ``‖e_0‖``).
+    @property
+    def spectral_radius_tolerances(self) -> dict:
+        """Law -> how well its certificate knows ρ (:func:`~ilc.reporting.markdown.to_markdown`
+        prints no digit below it); ``None`` where the certificate does not say."""
+        return {name: rep.tolerances.get("spectral_radius")
+                for name, rep in self.certificates.items()}
 
-        See :func:`ilc._results.first_below`; ``None`` where a law never gets there.
+    @property
+    def fastest(self) -> tuple[str, int] | None:
+        """``(law, trials)``: the first law in the table to reach :attr:`tolerance` in the
+        fewest trials without diverging, or ``None`` if none does."""
+        reached = []
+        for i, (name, run) in enumerate(self.runs.items()):
+            k = run.first_below(self.tolerance)
+            if k is not None and not run.diverged:
+                reached.append((k, i, name))
+        if not reached:
+            return None
+        k, _, name = min(reached)
+        return name, k
+
+    def row(self, name: str) -> dict:
+        """The table's row of law ``name`` as a dict (column -> value).
+
+        Raises
+        ------
+        KeyError
+            If no law has that label (the message lists the labels).
         """
-        from ilc._results import first_below
+        if name not in self.laws:
+            raise KeyError(f"no law {name!r} in this comparison; its laws: {list(self.laws)}")
+        rep, run, noisy = self.certificates[name], self.runs[name], self.noisy_runs[name]
+        cert = rep.as_dict()
+        return {**{key: cert[key] for key in CERTIFICATE_COLUMNS},
+                **_simulation_columns(run, noisy, self.trials, self.tolerance, self.noise),
+                "gain_rule": self.gain_rules.get(name, "given")}
 
-        return pd.Series({name: first_below(norms, tolerance, relative)
-                          for name, norms in self.attrs["error_norms"].items()},
-                         name="first_below", dtype=object)
+    def to_frame(self) -> pd.DataFrame:
+        """The table: a :class:`pandas.DataFrame` indexed by law (``"law"``), one row per law.
 
-    def plot_error_norms(self, ax: Axes | None = None, *, relative: bool = True,
-                         names: Sequence[str] | None = None,
-                         tolerance: float | None = None) -> Axes | np.ndarray:
+        Columns :data:`CERTIFICATE_COLUMNS` (from :attr:`certificates`), then
+        :data:`SIMULATION_COLUMNS` and ``diverged`` (from :attr:`runs` and
+        :attr:`noisy_runs`): ``trials_to_tolerance`` (``None`` if not reached),
+        ``final_error`` and ``worst_error`` relative to the first trial's error
+        (``inf`` if the run diverged), ``noise_gain`` = RMS of the noise-driven part of
+        the true error over the last quarter of the trials, divided by the noise level;
+        ``growing`` is true when the error passed :data:`GROWTH_LIMIT` ``× ‖e₀‖``; and
+        ``gain_rule``.
+        """
+        frame = pd.DataFrame.from_dict({name: self.row(name) for name in self.laws},
+                                       orient="index")
+        frame.index.name = "law"
+        return frame
+
+    def to_markdown(self, columns: Sequence[str] | None = None) -> str:
+        """The table as markdown, then its glossary line
+        (:func:`~ilc.reporting.markdown.to_markdown`); ρ printed to the digits its
+        certificate knows, so that the table is the same on every machine.
+
+        Parameters
+        ----------
+        columns : sequence of str, optional
+            The columns to show, in order; all by default.
+        """
+        from ilc.reporting.markdown import to_markdown
+
+        return to_markdown(self.to_frame(), columns, accuracy=self.spectral_radius_tolerances)
+
+    def plot(self, ax: Axes | None = None, *, relative: bool = True,
+             names: Sequence[str] | None = None,
+             tolerance: float | None = None) -> Axes | np.ndarray:
         """The error norm per trial of every law (relative to ``‖e_0‖`` by default).
 
         At most :data:`~ilc._plotting.CURVES_PER_AXIS` laws share an axes.  Without
@@ -290,13 +394,18 @@ class ComparisonTable(pd.DataFrame):
         ------
         ValueError
             If ``ax`` is given and more laws than fit on one axes are asked for.
+        KeyError
+            If a name is not a law of the comparison.
         """
         from ilc._plotting import CURVES_PER_AXIS, axes_or_new, plot_norm_curves
         from ilc.reporting.figures import plot_error_norm_panels
 
-        norms = self.attrs["error_norms"]
-        names = list(norms) if names is None else list(names)
-        chosen = {name: norms[name] for name in names}
+        names = list(self.laws) if names is None else list(names)
+        unknown = [name for name in names if name not in self.runs]
+        if unknown:
+            raise KeyError(f"no law {unknown[0]!r} in this comparison; its laws: "
+                           f"{list(self.laws)}")
+        chosen = {name: self.runs[name].error_norms for name in names}
         if len(chosen) > CURVES_PER_AXIS:
             if ax is not None:
                 raise ValueError(f"at most {CURVES_PER_AXIS} laws share an axes, got "
@@ -310,46 +419,73 @@ class ComparisonTable(pd.DataFrame):
         ax.set_ylabel("‖e_k‖ / ‖e_0‖" if relative else "error norm ‖e_k‖")
         return ax
 
-    def to_frame(self) -> pd.DataFrame:
-        """The table as a plain :class:`pandas.DataFrame`."""
-        return pd.DataFrame(self)
+    # -- the summary ---------------------------------------------------------------
+
+    def _headline(self) -> str:
+        fastest = self.fastest
+        if fastest is None:
+            return f"no law reaches {self.tolerance:g} within {self.trials} trials"
+        name, k = fastest
+        return f"fastest to {self.tolerance:g}: {name}, {k} trial{'' if k == 1 else 's'}"
+
+    def _numbers(self) -> dict:
+        G = self.lifted
+        verdicts = [rep.verdict for rep in self.certificates.values()]
+        return {"laws": len(self.laws),
+                "outputs x inputs x samples": (G.n_outputs, G.n_inputs, G.N),
+                "dt": float(G.dt), "learning updates": self.trials,
+                "tolerance": self.tolerance, "noise": self.noise,
+                "monotone": verdicts.count(MONOTONE),
+                "diverged": sum(bool(r.diverged) for r in self.runs.values())}
+
+    #: Laws listed by the repr (the table has them all).
+    REPR_LAWS: ClassVar[int] = 20
 
     def __repr__(self) -> str:
-        with pd.option_context("display.expand_frame_repr", False, "display.max_rows", 30,
-                               "display.max_colwidth", 40):
-            return pd.DataFrame.__repr__(self)
+        head = f"Comparison({len(self.laws)} laws, {self.trials} trials): {self._headline()}"
+        lines = [head, *super().__repr__().splitlines()[1:]]  # the key numbers
+        lines.append(f"  {'verdict':<32} {'ρ(T)':>9} {'trials to tol.':>14}  law")
+        accuracy = self.spectral_radius_tolerances
+        for name in list(self.laws)[:self.REPR_LAWS]:
+            rep, hit = self.certificates[name], self.runs[name].first_below(self.tolerance)
+            rho = format_known(rep.spectral_radius, accuracy.get(name))
+            lines.append(f"  {rep.verdict.split(':')[0]:<32} {rho:>9} "
+                         f"{'–' if hit is None else hit!s:>14}  {name[:40]}")
+        if len(self.laws) > self.REPR_LAWS:
+            lines.append(f"  … {len(self.laws) - self.REPR_LAWS} more (see .to_frame())")
+        return "\n".join(lines)
+
+    def _repr_markdown_(self) -> str:
+        return f"**Comparison** {self._headline()}\n\n" + self.to_markdown()
+
+    def _repr_html_(self) -> str:
+        return super()._repr_html_() + self.to_frame().to_html()
 
 
-def _simulation_columns(G, law, reference, trials, tolerance, noise, seed):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DivergenceWarning)
-        res = simulate(G, law, reference, trials)
-        noisy = simulate(G, law, reference, trials, noise=noise, seed=seed)
-    e0 = res.error_norms[0]
-    growing = bool(res.diverged or np.max(res.error_norms) > GROWTH_LIMIT * e0)
-    if res.diverged:
-        final, worst, hit = math.inf, math.inf, res.first_below(tolerance)
+def _simulation_columns(run, noisy, trials: int, tolerance: float, noise: float) -> dict:
+    """The simulation's columns of one law's row, from its noise-free and noisy runs."""
+    e0 = run.error_norms[0]
+    growing = bool(run.diverged or np.max(run.error_norms) > GROWTH_LIMIT * e0)
+    if run.diverged:
+        final, worst = math.inf, math.inf
     else:
-        final, worst, hit = res.error_norms[-1] / e0, res.error_norms.max() / e0, \
-            res.first_below(tolerance)
+        final, worst = run.error_norms[-1] / e0, run.error_norms.max() / e0
     if noisy.diverged or noise <= 0:
         gain = math.inf if noisy.diverged else math.nan
     else:
         tail = noisy.true_errors[-max(1, trials // 4):]
-        rms = np.sqrt(np.mean((tail - res.true_errors[-1]) ** 2))
+        rms = np.sqrt(np.mean((tail - run.true_errors[-1]) ** 2))
         gain = float(rms / noise)
-    return ({"trials_to_tolerance": hit, "final_error": float(final),
-             "worst_error": float(worst), "noise_gain": gain, "growing": growing,
-             "diverged": bool(res.diverged)},
-            res.error_norms)
-
+    return {"trials_to_tolerance": run.first_below(tolerance), "final_error": float(final),
+            "worst_error": float(worst), "noise_gain": gain, "growing": growing,
+            "diverged": bool(run.diverged)}
 
 def compare(plant: LTI | LiftedSystem | None = None,
             model: LTI | dict[str, LTI] | None = None, laws: dict[str, Law] | None = None, *,
             N: int = 300, reference: ArrayLike | None = None, trials: int = 30,
             tolerance: float = 1e-3, noise: float = 1e-4, seed: Seed = 0,
             progress: Callable[[int, int, str], None] | None = None,
-            executor: Any = None) -> ComparisonTable:
+            executor: Any = None) -> Comparison:
     """Compare learning laws on one plant: certificates and simulations, one row per law.
 
     Parameters
@@ -382,22 +518,14 @@ def compare(plant: LTI | LiftedSystem | None = None,
 
     Returns
     -------
-    ComparisonTable
-        A :class:`pandas.DataFrame` indexed by law; columns :data:`CERTIFICATE_COLUMNS` (from
-        :func:`ilc.convergence`), :data:`SIMULATION_COLUMNS` and ``diverged`` (from
-        :func:`ilc.core.simulation`): ``trials_to_tolerance`` (``None`` if not reached),
-        ``final_error`` and ``worst_error`` relative to the first trial's error
-        (``inf`` if the run diverged), ``noise_gain`` = RMS of the noise-driven
-        part of the true error over the last quarter of the trials, divided by
-        the noise level (how much the law amplifies measurement noise).
-        ``table.attrs`` holds ``"error_norms"`` (the noise-free run's error norms
-        per law), ``"lifted"`` (the plant), ``"laws"`` and
-        ``"spectral_radius_tolerance"`` (per law, how well the certificate knows ρ:
-        :func:`to_markdown` prints no digit of ρ below it).  ``growing`` is true when
-        the error passed :data:`GROWTH_LIMIT` ``× ‖e₀‖`` (whatever the simulation's
-        divergence threshold); ``gain_rule`` says how each default row's gain was
-        chosen (``"given"`` for rows passed in ``laws``).  Each warning raised
-        while computing the table is emitted once.
+    Comparison
+        Each law's certificate (:attr:`~Comparison.certificates`) and runs
+        (:attr:`~Comparison.runs`, :attr:`~Comparison.noisy_runs`);
+        :meth:`~Comparison.to_frame` is the table, one row per law: the columns
+        :data:`CERTIFICATE_COLUMNS` (from :func:`ilc.convergence`),
+        :data:`SIMULATION_COLUMNS` and ``diverged`` (from :func:`ilc.simulate`) and
+        ``gain_rule`` (how each default row's gain was chosen; ``"given"`` for rows
+        passed in ``laws``).  Each warning raised while computing it is emitted once.
 
     Raises
     ------
@@ -415,9 +543,14 @@ def compare(plant: LTI | LiftedSystem | None = None,
     Examples
     --------
     >>> import ilc
-    >>> table = ilc.compare(N=60, trials=5)
-    >>> table.loc["model inverse (exact)", "verdict"]
+    >>> comparison = ilc.compare(N=60, trials=5)
+    >>> comparison.certificates["model inverse (exact)"].verdict
     'monotone'
+    >>> comparison.runs["model inverse (exact)"].first_below(1e-3)
+    1
+    >>> table = comparison.to_frame()  # one row per law
+    >>> table.loc["model inverse (exact)", "trials_to_tolerance"].item()
+    1.0
     """
     from ilc.core.signals import smooth_step
     from ilc.reporting.examples import flexible_servo, model_parameters
@@ -473,8 +606,7 @@ def compare(plant: LTI | LiftedSystem | None = None,
             laws, rules = default_rows(G, models)
         else:
             laws = dict(laws)
-        rows, runs = {}, {}
-        tasks = [(G, law, reference, trials, tolerance, noise, seed) for law in laws.values()]
+        tasks = [(G, law, reference, trials, noise, seed) for law in laws.values()]
         if executor is None:  # row by row, reporting progress as each is done
             results = []
             for i, (name, task) in enumerate(zip(laws, tasks, strict=True)):
@@ -486,29 +618,23 @@ def compare(plant: LTI | LiftedSystem | None = None,
             if progress is not None:
                 for i, name in enumerate(laws):
                     progress(i + 1, len(laws), name)
-        accuracy = {}
-        for name, (row, norms) in zip(laws, results, strict=True):
-            accuracy[name] = row.pop("spectral_radius_tolerance")
-            rows[name] = {**row, "gain_rule": rules.get(name, "given")}
-            runs[name] = norms
     _reemit_once(caught)
-    df = ComparisonTable(pd.DataFrame.from_dict(rows, orient="index"))
-    df.index.name = "law"
-    df.attrs["error_norms"] = runs
-    df.attrs["lifted"] = G
-    df.attrs["laws"] = laws
-    df.attrs["tolerance"] = tolerance
-    df.attrs["spectral_radius_tolerance"] = accuracy
-    return df
+    certificates, runs, noisy = ({name: r[i] for name, r in zip(laws, results, strict=True)}
+                                 for i in range(3))
+    return Comparison(G, laws, certificates, runs, noisy, {name: rules.get(name, "given")
+                                                          for name in laws},
+                      reference, trials, tolerance, noise, seed)
 
 
-def _row(G, law, reference, trials, tolerance, noise, seed):
-    """One row of :func:`compare`: the certificate's columns, the simulation's, the norms."""
+def _row(G, law, reference, trials, noise, seed):
+    """One law of :func:`compare`: its certificate, its run and its noisy run."""
     rep = convergence(G, law, reference)
-    row = {key: rep.as_dict()[key] for key in CERTIFICATE_COLUMNS}
-    row["spectral_radius_tolerance"] = rep.tolerances.get("spectral_radius")
-    sim, norms = _simulation_columns(G, law, reference, trials, tolerance, noise, seed)
-    return {**row, **sim}, norms
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DivergenceWarning)
+        run = simulate(G, law, reference, trials)
+        noisy = run if noise == 0 else simulate(G, law, reference, trials, noise=noise,
+                                                seed=seed)
+    return rep, run, noisy
 
 
 def _reemit_once(caught) -> None:
@@ -519,135 +645,3 @@ def _reemit_once(caught) -> None:
         if key not in seen:
             seen.add(key)
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-
-
-def format_known(value: float, tolerance: float | None = None, digits: int = 3) -> str:
-    """``value`` with ``digits`` significant digits, none of them below ``tolerance``.
-
-    A quantity known only to ``± tolerance`` (an ill-conditioned spectral radius)
-    is printed with the digits that are known, after ``≈``; a value within its
-    tolerance of zero as ``≈0`` (a tolerance below 1e-6) or ``unknown
-    (ill-conditioned)``: the digits beyond the tolerance differ from one CPU or
-    BLAS to the next, and a stored table must not depend on them.
-
-    Examples
-    --------
-    >>> format_known(0.76175, 1e-12), format_known(0.76175, 0.004), format_known(0.76, 1e4)
-    ('0.762', '≈0.76', 'unknown (ill-conditioned)')
-    >>> format_known(2.5e-16, 4.4e-15), format_known(0.0, 4.4e-15)
-    ('≈0', '≈0')
-
-    An exact zero is no exception: where one machine's round-off gives 0, another's
-    gives 1e-17.
-    """
-    v = float(value)
-    if tolerance is None or not math.isfinite(v) or not tolerance > 0:
-        return f"{v:.{digits}g}"
-    if not tolerance < abs(v):  # the value is within its tolerance of 0
-        return "≈0" if tolerance < 1e-6 else "unknown (ill-conditioned)"
-    # the last digit printed is the one whose half-unit still exceeds the tolerance
-    known = math.floor(math.log10(abs(v)) - math.log10(2 * tolerance)) + 1
-    if known >= digits:
-        return f"{v:.{digits}g}"
-    return f"≈{v:.{max(known, 1)}g}"
-
-
-def _fmt(v) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "–"
-    if isinstance(v, bool | np.bool_):
-        return "yes" if v else "no"
-    if isinstance(v, str):
-        return v
-    if isinstance(v, int | np.integer):
-        return str(int(v))
-    if isinstance(v, float | np.floating):
-        if math.isinf(v):
-            return "∞"
-        return f"{v:.3g}"
-    return str(v)
-
-
-#: Column titles of :func:`to_markdown`.
-TITLES = {
-    "verdict": "verdict",
-    "spectral_radius": "ρ(T)",
-    "monotone_bound": "‖T‖₂",
-    "error_monotone_bound": "‖E‖₂",
-    "frequency_bound": "sup σ(T(e^jω))",
-    "transient_growth": "max‖E^k‖",
-    "trials_to_tolerance": "trials to tol.",
-    "final_error": "final ‖e‖/‖e₀‖",
-    "worst_error": "worst ‖e‖/‖e₀‖",
-    "noise_gain": "noise gain",
-    "growing": "growing",
-    "diverged": "diverged",
-    "gain_rule": "gain rule",
-}
-
-
-#: What each column of a comparison table means: the glossary line under a table.
-GLOSSARY = {
-    "verdict": "verdict of `ilc.convergence` (monotone: the error norm never rises, or, where "
-               "E = G T G⁻¹ cannot be formed, the input error never rises and the error "
-               "converges; asymptotic "
-               "with transient growth: it converges after growing; marginal: ρ = 1 within the "
-               "stated tolerance; divergent; not certified: a bound could not be computed)",
-    "spectral_radius": "ρ(T): spectral radius of the input iteration T = A_u − B_e G "
-                       "(< 1: converges; printed to the digits its certificate knows: ≈ "
-                       "fewer, unknown when ill-conditioned)",
-    "monotone_bound": "‖T‖₂: the input error shrinks every trial when below 1",
-    "error_monotone_bound": "‖E‖₂: 2-norm of the error iteration E (the tracking error "
-                            "shrinks every trial when below 1)",
-    "frequency_bound": "sup σ(T(e^jω)): the frequency-domain bound, monotone for every trial "
-                       "length when below 1",
-    "transient_growth": "max‖E^k‖: the most the error can grow before it converges",
-    "trials_to_tolerance": "trials to tol.: simulated trials until ‖e_k‖/‖e₀‖ ≤ 1e-3 "
-                           "(– if not within the run)",
-    "final_error": "final and worst ‖e‖/‖e₀‖: relative error norm after the last trial and "
-                   "its largest value",
-    "noise_gain": "noise gain: RMS of the noise-driven part of the converged error over the "
-                  "measurement noise's standard deviation",
-    "gain_rule": "gain rule: how the Arimoto gain was chosen",
-}
-
-
-def glossary(columns) -> str:
-    """The glossary line of a table with these columns (those :data:`GLOSSARY` knows)."""
-    parts = [GLOSSARY[c] for c in columns if c in GLOSSARY]
-    return "" if not parts else "*Columns*: " + "; ".join(parts) + "."
-
-
-def to_markdown(table: pd.DataFrame, columns=None) -> str:
-    """Render a comparison table as markdown (no extra dependency).
-
-    Parameters
-    ----------
-    table : pandas.DataFrame
-        As returned by :func:`compare` (or any frame).
-    columns : sequence of str, optional
-        The columns to show, in order; all by default.
-
-    Returns
-    -------
-    str
-        The table, then its glossary line. Numbers have 3 significant digits; a
-        spectral radius has no digit below its certificate's tolerance
-        (:func:`format_known`), so that the table is the same on every machine.
-    """
-    cols = list(table.columns if columns is None else columns)
-    head = [table.index.name or ""] + [TITLES.get(c, c) for c in cols]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    accuracy = table.attrs.get("spectral_radius_tolerance", {})
-
-    def cell(name, column, v):
-        if column == "spectral_radius" and isinstance(v, float | np.floating) \
-                and math.isfinite(v) and accuracy.get(name) is not None:
-            return format_known(v, accuracy[name])  # no digit the certificate does not know
-        return _fmt(v)
-
-    for name, row in table.iterrows():
-        lines.append("| " + " | ".join([str(name)] + [cell(name, c, row[c]) for c in cols])
-                     + " |")
-    note = glossary(cols)
-    return "\n".join(lines) + ("\n\n" + note if note else "")

@@ -1,7 +1,11 @@
 """Matplotlib figures of learning runs and certificates (compute and plot stay apart).
 
-Every function takes results computed elsewhere, draws on the given axes (or
-new ones) and returns the axes; nothing here computes a bound or runs a trial.
+Every function takes results computed elsewhere and draws them; nothing here
+computes a bound, runs a trial or writes a file.  The ``plot_*`` functions draw
+on the given axes (or new ones) and return the axes; the ``*_figure`` functions
+build one whole figure of the report (or of ``ilc record plot``) and return the
+:class:`matplotlib.figure.Figure`, which the caller saves and closes
+(:func:`ilc.reporting.output.figure_png`).
 """
 
 from __future__ import annotations
@@ -26,6 +30,10 @@ from ilc._plotting import (
 
 __all__ = [
     "LAW_FAMILIES",
+    "comparison_figure",
+    "design_figure",
+    "feedforward_figure",
+    "frequency_figure",
     "plot_eigenvalues",
     "plot_error_norm_panels",
     "plot_error_norms",
@@ -34,6 +42,12 @@ __all__ = [
     "plot_robustness_tradeoff",
     "plot_throws",
     "plot_velocity_errors",
+    "positioning_figure",
+    "record_figure",
+    "throwing_figure",
+    "tradeoff_figure",
+    "trajectory_figure",
+    "velocity_errors_figure",
 ]
 
 
@@ -230,3 +244,188 @@ def plot_robustness_tradeoff(rows, cutoffs, ax=None):
     ax.grid(True, which="both", alpha=0.3)
     legend_if_labelled(ax)
     return ax
+
+
+# ---- whole figures: the report's and the record's ----------------------------------------
+
+
+def comparison_figure(comparison, title: str, *, tolerance: float | None = None):
+    """Every law's relative error norm per trial, one panel per family, under ``title``.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        As returned by :func:`ilc.compare`.
+    title : str
+    tolerance : float, optional
+        Draw and label this tolerance in every panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = plot_error_norm_panels({name: run.error_norms for name, run in comparison.runs.items()},
+                                 tolerance=tolerance)
+    fig.suptitle(title)
+    return fig
+
+
+def frequency_figure(omega, curves: dict, title: str):
+    """:func:`plot_frequency_panels` under ``title``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = plot_frequency_panels(omega, curves)
+    fig.suptitle(title)
+    return fig
+
+
+def trajectory_figure(runs: dict):
+    """RMS velocity error per movement (from 1) of every operator's trajectory learning.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    plot_norm_curves(ax, {op: res.error_norms for op, res in runs.items()}, relative=False,
+                     x0=1)
+    ax.set_xlabel("movement")
+    ax.set_ylabel("RMS velocity error (rad/s)")
+    ax.set_title("Trajectory learning on the arm (Table 1)")
+    return fig
+
+
+def _joint_figure(n: int = 2):
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(n, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
+
+
+def feedforward_figure(result):
+    """Figure 6: the model's feedforward torques against the learned ones, per joint.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, axes = _joint_figure(result.model_feedforward.shape[0])
+    plot_feedforward(result, axes)
+    np.atleast_1d(axes)[0].set_title("Figure 6: feedforward torques, model vs learned")
+    return fig
+
+
+def velocity_errors_figure(result, movements=(0, 3)):
+    """Figure 7: the joint velocity errors of the first and the fourth movement.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, axes = _joint_figure(result.velocity_errors.shape[1])
+    plot_velocity_errors(result, movements, axes)
+    np.atleast_1d(axes)[0].set_title("Figure 7: velocity errors, first vs fourth movement")
+    return fig
+
+
+def positioning_figure(cases: dict):
+    """The eigenvalues of ``I − Ĵ⁻¹J`` of each positioning case above its tip error per
+    attempt.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.4), layout="constrained")
+    plot_eigenvalues({k: r.eigenvalues for k, r in cases.items()}, ax=ax1)
+    ax1.set_title("eigenvalues of I − Ĵ⁻¹J")
+    plot_norm_curves(ax2, {k: r.error_norms for k, r in cases.items()}, relative=False)
+    ax2.set_xlabel("attempt (0: before learning)")
+    ax2.set_ylabel("tip distance from target (m)")
+    return fig
+
+
+def throwing_figure(results: dict):
+    """Figure 4: :func:`plot_throws` of the runs at the target 5 m away.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    plot_throws(results, ax=ax)
+    ax.set_title("Figure 4: throws at a target 5 m away")
+    return fig
+
+
+def tradeoff_figure(rows, cutoffs):
+    """:func:`plot_robustness_tradeoff` over the gains 1 → 0.25.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
+    plot_robustness_tradeoff(rows, cutoffs, ax=ax)
+    ax.set_xlabel("nominal convergence rate ρ (gain 1 → 0.25)")
+    ax.set_title("Reducing or filtering the correction buys robustness")
+    return fig
+
+
+def design_figure(result, title: str):
+    """The best candidates of a :class:`~ilc.reporting.assistant.DesignResult` on the
+    nominal plant (:meth:`~ilc.reporting.assistant.DesignResult.plot`), under ``title``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+    result.plot(ax=ax)
+    ax.set_title(title)
+    return fig
+
+
+def record_figure(record):
+    """An experiment record: its error norm per trial above the error of its first and
+    last trials on the output window (``ilc record plot``).
+
+    Parameters
+    ----------
+    record : Record
+        As read by :func:`ilc.read_record`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
+    record.plot(ax=ax1)
+    ax1.set_title(f"{record.trials} trials")
+    h = record.history
+    t = [(h.delay + i) * h.dt for i in range(h.reference.shape[-1])]
+    style = 0
+    for k in sorted({0, record.trials - 1}) if record.trials else []:
+        for j, row in enumerate(h.errors[k]):
+            name = f"trial {k}" + (f", output {j + 1}" if len(h.errors[k]) > 1 else "")
+            ax2.plot(t, row, label=name, **curve_style(style))
+            style += 1
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel("error on the output window")
+    ax2.grid(True, alpha=0.3)
+    legend_if_labelled(ax2)
+    return fig

@@ -1,35 +1,26 @@
-"""Writing ``ilc report``: markdown and figures from the study's data.
+"""``ilc report`` as markdown: each section of the study rendered from its data.
 
-:func:`write_report` runs the study (:func:`ilc.reporting.study.run_study`), renders
-each section's data as markdown (tables, figure links and one paragraph per
-finding) and PNG figures, writes them into a directory and returns what it wrote.
-Every number in the report is computed in the run; every sentence that states a
-finding is generated from the numbers it states.
-
-Files are written atomically (a temporary file in the directory, then
-:func:`os.replace`), so an interrupted run leaves whole files only, and never
-through a symbolic link: replacing a link replaces the link itself.
+:func:`render_study` turns a :class:`~ilc.reporting.study.Study` into
+:class:`Section` objects, in the report's order: a title, the markdown text (tables
+and one paragraph per finding) and the figures, each the function of
+:mod:`ilc.reporting.figures` that draws it with its data (drawn only when the
+report is written, by :mod:`ilc.reporting.output`).  Every number in the report
+is computed in the run; every sentence that states a finding is generated from
+the numbers it states, which the study computes (its findings).  Nothing here
+runs a trial, draws or writes a file.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
-import os
-import sys
-import tempfile
-import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
+from functools import partial
 
-import numpy as np
-
-from ilc._parallel import worker_pool
-from ilc.errors import ReportError
-from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
-from ilc.reporting.comparison import _fmt
+from ilc.reporting import figures
+from ilc.reporting.markdown import format_value, to_markdown
 from ilc.reporting.study import (
+    MC_AGREEMENT,
     ArmStudy,
     DesignStudy,
     LinearStudy,
@@ -40,210 +31,83 @@ from ilc.reporting.study import (
     Study,
     ThrowingStudy,
     TrajectoryStudy,
-    UserPlant,
-    run_study,
-    study_steps,
 )
 
 __all__ = [
-    "EXIT_OUTPUT",
-    "EXIT_REFUSED",
-    "FIGURE_DPI",
-    "MARKER",
+    "DESIGN_GLOSSARY",
+    "NOISE_GLOSSARY",
     "Section",
     "arm_section",
+    "design_section",
     "linear_section",
     "nonlinear_section",
     "positioning_section",
-    "prepare_directory",
     "refinement_section",
     "render_study",
     "robustness_section",
     "throwing_section",
     "trajectory_section",
-    "write_atomic",
-    "write_report",
+    "user_comparison_section",
 ]
 
-#: File that marks a directory as written by ``ilc report`` (so it may be overwritten).
-MARKER = ".ilc-report"
 
-#: Resolution of the report's PNG figures (dots per inch).
-FIGURE_DPI = 110
-
-
-#: Exit status of ``ilc report`` when the output directory is refused (not ours).
-EXIT_REFUSED = 2
-
-#: Exit status of ``ilc report`` when the output path cannot be created or written.
-EXIT_OUTPUT = 3
-
-
-def _os_error(exc: OSError, out) -> ReportError:
-    reason = exc.strerror or type(exc).__name__
-    where = exc.filename if exc.filename is not None else out
-    return ReportError(f"cannot write the report to {out}: {reason}: {where}",
-                       exit_code=EXIT_OUTPUT)
-
-
-def write_atomic(path, data: bytes | str | None = None, *, figure=None) -> Path:
-    """Write ``data`` (or a matplotlib ``figure`` as PNG) to ``path`` atomically.
-
-    The content goes to a temporary file in the same directory, which then replaces
-    ``path`` by :func:`os.replace`: a reader sees the old file or the new one, never
-    a part, and a symbolic link at ``path`` is replaced, not followed.
-
-    Returns
-    -------
-    Path
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.fchmod(fd, 0o666 & ~mask)  # the mode open() would give, not mkstemp's 0600
-        with os.fdopen(fd, "wb") as fh:
-            if figure is not None:
-                fh.write(_png(figure))
-            else:
-                fh.write(data.encode() if isinstance(data, str) else (data or b""))
-        os.replace(tmp, path)
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
-    return path
-
-
-def _unlink_quietly(path) -> None:
-    """Remove ``path`` if it exists (a temporary file left by an interrupted write)."""
-    with contextlib.suppress(FileNotFoundError):
-        os.unlink(path)
-
-
-@dataclass
+@dataclass(frozen=True)
 class Section:
-    """One part of the report: a title, markdown text and figures (name -> matplotlib figure)."""
+    """One part of the report: a title, markdown text and its figures.
+
+    ``figures`` maps a file name to the function that draws the figure (a function of
+    :mod:`ilc.reporting.figures` bound to its data): called with no argument it returns
+    a new :class:`matplotlib.figure.Figure`, which the caller saves and closes.
+    """
 
     title: str
     text: str
-    figures: dict = field(default_factory=dict)
-    data: dict = field(default_factory=dict)
-
-
-class _Progress:
-    """A one-line progress bar on a stream (stderr by default)."""
-
-    def __init__(self, total: int, stream=None, width: int = 28):
-        self.total, self.done, self.width = total, 0, width
-        self.stream = sys.stderr if stream is None else stream
-        self.t0 = time.perf_counter()
-
-    def step(self, label: str):
-        self.done += 1
-        filled = round(self.width * self.done / self.total)
-        bar = "#" * filled + "-" * (self.width - filled)
-        elapsed = time.perf_counter() - self.t0
-        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:5.1f}s {label[:40]:<40}")
-        if self.done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
-
-
-def prepare_directory(out, *, force: bool = False) -> Path:
-    """Create the output directory, or check that it may be written into.
-
-    A missing or empty directory is fine; a directory written by an earlier
-    report (it holds :data:`MARKER`) is fine; any other non-empty directory is
-    refused unless ``force``.
-
-    Raises
-    ------
-    ReportError
-        If ``out`` is a file, a non-empty directory not written by ``ilc report``
-        (exit code :data:`EXIT_REFUSED`), or cannot be created or written
-        (:data:`EXIT_OUTPUT`).
-    """
-    out = Path(out)
-    try:
-        if out.exists() and not out.is_dir():
-            raise ReportError(f"output path {out} exists and is not a directory",
-                              exit_code=EXIT_OUTPUT)
-        if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
-            raise ReportError(
-                f"output directory {out} is not empty and was not written by ilc report; "
-                "choose another --out or pass --force", exit_code=EXIT_REFUSED)
-        out.mkdir(parents=True, exist_ok=True)
-        if not os.access(out, os.W_OK | os.X_OK):
-            raise ReportError(f"cannot write the report to {out}: permission denied",
-                              exit_code=EXIT_OUTPUT)
-        write_atomic(out / MARKER, "written by ilc report\n")
-    except OSError as exc:
-        raise _os_error(exc, out) from None
-    return out
+    figures: dict[str, Callable] = field(default_factory=dict)
 
 
 def linear_section(data: LinearStudy) -> Section:
     """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %)."""
-
-    from ilc.reporting.comparison import to_markdown
-    from ilc.reporting.figures import plot_error_norm_panels, plot_frequency_panels
-
-    table, trials = data.table, data.trials
-    G = table.attrs["lifted"]
-    fig = plot_error_norm_panels(table.attrs["error_norms"], tolerance=1e-3)
-    fig.suptitle("Flexible servo: error norm per trial")
-    fig2 = plot_frequency_panels(data.omega, data.curves)
-    fig2.suptitle(r"$\sigma_{max}(Q(I - L z^r G))$ per operator")
-
-    best = table[~table["diverged"].astype(bool)]
-    fastest = best["trials_to_tolerance"].dropna()
-    fastest_name = fastest.astype(float).idxmin() if len(fastest) else None
-    p_rows = [k for k in table.index if k.startswith("P-type") and not k.endswith("+ Q")]
-    p = table.loc[p_rows[0]]
-    filtered = table.loc["model inverse (50 % error) + Q"]
-    t = [table.loc[f"model inverse ({m})", "trials_to_tolerance"]
-         for m in ("exact", "10 % error", "50 % error")]
-    reached = all(x is not None and not (isinstance(x, float) and math.isnan(x)) for x in t)
-    ordered = reached and t[0] <= t[1] <= t[2]
+    comparison, trials, f = data.comparison, data.trials, data.findings
+    G, t = comparison.lifted, f.model_trials
+    p, unfiltered, filtered = f.p_row, f.unfiltered, f.filtered
     findings = [
         f"- The model-based operator with the exact model converges in "
-        f"{_fmt(table.loc['model inverse (exact)', 'trials_to_tolerance'])} trial(s); with 10 % "
+        f"{format_value(t['exact'])} trial(s); with 10 % "
         f"and 50 % parameter error it needs "
-        f"{_fmt(table.loc['model inverse (10 % error)', 'trials_to_tolerance'])} and "
-        f"{_fmt(table.loc['model inverse (50 % error)', 'trials_to_tolerance'])} trials to reach "
+        f"{format_value(t['10 % error'])} and "
+        f"{format_value(t['50 % error'])} trials to reach "
         "a relative error of 1e-3"
-        + (": a better model learns faster." if ordered else
+        + (": a better model learns faster." if f.better_model_faster else
            ": in this run the better model does not learn faster."),
-        f"- P-type learning ({p_rows[0]}) satisfies Arimoto's condition (spectral radius "
-        f"{_fmt(p['spectral_radius'])}) yet its error can first grow by a factor "
-        f"{_fmt(p['transient_growth'])}; in simulation it "
+        f"- P-type learning ({f.p_type}) satisfies Arimoto's condition (spectral radius "
+        f"{format_value(p['spectral_radius'])}) yet its error can first grow by a factor "
+        f"{format_value(p['transient_growth'])}; in simulation it "
         + ("diverged past the divergence threshold." if p["diverged"] else
-           f"reached {_fmt(p['final_error'])} of its first error."),
+           f"reached {format_value(p['final_error'])} of its first error."),
         "- A Q filter below the frequency where the worst model's inverse stops reducing the "
         "error trades speed for robustness: the frequency bound of the 50 % model inverse drops "
-        f"from {_fmt(table.loc['model inverse (50 % error)', 'frequency_bound'])} to "
-        f"{_fmt(filtered['frequency_bound'])}, at the price of a non-zero converged error "
-        f"({_fmt(filtered['final_error'])} of the first).",
+        f"from {format_value(unfiltered['frequency_bound'])} to "
+        f"{format_value(filtered['frequency_bound'])}, at the price of a non-zero converged error "
+        f"({format_value(filtered['final_error'])} of the first).",
     ]
-    if fastest_name is not None:
-        findings.append(f"- Fastest to the tolerance: {fastest_name} "
-                        f"({_fmt(fastest.loc[fastest_name])} trials).")
+    if f.fastest is not None:
+        findings.append(f"- Fastest to the tolerance: {f.fastest[0]} "
+                        f"({format_value(f.fastest[1])} trials).")
     text = (
         f"Flexible servo under PD feedback, N = {G.N} samples at dt = {G.dt:g} s (delay r = "
         f"{G.delay}); each law is certified by `ilc.convergence` and simulated for {trials} "
-        "trials (noise gain: measurement noise σ = 1e-4).\n\n" + to_markdown(table) + "\n\n"
-        + "\n".join(findings)
+        "trials (noise gain: measurement noise σ = 1e-4).\n\n" + comparison.to_markdown()
+        + "\n\n" + "\n".join(findings)
     )
-    return Section("Operator comparison on a linear plant", text,
-                   {"error_norms_servo.png": fig, "frequency_bound.png": fig2},
-                   {"table": table})
+    return Section("Operator comparison on a linear plant", text, {
+        "error_norms_servo.png": partial(figures.comparison_figure, comparison,
+                                         "Flexible servo: error norm per trial", tolerance=1e-3),
+        "frequency_bound.png": partial(figures.frequency_figure, data.omega, data.curves,
+                                       r"$\sigma_{max}(Q(I - L z^r G))$ per operator")})
 
 
 def arm_section(data: ArmStudy) -> Section:
     """Certificates on the arm's trial map, linearised along the Table 1 trajectory."""
-    from ilc.reporting.comparison import to_markdown
-
     table, horizon = data.table, data.horizon
     model_row = table.loc["model inverse (model arm)"]
     text = (
@@ -254,20 +118,16 @@ def arm_section(data: ArmStudy) -> Section:
         "`ilc.tasks.trajectory.arimoto_gains` (their stability condition, then a scan); "
         "transient growth searched over 30 trials.\n\n" + to_markdown(table) + "\n\n"
         f"- The inverse of the *model* arm's linearisation has spectral radius "
-        f"{_fmt(model_row['spectral_radius'])} on the true arm; the inverse of the true arm's "
-        f"own linearisation has {_fmt(table.loc['model inverse (true arm)', 'spectral_radius'])}:"
+        f"{format_value(model_row['spectral_radius'])} on the true arm; the inverse of the "
+        "true arm's own linearisation has "
+        f"{format_value(table.loc['model inverse (true arm)', 'spectral_radius'])}:"
         " the same operator, and the model error alone sets the rate."
     )
-    return Section("The arm, linearised along the trajectory", text, {}, {"table": table})
+    return Section("The arm, linearised along the trajectory", text)
 
 
 def trajectory_section(data: TrajectoryStudy) -> Section:
     """The paper's trajectory learning (eqs. 18–22), model-based and Arimoto-style."""
-    import matplotlib.pyplot as plt
-
-    from ilc._plotting import plot_norm_curves
-    from ilc.reporting.figures import plot_feedforward, plot_velocity_errors
-
     runs, needed, target, budget, seed = (data.runs, data.needed, data.target, data.budget,
                                           data.seed)
     rows = ["| operator | RMS velocity error per movement (rad/s) | reduction by movement 4 "
@@ -277,20 +137,7 @@ def trajectory_section(data: TrajectoryStudy) -> Section:
         reach = "3 (the reference)" if op == "model" else (
             "not within budget" if needed[op] is None else str(needed[op]))
         rows.append(f"| {op} | {', '.join(f'{v:.3g}' for v in res.error_norms)} | "
-                    f"{res.error_norms[0] / res.error_norms[3]:.3g}× | {reach} |")
-    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
-    plot_norm_curves(ax, {op: res.error_norms for op, res in runs.items()}, relative=False,
-                     x0=1)
-    ax.set_xlabel("movement")
-    ax.set_ylabel("RMS velocity error (rad/s)")
-    ax.set_title("Trajectory learning on the arm (Table 1)")
-    fig6, axes6 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
-    plot_feedforward(runs["model"], axes6)
-    axes6[0].set_title("Figure 6: feedforward torques, model vs learned")
-    fig7, axes7 = plt.subplots(2, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
-    plot_velocity_errors(runs["model"], (0, 3), axes7)
-    axes7[0].set_title("Figure 7: velocity errors, first vs fourth movement")
-    model = runs["model"]
+                    f"{data.reductions[op]:.3g}× | {reach} |")
     text = (
         "The Table 1 quintic (1.5 s, joint 1 from 0.5 to 4.5 rad, joint 2 from 5.0 to 1.0 rad) "
         "on an arm whose masses, centres of mass and inertias differ from the model's by 10–25 %"
@@ -299,7 +146,7 @@ def trajectory_section(data: TrajectoryStudy) -> Section:
         "operator starts from the model's feedforward (eq. 19) with the same noise.\n\n"
         + "\n".join(rows) + "\n\n"
         f"- Model-based learning (eqs. 21–22) reduces the RMS velocity error "
-        f"{model.error_norms[0] / model.error_norms[3]:.3g}× in three practice movements.\n"
+        f"{data.reductions['model']:.3g}× in three practice movements.\n"
         + "".join(
             f"- {op.upper()}-type learning, with its gain as large as its convergence condition "
             "and a scan allow, "
@@ -308,18 +155,15 @@ def trajectory_section(data: TrajectoryStudy) -> Section:
                "(the model-based operator: 3).\n")
             for op in ("p", "d", "pd"))
     )
-    return Section("Learning a trajectory with an inverse-dynamics model", text,
-                   {"trajectory_learning.png": fig, "figure6_feedforward.png": fig6,
-                    "figure7_velocity_errors.png": fig7}, {"runs": runs, "needed": needed})
+    return Section("Learning a trajectory with an inverse-dynamics model", text, {
+        "trajectory_learning.png": partial(figures.trajectory_figure, runs),
+        "figure6_feedforward.png": partial(figures.feedforward_figure, runs["model"]),
+        "figure7_velocity_errors.png": partial(figures.velocity_errors_figure, runs["model"],
+                                               (0, 3))})
 
 
 def positioning_section(data: PositioningStudy) -> Section:
     """Positioning at a visual target: predicted (eq. 15) against observed rates."""
-    import matplotlib.pyplot as plt
-
-    from ilc._plotting import plot_norm_curves
-    from ilc.reporting.figures import plot_eigenvalues
-
     cases = data.cases
     rows = ["| case | eigenvalues of I − Ĵ⁻¹J | predicted rate | observed rate | first error (m) "
             "| last error (m) |", "|---|---|---|---|---|---|"]
@@ -328,13 +172,7 @@ def positioning_section(data: PositioningStudy) -> Section:
                        for z in r.eigenvalues)
         rows.append(f"| {name} | {ev} | {r.predicted_rate:.4g} | {r.observed_rate:.4g} | "
                     f"{r.error_norms[0]:.3g} | {r.error_norms[-1]:.3g} |")
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.4), layout="constrained")
-    plot_eigenvalues({k: r.eigenvalues for k, r in cases.items()}, ax=ax1)
-    ax1.set_title("eigenvalues of I − Ĵ⁻¹J")
-    plot_norm_curves(ax2, {k: r.error_norms for k, r in cases.items()}, relative=False)
-    ax2.set_xlabel("attempt (0: before learning)")
-    ax2.set_ylabel("tip distance from target (m)")
-    bad = cases["output form, camera 75° off"]
+    bad = data.misaligned
     text = (
         "A camera measures the tip; the model has wrong link lengths (+8 %, −6 %) and a wrong "
         "camera calibration (angle +3°, scale +4 %, offset a few cm).  Input-disturbance "
@@ -347,8 +185,8 @@ def positioning_section(data: PositioningStudy) -> Section:
         f"performance worse: the error grows from {bad.error_norms[0]:.3g} m to "
         f"{bad.error_norms[-1]:.3g} m in 10 attempts."
     )
-    return Section("Positioning at a visual target", text, {"positioning.png": fig},
-                   {"cases": cases})
+    return Section("Positioning at a visual target", text,
+                   {"positioning.png": partial(figures.positioning_figure, cases)})
 
 
 #: The glossary line under the noise table.
@@ -358,32 +196,17 @@ NOISE_GLOSSARY = (
     "converged_error_covariance`); Monte Carlo RMS error: the same measured over independent "
     "noisy runs of the given number of trials; noise gain: predicted RMS over the noise's σ.")
 
-#: Relative difference above which the report explains a prediction–Monte Carlo gap.
-MC_AGREEMENT = 0.25
-
-
-def _noise_disagreements(rows) -> list[str]:
-    """A sentence for each law whose Monte Carlo RMS differs from the prediction.
-
-    The prediction is the *stationary* covariance, reached as ``ρ^k → 0``; a run of
-    ``k`` trials still carries the share ``ρ^k`` of its start and has not yet
-    accumulated the share of the noise that the remaining trials add, so a slow law
-    (ρ near 1) measures below its prediction.
-    """
+def _noise_disagreements(data: RobustnessStudy) -> list[str]:
+    """A sentence for each law whose Monte Carlo RMS differs from the prediction (see
+    :attr:`~ilc.reporting.study.RobustnessStudy.disagreements`)."""
     out = []
-    for r in rows:
-        if not r["stable"] or not r["predicted_rms"] > 0:
-            continue
-        gap = r["monte_carlo_rms"] / r["predicted_rms"] - 1.0
-        if abs(gap) <= MC_AGREEMENT:
-            continue
-        left = r["spectral_radius"] ** r["trials"]
-        why = (f"after {r['trials']} trials a share ρ^k = {left:.2g} of the transient is left "
-               "and the noise has not yet built up to its stationary level" if left > 1e-3
-               else "the difference exceeds what the finite number of runs explains; treat the "
-               "prediction for this law with care")
-        out.append(f"- {r['law']}: Monte Carlo {100 * gap:+.0f} % from the prediction "
-                   f"(ρ = {r['spectral_radius']:.3g}): {why}.")
+    for d in data.disagreements:
+        why = (f"after {d['trials']} trials a share ρ^k = {d['left']:.2g} of the transient is "
+               "left and the noise has not yet built up to its stationary level"
+               if d["left"] > 1e-3 else "the difference exceeds what the finite number of "
+               "runs explains; treat the prediction for this law with care")
+        out.append(f"- {d['law']}: Monte Carlo {100 * d['gap']:+.0f} % from the prediction "
+                   f"(ρ = {d['spectral_radius']:.3g}): {why}.")
     if not out:
         out.append(f"- Monte Carlo agrees with every prediction within "
                    f"{100 * MC_AGREEMENT:.0f} %.")
@@ -396,15 +219,9 @@ def _throw(k) -> str:
 
 def throwing_section(data: ThrowingStudy) -> Section:
     """Throwing a ball at a target with a gravity-only model (Figure 4)."""
-    import matplotlib.pyplot as plt
-
-    from ilc.reporting.figures import plot_throws
     from ilc.tasks.ball_throwing import PAPER_FIRST_THROW_ERROR, PAPER_THROWS_TO_HIT
 
     fixed, refined, robust = data.fixed, data.refined, data.robustness
-    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
-    plot_throws({"fixed model": fixed, "model refined during practice": refined}, ax=ax)
-    ax.set_title("Figure 4: throws at a target 5 m away")
     tilt = math.degrees(data.hole_tilt)
     rows = "\n".join(
         f"| {part} | {100 * e:+.0f} % | {_throw(single)} | {_throw(modular)} |"
@@ -437,22 +254,15 @@ def throwing_section(data: ThrowingStudy) -> Section:
         "| part with the error | error | single offset | modular |\n|---|---|---|---|\n"
         f"{rows}"
     )
-    return Section("Throwing at a target", text, {"figure4_throwing.png": fig},
-                   {"fixed": fixed, "refined": refined, "robustness": robust})
+    runs = {"fixed model": fixed, "model refined during practice": refined}
+    return Section("Throwing at a target", text,
+                   {"figure4_throwing.png": partial(figures.throwing_figure, runs)})
 
 
 def robustness_section(data: RobustnessStudy) -> Section:
     """Robust margins, the gain/bandwidth trade-off, parametric worst cases, noise."""
-    import matplotlib.pyplot as plt
-
-    from ilc.reporting.figures import plot_robustness_tradeoff
-
     rows, cutoffs, worst = data.tradeoff, data.cutoffs, data.worst
     starts, samples, noise = data.starts, data.samples, data.noise
-    fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
-    plot_robustness_tradeoff(rows, cutoffs, ax=ax)
-    ax.set_xlabel("nominal convergence rate ρ (gain 1 → 0.25)")
-    ax.set_title("Reducing or filtering the correction buys robustness")
     trade = ["| gain | Q bandwidth | robust margin γ* | nominal rate ρ | unlearned share of y_d |",
              "|---|---|---|---|---|"]
     for r in rows:
@@ -475,14 +285,13 @@ def robustness_section(data: RobustnessStudy) -> Section:
         noise_rows.append(f"| {r['law']} | {r['spectral_radius']:.4g} | "
                           f"{r['predicted_rms']:.3g} | {r['monte_carlo_rms']:.3g} "
                           f"({r['trials']}) | {r['noise_gain']:.3g} |")
-    noise_rows += ["", NOISE_GLOSSARY, "", *_noise_disagreements(data.noise_rows)]
-    gains = data.noise_gains
-    most = max(gains, key=lambda law: gains[law])
+    noise_rows += ["", NOISE_GLOSSARY, "", *_noise_disagreements(data)]
+    gains, most = data.noise_gains, data.loudest
     text = (
         "**Trade-off.**  Model error of 10 % at low frequency growing past 100 % above about "
         "15 Hz (a weight W); the robust margin γ* certifies monotone convergence for every "
         "plant Ĝ(1 + WΔ), ‖Δ‖∞ < γ* (`ilc.robust_margin`).\n\n" + "\n".join(trade)
-        + "\n\n" + _tradeoff_finding(rows) + "\n\n"
+        + "\n\n" + _tradeoff_finding(data) + "\n\n"
         "**Parametric worst case.**  Load inertia in [0.01, 0.03] kg m² and coupling "
         "stiffness in [25, 75] N m/rad (the model: 0.02 and 50), by CasADi `nlpsol` from "
         f"{starts} start(s), checked on a {samples} × {samples} grid "
@@ -495,8 +304,8 @@ def robustness_section(data: RobustnessStudy) -> Section:
         "model inverse passes each trial's noise once (gain 1); a smaller learning gain "
         "averages it over trials."
     )
-    return Section("Robustness and noise", text, {"robustness_tradeoff.png": fig},
-                   {"tradeoff": rows, "worst": worst, "noise_gains": gains})
+    return Section("Robustness and noise", text, {
+        "robustness_tradeoff.png": partial(figures.tradeoff_figure, rows, cutoffs)})
 
 
 def refinement_section(data: RefinementStudy) -> Section:
@@ -512,10 +321,7 @@ def refinement_section(data: RefinementStudy) -> Section:
     for task, model, tol, fixed, refined_count, unit in data.rows:
         rows.append(f"| {task} | {model} | {tol} | {count(fixed, unit)} | "
                     f"{count(refined_count, unit)} |")
-    refined, movements, moved = data.trajectory, data.movements, data.transfer
-    err = np.abs(refined.parameters[-1] / refined.true_parameters - 1)
-    prior, true = refined.prior_parameters, refined.true_parameters
-    true_inertial = np.abs(prior) > 0
+    movements, moved = data.movements, data.transfer
     text = (
         "Positioning refines the learner's Jacobian by Broyden's secant update from each "
         "attempt; trajectory learning estimates the arm's base inertial and friction "
@@ -526,8 +332,8 @@ def refinement_section(data: RefinementStudy) -> Section:
         "the Jacobian; a physically valid model whose predicted correction does not increase "
         "the error for the arm).\n\n" + "\n".join(rows) + "\n\n"
         f"- After {movements} movements the estimated arm parameters are within "
-        f"{100 * err.max():.2g} % of the true arm's; the model's inertial parameters are off by "
-        f"up to {100 * np.abs(prior / true - 1)[true_inertial].max():.2g} % and it has no "
+        f"{100 * data.parameter_error:.2g} % of the true arm's; the model's inertial parameters "
+        f"are off by up to {100 * data.prior_error:.2g} % and it has no "
         "friction."
     )
     text += (
@@ -537,8 +343,7 @@ def refinement_section(data: RefinementStudy) -> Section:
         "command-error model regressed on features of the desired state from the "
         "practised command:\n\n" + moved.table()
     )
-    return Section("Learning the model during practice", text, {},
-                   {"trajectory": refined, "transfer": moved})
+    return Section("Learning the model during practice", text)
 
 
 #: The glossary line under every design table.
@@ -567,12 +372,10 @@ def _design_table(result) -> str:
 
 def design_section(data: DesignStudy) -> Section:
     """The answer first: which learning law to use on the study's plant, and why."""
-    import matplotlib.pyplot as plt
-
-    cases = {data.name: data.result, **data.cases}
-    parts, figures = [], {}
-    for i, (name, result) in enumerate(cases.items()):
-        n_cert = int(result.table["status"].isin([CERTIFIED, NON_EXPANSIVE]).sum())
+    parts: list[str] = []
+    drawn: dict[str, Callable] = {}
+    for i, (name, result) in enumerate(data.results.items()):
+        n_cert = data.certified[name]
         if result.recommended is None:
             head = (f"**{name}**: no candidate is certified for {result.uncertainty} "
                     f"({len(result.table)} tried); the table says why each was rejected.")
@@ -581,90 +384,56 @@ def design_section(data: DesignStudy) -> Section:
                     f"{result.table.loc[result.recommended, 'reason']}.  {n_cert} of "
                     f"{len(result.table)} candidates are certified for {result.uncertainty}.")
         parts += [head, "", _design_table(result), "", DESIGN_GLOSSARY, ""]
-        fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
-        result.plot(ax=ax)
-        ax.set_title(f"Best candidates on the nominal plant ({name.split(',')[0]})")
-        figures[f"design_{i}.png"] = fig
+        drawn[f"design_{i}.png"] = partial(
+            figures.design_figure, result,
+            f"Best candidates on the nominal plant ({name.split(',')[0]})")
     text = (f"`ilc.design` searched P-, D-, PD-type, model-inverse, gradient and norm-optimal "
             f"laws (gains and Q bandwidths from their conditions) over trials of N = {data.N} "
             "samples, kept those certified for the whole uncertainty set and ranked them by "
             "worst-case trials to the tolerance, then by noise floor.\n\n" + "\n".join(parts))
-    return Section("Which learning law, and why", text, figures, {"cases": cases})
+    return Section("Which learning law, and why", text, drawn)
 
 
 def user_comparison_section(data: LinearStudy, name: str) -> Section:
     """Every operator on the user's plant: certificates and simulations."""
-    from ilc.reporting.comparison import to_markdown
-    from ilc.reporting.figures import plot_error_norm_panels
-
-    table = data.table
-    G = table.attrs["lifted"]
-    fig = plot_error_norm_panels(table.attrs["error_norms"],
-                                 tolerance=table.attrs.get("tolerance"))
-    fig.suptitle(f"{name}: error norm per trial")
+    comparison = data.comparison
+    G = comparison.lifted
     text = (f"{name}, N = {G.N} samples at dt = {G.dt:g} s (delay r = {G.delay}); each law is "
             f"certified by `ilc.convergence` and simulated for {data.trials} trials.\n\n"
-            + to_markdown(table))
-    return Section(f"Operator comparison on {name}", text, {"error_norms.png": fig},
-                   {"table": table})
+            + comparison.to_markdown())
+    return Section(f"Operator comparison on {name}", text, {
+        "error_norms.png": partial(figures.comparison_figure, comparison,
+                                   f"{name}: error norm per trial",
+                                   tolerance=comparison.tolerance)})
 
 
-
-def render_study(study: Study, executor=None) -> list[Section]:
+def render_study(study: Study) -> list[Section]:
     """Every section of the report, rendered from the study's data (the design first).
 
-    With ``executor`` (e.g. :func:`~ilc._parallel.worker_pool`) the sections are
-    rendered in its workers, and their figures come back as PNG bytes (what
-    :func:`write_report` writes) rather than matplotlib figures.
+    Returns
+    -------
+    list of Section
+        In the report's order; their figures are drawn when written
+        (:func:`ilc.reporting.output.write_report`).
     """
-    plan = _render_plan(study)
-    if executor is None:
-        return [fn(*args) for fn, args in plan]
-    futures = [executor.submit(_render_png, fn, args) for fn, args in plan]
-    return [f.result() for f in futures]
-
-
-def _render_plan(study: Study) -> list:
-    """``[(section function, its arguments), ...]`` in the report's order."""
-    first = [] if study.design is None else [(design_section, (study.design,))]
+    first = [] if study.design is None else [design_section(study.design)]
     linear = study.linear
     assert linear is not None, "every study compares the operators"
     if study.user is not None:
-        return [*first, (user_comparison_section, (linear, study.user.name))]
+        return [*first, user_comparison_section(linear, study.user.name)]
     arm, trajectory, positioning = study.arm, study.trajectory, study.positioning
     throwing, robustness, refinement = study.throwing, study.robustness, study.refinement
     assert arm and trajectory and positioning and throwing and robustness and refinement, \
         "the default study has every section"
-    return [*first, (linear_section, (linear,)), (arm_section, (arm,)),
-            (trajectory_section, (trajectory,)), (positioning_section, (positioning,)),
-            (throwing_section, (throwing,)), (robustness_section, (robustness,)),
-            (refinement_section, (refinement,)),
-            *([] if study.nonlinear is None else [(nonlinear_section, (study.nonlinear,))])]
-
-
-def _render_png(fn, args) -> Section:
-    """A section rendered in a worker, its figures as PNG bytes."""
-    import matplotlib.pyplot as plt
-
-    sec = fn(*args)
-    figures = {}
-    for name, fig in sec.figures.items():
-        figures[name] = _png(fig)
-        plt.close(fig)
-    return Section(sec.title, sec.text, figures, sec.data)
-
-
-def _png(figure) -> bytes:
-    """A figure as the report's PNG."""
-    buf = io.BytesIO()
-    figure.savefig(buf, format="png", dpi=FIGURE_DPI, bbox_inches="tight")
-    return buf.getvalue()
+    return [*first, linear_section(linear), arm_section(arm), trajectory_section(trajectory),
+            positioning_section(positioning), throwing_section(throwing),
+            robustness_section(robustness), refinement_section(refinement),
+            *([] if study.nonlinear is None else [nonlinear_section(study.nonlinear)])]
 
 
 def nonlinear_section(data: NonlinearStudy) -> Section:
     """The swing-up learned by the nonlinear laws: trials to tolerance, time, local rate."""
     from ilc.nonlinear.examples import PENDULUM
-    from ilc.reporting.comparison import to_markdown
 
     text = (
         f"A pendulum ({PENDULUM['mass']:g} kg, {PENDULUM['length']:g} m, viscous friction) "
@@ -679,103 +448,24 @@ def nonlinear_section(data: NonlinearStudy) -> Section:
         + (" (skipped in the quick report, as are the torque-bounded laws)" if data.quick
            else "") + ".\n\n" + to_markdown(data.table)
     )
-    return Section("Nonlinear learning: the pendulum swing-up", text, {}, {"table": data.table})
+    return Section("Nonlinear learning: the pendulum swing-up", text)
 
 
 
 
-def _tradeoff_finding(rows) -> str:
+def _tradeoff_finding(data: RobustnessStudy) -> str:
     """The trade-off's finding, in words generated from its numbers."""
-    def margin(g, c):
-        return next(r["margin"] for r in rows if r["gain"] == g and r["cutoff_hz"] == c)
-
-    gains = sorted({r["gain"] for r in rows}, reverse=True)
-    cuts = [c for c in dict.fromkeys(r["cutoff_hz"] for r in rows) if c is not None]
-    g0, c_low = gains[0], cuts[-1]
-    unfiltered = [margin(g, None) for g in gains]
-    same = np.allclose(unfiltered, unfiltered[0], rtol=1e-6)
+    f = data.tradeoff_findings
     return (
-        f"- Filtering buys margin: at gain {g0:g} it rises from {margin(g0, None):.3g} without "
-        f"a Q filter to {margin(g0, c_low):.3g} with one at {c_low:g} Hz, while more of the "
+        f"- Filtering buys margin: at gain {f.gain:g} it rises from {f.unfiltered:.3g} without "
+        f"a Q filter to {f.filtered:.3g} with one at {f.cutoff:g} Hz, while more of the "
         "reference stays unlearned.  Reducing the gain slows every trial (ρ = 1 − gain) and, "
-        f"with a Q filter at {c_low:g} Hz, raises the margin from {margin(g0, c_low):.3g} to "
-        f"{margin(gains[-1], c_low):.3g}"
+        f"with a Q filter at {f.cutoff:g} Hz, raises the margin from {f.filtered:.3g} to "
+        f"{f.low_gain_filtered:.3g}"
         + ("; without a filter it leaves the margin unchanged (the disc |1 − g(1 + Δ)| < 1 "
            "allows |Δ| < 1 at any gain g ≤ 1, so the high-frequency model error decides)"
-           if same else "")
+           if f.gain_keeps_margin else "")
         + ".  This is the paper's \"reducing or filtering the estimated command correction "
         "will make model-based learning more robust to modelling errors; convergence will be "
         "slowed\"."
     )
-
-
-def write_report(out="ilc-report", *, quick: bool = False, seed: int = 0, force: bool = False,
-                 stream=None, user: UserPlant | None = None, jobs: int = 1) -> Path:
-    """Run the default study and write ``report.md`` and its figures into ``out``.
-
-    Parameters
-    ----------
-    out : str or Path, default "ilc-report"
-        Output directory (created; see :func:`prepare_directory`).
-    quick : bool
-        Shorter trials and fewer repetitions (for a smoke test).
-    seed : int
-        Seed of every noisy simulation.
-    force : bool
-        Write into a non-empty directory not written by ``ilc report``.
-    stream : file, optional
-        Where the progress bar goes (stderr by default).
-    user : UserPlant, optional
-        Run the study on the user's plant (``ilc report --plant``).
-    jobs : int, default 1
-        Processes that run the study's sections side by side
-        (:func:`~ilc._parallel.worker_pool`); the report is the same for any number.
-
-    Returns
-    -------
-    Path
-        The report file.
-
-    Raises
-    ------
-    ReportError
-        If the directory is refused or cannot be written (see :func:`prepare_directory`).
-    KeyboardInterrupt
-        On Ctrl-C, from any step; the directory then holds whole files only and a rerun
-        accepts it.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = prepare_directory(out, force=force)
-    progress = _Progress(total=study_steps(quick, user is not None), stream=stream)
-    pool = worker_pool(jobs)
-    try:
-        study = run_study(quick, seed, progress.step, user, executor=pool)
-        sections = render_study(study, executor=pool)
-    except BaseException:
-        if pool is not None:  # Ctrl-C or a failed section: the other workers stop now
-            pool.terminate()
-        raise
-    if pool is not None:
-        pool.close()
-    lines = ["# ilc report", "",
-             f"Generated by `ilc report{' --quick' if quick else ''} --seed {seed}"
-             + ("" if user is None else f" --plant {user.name}") + "`.", ""]
-    try:
-        for sec in sections:
-            lines += [f"## {sec.title}", "", sec.text, ""]
-            for name, fig in sec.figures.items():
-                if isinstance(fig, bytes):  # rendered in a worker
-                    write_atomic(out / name, fig)
-                else:
-                    write_atomic(out / name, figure=fig)
-                    plt.close(fig)
-                lines += [f"![{name}]({name})", ""]
-        return write_atomic(out / "report.md", "\n".join(lines))
-    except OSError as exc:
-        raise _os_error(exc, out) from None
-    finally:
-        plt.close("all")

@@ -2,8 +2,12 @@
 
 :func:`run_study` runs every part of the study and returns a :class:`Study`: one
 plain, frozen data object per section holding its tables, numbers and the
-results its figures are drawn from.  Nothing here writes a file or draws;
-:mod:`ilc.reporting.report` turns a :class:`Study` into ``report.md`` and figures.
+results its figures are drawn from, and, as its properties, the findings its
+sentences state (which law is fastest, whether a better model learns faster,
+where the Monte Carlo runs leave the prediction, ...).  Nothing here writes a
+file or draws: :mod:`ilc.reporting.report` renders a :class:`Study` as markdown,
+:mod:`ilc.reporting.figures` draws its figures and :mod:`ilc.reporting.output`
+writes them.
 """
 
 from __future__ import annotations
@@ -18,8 +22,10 @@ import numpy as np
 from ilc._parallel import as_completed, recorded, reissue
 
 __all__ = [
+    "MC_AGREEMENT",
     "ArmStudy",
     "DesignStudy",
+    "LinearFindings",
     "LinearStudy",
     "NonlinearStudy",
     "PositioningStudy",
@@ -27,12 +33,12 @@ __all__ = [
     "RobustnessStudy",
     "Study",
     "ThrowingStudy",
+    "TradeoffFindings",
     "TrajectoryStudy",
     "UserPlant",
     "arm_study",
     "design_study",
     "linear_study",
-    "load_object",
     "nonlinear_study",
     "positioning_study",
     "refinement_study",
@@ -51,18 +57,70 @@ def _silent(label: str) -> None:
     return None
 
 
+#: The model-based rows of the servo's comparison, by their model's error.
+SERVO_MODELS = ("exact", "10 % error", "50 % error")
+
+
+@dataclass(frozen=True)
+class LinearFindings:
+    """What the servo's comparison shows, as the numbers its sentences state.
+
+    Attributes
+    ----------
+    model_trials : dict of str to int or None
+        Model (``"exact"``, ``"10 % error"``, ``"50 % error"``) -> trials of its model
+        inverse to the tolerance (``None``: not within the run).
+    better_model_faster : bool
+        Every model inverse reaches the tolerance, and a smaller model error needs no
+        more trials.
+    p_type : str
+        The row of P-type learning without a Q filter; its ``p_row`` (the table's row).
+    unfiltered, filtered : dict
+        The rows of the worst model's inverse without and with the Q filter.
+    fastest : tuple of (str, int) or None
+        The law that reaches the tolerance in the fewest trials, and how many.
+    """
+
+    model_trials: dict
+    better_model_faster: bool
+    p_type: str
+    p_row: dict
+    unfiltered: dict
+    filtered: dict
+    fastest: tuple | None
+
+
 @dataclass(frozen=True)
 class LinearStudy:
     """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %).
 
-    ``table`` is :func:`ilc.compare`'s; ``omega`` (rad/s) and ``curves`` (law ->
+    ``comparison`` is :func:`ilc.compare`'s; ``omega`` (rad/s) and ``curves`` (law ->
     ``σ_max(T(e^{jω}))``) the frequency-domain figure; ``trials`` simulated per law.
     """
 
-    table: Any
+    comparison: Any
     omega: np.ndarray
     curves: dict
     trials: int
+
+    @property
+    def findings(self) -> LinearFindings:
+        """The findings on the servo's default laws (:class:`LinearFindings`).
+
+        Raises
+        ------
+        KeyError
+            For a comparison without the servo's rows (a user's plant).
+        """
+        c = self.comparison
+        trials = {m: c.runs[f"model inverse ({m})"].first_below(c.tolerance)
+                  for m in SERVO_MODELS}
+        t = list(trials.values())
+        ordered = all(x is not None for x in t) and t[0] <= t[1] <= t[2]
+        p_type = next(k for k in c.laws if k.startswith("P-type") and not k.endswith("+ Q"))
+        worst = f"model inverse ({SERVO_MODELS[-1]})"
+        return LinearFindings(trials, ordered, p_type, c.row(p_type), c.row(worst),
+                              c.row(worst + " + Q"), c.fastest)
 
 
 @dataclass(frozen=True)
@@ -89,6 +147,11 @@ class TrajectoryStudy:
     budget: int
     seed: int
 
+    @property
+    def reductions(self) -> dict:
+        """Operator -> how many times smaller its RMS error is in movement 4 than in 1."""
+        return {op: float(r.error_norms[0] / r.error_norms[3]) for op, r in self.runs.items()}
+
 
 @dataclass(frozen=True)
 class PositioningStudy:
@@ -96,10 +159,18 @@ class PositioningStudy:
 
     cases: dict
 
+    #: The case whose camera model is 75° off.
+    MISALIGNED = "output form, camera 75° off"
+
     @property
     def rate_mismatch(self) -> float:
         """Largest relative difference between observed and predicted rates."""
         return max(abs(r.observed_rate / r.predicted_rate - 1) for r in self.cases.values())
+
+    @property
+    def misaligned(self):
+        """The run with the camera model 75° off (an eigenvalue outside the unit circle)."""
+        return self.cases[self.MISALIGNED]
 
 
 @dataclass(frozen=True)
@@ -141,6 +212,73 @@ class RobustnessStudy:
         """Law -> noise gain, for the stable laws."""
         return {r["law"]: r["noise_gain"] for r in self.noise_rows if r["stable"]}
 
+    @property
+    def loudest(self) -> str:
+        """The stable law that amplifies the measurement noise most."""
+        gains = self.noise_gains
+        return max(gains, key=lambda law: gains[law])
+
+    @property
+    def disagreements(self) -> list[dict]:
+        """The laws whose Monte Carlo RMS error differs from the prediction by more than
+        :data:`MC_AGREEMENT`: ``law``, ``gap`` (relative), ``spectral_radius``, ``trials``
+        and ``left`` (the share ``ρ^k`` of the transient left after the trials).
+
+        The prediction is the *stationary* covariance, reached as ``ρ^k → 0``; a run of
+        ``k`` trials still carries the share ``ρ^k`` of its start and has not yet
+        accumulated the share of the noise that the remaining trials add, so a slow law
+        (ρ near 1) measures below its prediction.
+        """
+        out = []
+        for r in self.noise_rows:
+            if not r["stable"] or not r["predicted_rms"] > 0:
+                continue
+            gap = r["monte_carlo_rms"] / r["predicted_rms"] - 1.0
+            if abs(gap) > MC_AGREEMENT:
+                out.append({"law": r["law"], "gap": gap, "spectral_radius": r["spectral_radius"],
+                            "trials": r["trials"], "left": r["spectral_radius"] ** r["trials"]})
+        return out
+
+    @property
+    def tradeoff_findings(self) -> TradeoffFindings:
+        """What the gain/bandwidth trade-off shows (:class:`TradeoffFindings`)."""
+        rows = self.tradeoff
+
+        def margin(g, c):
+            return next(r["margin"] for r in rows if r["gain"] == g and r["cutoff_hz"] == c)
+
+        gains = sorted({r["gain"] for r in rows}, reverse=True)
+        cuts = [c for c in dict.fromkeys(r["cutoff_hz"] for r in rows) if c is not None]
+        g0, c_low = gains[0], cuts[-1]
+        unfiltered = [margin(g, None) for g in gains]
+        return TradeoffFindings(g0, margin(g0, None), c_low, margin(g0, c_low), gains[-1],
+                                margin(gains[-1], c_low),
+                                bool(np.allclose(unfiltered, unfiltered[0], rtol=1e-6)))
+
+
+#: Relative difference between Monte Carlo and the predicted RMS error above which the
+#: report explains the gap (:attr:`RobustnessStudy.disagreements`).
+MC_AGREEMENT = 0.25
+
+
+@dataclass(frozen=True)
+class TradeoffFindings:
+    """The robust margins the trade-off's sentence compares.
+
+    At the largest gain ``gain``: the margin without a Q filter (``unfiltered``) and with
+    the lowest-bandwidth one, at ``cutoff`` Hz (``filtered``); at the smallest gain
+    ``low_gain`` with that filter, ``low_gain_filtered``; ``gain_keeps_margin``: without a
+    filter every gain has the same margin.
+    """
+
+    gain: float
+    unfiltered: float
+    cutoff: float
+    filtered: float
+    low_gain: float
+    low_gain_filtered: float
+    gain_keeps_margin: bool
+
 
 @dataclass(frozen=True)
 class RefinementStudy:
@@ -157,6 +295,18 @@ class RefinementStudy:
     trajectory: Any
     movements: int
     transfer: Any
+
+    @property
+    def parameter_error(self) -> float:
+        """Largest relative error of the refined arm parameters after the movements."""
+        t = self.trajectory
+        return float(np.abs(t.parameters[-1] / t.true_parameters - 1).max())
+
+    @property
+    def prior_error(self) -> float:
+        """Largest relative error of the model's inertial parameters (it has no friction)."""
+        prior, true = self.trajectory.prior_parameters, self.trajectory.true_parameters
+        return float(np.abs(prior / true - 1)[np.abs(prior) > 0].max())
 
 
 @dataclass(frozen=True)
@@ -200,36 +350,6 @@ class UserPlant:
     name: str = "your plant"
 
 
-def load_object(spec: str, what: str = "--plant"):
-    """The object ``NAME`` defined by the Python file of ``FILE.py:NAME`` (called if callable).
-
-    Raises
-    ------
-    ValueError
-        If ``spec`` is not ``FILE.py:NAME``, the file does not exist or does not
-        define ``NAME``, naming the argument ``what``.
-    """
-    import importlib.util
-    from pathlib import Path
-
-    path, sep, name = spec.rpartition(":")
-    if not sep or not path.endswith(".py") or not name.isidentifier():
-        raise ValueError(f"{what} must be FILE.py:NAME (a Python file and a name it defines), "
-                         f"got {spec!r}")
-    file = Path(path)
-    if not file.is_file():
-        raise ValueError(f"{what}: no such file {path!r}")
-    module_spec = importlib.util.spec_from_file_location(f"_ilc_user_{file.stem}", file)
-    module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
-    module_spec.loader.exec_module(module)  # type: ignore[union-attr]
-    if not hasattr(module, name):
-        raise ValueError(f"{what}: {path} defines no {name!r}")
-    obj = getattr(module, name)
-    import control as ct
-
-    return obj() if callable(obj) and not isinstance(obj, ct.LTI) else obj
-
-
 @dataclass(frozen=True)
 class NonlinearStudy:
     """The pendulum swing-up learned by the nonlinear laws (:mod:`ilc.nonlinear`)."""
@@ -270,6 +390,19 @@ class DesignStudy:
     N: int
     cases: dict = field(default_factory=dict)
 
+    @property
+    def results(self) -> dict:
+        """Plant -> its :class:`~ilc.reporting.assistant.DesignResult`, the study's plant first."""
+        return {self.name: self.result, **self.cases}
+
+    @property
+    def certified(self) -> dict:
+        """Plant -> how many candidates are certified (or certified non-expansive) on it."""
+        from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
+
+        return {name: int(r.table["status"].isin([CERTIFIED, NON_EXPANSIVE]).sum())
+                for name, r in self.results.items()}
+
 
 def design_study(quick: bool, seed: int, progress: Progress = _silent,
                  user: UserPlant | None = None) -> DesignStudy:
@@ -302,11 +435,11 @@ def linear_study(quick: bool, seed: int, progress: Progress = _silent,
 
     N, trials = (120, 15) if quick else (300, 30)
     plant, model = (None, None) if user is None else (user.plant, user.model)
-    table = compare(plant, model, N=N, trials=trials, seed=seed,
-                    progress=lambda i, n, label: progress(f"comparison: {label}"))
-    G, laws = table.attrs["lifted"], table.attrs["laws"]
+    comparison = compare(plant, model, N=N, trials=trials, seed=seed,
+                         progress=lambda i, n, label: progress(f"comparison: {label}"))
+    G = comparison.lifted
     omega = np.geomspace(2 * np.pi * 0.1, np.pi / G.dt, 600)
-    return LinearStudy(table, omega, frequency_curves(G, laws, omega), trials)
+    return LinearStudy(comparison, omega, frequency_curves(G, comparison.laws, omega), trials)
 
 
 def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
