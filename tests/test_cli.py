@@ -221,6 +221,10 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     fig = sec.figures["figure4_throwing.png"]()  # a figure is drawn when asked for
     assert plt.get_fignums() == [*open_before, fig.number]
     plt.close(fig)
+    from ilc.reporting.output import figure_png
+
+    png = figure_png(sec.figures["figure4_throwing.png"])  # drawn, saved and closed
+    assert png.startswith(b"\x89PNG") and plt.get_fignums() == open_before
 
 
 def test_the_study_in_worker_processes_equals_the_serial_one():
@@ -271,3 +275,30 @@ def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):
 
     with pytest.raises(ValueError, match="jobs must be"):
         worker_pool(0)
+
+
+def test_the_robustness_findings_are_computed_from_the_rows():
+    from ilc.reporting.report import robustness_section
+    from ilc.reporting.study import MC_AGREEMENT, RobustnessStudy
+
+    tradeoff = [{"gain": g, "cutoff_hz": c, "margin": m, "rate": 1 - g, "residual": 0.0}
+                for g, c, m in ((1.0, None, 0.5), (1.0, 8.0, 2.0), (0.5, None, 0.5),
+                                (0.5, 8.0, 3.0))]
+    noise_rows = [
+        {"law": "slow", "spectral_radius": 0.9, "stable": True, "predicted_rms": 1.0,
+         "monte_carlo_rms": 0.5, "trials": 10, "noise_gain": 1.5},  # 50 % below: explained
+        {"law": "fast", "spectral_radius": 0.1, "stable": True, "predicted_rms": 1.0,
+         "monte_carlo_rms": 1.0 + MC_AGREEMENT / 2, "trials": 10, "noise_gain": 3.0},
+        {"law": "unstable", "spectral_radius": 1.2, "stable": False}]
+    data = RobustnessStudy(tradeoff, (None, 8.0), {}, 1, 3, 1e-3, noise_rows)
+    f = data.tradeoff_findings
+    assert (f.gain, f.unfiltered, f.cutoff, f.filtered, f.low_gain, f.low_gain_filtered) \
+        == (1.0, 0.5, 8.0, 2.0, 0.5, 3.0) and f.gain_keeps_margin
+    assert data.loudest == "fast" and data.noise_gains == {"slow": 1.5, "fast": 3.0}
+    (gap,) = data.disagreements
+    assert gap["law"] == "slow" and gap["gap"] == -0.5 and gap["left"] == pytest.approx(0.9**10)
+    text = robustness_section(data).text
+    assert "- slow: Monte Carlo -50 % from the prediction (ρ = 0.9): after 10 trials a share " \
+           "ρ^k = 0.35 of the transient is left" in text
+    assert "it rises from 0.5 without a Q filter to 2 with one at 8 Hz" in text
+    assert "The largest noise amplification: fast (noise gain 3)" in text

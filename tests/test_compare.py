@@ -140,3 +140,23 @@ def test_a_spectral_radius_is_printed_to_the_digits_its_certificate_knows():
     assert "| D + Q | unknown (ill-conditioned) |" in to_markdown(table,
                                                                   accuracy={"D + Q": 1.2e4})
     assert "| D + Q | 0.762 |" in to_markdown(table)  # no accuracy given: 3 digits
+
+
+def test_the_servo_findings_are_the_tables_numbers(comparison, table):
+    """What the report's sentences state, read again from the table by hand."""
+    from ilc.reporting.study import LinearStudy
+
+    f = LinearStudy(comparison, np.array([1.0]), {}, 8).findings
+    t = table["trials_to_tolerance"]
+    for m in ("exact", "10 % error", "50 % error"):
+        assert f.model_trials[m] == t[f"model inverse ({m})"]
+    assert f.better_model_faster == bool(t["model inverse (exact)"]
+                                         <= t["model inverse (10 % error)"]
+                                         <= t["model inverse (50 % error)"])
+    assert f.p_type.startswith("P-type") and not f.p_type.endswith("+ Q")
+    for key in ("spectral_radius", "transient_growth", "final_error", "diverged"):
+        assert f.p_row[key] == table.loc[f.p_type, key]
+    assert f.filtered["frequency_bound"] == table.loc["model inverse (50 % error) + Q",
+                                                      "frequency_bound"]
+    reached = t[~table["diverged"]].dropna()
+    assert f.fastest == (reached.idxmin(), int(reached.min())) == comparison.fastest

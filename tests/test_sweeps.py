@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ilc
-from ilc._parallel import run_tasks, task_seeds
+from ilc._parallel import as_completed, run_tasks, task_seeds, usable_cores, worker_pool
 from ilc.certificates.noise import monte_carlo
 from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
 from ilc.reporting.comparison import compare
@@ -17,6 +17,10 @@ from ilc.reporting.comparison import compare
 def _warn_and_square(x):
     warnings.warn(f"task {x} warns", ilc.IllConditionedWarning, stacklevel=1)
     return x * x
+
+
+def _interrupted():
+    raise KeyboardInterrupt
 
 
 def _first_order(p):
@@ -96,3 +100,20 @@ def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):
             distributed.Client(cluster) as client:
         on_dask = monte_carlo(G, law, ref, executor=client, **kw)
     np.testing.assert_array_equal(serial.final_errors, on_dask.final_errors)
+
+
+def test_the_worker_pool_runs_tasks_and_gives_an_interrupt_back():
+    with worker_pool(2) as pool:
+        futures = [pool.submit(pow, 2, k) for k in range(4)]
+        assert sorted(f.result() for f in as_completed(futures)) == [1, 2, 4, 8]
+        with pytest.warns(ilc.IllConditionedWarning, match="task 3 warns"):
+            assert run_tasks(_warn_and_square, [(3,)], pool) == [9]
+        with pytest.raises(KeyboardInterrupt):  # a worker's Ctrl-C, not a lost result
+            pool.submit(_interrupted).result()
+    with pytest.raises(ZeroDivisionError), worker_pool(2) as pool:  # stopped on leaving
+        raise ZeroDivisionError
+    with pytest.raises(ValueError, match="Pool not running"):
+        pool.submit(pow, 2, 2)
+    assert worker_pool(1) is None and usable_cores() >= 1
+    with pytest.raises(TypeError, match="jobs must be an integer"):
+        worker_pool(2.0)

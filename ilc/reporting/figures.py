@@ -289,9 +289,7 @@ def trajectory_figure(runs: dict):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    fig, ax = _figure(figsize=(6, 3.5))
     plot_norm_curves(ax, {op: res.error_norms for op, res in runs.items()}, relative=False,
                      x0=1)
     ax.set_xlabel("movement")
@@ -300,10 +298,16 @@ def trajectory_figure(runs: dict):
     return fig
 
 
-def _joint_figure(n: int = 2):
+def _figure(*grid: int, figsize, **kwargs):
+    """A new figure and its axes (``plt.subplots(*grid)``) whose layout keeps an outside
+    legend and a title in view."""
     import matplotlib.pyplot as plt
 
-    return plt.subplots(n, 1, figsize=(6, 4.4), sharex=True, layout="constrained")
+    return plt.subplots(*grid, figsize=figsize, layout="constrained", **kwargs)
+
+
+def _joint_figure(n: int = 2):
+    return _figure(n, 1, figsize=(6, 4.4), sharex=True)
 
 
 def feedforward_figure(result):
@@ -340,9 +344,7 @@ def positioning_figure(cases: dict):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.4), layout="constrained")
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(7, 6.4))
     plot_eigenvalues({k: r.eigenvalues for k, r in cases.items()}, ax=ax1)
     ax1.set_title("eigenvalues of I − Ĵ⁻¹J")
     plot_norm_curves(ax2, {k: r.error_norms for k, r in cases.items()}, relative=False)
@@ -358,9 +360,7 @@ def throwing_figure(results: dict):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    fig, ax = _figure(figsize=(6, 3.5))
     plot_throws(results, ax=ax)
     ax.set_title("Figure 4: throws at a target 5 m away")
     return fig
@@ -373,9 +373,7 @@ def tradeoff_figure(rows, cutoffs):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
+    fig, ax = _figure(figsize=(6, 3.8))
     plot_robustness_tradeoff(rows, cutoffs, ax=ax)
     ax.set_xlabel("nominal convergence rate ρ (gain 1 → 0.25)")
     ax.set_title("Reducing or filtering the correction buys robustness")
@@ -390,9 +388,7 @@ def design_figure(result, title: str):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+    fig, ax = _figure(figsize=(8, 4))
     result.plot(ax=ax)
     ax.set_title(title)
     return fig
@@ -411,9 +407,7 @@ def record_figure(record):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
+    fig, (ax1, ax2) = _figure(2, 1, figsize=(8, 6.4))
     record.plot(ax=ax1)
     ax1.set_title(f"{record.trials} trials")
     h = record.history

@@ -65,20 +65,12 @@ SERVO_MODELS = ("exact", "10 % error", "50 % error")
 class LinearFindings:
     """What the servo's comparison shows, as the numbers its sentences state.
 
-    Attributes
-    ----------
-    model_trials : dict of str to int or None
-        Model (``"exact"``, ``"10 % error"``, ``"50 % error"``) -> trials of its model
-        inverse to the tolerance (``None``: not within the run).
-    better_model_faster : bool
-        Every model inverse reaches the tolerance, and a smaller model error needs no
-        more trials.
-    p_type : str
-        The row of P-type learning without a Q filter; its ``p_row`` (the table's row).
-    unfiltered, filtered : dict
-        The rows of the worst model's inverse without and with the Q filter.
-    fastest : tuple of (str, int) or None
-        The law that reaches the tolerance in the fewest trials, and how many.
+    ``model_trials``: model (:data:`SERVO_MODELS`) -> trials of its model inverse to the
+    tolerance (``None``: not within the run); ``better_model_faster``: all get there, and
+    a smaller model error needs no more trials; ``p_type``, ``p_row``: the row of P-type
+    learning without a Q filter; ``unfiltered``, ``filtered``: the rows of the worst
+    model's inverse without and with the Q filter; ``fastest``: ``(law, trials)`` of the
+    fastest law to the tolerance, or ``None``.
     """
 
     model_trials: dict
@@ -220,14 +212,10 @@ class RobustnessStudy:
 
     @property
     def disagreements(self) -> list[dict]:
-        """The laws whose Monte Carlo RMS error differs from the prediction by more than
-        :data:`MC_AGREEMENT`: ``law``, ``gap`` (relative), ``spectral_radius``, ``trials``
-        and ``left`` (the share ``ρ^k`` of the transient left after the trials).
-
-        The prediction is the *stationary* covariance, reached as ``ρ^k → 0``; a run of
-        ``k`` trials still carries the share ``ρ^k`` of its start and has not yet
-        accumulated the share of the noise that the remaining trials add, so a slow law
-        (ρ near 1) measures below its prediction.
+        """The laws whose Monte Carlo RMS error is more than :data:`MC_AGREEMENT` from the
+        prediction: ``law``, ``gap`` (relative), ``spectral_radius``, ``trials`` and
+        ``left``, the share ``ρ^k`` of the transient left after the trials (the prediction
+        is the stationary covariance, reached as ``ρ^k → 0``: a slow law measures below it).
         """
         out = []
         for r in self.noise_rows:
@@ -311,38 +299,29 @@ class RefinementStudy:
 
 @dataclass(frozen=True)
 class Study:
-    """Every section's data, in the report's order."""
+    """Every section's data, in the report's order (``None`` for a section not run: the
+    study of a ``user`` plant has the design and the comparison only)."""
 
     quick: bool
     seed: int
-    linear: LinearStudy | None
-    arm: ArmStudy | None
-    trajectory: TrajectoryStudy | None
-    positioning: PositioningStudy | None
-    throwing: ThrowingStudy | None
-    robustness: RobustnessStudy | None
-    refinement: RefinementStudy | None
-    extra: dict = field(default_factory=dict)
     design: DesignStudy | None = None
-    user: UserPlant | None = None
+    linear: LinearStudy | None = None
+    arm: ArmStudy | None = None
+    trajectory: TrajectoryStudy | None = None
+    positioning: PositioningStudy | None = None
+    throwing: ThrowingStudy | None = None
+    robustness: RobustnessStudy | None = None
+    refinement: RefinementStudy | None = None
     nonlinear: NonlinearStudy | None = None
+    user: UserPlant | None = None
 
 
 @dataclass(frozen=True)
 class UserPlant:
-    """A user's plant for ``ilc report --plant``: the plant, its model and the uncertainty.
-
-    Attributes
-    ----------
-    plant : control.LTI
-        The (nominal) plant, discrete.
-    model : control.LTI or None
-        The model inside the model-based operators (``None``: the plant itself).
-    uncertainty : float, control.LTI, sequence of control.LTI, ParameterBox or None
-        As in :func:`ilc.design`.
-    name : str
-        How the report names it (``FILE.py:NAME``).
-    """
+    """A user's plant for ``ilc report --plant``: the (nominal, discrete) ``plant``, the
+    ``model`` inside the model-based operators (``None``: the plant itself), the
+    ``uncertainty`` as :func:`ilc.design` takes it, and the ``name`` the report gives it
+    (``FILE.py:NAME``)."""
 
     plant: Any
     model: Any = None
@@ -703,8 +682,8 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
         Run the study on the user's plant: the design table and the operator
         comparison (the paper's experiments, which are about the arm, are left out).
     executor : concurrent.futures.Executor, optional
-        Run the sections as parallel tasks (e.g. :func:`ilc._parallel.worker_pool`); each section
-        seeds its own randomness, so the study is the same as a serial run.
+        Run the sections as parallel tasks (e.g. :func:`ilc._parallel.worker_pool`); each
+        section seeds its own randomness, so the study is the same as a serial run.
 
     Returns
     -------
@@ -714,12 +693,5 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
 
     step = _silent if progress is None else progress
     executor = check_executor(executor)
-    if user is not None:
-        got = _sections(("design", "linear"), quick, seed, step, user, executor)
-        return Study(quick, seed, linear=got["linear"], arm=None,
-                     trajectory=None, positioning=None, throwing=None, robustness=None,
-                     refinement=None, design=got["design"], user=user)
-    got = _sections(_SECTIONS, quick, seed, step, None, executor)
-    return Study(quick, seed, got["linear"], got["arm"], got["trajectory"], got["positioning"],
-                 got["throwing"], got["robustness"], got["refinement"], design=got["design"],
-                 nonlinear=got["nonlinear"])
+    names = _SECTIONS if user is None else ("design", "linear")
+    return Study(quick, seed, **_sections(names, quick, seed, step, user, executor), user=user)
