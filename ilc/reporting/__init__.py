@@ -1,4 +1,4 @@
-"""Comparison tables, the report, figures, example plants and the ``ilc`` command.
+"""Comparisons, the report, figures, example plants and the ``ilc`` command.
 
 * :mod:`~ilc.reporting.comparison`: :func:`compare`, every operator on a plant
   as a :class:`Comparison` (each law's certificate and runs; ``to_frame()`` is the
@@ -6,10 +6,12 @@
 * :mod:`~ilc.reporting.markdown`: tables as markdown, printed alike on every machine;
 * :mod:`~ilc.reporting.assistant`: :func:`design`, the design assistant: which law, and why;
 * :mod:`~ilc.reporting.examples`: the flexible servo and its models;
-* :mod:`~ilc.reporting.study`: the default study as data, section by section;
-* :mod:`~ilc.reporting.report`: ``ilc report``, markdown and figures written from
-  that data;
-* :mod:`~ilc.reporting.figures`: the report's figures;
+* :mod:`~ilc.reporting.study`: the default study as data, section by section, with
+  the findings its sentences state;
+* :mod:`~ilc.reporting.report`: that data rendered as the markdown of ``ilc report``;
+* :mod:`~ilc.reporting.figures`: every figure, drawn from data;
+* :mod:`~ilc.reporting.output`: the files of ``ilc report`` (atomic writes, never
+  through a symbolic link) and the command's exit codes;
 * :mod:`~ilc.reporting.cli`: the command line.
 """
 
