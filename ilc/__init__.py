@@ -9,10 +9,10 @@ subpackage: the algebra of learning (``ilc.core``: lifted systems, operators and
 Q filters, laws, simulation), what can be proven (``ilc.certificates``:
 convergence, gains, robustness, noise), nonlinear learning (``ilc.nonlinear``),
 the planar arm (``ilc.arm``), the paper's experiments (``ilc.tasks``, a
-namespace), practice on a machine (``ilc.practice``) and comparison tables
-(``ilc.reporting``); then the package's exceptions and warnings.  Every result
-object follows one protocol: ``first_below``, ``plot``, a short repr,
-``to_dict`` / ``to_frame``.
+namespace), practice on a machine (``ilc.practice``) and comparisons
+(``ilc.reporting``); then the package's exceptions and warnings (``ilc.errors``).
+Every result object follows one protocol: ``first_below``, ``plot``, a short
+repr, ``to_dict`` / ``to_frame``.
 
 >>> import control as ct, ilc
 >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
@@ -21,18 +21,6 @@ object follows one protocol: ``first_below``, ``plot``, a short repr,
 """
 
 from ilc import tasks
-from ilc._validate import (
-    BoundViolationError,
-    DimensionError,
-    DivergenceError,
-    DivergenceWarning,
-    ILCWarning,
-    IllConditionedWarning,
-    InfeasibleError,
-    NotDiscreteError,
-    RecordError,
-    UnsafeUpdateError,
-)
 from ilc._version import __version__
 from ilc.arm import (
     TABLE1,
@@ -86,6 +74,19 @@ from ilc.core import (
     smooth_step,
     unlift,
 )
+from ilc.errors import (
+    BoundViolationError,
+    DimensionError,
+    DivergenceError,
+    DivergenceWarning,
+    ILCWarning,
+    IllConditionedWarning,
+    InfeasibleError,
+    NotDiscreteError,
+    RecordError,
+    ReportError,
+    UnsafeUpdateError,
+)
 from ilc.nonlinear import NewtonILC, NonlinearTrial, OptimalNonlinearILC, pendulum_swing_up
 
 # learning on a machine
@@ -98,7 +99,7 @@ from ilc.practice import (
     load_record,
     read_record,
 )
-from ilc.reporting import ComparisonTable, DesignResult, ParameterBox, compare, design
+from ilc.reporting import Comparison, DesignResult, ParameterBox, compare, design
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "__version__",
@@ -171,8 +172,8 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "closed_loop",
     "load_record",
     "read_record",
-    # comparison tables and the design assistant
-    "ComparisonTable",
+    # comparisons and the design assistant
+    "Comparison",
     "DesignResult",
     "ParameterBox",
     "compare",
@@ -187,5 +188,6 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "InfeasibleError",
     "NotDiscreteError",
     "RecordError",
+    "ReportError",
     "UnsafeUpdateError",
 ]

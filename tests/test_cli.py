@@ -5,8 +5,9 @@ import sys
 import numpy as np
 import pytest
 
+from ilc.errors import ReportError
 from ilc.reporting.cli import main
-from ilc.reporting.report import MARKER, ReportError, prepare_directory
+from ilc.reporting.output import MARKER, prepare_directory
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +75,7 @@ def test_console_script_entry_point_runs():
 
 
 def test_report_md_symlink_is_replaced_not_followed(tmp_path):
-    from ilc.reporting.report import write_atomic
+    from ilc.reporting.output import write_atomic
 
     out = prepare_directory(tmp_path / "rep")
     victim = tmp_path / "outside.txt"
@@ -87,7 +88,7 @@ def test_report_md_symlink_is_replaced_not_followed(tmp_path):
 
 
 def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
-    from ilc.reporting.report import write_atomic
+    from ilc.reporting.output import write_atomic
 
     class Figure:
         def savefig(self, fh, **kwargs):
@@ -106,8 +107,8 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path):
 def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkeypatch, where):
     import os
 
-    from ilc.reporting import report
-    from ilc.reporting.report import EXIT_OUTPUT
+    from ilc.reporting import output
+    from ilc.reporting.output import EXIT_OUTPUT
 
     if where == "file_parent":
         (tmp_path / "afile").write_text("x")
@@ -119,7 +120,7 @@ def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkey
         out.mkdir()
         out.chmod(0o555)
         if os.geteuid() == 0:  # root writes anywhere: make the permission check see 0o555
-            monkeypatch.setattr(report.os, "access", lambda path, mode: False)
+            monkeypatch.setattr(output.os, "access", lambda path, mode: False)
     assert main(["report", "--quick", "--out", str(out)]) == EXIT_OUTPUT == 3
     err = capsys.readouterr().err.strip()
     assert err.startswith("ilc report: error: cannot write the report to") and "\n" not in err
@@ -128,7 +129,7 @@ def test_bad_output_paths_give_one_line_and_exit_code_3(tmp_path, capsys, monkey
 
 def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path, capsys,
                                                                          monkeypatch):
-    from ilc.reporting import report, study
+    from ilc.reporting import output, study
 
     def interrupted(quick, seed, progress):
         progress("servo: first row")
@@ -142,7 +143,7 @@ def test_ctrl_c_in_any_step_exits_130_and_a_rerun_accepts_the_directory(tmp_path
     assert "interrupted" in capsys.readouterr().err
     assert prepare_directory(out) == out  # the rerun accepts it
     assert sorted(p.name for p in out.iterdir()) == [MARKER]
-    assert report.EXIT_REFUSED == 2
+    assert output.EXIT_REFUSED == 2 and output.EXIT_INTERRUPTED == 130
 
 
 def test_an_exception_in_the_worst_case_callback_stops_the_solve_and_is_raised_once(capfd):
@@ -203,6 +204,7 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     from ilc.reporting import report, study
 
     monkeypatch.chdir(tmp_path)
+    open_before = plt.get_fignums()
     steps = []
     data = study.throwing_study(True, 0, steps.append)
     pos = study.positioning_study(True, 0, steps.append)
@@ -215,42 +217,49 @@ def test_the_study_is_data_and_the_report_renders_it(tmp_path, monkeypatch):
     assert f"on throw {data.refined.first_hit}" in sec.text
     text = report.positioning_section(pos).text
     assert f"agree within {100 * pos.rate_mismatch:.2g} %" in text
-    assert list(tmp_path.iterdir()) == []
-    plt.close("all")
+    assert list(tmp_path.iterdir()) == [] and plt.get_fignums() == open_before  # nor drawn
+    fig = sec.figures["figure4_throwing.png"]()  # a figure is drawn when asked for
+    assert plt.get_fignums() == [*open_before, fig.number]
+    plt.close(fig)
+    from ilc.reporting.output import figure_png
+
+    png = figure_png(sec.figures["figure4_throwing.png"])  # drawn, saved and closed
+    assert png.startswith(b"\x89PNG") and plt.get_fignums() == open_before
 
 
 def test_the_study_in_worker_processes_equals_the_serial_one():
     import pandas as pd
     from threadpoolctl import threadpool_limits
 
+    from ilc._parallel import worker_pool
     from ilc.reporting.examples import flexible_servo
+    from ilc.reporting.output import figure_png
     from ilc.reporting.report import render_study
-    from ilc.reporting.study import UserPlant, run_study, study_pool
+    from ilc.reporting.study import UserPlant, run_study
 
     user = UserPlant(flexible_servo(), uncertainty=0.3, name="servo")
     serial_steps, pool_steps = [], []
     # bit for bit on one machine with one BLAS setting: the workers (and `ilc report`) run
     # on one BLAS thread, so the serial study does too, whatever the suite's thread count
+    import matplotlib.pyplot as plt
+
+    open_before = plt.get_fignums()
     with threadpool_limits(limits=1, user_api="blas"):
         serial = run_study(True, 1, serial_steps.append, user)
         here = render_study(serial)
-    pool = study_pool(2)
-    try:
+    with worker_pool(2) as pool:
         parallel = run_study(True, 1, pool_steps.append, user, executor=pool)
-        rendered = render_study(parallel, executor=pool)
-    finally:
-        pool.close()
+        rendered = render_study(parallel)
+        # a figure drawn in a worker comes back as PNG bytes, and leaves no figure here
+        drawn = pool.submit(figure_png, rendered[-1].figures["error_norms.png"]).result()
     assert sorted(pool_steps) == sorted(serial_steps) and len(serial_steps) > 2
-    pd.testing.assert_frame_equal(parallel.linear.table, serial.linear.table)
+    pd.testing.assert_frame_equal(parallel.linear.comparison.to_frame(),
+                                  serial.linear.comparison.to_frame())
     assert parallel.design.result.table.equals(serial.design.result.table)
     assert [s.text for s in rendered] == [s.text for s in here]
-    for a, b in zip(rendered, here, strict=True):  # figures come back as PNG bytes
-        assert a.figures.keys() == b.figures.keys()
-        assert all(isinstance(png, bytes) and png.startswith(b"\x89PNG") for png in
-                   a.figures.values())
-    import matplotlib.pyplot as plt
-
-    plt.close("all")
+    assert [s.figures.keys() for s in rendered] == [s.figures.keys() for s in here]
+    assert drawn.startswith(b"\x89PNG")
+    assert plt.get_fignums() == open_before
 
 
 def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):
@@ -262,7 +271,34 @@ def test_jobs_must_be_a_positive_integer(capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["report", "--quick"])
     assert "--jobs: expected a positive integer, got 'two'" in capsys.readouterr().err
-    from ilc.reporting.study import study_pool
+    from ilc._parallel import worker_pool
 
     with pytest.raises(ValueError, match="jobs must be"):
-        study_pool(0)
+        worker_pool(0)
+
+
+def test_the_robustness_findings_are_computed_from_the_rows():
+    from ilc.reporting.report import robustness_section
+    from ilc.reporting.study import MC_AGREEMENT, RobustnessStudy
+
+    tradeoff = [{"gain": g, "cutoff_hz": c, "margin": m, "rate": 1 - g, "residual": 0.0}
+                for g, c, m in ((1.0, None, 0.5), (1.0, 8.0, 2.0), (0.5, None, 0.5),
+                                (0.5, 8.0, 3.0))]
+    noise_rows = [
+        {"law": "slow", "spectral_radius": 0.9, "stable": True, "predicted_rms": 1.0,
+         "monte_carlo_rms": 0.5, "trials": 10, "noise_gain": 1.5},  # 50 % below: explained
+        {"law": "fast", "spectral_radius": 0.1, "stable": True, "predicted_rms": 1.0,
+         "monte_carlo_rms": 1.0 + MC_AGREEMENT / 2, "trials": 10, "noise_gain": 3.0},
+        {"law": "unstable", "spectral_radius": 1.2, "stable": False}]
+    data = RobustnessStudy(tradeoff, (None, 8.0), {}, 1, 3, 1e-3, noise_rows)
+    f = data.tradeoff_findings
+    assert (f.gain, f.unfiltered, f.cutoff, f.filtered, f.low_gain, f.low_gain_filtered) \
+        == (1.0, 0.5, 8.0, 2.0, 0.5, 3.0) and f.gain_keeps_margin
+    assert data.loudest == "fast" and data.noise_gains == {"slow": 1.5, "fast": 3.0}
+    (gap,) = data.disagreements
+    assert gap["law"] == "slow" and gap["gap"] == -0.5 and gap["left"] == pytest.approx(0.9**10)
+    text = robustness_section(data).text
+    assert "- slow: Monte Carlo -50 % from the prediction (ρ = 0.9): after 10 trials a share " \
+           "ρ^k = 0.35 of the transient is left" in text
+    assert "it rises from 0.5 without a Q filter to 2 with one at 8 Hz" in text
+    assert "The largest noise amplification: fast (noise gain 3)" in text

@@ -8,15 +8,19 @@ import numpy as np
 import pytest
 
 import ilc
+from ilc._parallel import as_completed, run_tasks, task_seeds, usable_cores, worker_pool
 from ilc.certificates.noise import monte_carlo
 from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
-from ilc.core.sweeps import run_tasks, task_seeds
 from ilc.reporting.comparison import compare
 
 
 def _warn_and_square(x):
     warnings.warn(f"task {x} warns", ilc.IllConditionedWarning, stacklevel=1)
     return x * x
+
+
+def _interrupted():
+    raise KeyboardInterrupt
 
 
 def _first_order(p):
@@ -49,6 +53,12 @@ def test_run_tasks_keeps_order_and_reissues_worker_warnings(pool):
     with pytest.raises(ValueError, match="seed must be None, an integer >= 0 or a numpy"):
         task_seeds(-1, 2)
     assert [s.entropy for s in task_seeds(np.random.SeedSequence(4), 2)] == [4, 4]
+    a, b = task_seeds(5, 2), task_seeds(5, 2)  # the same seed, the same streams
+    assert [s.spawn_key for s in a] == [(0,), (1,)] and [s.entropy for s in a] == [5, 5]
+    assert [s.generate_state(1)[0] for s in a] == [s.generate_state(1)[0] for s in b]
+    rng = np.random.default_rng(2)
+    first = task_seeds(rng, 1)[0].entropy  # a generator is advanced by one draw
+    assert task_seeds(rng, 1)[0].entropy != first
 
 
 def test_monte_carlo_is_bitwise_identical_serially_and_on_a_process_pool(pool, experiment):
@@ -71,9 +81,12 @@ def test_worst_case_tradeoff_and_compare_take_an_executor(pool):
     rows = robustness_tradeoff(servo, gains=(1.0, 0.5), N=20)
     assert robustness_tradeoff(servo, gains=(1.0, 0.5), N=20, executor=pool) == rows
     laws = {"p": ilc.UpdateLaw(ilc.PType(0.5)), "inverse": ilc.UpdateLaw(ilc.ModelInverse(servo))}
-    t1 = compare(servo, laws=laws, N=20, trials=4)
-    t2 = compare(servo, laws=laws, N=20, trials=4, executor=pool)
-    assert t1.equals(t2)
+    c1 = compare(servo, laws=laws, N=20, trials=4)
+    c2 = compare(servo, laws=laws, N=20, trials=4, executor=pool)
+    assert c1.to_frame().equals(c2.to_frame())
+    for name in laws:  # the runs and certificates came back from the workers whole
+        np.testing.assert_array_equal(c1.noisy_runs[name].errors, c2.noisy_runs[name].errors)
+        assert c1.certificates[name].as_dict() == c2.certificates[name].as_dict()
 
 
 def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):
@@ -87,3 +100,20 @@ def test_monte_carlo_on_a_dask_cluster_matches_the_serial_run(experiment):
             distributed.Client(cluster) as client:
         on_dask = monte_carlo(G, law, ref, executor=client, **kw)
     np.testing.assert_array_equal(serial.final_errors, on_dask.final_errors)
+
+
+def test_the_worker_pool_runs_tasks_and_gives_an_interrupt_back():
+    with worker_pool(2) as pool:
+        futures = [pool.submit(pow, 2, k) for k in range(4)]
+        assert sorted(f.result() for f in as_completed(futures)) == [1, 2, 4, 8]
+        with pytest.warns(ilc.IllConditionedWarning, match="task 3 warns"):
+            assert run_tasks(_warn_and_square, [(3,)], pool) == [9]
+        with pytest.raises(KeyboardInterrupt):  # a worker's Ctrl-C, not a lost result
+            pool.submit(_interrupted).result()
+    with pytest.raises(ZeroDivisionError), worker_pool(2) as pool:  # stopped on leaving
+        raise ZeroDivisionError
+    with pytest.raises(ValueError, match="Pool not running"):
+        pool.submit(pow, 2, 2)
+    assert worker_pool(1) is None and usable_cores() >= 1
+    with pytest.raises(TypeError, match="jobs must be an integer"):
+        worker_pool(2.0)

@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from ilc._validate import DimensionError
 from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.errors import DimensionError
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.target_positioning import (
     DEFAULT_TARGET,
@@ -500,7 +500,7 @@ def test_the_safeguard_keeps_noisy_secants_from_wrecking_the_learning():
     assert all(r == 0 for _, r in loose)
 
 
-def test_attempts_to():
+def test_first_below_counts_attempts_to_a_tolerance_in_metres():
     res = positioning("output", attempts=4)
     assert _reached(res, 1.0) == 0
     assert _reached(res, res.error_norms[3]) == 3

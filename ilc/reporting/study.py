@@ -2,43 +2,48 @@
 
 :func:`run_study` runs every part of the study and returns a :class:`Study`: one
 plain, frozen data object per section holding its tables, numbers and the
-results its figures are drawn from.  Nothing here writes a file or draws;
-:mod:`ilc.reporting.report` turns a :class:`Study` into ``report.md`` and figures.
+results its figures are drawn from, and, as its properties, the findings its
+sentences state (which law is fastest, whether a better model learns faster,
+where the Monte Carlo runs leave the prediction, ...).  Nothing here writes a
+file or draws: :mod:`ilc.reporting.report` renders a :class:`Study` as markdown,
+:mod:`ilc.reporting.figures` draws its figures and :mod:`ilc.reporting.output`
+writes them.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ilc._parallel import as_completed, recorded, reissue
+
 __all__ = [
+    "MC_AGREEMENT",
     "ArmStudy",
     "DesignStudy",
+    "LinearFindings",
     "LinearStudy",
     "NonlinearStudy",
     "PositioningStudy",
     "RefinementStudy",
     "RobustnessStudy",
     "Study",
-    "StudyPool",
     "ThrowingStudy",
+    "TradeoffFindings",
     "TrajectoryStudy",
     "UserPlant",
     "arm_study",
     "design_study",
     "linear_study",
-    "load_object",
     "nonlinear_study",
     "positioning_study",
     "refinement_study",
     "robustness_study",
     "run_study",
-    "study_pool",
     "study_steps",
     "throwing_study",
     "trajectory_study",
@@ -52,18 +57,62 @@ def _silent(label: str) -> None:
     return None
 
 
+#: The model-based rows of the servo's comparison, by their model's error.
+SERVO_MODELS = ("exact", "10 % error", "50 % error")
+
+
+@dataclass(frozen=True)
+class LinearFindings:
+    """What the servo's comparison shows, as the numbers its sentences state.
+
+    ``model_trials``: model (:data:`SERVO_MODELS`) -> trials of its model inverse to the
+    tolerance (``None``: not within the run); ``better_model_faster``: all get there, and
+    a smaller model error needs no more trials; ``p_type``, ``p_row``: the row of P-type
+    learning without a Q filter; ``unfiltered``, ``filtered``: the rows of the worst
+    model's inverse without and with the Q filter; ``fastest``: ``(law, trials)`` of the
+    fastest law to the tolerance, or ``None``.
+    """
+
+    model_trials: dict
+    better_model_faster: bool
+    p_type: str
+    p_row: dict
+    unfiltered: dict
+    filtered: dict
+    fastest: tuple | None
+
+
 @dataclass(frozen=True)
 class LinearStudy:
     """Operator comparison on the flexible servo (model errors of 0, 10 and 50 %).
 
-    ``table`` is :func:`ilc.compare`'s; ``omega`` (rad/s) and ``curves`` (law ->
+    ``comparison`` is :func:`ilc.compare`'s; ``omega`` (rad/s) and ``curves`` (law ->
     ``σ_max(T(e^{jω}))``) the frequency-domain figure; ``trials`` simulated per law.
     """
 
-    table: Any
+    comparison: Any
     omega: np.ndarray
     curves: dict
     trials: int
+
+    @property
+    def findings(self) -> LinearFindings:
+        """The findings on the servo's default laws (:class:`LinearFindings`).
+
+        Raises
+        ------
+        KeyError
+            For a comparison without the servo's rows (a user's plant).
+        """
+        c = self.comparison
+        trials = {m: c.runs[f"model inverse ({m})"].first_below(c.tolerance)
+                  for m in SERVO_MODELS}
+        t = list(trials.values())
+        ordered = all(x is not None for x in t) and t[0] <= t[1] <= t[2]
+        p_type = next(k for k in c.laws if k.startswith("P-type") and not k.endswith("+ Q"))
+        worst = f"model inverse ({SERVO_MODELS[-1]})"
+        return LinearFindings(trials, ordered, p_type, c.row(p_type), c.row(worst),
+                              c.row(worst + " + Q"), c.fastest)
 
 
 @dataclass(frozen=True)
@@ -90,6 +139,11 @@ class TrajectoryStudy:
     budget: int
     seed: int
 
+    @property
+    def reductions(self) -> dict:
+        """Operator -> how many times smaller its RMS error is in movement 4 than in 1."""
+        return {op: float(r.error_norms[0] / r.error_norms[3]) for op, r in self.runs.items()}
+
 
 @dataclass(frozen=True)
 class PositioningStudy:
@@ -97,10 +151,18 @@ class PositioningStudy:
 
     cases: dict
 
+    #: The case whose camera model is 75° off.
+    MISALIGNED = "output form, camera 75° off"
+
     @property
     def rate_mismatch(self) -> float:
         """Largest relative difference between observed and predicted rates."""
         return max(abs(r.observed_rate / r.predicted_rate - 1) for r in self.cases.values())
+
+    @property
+    def misaligned(self):
+        """The run with the camera model 75° off (an eigenvalue outside the unit circle)."""
+        return self.cases[self.MISALIGNED]
 
 
 @dataclass(frozen=True)
@@ -142,6 +204,69 @@ class RobustnessStudy:
         """Law -> noise gain, for the stable laws."""
         return {r["law"]: r["noise_gain"] for r in self.noise_rows if r["stable"]}
 
+    @property
+    def loudest(self) -> str:
+        """The stable law that amplifies the measurement noise most."""
+        gains = self.noise_gains
+        return max(gains, key=lambda law: gains[law])
+
+    @property
+    def disagreements(self) -> list[dict]:
+        """The laws whose Monte Carlo RMS error is more than :data:`MC_AGREEMENT` from the
+        prediction: ``law``, ``gap`` (relative), ``spectral_radius``, ``trials`` and
+        ``left``, the share ``ρ^k`` of the transient left after the trials (the prediction
+        is the stationary covariance, reached as ``ρ^k → 0``: a slow law measures below it).
+        """
+        out = []
+        for r in self.noise_rows:
+            if not r["stable"] or not r["predicted_rms"] > 0:
+                continue
+            gap = r["monte_carlo_rms"] / r["predicted_rms"] - 1.0
+            if abs(gap) > MC_AGREEMENT:
+                out.append({"law": r["law"], "gap": gap, "spectral_radius": r["spectral_radius"],
+                            "trials": r["trials"], "left": r["spectral_radius"] ** r["trials"]})
+        return out
+
+    @property
+    def tradeoff_findings(self) -> TradeoffFindings:
+        """What the gain/bandwidth trade-off shows (:class:`TradeoffFindings`)."""
+        rows = self.tradeoff
+
+        def margin(g, c):
+            return next(r["margin"] for r in rows if r["gain"] == g and r["cutoff_hz"] == c)
+
+        gains = sorted({r["gain"] for r in rows}, reverse=True)
+        cuts = [c for c in dict.fromkeys(r["cutoff_hz"] for r in rows) if c is not None]
+        g0, c_low = gains[0], cuts[-1]
+        unfiltered = [margin(g, None) for g in gains]
+        return TradeoffFindings(g0, margin(g0, None), c_low, margin(g0, c_low), gains[-1],
+                                margin(gains[-1], c_low),
+                                bool(np.allclose(unfiltered, unfiltered[0], rtol=1e-6)))
+
+
+#: Relative difference between Monte Carlo and the predicted RMS error above which the
+#: report explains the gap (:attr:`RobustnessStudy.disagreements`).
+MC_AGREEMENT = 0.25
+
+
+@dataclass(frozen=True)
+class TradeoffFindings:
+    """The robust margins the trade-off's sentence compares.
+
+    At the largest gain ``gain``: the margin without a Q filter (``unfiltered``) and with
+    the lowest-bandwidth one, at ``cutoff`` Hz (``filtered``); at the smallest gain
+    ``low_gain`` with that filter, ``low_gain_filtered``; ``gain_keeps_margin``: without a
+    filter every gain has the same margin.
+    """
+
+    gain: float
+    unfiltered: float
+    cutoff: float
+    filtered: float
+    low_gain: float
+    low_gain_filtered: float
+    gain_keeps_margin: bool
+
 
 @dataclass(frozen=True)
 class RefinementStudy:
@@ -159,76 +284,49 @@ class RefinementStudy:
     movements: int
     transfer: Any
 
+    @property
+    def parameter_error(self) -> float:
+        """Largest relative error of the refined arm parameters after the movements."""
+        t = self.trajectory
+        return float(np.abs(t.parameters[-1] / t.true_parameters - 1).max())
+
+    @property
+    def prior_error(self) -> float:
+        """Largest relative error of the model's inertial parameters (it has no friction)."""
+        prior, true = self.trajectory.prior_parameters, self.trajectory.true_parameters
+        return float(np.abs(prior / true - 1)[np.abs(prior) > 0].max())
+
 
 @dataclass(frozen=True)
 class Study:
-    """Every section's data, in the report's order."""
+    """Every section's data, in the report's order (``None`` for a section not run: the
+    study of a ``user`` plant has the design and the comparison only)."""
 
     quick: bool
     seed: int
-    linear: LinearStudy | None
-    arm: ArmStudy | None
-    trajectory: TrajectoryStudy | None
-    positioning: PositioningStudy | None
-    throwing: ThrowingStudy | None
-    robustness: RobustnessStudy | None
-    refinement: RefinementStudy | None
-    extra: dict = field(default_factory=dict)
     design: DesignStudy | None = None
-    user: UserPlant | None = None
+    linear: LinearStudy | None = None
+    arm: ArmStudy | None = None
+    trajectory: TrajectoryStudy | None = None
+    positioning: PositioningStudy | None = None
+    throwing: ThrowingStudy | None = None
+    robustness: RobustnessStudy | None = None
+    refinement: RefinementStudy | None = None
     nonlinear: NonlinearStudy | None = None
+    user: UserPlant | None = None
 
 
 @dataclass(frozen=True)
 class UserPlant:
-    """A user's plant for ``ilc report --plant``: the plant, its model and the uncertainty.
-
-    Attributes
-    ----------
-    plant : control.LTI
-        The (nominal) plant, discrete.
-    model : control.LTI or None
-        The model inside the model-based operators (``None``: the plant itself).
-    uncertainty : float, control.LTI, sequence of control.LTI, ParameterBox or None
-        As in :func:`ilc.design`.
-    name : str
-        How the report names it (``FILE.py:NAME``).
-    """
+    """A user's plant for ``ilc report --plant``: the (nominal, discrete) ``plant``, the
+    ``model`` inside the model-based operators (``None``: the plant itself), the
+    ``uncertainty`` as :func:`ilc.design` takes it, and the ``name`` the report gives it
+    (``FILE.py:NAME``)."""
 
     plant: Any
     model: Any = None
     uncertainty: Any = None
     name: str = "your plant"
-
-
-def load_object(spec: str, what: str = "--plant"):
-    """The object ``NAME`` defined by the Python file of ``FILE.py:NAME`` (called if callable).
-
-    Raises
-    ------
-    ValueError
-        If ``spec`` is not ``FILE.py:NAME``, the file does not exist or does not
-        define ``NAME``, naming the argument ``what``.
-    """
-    import importlib.util
-    from pathlib import Path
-
-    path, sep, name = spec.rpartition(":")
-    if not sep or not path.endswith(".py") or not name.isidentifier():
-        raise ValueError(f"{what} must be FILE.py:NAME (a Python file and a name it defines), "
-                         f"got {spec!r}")
-    file = Path(path)
-    if not file.is_file():
-        raise ValueError(f"{what}: no such file {path!r}")
-    module_spec = importlib.util.spec_from_file_location(f"_ilc_user_{file.stem}", file)
-    module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
-    module_spec.loader.exec_module(module)  # type: ignore[union-attr]
-    if not hasattr(module, name):
-        raise ValueError(f"{what}: {path} defines no {name!r}")
-    obj = getattr(module, name)
-    import control as ct
-
-    return obj() if callable(obj) and not isinstance(obj, ct.LTI) else obj
 
 
 @dataclass(frozen=True)
@@ -271,6 +369,19 @@ class DesignStudy:
     N: int
     cases: dict = field(default_factory=dict)
 
+    @property
+    def results(self) -> dict:
+        """Plant -> its :class:`~ilc.reporting.assistant.DesignResult`, the study's plant first."""
+        return {self.name: self.result, **self.cases}
+
+    @property
+    def certified(self) -> dict:
+        """Plant -> how many candidates are certified (or certified non-expansive) on it."""
+        from ilc.reporting.assistant import CERTIFIED, NON_EXPANSIVE
+
+        return {name: int(r.table["status"].isin([CERTIFIED, NON_EXPANSIVE]).sum())
+                for name, r in self.results.items()}
+
 
 def design_study(quick: bool, seed: int, progress: Progress = _silent,
                  user: UserPlant | None = None) -> DesignStudy:
@@ -303,11 +414,11 @@ def linear_study(quick: bool, seed: int, progress: Progress = _silent,
 
     N, trials = (120, 15) if quick else (300, 30)
     plant, model = (None, None) if user is None else (user.plant, user.model)
-    table = compare(plant, model, N=N, trials=trials, seed=seed,
-                    progress=lambda i, n, label: progress(f"comparison: {label}"))
-    G, laws = table.attrs["lifted"], table.attrs["laws"]
+    comparison = compare(plant, model, N=N, trials=trials, seed=seed,
+                         progress=lambda i, n, label: progress(f"comparison: {label}"))
+    G = comparison.lifted
     omega = np.geomspace(2 * np.pi * 0.1, np.pi / G.dt, 600)
-    return LinearStudy(table, omega, frequency_curves(G, laws, omega), trials)
+    return LinearStudy(comparison, omega, frequency_curves(G, comparison.laws, omega), trials)
 
 
 def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
@@ -531,115 +642,27 @@ def _run_section(name: str, quick: bool, seed: int, progress: Progress,
 
 
 def _run_sections(names, quick: bool, seed: int, user: UserPlant | None):
-    """Sections in a worker: ``({name: data}, progress labels, warnings as (category,
-    text))``."""
-    import warnings
-
+    """Sections in a worker: ``({name: data}, progress labels)``."""
     labels: list[str] = []
-    data = {}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            for name in names:
-                data[name] = _run_section(name, quick, seed, labels.append, user)
-        except KeyboardInterrupt:  # a pool passes exceptions back, not interrupts
-            return _INTERRUPTED, labels, []
-    return data, labels, [(w.category, str(w.message)) for w in caught]
-
-
-_INTERRUPTED = "interrupted"
-
-
-def _one_blas_thread() -> None:  # pragma: no cover - runs in the workers
-    """Worker initialiser: one BLAS thread per process (the problems are small), and
-    Ctrl-C left to the parent, which stops the workers."""
-    import signal
-
-    from threadpoolctl import threadpool_limits
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    global _BLAS_LIMIT
-    _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
-
-
-_BLAS_LIMIT = None
-
-
-class StudyPool:
-    """Worker processes for :func:`run_study` (:func:`study_pool`): ``submit(fn, *args)``
-    returns a future with ``done()`` and ``result()``; :meth:`close` waits for the
-    workers, :meth:`terminate` stops them at once (Ctrl-C)."""
-
-    def __init__(self, jobs: int):
-        import multiprocessing
-
-        # fork on Linux (the workers start with the study's modules imported); elsewhere
-        # fork is unsafe with the system's libraries, and a fresh interpreter per worker is
-        # the safe choice
-        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux")
-                                              else "spawn")
-        self.jobs = jobs
-        self._pool = context.Pool(jobs, initializer=_one_blas_thread)
-
-    def submit(self, fn, *args):
-        return _PoolFuture(self._pool.apply_async(fn, args))
-
-    def close(self) -> None:
-        self._pool.close()
-        self._pool.join()
-
-    def terminate(self) -> None:
-        self._pool.terminate()
-        self._pool.join()
-
-
-class _PoolFuture:
-    def __init__(self, async_result):
-        self._result = async_result
-
-    def done(self) -> bool:
-        return self._result.ready()
-
-    def result(self):
-        return self._result.get()
-
-
-def study_pool(jobs: int) -> StudyPool | None:
-    """``jobs`` worker processes for :func:`run_study` (one BLAS thread each), or ``None``
-    for ``jobs = 1`` (the sections then run in this process)."""
-    from ilc._validate import count
-
-    jobs = count(jobs, "jobs", minimum=1)
-    return None if jobs == 1 else StudyPool(jobs)
+    data = {name: _run_section(name, quick, seed, labels.append, user) for name in names}
+    return data, labels
 
 
 def _sections(names, quick, seed, step, user, executor) -> dict:
     """Every named section's data, serially or on ``executor``; progress and warnings
     replayed here as each section completes (the data do not depend on where it ran)."""
-    import time
-    import warnings
-
     if executor is None:
         return {n: _run_section(n, quick, seed, step, user) for n in names}
     tasks = [t for t in _POOL_TASKS if set(t) <= set(names)]
     tasks += [(n,) for n in names if not any(n in t for t in tasks)]
-    pending = {executor.submit(_run_sections, t, quick, seed, user): t for t in tasks}
+    futures = [executor.submit(recorded, _run_sections, t, quick, seed, user) for t in tasks]
     out: dict = {}
-    while pending:
-        ready = [f for f in pending if not callable(getattr(f, "done", None)) or f.done()]
-        if not ready:
-            time.sleep(0.02)
-            continue
-        for future in ready:
-            data, labels, caught = future.result()
-            if isinstance(data, str) and data == _INTERRUPTED:
-                raise KeyboardInterrupt
-            for category, message in caught:
-                warnings.warn(message, category, stacklevel=3)
-            for label in labels:
-                step(label)
-            pending.pop(future)
-            out.update(data)
+    for future in as_completed(futures):
+        (data, labels), caught = future.result()
+        reissue(caught, stacklevel=3)
+        for label in labels:
+            step(label)
+        out.update(data)
     return out
 
 
@@ -659,8 +682,8 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
         Run the study on the user's plant: the design table and the operator
         comparison (the paper's experiments, which are about the arm, are left out).
     executor : concurrent.futures.Executor, optional
-        Run the sections as parallel tasks (e.g. :func:`study_pool`); each section
-        seeds its own randomness, so the study is the same as a serial run.
+        Run the sections as parallel tasks (e.g. :func:`ilc._parallel.worker_pool`); each
+        section seeds its own randomness, so the study is the same as a serial run.
 
     Returns
     -------
@@ -670,12 +693,5 @@ def run_study(quick: bool = False, seed: int = 0, progress: Progress | None = No
 
     step = _silent if progress is None else progress
     executor = check_executor(executor)
-    if user is not None:
-        got = _sections(("design", "linear"), quick, seed, step, user, executor)
-        return Study(quick, seed, linear=got["linear"], arm=None,
-                     trajectory=None, positioning=None, throwing=None, robustness=None,
-                     refinement=None, design=got["design"], user=user)
-    got = _sections(_SECTIONS, quick, seed, step, None, executor)
-    return Study(quick, seed, got["linear"], got["arm"], got["trajectory"], got["positioning"],
-                 got["throwing"], got["robustness"], got["refinement"], design=got["design"],
-                 nonlinear=got["nonlinear"])
+    names = _SECTIONS if user is None else ("design", "linear")
+    return Study(quick, seed, **_sections(names, quick, seed, step, user, executor), user=user)
