@@ -1,12 +1,13 @@
 """Type aliases of the package's public signatures.
 
 python-control, CasADi and matplotlib ship no type information the checker
-uses, so their objects appear as the aliases below (documented, not checked).
+uses, so their objects appear as the aliases below (documented, not checked).  What a
+trial is, is :class:`ilc.core.trial.Trial`.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, TypeAlias
+from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,7 +18,6 @@ __all__ = [
     "Axes",
     "FloatArray",
     "Seed",
-    "Trial",
 ]
 
 #: A float array.
@@ -32,25 +32,3 @@ Axes: TypeAlias = Any
 #: A random seed: ``None``, an integer or a :class:`numpy.random.Generator`.
 Seed: TypeAlias = "int | np.random.Generator | np.random.SeedSequence | None"
 
-
-class Trial(Protocol):
-    """What an operator or a law needs of a trial: its shape and sample time.
-
-    :class:`~ilc.LiftedSystem`, :class:`~ilc.LiftedMatrix` and :class:`~ilc.ArmTrial`
-    are trials.
-    """
-
-    @property
-    def N(self) -> int: ...
-
-    @property
-    def dt(self) -> float: ...
-
-    @property
-    def delay(self) -> int: ...
-
-    @property
-    def n_inputs(self) -> int: ...
-
-    @property
-    def n_outputs(self) -> int: ...

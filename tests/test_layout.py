@@ -104,6 +104,40 @@ def test_no_private_name_crosses_a_subpackage():
     assert crossing == []
 
 
+def _private_definitions() -> dict:
+    """``{name: rooms}``: where each private function, class, attribute or constant is defined."""
+    rooms: dict = {}
+    for module, path in MODULES.items():
+        for node in ast.walk(_tree(path)):
+            if isinstance(node, ast.FunctionDef | ast.ClassDef):
+                names = [node.name]
+            elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+                names = [node.attr]
+            elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+                names = [node.id]
+            else:
+                continue
+            for name in names:
+                if name.startswith("_") and not name.startswith("__"):
+                    rooms.setdefault(name, set()).add(_room(module))
+    return rooms
+
+
+def test_no_private_attribute_crosses_a_subpackage():
+    """``obj._name`` only where ``_name`` is defined in the same subpackage: what two rooms
+    share is public and documented (as the unchecked pair ``G.apply_unchecked``), never a
+    private method reached through an object."""
+    defined = _private_definitions()
+    crossing = []
+    for module, path in MODULES.items():
+        for node in ast.walk(_tree(path)):
+            if (isinstance(node, ast.Attribute) and node.attr in defined
+                    and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))
+                    and _room(module) not in defined[node.attr]):
+                crossing.append(f"{module}:{node.lineno}: .{node.attr}")
+    assert crossing == []
+
+
 def test_module_import_graph_has_no_cycle():
     graph = {m: set() for m in MODULES}
     for module, path in MODULES.items():

@@ -19,7 +19,7 @@ import ilc
 from ilc._validate import DimensionError
 from ilc.core.laws.base import AffineForm, StatelessWorkspace, Workspace
 from ilc.core.laws.constrained import SolveRecord
-from ilc.core.time_varying import LinearizableTrial
+from ilc.core.trial import LinearizableTrial
 from ilc.nonlinear import AffineLaw, UpdateRecord
 
 N = 12
@@ -63,7 +63,7 @@ UPDATES = 3
 
 
 def _output(plant, u):
-    return plant._apply2d(u) if isinstance(plant, ilc.LiftedSystem) else plant(u)
+    return plant.apply_unchecked(u) if isinstance(plant, ilc.LiftedSystem) else plant(u)
 
 
 def _interleaved(law, plant, runs):

@@ -115,7 +115,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from ilc._results import Result, geometric_bounds
-from ilc._typing import ArrayLike, Axes, Trial
+from ilc._typing import ArrayLike, Axes
 from ilc._validate import (
     DimensionError,
     IllConditionedWarning,
@@ -130,10 +130,9 @@ from ilc.certificates import matrix_free
 from ilc.certificates.frequency import frequency_bound
 from ilc.core.laws.base import Law, check_law, iteration_operator
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
-from ilc.core.operators.base import check_lifted
 from ilc.core.operators.model import condition_estimate
 from ilc.core.signals import restore_shape
-from ilc.core.time_varying import LinearizableTrial
+from ilc.core.trial import LinearizableTrial, Trial, as_linear_operator, check_lifted
 
 __all__ = [
     "ASYMPTOTIC",
@@ -712,7 +711,7 @@ def convergence(G: Lifted | Trial, law: Law, reference: ArrayLike | None = None,
     ----------
     G : LiftedSystem, LiftedMatrix or nonlinear trial map
         The (true) plant over one trial.  A nonlinear trial map (a
-        :class:`~ilc.core.time_varying.LinearizableTrial`, such as
+        :class:`~ilc.core.trial.LinearizableTrial`, such as
         :class:`~ilc.NonlinearTrial` and :class:`~ilc.ArmTrial`) is linearized
         along the trial of ``operating_input``: the report is then *local*, the
         rate of the learning iteration near that input (a learned fixed point).
@@ -1091,14 +1090,7 @@ def _power_norm_matrix_free(T, K, levels):
 def _converged_error_bound(G, bound, r2, monotone, monotone_tol) -> float:
     """``‖e_∞‖ ≤ ‖y_d − d‖ + ‖G‖₂ ‖B_e (y_d − d)‖ / (1 − ‖T‖₂)`` (``‖u_∞‖ ≤ ‖(I − T)⁻¹‖ ‖B_e r‖``
     and ``‖(I − T)⁻¹‖ ≤ 1/(1 − ‖T‖)``), with both norms raised by their accuracy."""
-    N, nu, ny = G.N, G.n_inputs, G.n_outputs
-
-    def wrap(f, rows):
-        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows).T).T.reshape(-1)
-
-    op = spla.LinearOperator((N * ny, N * nu), matvec=wrap(G._apply2d, nu),
-                             rmatvec=wrap(G._adjoint2d, ny), dtype=float)
-    g = matrix_free.norm_estimate(op)
+    g = matrix_free.norm_estimate(G.as_linear_operator())
     norm_g = g.value * (1 + g.accuracy)
     t = monotone * (1 + monotone_tol) + NORM_VERDICT_TOL
     return float(np.linalg.norm(r2) + norm_g * np.linalg.norm(bound.apply_be(r2)) / (1 - t))
@@ -1106,13 +1098,8 @@ def _converged_error_bound(G, bound, r2, monotone, monotone_tol) -> float:
 
 def _input_map_norm(G, bound) -> float:
     """``‖A_u‖₂`` (``‖Q‖₂`` of an :class:`~ilc.UpdateLaw`), matrix-free on both paths."""
-    N, nu = G.N, G.n_inputs
-
-    def wrap(f):
-        return lambda v: f(np.asarray(v, dtype=float).reshape(N, nu).T).T.reshape(-1)
-
-    op = spla.LinearOperator((N * nu, N * nu), matvec=wrap(bound.apply_au),
-                             rmatvec=wrap(bound.apply_au_adjoint), dtype=float)
+    op = as_linear_operator(bound.apply_au, bound.apply_au_adjoint, G.n_inputs, G.n_inputs,
+                            G.N)
     with np.errstate(all="ignore"):
         return float(matrix_free.norm_estimate(op).value)
 
@@ -1163,10 +1150,9 @@ class _Progress:
             self.bar.close()
 
 
-def _norm_of(shape, mv, rmv) -> float:
-    """``‖·‖₂`` by at most 10 Lanczos steps (a few per cent: the scale of a tolerance,
+def _norm_of(op) -> float:
+    """``‖op‖₂`` by at most 10 Lanczos steps (a few per cent: the scale of a tolerance,
     computed the same way on both paths)."""
-    op = spla.LinearOperator(shape, matvec=mv, rmatvec=rmv, dtype=float)
     return matrix_free.operator_norm(op, tol=1e-4, maxiter=10)
 
 
@@ -1182,16 +1168,11 @@ def certificate_tolerances(G, bound) -> dict:
     matrix-free products, identically on the dense and the iterative path.
     """
     N, nu, ny = G.N, G.n_inputs, G.n_outputs
-
-    def wrap(f, rows_in):
-        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows_in).T).T.reshape(-1)
-
     with np.errstate(all="ignore"):
-        norm_g = _norm_of((N * ny, N * nu), wrap(G._apply2d, nu), wrap(G._adjoint2d, ny))
-        norm_be = _norm_of((N * nu, N * ny), wrap(bound.apply_be, ny),
-                           wrap(bound.apply_be_adjoint, nu))
+        norm_g = _norm_of(G.as_linear_operator())
+        norm_be = _norm_of(as_linear_operator(bound.apply_be, bound.apply_be_adjoint, ny, nu, N))
         norm_au = 1.0 if bound.input_identity else _norm_of(
-            (N * nu, N * nu), wrap(bound.apply_au, nu), wrap(bound.apply_au_adjoint, nu))
+            as_linear_operator(bound.apply_au, bound.apply_au_adjoint, nu, nu, N))
     eps = np.finfo(float).eps
     n = G.lifted_dimension
     forming = TOL_FACTOR * eps * np.sqrt(n) * (norm_au + norm_be * norm_g)

@@ -49,7 +49,7 @@ import numpy as np
 from ilc._validate import as_array, check_size, count
 from ilc.core.laws.base import Law, check_law, fields_of
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
-from ilc.core.operators.base import check_lifted
+from ilc.core.trial import check_lifted
 
 __all__ = [
     "FREQUENCY_RTOL",

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.optimize as opt
-import scipy.sparse.linalg as spla
 
 from ilc._results import RateResult
 from ilc._typing import ArrayLike, Axes
@@ -25,8 +24,9 @@ from ilc.certificates.bounds import NORM_VERDICT_TOL
 from ilc.certificates.matrix_free import norm_estimate
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
-from ilc.core.operators.base import check_lifted, gain_matrix
+from ilc.core.operators.base import gain_matrix
 from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import as_linear_operator, check_lifted
 
 __all__ = [
     "GAIN_DENSE_FLOPS",
@@ -207,19 +207,11 @@ def gain_interval(G: Lifted, operator_family: str | type, *, direction: ArrayLik
             return float(np.linalg.norm(eye - g * M, 2))
     else:
         Lb = L0.bind(G)
-        n = G.N * ny
 
         def norm(g):
-            def mv(v):
-                x = v.reshape(G.N, ny).T
-                return (x - g * G._apply2d(Lb.apply(x))).T.reshape(-1)
-
-            def rmv(w):
-                y = w.reshape(G.N, ny).T
-                return (y - g * Lb.apply_adjoint(G._adjoint2d(y))).T.reshape(-1)
-
-            est = norm_estimate(spla.LinearOperator((n, n), matvec=mv, rmatvec=rmv,
-                                                    dtype=float))
+            est = norm_estimate(as_linear_operator(
+                lambda x: x - g * G.apply_unchecked(Lb.apply(x)),
+                lambda y: y - g * Lb.apply_adjoint(G.adjoint_unchecked(y)), ny, ny, G.N))
             return est.value * (1.0 + est.accuracy)
 
     if lo == hi:

@@ -75,6 +75,7 @@ import scipy.sparse.linalg as spla
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.model import ForwardInverse
 from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import as_linear_operator
 
 __all__ = [
     "ARNOLDI_MAXITER",
@@ -466,40 +467,22 @@ def error_operator(G, bound, T) -> tuple[spla.LinearOperator | None, str]:
     :class:`~ilc.core.operators.model.ForwardInverse`; the caller checks the
     conditioning) or ``"none"``.
     """
-    ny, N = G.n_outputs, G.N
-
-    def sig(v):
-        return np.asarray(v, dtype=float).reshape(N, ny).T
-
-    def vec(x):
-        return x.T.reshape(-1)
-
+    ny, nu, N = G.n_outputs, G.n_inputs, G.N
     if bound.input_identity:
-        def mv(v):
-            x = sig(v)
-            return vec(x - G._apply2d(bound.apply_be(x)))
-
-        def rmv(w):
-            y = sig(w)
-            return vec(y - bound.apply_be_adjoint(G._adjoint2d(y)))
-
-        return spla.LinearOperator((N * ny, N * ny), matvec=mv, rmatvec=rmv,
-                                   dtype=float), "I - G B_e"
+        return as_linear_operator(
+            lambda x: x - G.apply_unchecked(bound.apply_be(x)),
+            lambda y: y - bound.apply_be_adjoint(G.adjoint_unchecked(y)), ny, ny, N), "I - G B_e"
     inv = _causal_inverse(G)
     if inv is None:
         return None, "none"
-    nu = G.n_inputs
 
-    def mv(v):  # type: ignore[no-redef]  # G T G⁻¹ v
-        u = inv.apply(sig(v))
-        return vec(G._apply2d(T.matvec(vec(u)).reshape(N, nu).T))
+    def apply(x):  # G T G⁻¹ x
+        return G.apply_unchecked(T.matvec(inv.apply(x).T.reshape(-1)).reshape(N, nu).T)
 
-    def rmv(w):  # type: ignore[no-redef]  # G⁻ᵀ Tᵀ Gᵀ w
-        z = T.rmatvec(vec(G._adjoint2d(sig(w)))).reshape(N, nu).T
-        return vec(inv.adjoint(z))
+    def adjoint(y):  # G⁻ᵀ Tᵀ Gᵀ y
+        return inv.adjoint(T.rmatvec(G.adjoint_unchecked(y).T.reshape(-1)).reshape(N, nu).T)
 
-    return spla.LinearOperator((N * ny, N * ny), matvec=mv, rmatvec=rmv,
-                               dtype=float), "G T G^-1"
+    return as_linear_operator(apply, adjoint, ny, ny, N), "G T G^-1"
 
 
 def _causal_inverse(G):
@@ -627,4 +610,4 @@ def converged_error_matrix_free(G, bound, T, r2) -> tuple[np.ndarray | None, str
                          maxiter=GMRES_RESTARTS)
     if info != 0:
         return None, f"gmres did not converge (info {info})"
-    return r2 - G._apply2d(x.reshape(N, nu).T), "gmres"
+    return r2 - G.apply_unchecked(x.reshape(N, nu).T), "gmres"

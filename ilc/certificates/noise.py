@@ -46,9 +46,9 @@ from ilc._validate import (
 from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law, check_law
 from ilc.core.lifted import Lifted
-from ilc.core.operators.base import check_lifted
 from ilc.core.simulation import simulate
 from ilc.core.sweeps import run_tasks, task_seeds
+from ilc.core.trial import check_lifted
 
 __all__ = [
     "MonteCarloResult",

@@ -61,8 +61,8 @@ from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import lti_frequency_response
 from ilc.core.operators.filters import ZeroPhaseLowPass
 from ilc.core.operators.model import ModelInverse
-from ilc.core.signals import LiftedBase
 from ilc.core.sweeps import run_tasks
+from ilc.core.trial import LiftedBase
 
 __all__ = [
     "RobustMargin",

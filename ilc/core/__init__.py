@@ -1,7 +1,8 @@
 """The algebra of learning, independent of any application.
 
-Lifted systems (:mod:`~ilc.core.lifted`), the O(N) recursions they run on
-(:mod:`~ilc.core.recursion`), learning operators and Q filters
+What a trial is (:mod:`~ilc.core.trial`: the trial protocol, :class:`TrialShape`,
+the base of lifted maps), lifted systems (:mod:`~ilc.core.lifted`), the O(N)
+recursions they run on (:mod:`~ilc.core.recursion`), learning operators and Q filters
 (:mod:`~ilc.core.operators`), update laws (:mod:`~ilc.core.laws`) and trial
 simulation (:mod:`~ilc.core.simulation`).
 """
@@ -21,6 +22,7 @@ from ilc.core.signals import lift, smooth_step, unlift
 from ilc.core.simulation import ILCResult, simulate
 from ilc.core.sweeps import run_tasks, task_seeds
 from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import TrialShape
 
 __all__ = [
     "ConstrainedNormOptimal",
@@ -38,6 +40,7 @@ __all__ = [
     "Operator",
     "PDType",
     "PType",
+    "TrialShape",
     "UpdateLaw",
     "UserOperator",
     "ZeroPhaseLowPass",

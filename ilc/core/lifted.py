@@ -12,7 +12,8 @@ with blocks ``ny x nu`` and signals stacked time-major.  :class:`LiftedSystem`
 holds that map for an LTI plant; :class:`LiftedMatrix` holds any (for example
 time-varying) lifted map given as a matrix.  Both apply the map to signals
 shaped ``(n, N)``; :class:`LiftedSystem` does it in O(N) time and memory by a
-blocked state recursion, never forming the dense matrix.
+blocked state recursion, never forming the dense matrix.  :func:`lift_model` lifts
+a model on the window of a trial (the model-based operators and laws use it).
 
 Long trials: ``G.apply``, ``G.adjoint`` and ``G.as_linear_operator()`` are
 O(N) and work for trials of 10⁶ samples; ``G.shifted`` gives the state space
@@ -49,8 +50,9 @@ from ilc._validate import (
 )
 from ilc._validate import count as check_count
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
-from ilc.core.signals import DELAY_RTOL, LiftedBase, restore_shape
+from ilc.core.signals import DELAY_RTOL, restore_shape
 from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import LiftedBase, Trial, TrialShape
 
 __all__ = [
     "DELAY_RTOL",
@@ -58,6 +60,7 @@ __all__ = [
     "Lifted",
     "LiftedMatrix",
     "LiftedSystem",
+    "lift_model",
     "markov_parameters",
 ]
 
@@ -363,7 +366,7 @@ class LiftedSystem(LiftedBase):
             ``(ny, N)``; 1-D when ``u`` is 1-D and the plant has one output.
         """
         u2, was_1d = self._input(u)
-        y = self._apply2d(u2)
+        y = self.apply_unchecked(u2)
         return restore_shape(y, was_1d)
 
     def adjoint(self, e: ArrayLike) -> np.ndarray:
@@ -373,7 +376,7 @@ class LiftedSystem(LiftedBase):
         lifted transposed system ``(A^T, C^T, B^T, D^T)``.
         """
         e2, was_1d = self._output(e)
-        return restore_shape(self._adjoint2d(e2), was_1d)
+        return restore_shape(self.adjoint_unchecked(e2), was_1d)
 
     def free_response(self, x0: ArrayLike) -> np.ndarray:
         """Output window ``y(r..r+N-1)`` of the unforced plant from the initial state ``x0``.
@@ -408,13 +411,29 @@ class LiftedSystem(LiftedBase):
         A, B, Cr, Dr = self.shifted
         return BlockedRecursion(A.T, Cr.T, B.T, Dr.T)
 
-    def _apply2d(self, u2: np.ndarray) -> np.ndarray:
+    def apply_unchecked(self, u2: np.ndarray) -> np.ndarray:
+        """``G u`` for a float array ``u2`` ``(nu, N)``, unchecked: ``(ny, N)``.
+
+        No validation of ``u2`` (shape, type, finiteness), 2-D in and out: the form
+        for inner loops (the certificates, the simulation, the laws); :meth:`apply`
+        is the checked form.  The result is checked for overflow.
+
+        Raises
+        ------
+        DivergenceError
+            If the output overflows (an unstable plant over a long trial).
+        """
         # the shifted plant maps u(0..N-1) to the window y(r..r+N-1) directly
         with np.errstate(over="ignore", invalid="ignore"):
             y = self._shifted_recursion.run(u2)
         return self._finite(y, "G.apply(u)")
 
-    def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
+    def adjoint_unchecked(self, e2: np.ndarray) -> np.ndarray:
+        """``Gᵀ e`` for a float array ``e2`` ``(ny, N)``, unchecked: ``(nu, N)``.
+
+        As :meth:`apply_unchecked`: no validation, 2-D in and out, the result
+        checked for overflow; :meth:`adjoint` is the checked form.
+        """
         # G'[i, j] = h_{r+i-j}^T: the dual of the shifted plant, run backward in time.
         with np.errstate(over="ignore", invalid="ignore"):
             v = self._shifted_dual.run(e2, reverse=True)
@@ -516,22 +535,82 @@ class LiftedMatrix(LiftedBase):
             f"n_outputs={self.n_outputs})"
         )
 
-    def _apply2d(self, u2):
+    def apply_unchecked(self, u2: np.ndarray) -> np.ndarray:
+        """``G u`` for a float array ``u2`` ``(nu, N)``, unchecked: ``(ny, N)``.
+
+        No validation of ``u2``, 2-D in and out: the form for inner loops;
+        :meth:`apply` is the checked form.
+        """
         return (self.matrix @ u2.T.reshape(-1)).reshape(self.N, self.n_outputs).T
 
-    def _adjoint2d(self, e2):
+    def adjoint_unchecked(self, e2: np.ndarray) -> np.ndarray:
+        """``Gᵀ e`` for a float array ``e2`` ``(ny, N)``, unchecked: ``(nu, N)``.
+
+        No validation of ``e2``, 2-D in and out; :meth:`adjoint` is the checked form.
+        """
         return (self.matrix.T @ e2.T.reshape(-1)).reshape(self.N, self.n_inputs).T
 
     def apply(self, u) -> np.ndarray:
         """Output window ``G u`` for ``u`` shaped ``(nu, N)``."""
         u2, was_1d = self._input(u)
-        return restore_shape(self._apply2d(u2), was_1d)
+        return restore_shape(self.apply_unchecked(u2), was_1d)
 
     def adjoint(self, e) -> np.ndarray:
         """Adjoint ``G^T e`` for ``e`` shaped ``(ny, N)``."""
         e2, was_1d = self._output(e)
-        return restore_shape(self._adjoint2d(e2), was_1d)
+        return restore_shape(self.adjoint_unchecked(e2), was_1d)
 
 
 #: A lifted plant: what the certificates and the dense paths of the laws take.
 Lifted: TypeAlias = "LiftedSystem | LiftedMatrix"
+
+
+def lift_model(model: LTI | LiftedBase, G: Trial, name: str = "model") -> LiftedBase:
+    """The model lifted on the window of the trial ``G`` (same N and delay).
+
+    An LTI model (a python-control system or a :class:`LiftedSystem`) is lifted
+    anew on that window; a time-varying or matrix model (:class:`~ilc.LTVSystem`,
+    :class:`LiftedMatrix`) must already have the trial's lifted shape.
+
+    Parameters
+    ----------
+    model : control.LTI, LiftedSystem, LTVSystem or LiftedMatrix
+        The model (checked by :func:`~ilc.core.trial.check_model`).
+    G : trial
+        The trial (a lifted map or any :class:`~ilc.core.trial.Trial`).
+    name : str, default "model"
+        What the model is called in error messages.
+
+    Returns
+    -------
+    LiftedSystem, LTVSystem or LiftedMatrix
+
+    Raises
+    ------
+    DimensionError
+        If the lifted model's shape is not the trial's.
+    ValueError
+        If no input of the model reaches its output within the trial window.
+    """
+    want = TrialShape.of(G, "G").shape
+    if isinstance(model, LiftedBase) and not isinstance(model, LiftedSystem):
+        if model.shape != want:
+            raise DimensionError(f"{name} has lifted shape {model.shape}, the trial needs {want}")
+        return model
+    if isinstance(G, LiftedSystem):
+        lifted = G.lifted_like(model, name=name)
+    else:
+        lifted = (model if isinstance(model, LiftedSystem)
+                  else LiftedSystem(model, G.N, delay=G.delay, name=name))
+        if lifted.shape != want:
+            raise DimensionError(
+                f"{name} has lifted shape {lifted.shape}, the trial needs {want}")
+    own = LiftedSystem(lifted.plant, 1, name=name).delay  # the model's own delay, detected
+    if own >= lifted.delay + lifted.N:
+        raise ValueError(
+            f"{name} has delay {own}: no input reaches its output within the trial window "
+            f"(samples {lifted.delay} .. {lifted.delay + lifted.N - 1}), so its lifted matrix "
+            f"is zero and predicts no effect of any command; use a longer trial (N > "
+            f"{own - lifted.delay}) or a model with the plant's delay"
+        )
+    return lifted

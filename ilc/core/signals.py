@@ -11,13 +11,11 @@ and a single-signal call returns 1-D (:func:`restore_shape`).  Lifted
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from ilc._typing import ArrayLike
 from ilc._validate import (
     DimensionError,
     as_array,
-    as_signal,
     check_size,
     count,
     positive,
@@ -26,7 +24,6 @@ from ilc._validate import (
 
 __all__ = [
     "DELAY_RTOL",
-    "LiftedBase",
     "lift",
     "restore_shape",
     "smooth_step",
@@ -97,57 +94,3 @@ def smooth_step(N: int, dt: float, amplitude: float = 1.0, fraction: float = 0.6
 #: Relative size below which a Markov parameter counts as zero when the delay
 #: is detected (relative to the largest of ``h_0 .. h_n``, ``n`` states).
 DELAY_RTOL = 1e-10
-
-
-class LiftedBase:
-    """What every lifted map shares: sizes, signal checks, the time axis, the LinearOperator.
-
-    Subclasses (:class:`~ilc.LiftedSystem`, :class:`~ilc.LiftedMatrix`,
-    :class:`~ilc.LTVSystem`) set ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``
-    and define ``apply`` and ``adjoint``.
-    """
-
-    N: int
-    dt: float
-    delay: int
-    n_inputs: int
-    n_outputs: int
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """Shape of the lifted matrix, ``(N*ny, N*nu)``."""
-        return (self.N * self.n_outputs, self.N * self.n_inputs)
-
-    @property
-    def lifted_dimension(self) -> int:
-        """``N * max(nu, ny)``: the size compared with :data:`DENSE_AUTO_MAX`."""
-        return self.N * max(self.n_inputs, self.n_outputs)
-
-    @property
-    def time(self) -> np.ndarray:
-        """Sample times of the output window, ``(r .. r+N-1) * dt``."""
-        return (self.delay + np.arange(self.N)) * self.dt
-
-    def _input(self, u, name="u"):
-        return as_signal(u, name, self.n_inputs, self.N)
-
-    def _output(self, e, name="e"):
-        return as_signal(e, name, self.n_outputs, self.N)
-
-    def as_linear_operator(self) -> spla.LinearOperator:
-        """The lifted map as a :class:`scipy.sparse.linalg.LinearOperator` on lifted vectors."""
-        nu, ny, N = self.n_inputs, self.n_outputs, self.N
-
-        def matvec(v):
-            v = np.asarray(v).reshape(-1)
-            return self.apply(v.reshape(N, nu).T.reshape(nu, N)).reshape(ny, N).T.reshape(-1)
-
-        def rmatvec(w):
-            w = np.asarray(w).reshape(-1)
-            return self.adjoint(w.reshape(N, ny).T.reshape(ny, N)).reshape(nu, N).T.reshape(-1)
-
-        return spla.LinearOperator(self.shape, matvec=matvec, rmatvec=rmatvec, dtype=float)
-
-    def frequency_response(self, omega) -> np.ndarray | None:
-        """Frequency response of the shifted plant; ``None`` when the map is not LTI."""
-        return None

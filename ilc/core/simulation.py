@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ilc._results import Result, deprecated_alias
-from ilc._typing import ArrayLike, Axes, Seed, Trial
+from ilc._typing import ArrayLike, Axes, Seed
 from ilc._validate import (
     DimensionError,
     DivergenceError,
@@ -33,8 +33,7 @@ from ilc._validate import (
 )
 from ilc._validate import seed as check_seed
 from ilc.core.laws.base import Law, check_law
-from ilc.core.operators.base import TRIAL_ATTRIBUTES, check_lifted, check_trial
-from ilc.core.signals import LiftedBase
+from ilc.core.trial import TRIAL_ATTRIBUTES, LiftedBase, Trial, check_lifted, check_trial
 
 __all__ = [
     "DIVERGENCE_THRESHOLD",
@@ -233,7 +232,7 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         G = plant if lifted is None else check_lifted(lifted, "lifted")
         if G.shape != plant.shape:
             raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
-        run = plant._apply2d  # type: ignore[attr-defined]
+        run = plant.apply_unchecked
     elif callable(plant):
         if lifted is None:
             try:

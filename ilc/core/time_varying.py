@@ -16,15 +16,12 @@ constant matrices.
 recursion, ``Gᵀ e`` the backward dual (costate) recursion
 ``λ_t = A_tᵀ λ_{t+1} + C_tᵀ ẽ_t``, ``(Gᵀe)_t = B_tᵀ λ_{t+1} + D_tᵀ ẽ_t`` (``ẽ`` the
 window signal placed at plant times ``r..T-1``), both blocked as in the Riccati
-sweeps.  The dense ``G.matrix`` is built only on demand.
-
-:class:`LinearizableTrial` is what a nonlinear trial map declares: it is
-linearized along a trial into an :class:`LTVSystem` (for local certificates).
+sweeps.  The dense ``G.matrix`` is built only on demand.  A nonlinear trial map
+(:class:`~ilc.core.trial.LinearizableTrial`) linearizes into an :class:`LTVSystem`.
 """
 
 from __future__ import annotations
 
-import abc
 import functools
 
 import numpy as np
@@ -32,11 +29,11 @@ import numpy as np
 from ilc._typing import ArrayLike
 from ilc._validate import DimensionError, as_array, check_dense, count, positive
 from ilc.core.riccati import _TimeVaryingRecursion
-from ilc.core.signals import DELAY_RTOL, LiftedBase, restore_shape
+from ilc.core.signals import DELAY_RTOL, restore_shape
+from ilc.core.trial import LiftedBase
 
 __all__ = [
     "LTVSystem",
-    "LinearizableTrial",
 ]
 
 
@@ -244,7 +241,12 @@ class LTVSystem(LiftedBase):
         s0 = np.zeros(self.n_states) if x0 is None else x0
         return self._forward.run(v, s0)[: self._T]
 
-    def _apply2d(self, u2: np.ndarray) -> np.ndarray:
+    def apply_unchecked(self, u2: np.ndarray) -> np.ndarray:
+        """``G u`` for a float array ``u2`` ``(nu, N)``: the forward recursion, unchecked.
+
+        No validation of ``u2`` (shape, type, finiteness), 2-D in and out: the form
+        for inner loops; :meth:`apply` is the checked form.
+        """
         T, N, r = self._T, self.N, self.delay
         up = np.zeros((T, self.n_inputs))
         up[:N] = u2.T
@@ -253,7 +255,11 @@ class LTVSystem(LiftedBase):
             "tij,tj->ti", self.D_t[r:], up[r:])
         return np.ascontiguousarray(y.T)
 
-    def _adjoint2d(self, e2: np.ndarray) -> np.ndarray:
+    def adjoint_unchecked(self, e2: np.ndarray) -> np.ndarray:
+        """``Gᵀ e`` for a float array ``e2`` ``(ny, N)``: the backward dual recursion, unchecked.
+
+        No validation of ``e2``, 2-D in and out; :meth:`adjoint` is the checked form.
+        """
         T, N, r = self._T, self.N, self.delay
         et = np.zeros((T, self.n_outputs))
         et[r:] = e2.T  # the window signal at plant times r .. T-1
@@ -275,7 +281,7 @@ class LTVSystem(LiftedBase):
             ``(ny, N)``; 1-D when ``u`` is 1-D and the plant has one output.
         """
         u2, was_1d = self._input(u)
-        return restore_shape(self._apply2d(u2), was_1d)
+        return restore_shape(self.apply_unchecked(u2), was_1d)
 
     def adjoint(self, e) -> np.ndarray:
         """Adjoint ``Gᵀ e`` for a signal ``e`` shaped ``(ny, N)``, in O(N).
@@ -284,7 +290,7 @@ class LTVSystem(LiftedBase):
         ``(Gᵀ e)_t = B_tᵀ λ_{t+1} + D_tᵀ ẽ_t``.
         """
         e2, was_1d = self._output(e)
-        return restore_shape(self._adjoint2d(e2), was_1d)
+        return restore_shape(self.adjoint_unchecked(e2), was_1d)
 
     def free_response(self, x0=None) -> np.ndarray:
         """Output window ``y(r..T-1)`` of the unforced plant from ``x0`` (default :attr:`x0`).
@@ -295,28 +301,3 @@ class LTVSystem(LiftedBase):
         r = self.delay
         x = self._states(np.zeros((self._T, self.n_inputs)), x0)
         return np.ascontiguousarray(np.einsum("tij,tj->ti", self.C_t[r:], x[r:]).T)
-
-
-class LinearizableTrial(abc.ABC):
-    """A nonlinear trial map that can be linearized along a trial.
-
-    Subclasses (:class:`~ilc.NonlinearTrial`, :class:`~ilc.ArmTrial`) map an input
-    ``(nu, N)`` to the output window ``(ny, N)`` (``__call__``), carry the trial's
-    shape (``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``) and give the
-    lifted linearization along the trial of an input: :func:`ilc.convergence`
-    certifies a law on it, locally, at an operating input.
-    """
-
-    N: int
-    dt: float
-    delay: int
-    n_inputs: int
-    n_outputs: int
-
-    @abc.abstractmethod
-    def __call__(self, u: ArrayLike) -> np.ndarray:
-        """The output window ``(ny, N)`` of the trial with the input ``u`` ``(nu, N)``."""
-
-    @abc.abstractmethod
-    def linearize(self, u: ArrayLike) -> LTVSystem:
-        """The time-varying lifted linearization along the trial of ``u`` ``(nu, N)``."""

@@ -50,6 +50,7 @@ import scipy.sparse.linalg as spla
 
 from ilc._validate import DimensionError, as_signal, boolean, bound_pair, choice, real_scalar
 from ilc.core.laws.base import Law
+from ilc.core.trial import as_linear_operator
 from ilc.nonlinear.correction import CORRECTIONS, ReferenceWorkspace
 from ilc.nonlinear.projection import Projection
 from ilc.nonlinear.sparse_step import gauss_newton_step
@@ -481,16 +482,9 @@ class _NewtonWorkspace(ReferenceWorkspace):
             return out if states else (*out, None)
         jvp, vjp = m._products(v)
         ny = m.n_outputs
-
-        def mv(w):
-            return jvp(w.reshape(N, nu).T).T.reshape(-1)
-
-        def rmv(w):
-            return vjp(w.reshape(N, ny).T).T.reshape(-1)
-
+        J = as_linear_operator(jvp, vjp, nu, ny, N)
         b = e.T.reshape(-1)
         if box is None:
-            J = spla.LinearOperator((N * ny, N * nu), matvec=mv, rmatvec=rmv, dtype=float)
             out = spla.lsqr(J, b, damp=np.sqrt(lam), atol=law.tol, btol=law.tol,
                             iter_lim=law.maxiter)
             d, its = out[0], int(out[2])
@@ -498,10 +492,10 @@ class _NewtonWorkspace(ReferenceWorkspace):
             s = np.sqrt(lam)
 
             def amv(w):
-                return np.concatenate([mv(w), s * w])
+                return np.concatenate([J.matvec(w), s * w])
 
             def armv(w):
-                return rmv(w[: N * ny]) + s * w[N * ny:]
+                return J.rmatvec(w[: N * ny]) + s * w[N * ny:]
 
             A = spla.LinearOperator((N * ny + N * nu, N * nu), matvec=amv, rmatvec=armv,
                                     dtype=float)

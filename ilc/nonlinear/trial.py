@@ -29,7 +29,8 @@ from ilc._validate import (
     frozen,
     real_scalar,
 )
-from ilc.core.time_varying import LinearizableTrial, LTVSystem
+from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import LinearizableTrial
 
 __all__ = [
     "INTEGRATORS",

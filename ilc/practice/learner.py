@@ -12,7 +12,6 @@ law, checks the safety limits, and appends every trial to an HDF5 record
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass
 from pathlib import Path
 
 import control as ct
@@ -23,23 +22,13 @@ from ilc.certificates.bounds import convergence
 from ilc.core.laws.base import Law, fields_of
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.signals import restore_shape
+from ilc.core.trial import TrialShape
 from ilc.practice import records
 from ilc.practice.safety import SafetyLimits
 
 __all__ = [
     "Learner",
 ]
-
-
-@dataclass(frozen=True)
-class _TrialShape:
-    """What a model-free law binds to: the trial's length, sample time, window and sizes."""
-
-    N: int
-    dt: float
-    delay: int
-    n_inputs: int
-    n_outputs: int
 
 
 def _law_model(law):
@@ -162,7 +151,7 @@ class Learner:
             ny = 1 if ref.ndim == 1 else ref.shape[0]
             nu = (np.shape(initial_input)[0] if np.ndim(initial_input) == 2
                   else _gain_rows(law) or ny)
-            G = _TrialShape(N, dt, 1 if delay is None else int(delay), nu, ny)
+            G = TrialShape(N, dt, 1 if delay is None else int(delay), nu, ny)
         self._G = G
         self.reference, _ = as_signal(ref, "reference", G.n_outputs, N)
         self._one = G.n_inputs == 1 and G.n_outputs == 1  # single signals come back 1-D

@@ -45,11 +45,12 @@ import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc._typing import ArrayLike, Trial
+from ilc._typing import ArrayLike
 from ilc._validate import as_signal, finite_result
 from ilc.core.lifted import Lifted
-from ilc.core.operators.base import _Bindable, check_lifted, check_trial
-from ilc.core.signals import LiftedBase, restore_shape
+from ilc.core.operators.base import _Bindable
+from ilc.core.signals import restore_shape
+from ilc.core.trial import LiftedBase, Trial, as_linear_operator, check_lifted, check_trial
 
 __all__ = [
     "AffineForm",
@@ -465,19 +466,17 @@ class Law(_Bindable, abc.ABC):
         return iteration_operator(G, self.affine_form(G))
 
 
-def iteration_operator(G, form: AffineForm) -> spla.LinearOperator:
-    """``T = A_u − B_e G`` of an affine form on the lifted plant ``G``, matrix-free."""
-    nu, N = G.n_inputs, G.N
+def iteration_operator(G: LiftedBase, form: AffineForm) -> spla.LinearOperator:
+    """``T = A_u − B_e G`` of an affine form on the lifted plant ``G``, matrix-free.
 
-    def sig(v):
-        return np.asarray(v, dtype=float).reshape(N, nu).T
+    ``T x = A_u x − B_e (G x)`` and ``Tᵀ y = A_uᵀ y − Gᵀ (B_eᵀ y)``, by the unchecked
+    products of ``G`` and ``form``: :func:`~ilc.core.trial.as_linear_operator` on
+    inputs ``(nu, N)``.
+    """
+    def apply(x):
+        return form.apply_au(x) - form.apply_be(G.apply_unchecked(x))
 
-    def mv(v):
-        x = sig(v)
-        return (form.apply_au(x) - form.apply_be(G._apply2d(x))).T.reshape(-1)
+    def adjoint(y):
+        return form.apply_au_adjoint(y) - G.adjoint_unchecked(form.apply_be_adjoint(y))
 
-    def rmv(w):
-        y = sig(w)
-        return (form.apply_au_adjoint(y) - G._adjoint2d(form.apply_be_adjoint(y))).T.reshape(-1)
-
-    return spla.LinearOperator((N * nu, N * nu), matvec=mv, rmatvec=rmv, dtype=float)
+    return as_linear_operator(apply, adjoint, G.n_inputs, G.n_inputs, G.N)

@@ -53,9 +53,9 @@ from ilc.core.laws._hpipm import hpipm_available
 from ilc.core.laws._ocp_qp import CondensedQP, StageQP
 from ilc.core.laws.base import Law, Workspace
 from ilc.core.laws.norm_optimal import check_weights
-from ilc.core.lifted import LiftedSystem
-from ilc.core.operators.base import check_model, lift_model
+from ilc.core.lifted import LiftedSystem, lift_model
 from ilc.core.time_varying import LTVSystem
+from ilc.core.trial import check_model
 
 __all__ = [
     "BOUND_TOLERANCE",
@@ -586,12 +586,12 @@ class _ConstrainedBound:
         if self.ybounds is not None:
             y = self._reference(reference, "output_bounds") - e
             if u1 is not u:
-                y = y + self.model._apply2d(u1 - u)
+                y = y + self.model.apply_unchecked(u1 - u)
             out["output_bounds"] = (y, *self.ybounds)
         for o in self.outputs:
-            z = o["u"]._apply2d(u1) + o["offset"]
+            z = o["u"].apply_unchecked(u1) + o["offset"]
             if o["r"] is not None:
-                z = z + o["r"]._apply2d(self._reference(reference, o["name"]))
+                z = z + o["r"].apply_unchecked(self._reference(reference, o["name"]))
             out[o["name"]] = (z, o["lo"], o["hi"])
         return out
 

@@ -35,7 +35,8 @@ from ilc._validate import as_signal, positive
 from ilc.core.laws.base import AffineForm, Law, Workspace
 from ilc.core.lifted import LiftedSystem
 from ilc.core.operators.base import _matrix_by_columns
-from ilc.core.signals import LiftedBase, restore_shape
+from ilc.core.signals import restore_shape
+from ilc.core.trial import LiftedBase
 
 __all__ = [
     "ModelFree",
@@ -183,7 +184,7 @@ class _ModelFreeBound(AffineForm):
     def apply_be(self, e):
         G = self._plant()
         return self.adjoint_estimate(np.zeros((self.nu, self.N)), e,
-                                     np.zeros((self.ny, self.N)), G._apply2d) * self.law.step
+                                     np.zeros((self.ny, self.N)), G.apply_unchecked) * self.law.step
 
     def apply_be_adjoint(self, w):
         # Bᵀ = Σ_ij π_jᵀ J ι_iᵀ Gᵀ π_jᵀ J ι_iᵀ  (B = Σ_ij ι_i J π_j G ι_i J π_j)
@@ -193,7 +194,7 @@ class _ModelFreeBound(AffineForm):
             for j in range(self.ny):
                 s = np.zeros((self.ny, self.N))
                 s[j] = w[i, ::-1]
-                out[j] += G._adjoint2d(s)[i, ::-1]
+                out[j] += G.adjoint_unchecked(s)[i, ::-1]
         return self.law.step * out
 
     def matrices(self):

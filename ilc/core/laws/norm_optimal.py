@@ -18,9 +18,9 @@ import scipy.linalg as sla
 from ilc._typing import LTI, ArrayLike
 from ilc._validate import array_ndim, choice, frozen, positive, weight_matrix
 from ilc.core.laws.base import AffineForm, Law, StatelessWorkspace
-from ilc.core.lifted import LiftedSystem
-from ilc.core.operators.base import check_model, lift_model
+from ilc.core.lifted import LiftedSystem, lift_model
 from ilc.core.riccati import LQSolver, _SingularProblem
+from ilc.core.trial import check_model
 
 __all__ = [
     "NORM_OPTIMAL_METHODS",
@@ -176,7 +176,7 @@ class _NormOptimalBase(AffineForm):
         return w - self.step * (self.Wu @ self.solve(b=w)) if not self.input_identity else w
 
     def apply_be_adjoint(self, w):
-        return self.step * (self.We @ self.Gh._apply2d(self.solve(b=w)))
+        return self.step * (self.We @ self.Gh.apply_unchecked(self.solve(b=w)))
 
     @functools.cached_property
     def _cho(self):
@@ -210,7 +210,7 @@ class _NormOptimalDense(_NormOptimalBase):
     def solve(self, q=None, b=None):
         rhs = np.zeros((self.nu, self.N)) if b is None else b
         if q is not None:
-            rhs = rhs + self.Gh._adjoint2d(q)
+            rhs = rhs + self.Gh.adjoint_unchecked(q)
         return sla.cho_solve(self._cho, rhs.T.reshape(-1)).reshape(self.N, self.nu).T
 
 

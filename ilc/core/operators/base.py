@@ -26,7 +26,7 @@ import control as ct
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ilc._typing import ArrayLike, Trial
+from ilc._typing import ArrayLike
 from ilc._validate import (
     DimensionError,
     array_ndim,
@@ -36,21 +36,14 @@ from ilc._validate import (
     frozen,
     real_scalar,
 )
-from ilc.core.lifted import LiftedSystem
-from ilc.core.signals import LiftedBase, restore_shape
+from ilc.core.signals import restore_shape
+from ilc.core.trial import Trial, as_linear_operator, check_trial
 
 __all__ = [
-    "TRIAL_ATTRIBUTES",
     "Operator",
-    "check_lifted",
-    "check_model",
-    "check_trial",
     "gain_matrix",
-    "lift_model",
     "lti_frequency_response",
 ]
-
-TRIAL_ATTRIBUTES = ("N", "dt", "delay", "n_inputs", "n_outputs")
 
 
 def lti_frequency_response(plant, omega, dt) -> np.ndarray:
@@ -58,40 +51,6 @@ def lti_frequency_response(plant, omega, dt) -> np.ndarray:
     w = omega * dt if plant.dt is True else omega  # python-control takes dt=True as 1
     resp = ct.frequency_response(plant, w)
     return np.asarray(resp.complex).reshape(plant.noutputs, plant.ninputs, len(omega))
-
-
-def check_lifted(G, name: str = "G"):
-    """``G`` must be a lifted map: a LiftedSystem, an LTVSystem or a LiftedMatrix."""
-    if not isinstance(G, LiftedBase):
-        raise TypeError(
-            f"{name} must be an ilc.LiftedSystem, ilc.LTVSystem or ilc.LiftedMatrix, got "
-            f"{type(G).__name__}"
-        )
-    return G
-
-
-def check_trial(G, name: str = "G"):
-    """``G`` must describe a trial: ``N``, ``dt``, ``delay``, ``n_inputs``, ``n_outputs``.
-
-    Lifted maps do, and so does any trial map that carries those attributes (such
-    as :class:`~ilc.arm.trial.ArmTrial`); operators that need no plant matrix bind
-    to any of them.
-    """
-    if isinstance(G, LiftedBase):
-        return G
-    missing = [a for a in TRIAL_ATTRIBUTES if not hasattr(G, a)]
-    if missing:
-        raise TypeError(
-            f"{name} must be an ilc.LiftedSystem, an ilc.LTVSystem, an ilc.LiftedMatrix or a "
-            f"trial map with the "
-            f"attributes {', '.join(TRIAL_ATTRIBUTES)}; {type(G).__name__} lacks "
-            f"{', '.join(missing)}"
-        )
-    return G
-
-
-def _trial_shape(G) -> tuple[int, int]:
-    return (G.N * G.n_outputs, G.N * G.n_inputs)
 
 
 class _Bindable:
@@ -259,19 +218,8 @@ class Operator(_Bindable):
         ``matvec`` is :meth:`apply`, ``rmatvec`` :meth:`apply_adjoint`, both on
         time-major lifted vectors; nothing dense is formed.
         """
-        return _linear_operator(self.bind(G))
-
-
-def _linear_operator(b) -> spla.LinearOperator:
-    n_in, n_out, N = b.n_in, b.n_out, b.N
-
-    def mv(v):
-        return _lift2(b.apply(_unlift2(np.asarray(v, dtype=float).reshape(-1), n_in)))
-
-    def rmv(w):
-        return _lift2(b.apply_adjoint(_unlift2(np.asarray(w, dtype=float).reshape(-1), n_out)))
-
-    return spla.LinearOperator((N * n_out, N * n_in), matvec=mv, rmatvec=rmv, dtype=float)
+        b = self.bind(G)
+        return as_linear_operator(b.apply, b.apply_adjoint, b.n_in, b.n_out, b.N)
 
 
 def _gain_value(gain, name: str):
@@ -297,46 +245,3 @@ def gain_matrix(gain, name: str, n_out: int, n_in: int) -> np.ndarray:
             f"got {gain.shape}"
         )
     return gain
-
-
-def lift_model(model, G, name="model"):
-    """The model lifted on the window of ``G`` (same N and delay).
-
-    An LTI model (a python-control system or a :class:`~ilc.LiftedSystem`) is
-    lifted anew on that window; a time-varying or matrix model
-    (:class:`~ilc.LTVSystem`, :class:`~ilc.LiftedMatrix`) must already have the
-    trial's lifted shape.
-    """
-    if isinstance(model, LiftedBase) and not isinstance(model, LiftedSystem):
-        if model.shape != _trial_shape(G):
-            raise DimensionError(
-                f"{name} has lifted shape {model.shape}, the trial needs {_trial_shape(G)}"
-            )
-        return model
-    if isinstance(G, LiftedSystem):
-        lifted = G.lifted_like(model, name=name)
-    else:
-        lifted = (model if isinstance(model, LiftedSystem)
-                  else LiftedSystem(model, G.N, delay=G.delay, name=name))
-        if lifted.shape != _trial_shape(G):
-            raise DimensionError(
-                f"{name} has lifted shape {lifted.shape}, the trial needs {_trial_shape(G)}"
-            )
-    own = LiftedSystem(lifted.plant, 1, name=name).delay  # the model's own delay, detected
-    if own >= lifted.delay + lifted.N:
-        raise ValueError(
-            f"{name} has delay {own}: no input reaches its output within the trial window "
-            f"(samples {lifted.delay} .. {lifted.delay + lifted.N - 1}), so its lifted matrix "
-            f"is zero and predicts no effect of any command; use a longer trial (N > "
-            f"{own - lifted.delay}) or a model with the plant's delay"
-        )
-    return lifted
-
-
-def check_model(model, name="model"):
-    if not isinstance(model, LiftedBase | ct.LTI):
-        raise TypeError(
-            f"{name} must be a python-control LTI system or a lifted map (ilc.LiftedSystem, "
-            f"ilc.LTVSystem, ilc.LiftedMatrix), got {type(model).__name__}"
-        )
-    return model

@@ -400,16 +400,16 @@ class LTIFilter(Operator):
 
             def apply(self, x):
                 if first:  # F J F J x
-                    return F._apply2d(F._apply2d(x[:, ::-1])[:, ::-1])
-                y = F._apply2d(x)
-                return F._apply2d(y[:, ::-1])[:, ::-1] if zp else y
+                    return F.apply_unchecked(F.apply_unchecked(x[:, ::-1])[:, ::-1])
+                y = F.apply_unchecked(x)
+                return F.apply_unchecked(y[:, ::-1])[:, ::-1] if zp else y
 
             def apply_adjoint(self, y):
                 if not zp:
-                    return F._adjoint2d(y)
+                    return F.adjoint_unchecked(y)
                 if first:  # (F J F J)ᵀ = J Fᵀ J Fᵀ
-                    return F._adjoint2d(F._adjoint2d(y)[:, ::-1])[:, ::-1]
-                return F._adjoint2d(F._adjoint2d(y[:, ::-1])[:, ::-1])
+                    return F.adjoint_unchecked(F.adjoint_unchecked(y)[:, ::-1])[:, ::-1]
+                return F.adjoint_unchecked(F.adjoint_unchecked(y[:, ::-1])[:, ::-1])
 
             def matrix(self):
                 M = F.matrix

@@ -51,8 +51,8 @@ from ilc._validate import (
     real_scalar,
     user_stacklevel,
 )
-from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem
-from ilc.core.operators.base import Operator, _FunctionBound, check_model, lift_model
+from ilc.core.lifted import DENSE_AUTO_MAX, LiftedSystem, lift_model
+from ilc.core.operators.base import Operator, _FunctionBound
 from ilc.core.operators.inversion import (
     LsqrInverse,
     StableInverse,
@@ -61,6 +61,7 @@ from ilc.core.operators.inversion import (
 )
 from ilc.core.recursion import BlockedRecursion, block_toeplitz
 from ilc.core.riccati import LQSolver
+from ilc.core.trial import as_linear_operator, check_model
 
 __all__ = [
     "COND_WARN",
@@ -281,7 +282,8 @@ def _regularised_inverse(Gh, g, lam):
         solver = LQSolver(Gh.shifted, np.eye(n_in), lam * np.eye(n_out), N)
         return _FunctionBound(
             n_in, n_out, N, apply=lambda e: g * solver.solve(q=e),
-            adjoint=lambda w: g * Gh._apply2d(solver.solve(b=w)), matrix=dense, freq=freq_reg)
+            adjoint=lambda w: g * Gh.apply_unchecked(solver.solve(b=w)), matrix=dense,
+            freq=freq_reg)
     Gm = Gh.matrix
     cho = sla.cho_factor(Gm.T @ Gm + lam * np.eye(Gm.shape[1]))
 
@@ -289,8 +291,9 @@ def _regularised_inverse(Gh, g, lam):
         return sla.cho_solve(cho, x.T.reshape(-1)).reshape(N, n_out).T
 
     return _FunctionBound(
-        n_in, n_out, N, apply=lambda e: g * solve(Gh._adjoint2d(e)),
-        adjoint=lambda w: g * Gh._apply2d(solve(w)), matrix=lambda: g * sla.cho_solve(cho, Gm.T))
+        n_in, n_out, N, apply=lambda e: g * solve(Gh.adjoint_unchecked(e)),
+        adjoint=lambda w: g * Gh.apply_unchecked(solve(w)),
+        matrix=lambda: g * sla.cho_solve(cho, Gm.T))
 
 
 def _warn_cond(cond, reason):
@@ -357,17 +360,18 @@ class ForwardInverse:
         return np.ascontiguousarray(self._dual.run(w[:, ::-1])[:, ::-1])
 
 
-def _top_singular(n, mv, rmv, steps: int = 40) -> float:
-    """``σ_max`` by ``steps`` power iterations on ``AᵀA`` (a lower bound, close from below)."""
-    v = np.random.default_rng(0).standard_normal(n)
+def _top_singular(op, steps: int = 40) -> float:
+    """``σ_max`` of a square LinearOperator by ``steps`` power iterations on ``AᵀA`` (a lower
+    bound, close from below)."""
+    v = np.random.default_rng(0).standard_normal(op.shape[1])
     v /= np.linalg.norm(v)
     sigma = 0.0
     for _ in range(steps):
-        w = mv(v)
+        w = op.matvec(v)
         s = np.linalg.norm(w)
         if s == 0.0 or not np.isfinite(s):
             return float(s)
-        z = rmv(w / s)
+        z = op.rmatvec(w / s)
         sigma = float(np.linalg.norm(z))
         v = z / sigma
     return sigma
@@ -408,14 +412,10 @@ def condition_estimate(G) -> float:
     inv = ForwardInverse(G)
     if N * np.log10(max(inv.max_pole, 1.0)) > 250:
         return np.inf
-    n = N * nu
-
-    def wrap(f, rows):
-        return lambda v: f(np.asarray(v, dtype=float).reshape(N, rows).T).T.reshape(-1)
-
     with np.errstate(all="ignore"):
-        big = _top_singular(n, wrap(G._apply2d, nu), wrap(G._adjoint2d, ny))
-        inv_norm = _top_singular(n, wrap(inv.apply, ny), wrap(inv.adjoint, nu))
+        big = _top_singular(as_linear_operator(G.apply_unchecked, G.adjoint_unchecked,
+                                               nu, ny, N))
+        inv_norm = _top_singular(as_linear_operator(inv.apply, inv.adjoint, ny, nu, N))
     value = big * inv_norm
     return float(value) if np.isfinite(value) else np.inf
 
@@ -452,7 +452,7 @@ class Gradient(Operator):
             return s * Gh.frequency_response(omega).conj().transpose(1, 0, 2)
 
         return _FunctionBound(
-            Gh.n_outputs, Gh.n_inputs, G.N, apply=lambda e: s * Gh._adjoint2d(e),
-            adjoint=lambda w: s * Gh._apply2d(w), matrix=lambda: s * Gh.matrix.T,
+            Gh.n_outputs, Gh.n_inputs, G.N, apply=lambda e: s * Gh.adjoint_unchecked(e),
+            adjoint=lambda w: s * Gh.apply_unchecked(w), matrix=lambda: s * Gh.matrix.T,
             freq=freq if isinstance(Gh, LiftedSystem) else None,
         )
