@@ -44,7 +44,7 @@ import control as ct
 import numpy as np
 
 import ilc
-from ilc.certificates.bounds import ASYMPTOTIC, DIVERGENT, MARGINAL, MONOTONE
+from ilc.certificates.verdict import ASYMPTOTIC, DIVERGENT, MARGINAL, MONOTONE
 
 #: Relative rounding allowed when an error norm "never rises".
 ROUNDING = 1e-9

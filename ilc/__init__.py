@@ -16,8 +16,8 @@ object follows one protocol: ``first_below``, ``plot``, a short repr,
 
 >>> import control as ct, ilc
 >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=50)
->>> ilc.convergence(G, ilc.UpdateLaw(ilc.ModelInverse(G))).verdict
-'monotone'
+>>> print(ilc.convergence(G, ilc.UpdateLaw(ilc.ModelInverse(G))).verdict)
+monotone
 """
 
 from ilc import tasks
@@ -50,9 +50,9 @@ from ilc.certificates import (
     MonteCarloResult,
     NoiseCovariance,
     RobustMargin,
+    Verdict,
     WorstCase,
     converged_error_covariance,
-    convergence,
     frequency_bound,
     gain_interval,
     iteration_frequency_response,
@@ -61,6 +61,7 @@ from ilc.certificates import (
     robust_margin,
     robustness_tradeoff,
 )
+from ilc.certificates.convergence import convergence
 from ilc.core import (
     ConstrainedNormOptimal,
     DType,
@@ -134,6 +135,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     # certificates
     "ConvergenceReport",
     "GainInterval",
+    "Verdict",
     "convergence",
     "frequency_bound",
     "gain_interval",

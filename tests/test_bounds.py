@@ -10,13 +10,8 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 
 import ilc
-from ilc.certificates.bounds import (
-    ASYMPTOTIC,
-    DIVERGENT,
-    MONOTONE,
-    spectral_radius,
-    transient_growth,
-)
+from ilc.certificates.dense import spectral_radius, transient_growth
+from ilc.certificates.verdict import ASYMPTOTIC, DIVERGENT, MONOTONE
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.operators.arimoto import DType, PDType, PType

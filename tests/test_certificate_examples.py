@@ -15,17 +15,17 @@ import numpy as np
 import pytest
 
 import ilc
-import ilc.certificates.bounds as bounds
+import ilc.certificates.convergence as driver
 import ilc.core.operators.model as model_mod
-from ilc.certificates.bounds import (
+from ilc.certificates.convergence import estimated_cost
+from ilc.certificates.frequency import frequency_bound, singular_frequencies
+from ilc.certificates.verdict import (
     ASYMPTOTIC,
     DIVERGENT,
     MARGINAL,
     MONOTONE,
     NOT_CERTIFIED,
-    estimated_cost,
 )
-from ilc.certificates.frequency import frequency_bound, singular_frequencies
 from ilc.core.lifted import LiftedSystem
 from ilc.reporting.examples import flexible_servo
 
@@ -278,17 +278,17 @@ def test_auto_method_chooses_by_cost_and_the_2x2_plant_runs_matrix_free(rng):
 
 
 def test_progress_bar_only_after_the_delay_and_only_on_a_terminal(monkeypatch):
-    monkeypatch.setattr(bounds, "PROGRESS_AFTER", 0.0)
+    monkeypatch.setattr(driver, "PROGRESS_AFTER", 0.0)
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
-    p = bounds._Progress("x")
+    p = driver._Progress("x")
     p.step("a")
     assert p.bar is None
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
     p.step("b")
     assert p.bar is not None and p.bar.n == 2
     p.close()
-    monkeypatch.setattr(bounds, "PROGRESS_AFTER", 1e9)
-    q = bounds._Progress("y")
+    monkeypatch.setattr(driver, "PROGRESS_AFTER", 1e9)
+    q = driver._Progress("y")
     q.step("a")
     assert q.bar is None
 

@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ilc
-from ilc.certificates.bounds import (
+from ilc.certificates.verdict import (
     ASYMPTOTIC,
     MONOTONE,
     NORM_VERDICT_TOL,

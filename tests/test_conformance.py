@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from ilc.certificates.bounds import ASYMPTOTIC, DIVERGENT, MARGINAL, MONOTONE
+from ilc.certificates.verdict import ASYMPTOTIC, DIVERGENT, MARGINAL, MONOTONE
 
 _PATH = pathlib.Path(__file__).parents[1] / "analysis" / "conformance.py"
 

@@ -12,7 +12,7 @@ import ilc
 import ilc.certificates.matrix_free
 import ilc.core.operators.inversion
 from ilc._validate import MAX_DENSE_ELEMENTS, check_dense
-from ilc.certificates.bounds import MONOTONE, NOT_CERTIFIED
+from ilc.certificates.verdict import MONOTONE, NOT_CERTIFIED
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.lifted import DENSE_AUTO_MAX, LiftedMatrix, LiftedSystem
@@ -301,7 +301,7 @@ def test_iterative_certificate_agrees_with_the_dense_one(rng, name):
     assert it.monotone_bound == pytest.approx(d.monotone_bound, rel=1e-6)
     assert it.error_monotone_bound == pytest.approx(d.error_monotone_bound, rel=1e-6)
     assert it.frequency_bound == d.frequency_bound
-    if d.verdict == ilc.certificates.bounds.ASYMPTOTIC:
+    if d.verdict == ilc.certificates.verdict.ASYMPTOTIC:
         assert not it.transient_exact
         assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
         assert it.transient_peak == d.transient_peak
@@ -322,7 +322,7 @@ def test_iterative_transient_growth_of_the_classic_example_is_a_tight_lower_esti
     law = UpdateLaw(PType(0.5 / G.markov[0, 0, 0]))
     d = ilc.convergence(G, law, method="dense")
     it = ilc.convergence(G, law, method="iterative")
-    assert d.verdict == it.verdict == ilc.certificates.bounds.ASYMPTOTIC
+    assert d.verdict == it.verdict == ilc.certificates.verdict.ASYMPTOTIC
     assert d.transient_growth > 1e9 and not it.transient_exact
     assert it.transient_growth <= d.transient_growth * (1 + 1e-9)  # a lower estimate
     assert it.transient_growth == pytest.approx(d.transient_growth, rel=1e-6)
@@ -363,9 +363,9 @@ def test_a_norm_within_its_lanczos_accuracy_of_1_gets_the_dense_verdict():
     d = ilc.convergence(G, law, method="dense")
     it = ilc.convergence(G, law, method="iterative")
     assert 1 - d.monotone_bound < 1e-8
-    assert d.verdict == it.verdict == ilc.certificates.bounds.MARGINAL
+    assert d.verdict == it.verdict == ilc.certificates.verdict.MARGINAL
     # without its accuracy the estimate would certify ‖E‖ < 1 − tolerance ...
-    assert 1 - it.error_monotone_bound > ilc.certificates.bounds.NORM_VERDICT_TOL
+    assert 1 - it.error_monotone_bound > ilc.certificates.verdict.NORM_VERDICT_TOL
     # ... and the accuracy covers how far it is short
     short = (d.monotone_bound - it.monotone_bound) / it.monotone_bound
     assert it.tolerances["lanczos_T"] >= short
@@ -434,7 +434,7 @@ def test_error_iteration_of_a_non_minimum_phase_plant_with_a_q_filter_agrees_on_
 
 
 def test_convergence_method_choice_and_error(rng, monkeypatch):
-    monkeypatch.setattr(ilc.certificates.bounds, "DENSE_AUTO_MAX", 60)
+    monkeypatch.setattr(ilc.certificates.convergence, "DENSE_AUTO_MAX", 60)
     plant = random_plant(rng)
     law = UpdateLaw(ModelInverse(plant, 0.5))
     assert ilc.convergence(LiftedSystem(plant, 60), law).method == "dense"
@@ -503,7 +503,7 @@ def test_long_trial_simulation_and_certificate_run_matrix_free():
     assert np.all(np.isfinite(res.error_norms)) and res.error_norms[2] < res.error_norms[0]
     exact = UpdateLaw(ModelInverse(plant, 0.8))
     rep = ilc.convergence(G, exact)
-    assert rep.method == "iterative" and rep.verdict == ilc.certificates.bounds.MONOTONE
+    assert rep.method == "iterative" and rep.verdict == ilc.certificates.verdict.MONOTONE
     assert rep.spectral_radius == pytest.approx(0.2, abs=1e-9)
     assert rep.monotone_bound == pytest.approx(0.2, rel=1e-6)
     assert "matrix" not in G.__dict__

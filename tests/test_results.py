@@ -143,7 +143,7 @@ def test_relative_must_be_a_bool():
 
 def test_certified_bounds_agree_with_the_simulated_run(lifted, results):
     rep, run = results["ConvergenceReport"], results["ILCResult"]
-    assert rep.verdict == ilc.certificates.bounds.MONOTONE
+    assert rep.verdict == ilc.certificates.verdict.MONOTONE
     assert rep.error_bounds.shape == (BOUND_TRIALS + 1,)
     # the certificate bounds the simulated error (e_inf = 0 with Q = I)
     k = np.arange(len(run.error_norms))

@@ -1,11 +1,17 @@
 """What can be proven before a trial is run.
 
-* :mod:`~ilc.certificates.bounds`: :func:`convergence` and its
-  :class:`ConvergenceReport` (spectral radius, monotone bounds, transient
-  growth, converged error, the verdict);
-* :mod:`~ilc.certificates.frequency`: the frequency-domain curve and bound;
-* :mod:`~ilc.certificates.matrix_free`: Lanczos, Arnoldi and power paths for
+* :mod:`~ilc.certificates.convergence`: :func:`~ilc.certificates.convergence.convergence`
+  (re-exported as :func:`ilc.convergence`), the driver that picks a path and
+  assembles the report; the module keeps its name here, so
+  ``ilc.certificates.convergence`` is that module;
+* :mod:`~ilc.certificates.verdict`: the verdicts (:class:`Verdict`), their
+  tolerances and rules, and :class:`ConvergenceReport` (spectral radius, monotone
+  bounds, transient growth, converged error, the verdict);
+* :mod:`~ilc.certificates.dense` and :mod:`~ilc.certificates.iterative`: the two
+  paths, dense matrices and matrix-free products;
+* :mod:`~ilc.certificates.matrix_free`: Lanczos, Arnoldi and power numerics for
   long trials;
+* :mod:`~ilc.certificates.frequency`: the frequency-domain curve and bound;
 * :mod:`~ilc.certificates.gains`: the gains that keep P- and D-type learning
   stable and monotone;
 * :mod:`~ilc.certificates.robust`: margins under model uncertainty and
@@ -13,12 +19,7 @@
 * :mod:`~ilc.certificates.noise`: the converged error covariance and Monte Carlo.
 """
 
-from ilc.certificates.bounds import (
-    ConvergenceReport,
-    certificate_tolerances,
-    convergence,
-    estimated_cost,
-)
+from ilc.certificates.convergence import certificate_tolerances, estimated_cost
 from ilc.certificates.frequency import (
     frequency_bound,
     iteration_frequency_response,
@@ -38,6 +39,7 @@ from ilc.certificates.robust import (
     robust_margin,
     robustness_tradeoff,
 )
+from ilc.certificates.verdict import ConvergenceReport, Verdict
 
 __all__ = [
     "ConvergenceReport",
@@ -45,10 +47,10 @@ __all__ = [
     "MonteCarloResult",
     "NoiseCovariance",
     "RobustMargin",
+    "Verdict",
     "WorstCase",
     "certificate_tolerances",
     "converged_error_covariance",
-    "convergence",
     "estimated_cost",
     "frequency_bound",
     "gain_interval",

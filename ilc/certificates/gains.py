@@ -1,6 +1,6 @@
 """Gain intervals of P- and D-type learning: asymptotic (closed form) and monotone (computed).
 
-:func:`gain_interval` (re-exported by :mod:`ilc.certificates.bounds` and :mod:`ilc`) gives the
+:func:`gain_interval` (re-exported by :mod:`ilc.certificates` and :mod:`ilc`) gives the
 learning gains ``g`` of ``PType(g Γ₀)`` or ``DType(g Γ₀)`` with ``Q = I`` that
 converge: asymptotically, from ``h_r`` in closed form (Arimoto), and
 monotonically in the 2-norm of the error iteration ``I − g G L₀``, which is
@@ -20,8 +20,8 @@ import scipy.optimize as opt
 from ilc._results import RateResult
 from ilc._typing import ArrayLike, Axes
 from ilc._validate import DimensionError, as_array, choice, freeze_fields, positive
-from ilc.certificates.bounds import NORM_VERDICT_TOL
 from ilc.certificates.matrix_free import norm_estimate
+from ilc.certificates.verdict import NORM_VERDICT_TOL
 from ilc.core.lifted import DENSE_AUTO_MAX, Lifted, LiftedSystem
 from ilc.core.operators.arimoto import DType, PType
 from ilc.core.operators.base import gain_matrix

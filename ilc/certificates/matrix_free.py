@@ -1,5 +1,5 @@
-"""Matrix-free convergence certificates for long trials (the iterative path of
-:func:`ilc.convergence`).
+"""The matrix-free numerics of the iterative path of :func:`ilc.convergence`, for long
+trials (:mod:`~ilc.certificates.iterative` assembles them).
 
 The iteration ``T = A_u − B_e G`` and the error iteration ``E`` are
 :class:`scipy.sparse.linalg.LinearOperator` objects whose products cost O(N)

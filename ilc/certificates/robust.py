@@ -232,7 +232,7 @@ def _sequence(values, name: str) -> list:
 
 
 def _tradeoff_row(G, gain, cutoff, weight, reference, ref_norm):
-    from ilc.certificates.bounds import convergence
+    from ilc.certificates.convergence import convergence
 
     Q = None if cutoff is None else ZeroPhaseLowPass(cutoff)
     law = UpdateLaw(ModelInverse(G.plant, gain=gain), Q)
@@ -424,7 +424,7 @@ class _Measure:
         return self._cache[key]
 
     def _evaluate(self, s):
-        from ilc.certificates.bounds import spectral_radius
+        from ilc.certificates.dense import spectral_radius
 
         self.calls += 1
         G = self.lift(self.params(s))

@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 
 from ilc._validate import DivergenceWarning
-from ilc.certificates.bounds import convergence
+from ilc.certificates.convergence import convergence
 from ilc.core.laws.update import UpdateLaw
 from ilc.core.operators.arimoto import PType
 from ilc.core.simulation import simulate

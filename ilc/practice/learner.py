@@ -18,7 +18,7 @@ import control as ct
 import numpy as np
 
 from ilc._validate import DimensionError, UnsafeUpdateError, as_array, as_signal, count
-from ilc.certificates.bounds import convergence
+from ilc.certificates.convergence import convergence
 from ilc.core.laws.base import Law, fields_of
 from ilc.core.lifted import LiftedMatrix, LiftedSystem
 from ilc.core.signals import restore_shape

@@ -49,10 +49,11 @@ import numpy as np
 import pandas as pd
 
 from ilc._validate import DivergenceWarning, IllConditionedWarning, as_signal
-from ilc.certificates.bounds import DIVERGENT, NOT_CERTIFIED, convergence
+from ilc.certificates.convergence import convergence
 from ilc.certificates.matrix_free import operator_norm
 from ilc.certificates.noise import converged_error_covariance
 from ilc.certificates.robust import robust_margin
+from ilc.certificates.verdict import DIVERGENT, NOT_CERTIFIED
 from ilc.core.laws.base import Law
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw

@@ -34,9 +34,10 @@ from ilc._validate import (
     positive,
 )
 from ilc._validate import seed as check_seed
-from ilc.certificates.bounds import DIVERGENT, MONOTONE, convergence
+from ilc.certificates.convergence import convergence
 from ilc.certificates.frequency import iteration_frequency_response
 from ilc.certificates.gains import gain_interval
+from ilc.certificates.verdict import DIVERGENT, MONOTONE
 from ilc.core.laws.base import Law, check_law
 from ilc.core.laws.norm_optimal import NormOptimal
 from ilc.core.laws.update import UpdateLaw

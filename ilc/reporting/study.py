@@ -314,7 +314,7 @@ def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
     """Certify every operator on the arm's linearised trial map."""
     import pandas as pd
 
-    from ilc.certificates.bounds import convergence
+    from ilc.certificates.convergence import convergence
     from ilc.core.laws.update import UpdateLaw
     from ilc.core.operators.model import ModelInverse
     from ilc.tasks.trajectory import arimoto_gains, linearized_trials
@@ -399,7 +399,7 @@ def robustness_study(quick: bool, seed: int, progress: Progress = _silent) -> Ro
 
     import control as ct
 
-    from ilc.certificates.bounds import convergence
+    from ilc.certificates.convergence import convergence
     from ilc.certificates.noise import converged_error_covariance, monte_carlo
     from ilc.certificates.robust import parametric_worst_case, robustness_tradeoff
     from ilc.core.laws.norm_optimal import NormOptimal
