@@ -197,20 +197,135 @@ def test_every_module_imports_in_isolation(module):
         sys.modules.update(saved)
 
 
-def test_no_public_function_shares_a_name_with_a_module_on_its_path():
-    clashes = []
+def test_no_package_attribute_shadows_its_submodule():
+    """``pkg.name`` is the submodule ``pkg/name.py`` whenever there is one.
+
+    A package that re-exported a function named as one of its modules (the function
+    ``convergence`` of ``ilc/certificates/convergence.py``) would make
+    ``ilc.certificates.convergence`` the function: ``import ilc.certificates.convergence
+    as m`` would give the function, and the module's constants could not be reached (or
+    patched) by their path.  A module may hold the function it is named after; the
+    package then does not re-export it (``ilc`` does: ``ilc.convergence``).
+    """
+    shadowed = []
     for module, path in MODULES.items():
         if path.name != "__init__.py":
             continue
         pkg = importlib.import_module(module)
-        for sub in (p.stem for p in path.parent.glob("*.py")):
-            obj = getattr(pkg, sub, None)
-            if obj is not None and inspect.isfunction(obj):
-                clashes.append(f"{module}.{sub}")
-        for sub in (p.name for p in path.parent.iterdir() if (p / "__init__.py").exists()):
-            if inspect.isfunction(getattr(pkg, sub, None)):
-                clashes.append(f"{module}.{sub}")
-    assert clashes == []
+        subs = [p.stem for p in path.parent.glob("*.py") if p.stem != "__init__"]
+        subs += [p.name for p in path.parent.iterdir() if (p / "__init__.py").exists()]
+        for sub in subs:
+            sub_module = importlib.import_module(f"{module}.{sub}")
+            if getattr(pkg, sub) is not sub_module:
+                shadowed.append(f"{module}.{sub}")
+    assert shadowed == []
+    import ilc.certificates.convergence as driver
+
+    assert inspect.ismodule(driver) and ilc.convergence is driver.convergence
+
+
+#: A module stays under this many lines, a function under ``FUNCTION_LINES`` lines of code:
+#: the limits are a prompt to split by concept.
+MODULE_LINES = 700
+FUNCTION_LINES = 80
+
+#: The modules longer than ``MODULE_LINES``, and why.
+LONG_MODULES = {
+    "ilc._validate": "the argument checks, one checker per kind, are one module by design; "
+                     "the exceptions move to ilc/errors.py in step 5",
+    "ilc.arm.model": "one class, PlanarArm, whose kinematics, dynamics, energy and point "
+                     "motion share the CasADi functions it builds once",
+    "ilc.core.laws.constrained": "the constrained law with its chain of solvers (HPIPM, OSQP, "
+                                 "qpOASES) and the bound checks after every solve",
+    "ilc.reporting.report": "split in step 5 (reporting)",
+    "ilc.tasks.ball_throwing": "split in step 4 (tasks)",
+    "ilc.tasks.target_positioning": "split in step 4 (tasks)",
+    "ilc.tasks.trajectory": "split in step 4 (tasks)",
+}
+
+#: The functions longer than ``FUNCTION_LINES`` lines of code, and why.
+LONG_FUNCTIONS = {
+    "ilc.core.simulation.simulate": "split in step 4 (the one trial loop, run_trials)",
+    "ilc.reporting.assistant._assess": "split in step 5 (reporting)",
+    "ilc.reporting.comparison.compare": "split in step 5 (reporting)",
+}
+
+
+def _docstring_lines(tree: ast.Module) -> set:
+    lines = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            first = node.body[0] if node.body else None
+            if (isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+                    and isinstance(first.value.value, str)):
+                lines.update(range(first.lineno, first.end_lineno + 1))
+    return lines
+
+
+def _functions(node, prefix):
+    """``(qualified name, node)`` of every function and method under ``node``."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            name = f"{prefix}.{child.name}"
+            if not isinstance(child, ast.ClassDef):
+                yield name, child
+            yield from _functions(child, name)
+
+
+def _lines_of_code(path: Path, module: str) -> dict:
+    """``{qualified name: lines of code}`` of a module's functions: the lines of the body
+    that are neither blank, nor comments, nor docstrings (nested functions count in
+    their enclosing function too)."""
+    tree, source = _tree(path), path.read_text().splitlines()
+    docs = _docstring_lines(tree)
+    out = {}
+    for name, fn in _functions(tree, module):
+        out[name] = sum(1 for i in range(fn.body[0].lineno, fn.end_lineno + 1)
+                        if i not in docs and source[i - 1].strip()
+                        and not source[i - 1].strip().startswith("#"))
+    return out
+
+
+def test_each_module_stays_under_700_lines():
+    long = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
+    long = {m: n for m, n in long.items() if n >= MODULE_LINES}
+    assert {m: n for m, n in long.items() if m not in LONG_MODULES} == {}
+    assert sorted(set(LONG_MODULES) - set(long)) == []  # an exception no longer needed goes
+
+
+def test_each_function_stays_under_80_lines_of_code():
+    long = {name: n for m, p in MODULES.items() for name, n in _lines_of_code(p, m).items()
+            if n >= FUNCTION_LINES}
+    assert {f: n for f, n in long.items() if f not in LONG_FUNCTIONS} == {}
+    assert sorted(set(LONG_FUNCTIONS) - set(long)) == []  # an exception no longer needed goes
+
+
+def test_lines_of_code_leave_out_docstrings_comments_and_blank_lines(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text('''"""Module."""
+
+
+def f(x):
+    """Doc
+    string."""
+    # a comment
+
+    y = (x +
+         1)  # two lines of code
+
+    def g():
+        """Nested."""
+        return """not a docstring:
+        code"""
+
+    return g
+
+
+class C:
+    def m(self):
+        return 1
+''')
+    assert _lines_of_code(path, "m") == {"m.f": 6, "m.f.g": 2, "m.C.m": 1}
 
 
 def test_every_module_declares_all():
