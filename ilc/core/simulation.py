@@ -1,18 +1,27 @@
-"""Running learning trials: :func:`simulate` and its result :class:`ILCResult`.
+"""Running learning trials: the one trial loop :func:`run_trials`, :func:`simulate` and its result.
 
 A run applies a law trial after trial to a plant.  The plant is either a
 :class:`~ilc.LiftedSystem` / :class:`~ilc.LiftedMatrix` (the true system, which
 may differ from the model inside the law) or any callable mapping an input
 ``(nu, N)`` to an output ``(ny, N)`` on the output window, such as the trial map
 of a nonlinear arm.
+
+Every learning run of the package goes through :func:`run_trials`: a *measure*
+(run one trial with a command, return what was measured), a *step* (the next
+command from the last command and its measurement) and, optionally, a
+:class:`DivergenceRule` (when to stop a run whose error diverges, why, and the
+warning that says so).  :func:`simulate` is that loop with a law's workspace as
+the step; the arm experiments of :mod:`ilc.tasks` (trajectory learning,
+positioning, throwing) are that loop with their own measures and steps.
 """
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,13 +47,208 @@ from ilc.core.signals import LiftedBase
 
 __all__ = [
     "DIVERGENCE_THRESHOLD",
+    "DivergenceRule",
     "ILCResult",
+    "TrialRecord",
+    "run_trials",
     "simulate",
 ]
 
 #: A run stops when an error norm exceeds this factor times the scale of the
 #: problem (the larger of ``‖e_0‖`` and ``‖y_d − d‖``), or is not finite.
 DIVERGENCE_THRESHOLD = 1e10
+
+
+@dataclass(frozen=True)
+class DivergenceRule:
+    """When a run of trials stops because its error diverges, why, and the warning.
+
+    A trial's *error measure* (a norm of its error, from what the trial measured)
+    diverges when it is not finite or exceeds ``threshold`` times the run's
+    *scale*, which the first trial fixes: ``scale(first error measure)``.  The run
+    also stops when a trial's output is not finite, when the plant or the step
+    raises :class:`~ilc.DivergenceError`, or when the next command is not finite.
+    :func:`run_trials` then keeps the trials before and warns once
+    (:class:`~ilc.DivergenceWarning`, pointing at the caller outside the package).
+
+    Parameters
+    ----------
+    threshold : float
+        Positive factor on the run's scale.
+    error : callable
+        A measurement (what the trial's measure returned) to its error measure.
+    scale : callable, optional
+        The first trial's error measure to the run's scale; default the identity
+        (the first error measure itself).
+    output : callable, optional
+        A measurement to the output whose finiteness is checked (the plant's true
+        output); default none checked (the error measure alone).
+    subject : str, default "the learning error"
+        What diverged, in the warning.
+    unit : str, default "finite trial"
+        What a kept trial is called in the warning (``"movement"``, ...).
+    measure : str, default "the error norm"
+        The error measure's name in the cause.
+    command : str, default "the next command"
+        The command's name in the cause.
+
+    Raises
+    ------
+    ValueError
+        If ``threshold`` is not positive and finite.
+
+    Examples
+    --------
+    >>> rule = DivergenceRule(10.0, error=float)
+    >>> limit = rule.limit(2.0)
+    >>> rule.cause(5.0, 5.0, limit) is None, rule.cause(30.0, 30.0, limit)
+    (True, 'the error norm 30 passed 10 times its scale')
+    """
+
+    threshold: float
+    error: Callable[[Any], float]
+    scale: Callable[[float], float] | None = None
+    output: Callable[[Any], Any] | None = None
+    subject: str = "the learning error"
+    unit: str = "finite trial"
+    measure: str = "the error norm"
+    command: str = "the next command"
+
+    def __post_init__(self):
+        object.__setattr__(self, "threshold", positive(self.threshold, "threshold"))
+
+    def limit(self, first: float) -> float:
+        """The error measure beyond which the run diverges, from the first trial's."""
+        return self.threshold * (first if self.scale is None else self.scale(first))
+
+    def cause(self, measurement: Any, error: float, limit: float) -> str | None:
+        """Why the trial of ``measurement`` (error measure ``error``) diverged, or None."""
+        if self.output is not None and not np.all(np.isfinite(self.output(measurement))):
+            return "the plant's output is not finite"
+        if not np.isfinite(error):
+            return f"{self.measure} is not finite"
+        if error > limit:
+            return f"{self.measure} {error:.3g} passed {self.threshold:g} times its scale"
+        return None
+
+    def command_cause(self, command: Any) -> str | None:
+        """Why the next command stops the run (it is not finite), or None."""
+        return None if np.all(np.isfinite(command)) else f"{self.command} is not finite"
+
+    def warn(self, kept: int, cause: str) -> None:
+        """The :class:`~ilc.DivergenceWarning` of a run stopped after ``kept`` trials."""
+        warnings.warn(f"{self.subject} diverged: the run was stopped after {kept} "
+                      f"{self.unit}(s): {cause}", DivergenceWarning,
+                      stacklevel=user_stacklevel())
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """What :func:`run_trials` kept: the trials' commands and measurements, in order.
+
+    Attributes
+    ----------
+    commands, measurements : tuple
+        ``commands[k]`` was applied in trial ``k`` and measured ``measurements[k]``
+        (what the measure returned); the trials before a divergence only.
+    cause : str or None
+        Why the run stopped early (:class:`DivergenceRule`), None if it ran every trial.
+    """
+
+    commands: tuple
+    measurements: tuple
+    cause: str | None = None
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run stopped early because it diverged."""
+        return self.cause is not None
+
+
+def run_trials(step: Callable[[int, Any, Any], Any], measure: Callable[[Any], Any],
+               trials: int, *, first: Any, divergence: DivergenceRule | None = None,
+               accept: Callable[[int, Any, Any], None] | None = None) -> TrialRecord:
+    """The trial loop: measure a command, keep it, make the next from the measurement.
+
+    Trial ``k`` runs ``measurement = measure(command)``; unless ``divergence``
+    stops the run there, it is kept, ``accept(k, command, measurement)`` sees it,
+    and (but after the last trial) ``command = step(k, command, measurement)``
+    makes the next command.  Trial 0 runs ``first``.
+
+    Parameters
+    ----------
+    step : callable
+        ``(k, command, measurement) -> next command``: the learning update.
+    measure : callable
+        ``command -> measurement``: one trial on the plant (any object the step,
+        ``accept`` and the rule read).
+    trials : int
+        Trials to run (the step runs ``trials − 1`` times).
+    first : object
+        The first trial's command.
+    divergence : DivergenceRule, optional
+        The rule that stops a diverging run (and the plant's or the step's
+        :class:`~ilc.DivergenceError`); without one every trial runs and every
+        error propagates.
+    accept : callable, optional
+        ``(k, command, measurement)``, called for each kept trial before the step.
+
+    Returns
+    -------
+    TrialRecord
+
+    Warns
+    -----
+    DivergenceWarning
+        If ``divergence`` stopped the run (:meth:`DivergenceRule.warn`).
+
+    Examples
+    --------
+    >>> rec = run_trials(lambda k, u, y: u - 0.5 * (y - 1.0), lambda u: 2.0 * u, 4, first=0.0)
+    >>> rec.commands, rec.measurements
+    ((0.0, 0.5, 0.5, 0.5), (0.0, 1.0, 1.0, 1.0))
+    """
+    trials = count(trials, "trials")
+    commands: list = []
+    measurements: list = []
+    command, limit, cause = first, None, None
+    quiet = (np.errstate(over="ignore", invalid="ignore") if divergence is not None
+             else contextlib.nullcontext())
+    with quiet:
+        for k in range(trials):
+            try:
+                measurement = measure(command)
+            except DivergenceError as exc:  # the plant itself reports the overflow
+                if divergence is None:
+                    raise
+                cause = str(exc)
+                break
+            if divergence is not None:
+                error = float(divergence.error(measurement))
+                limit = divergence.limit(error) if limit is None else limit
+                cause = divergence.cause(measurement, error, limit)
+                if cause is not None:
+                    break
+            commands.append(command)
+            measurements.append(measurement)
+            if accept is not None:
+                accept(k, command, measurement)
+            if k == trials - 1:
+                break
+            try:
+                command = step(k, command, measurement)
+            except DivergenceError as exc:
+                if divergence is None:
+                    raise
+                cause = str(exc)
+                break
+            if divergence is not None:
+                cause = divergence.command_cause(command)
+                if cause is not None:
+                    break
+    if divergence is not None and cause is not None:
+        divergence.warn(len(measurements), cause)
+    return TrialRecord(tuple(commands), tuple(measurements), cause)
 
 
 @dataclass(frozen=True, repr=False)
@@ -160,6 +364,38 @@ def _noise_std(noise, ny, name):
     return None if noise is None else per_joint(noise, name, ny)[:, None]
 
 
+class _Measured(NamedTuple):
+    """One trial of :func:`simulate`: the true and measured output, the error, its norm."""
+
+    true_output: np.ndarray
+    output: np.ndarray
+    error: np.ndarray
+    norm: float
+
+
+def _plant_and_trial(plant, lifted):
+    """The trial the law starts on, and the plant as a function of the input."""
+    if isinstance(plant, LiftedBase):
+        G = plant if lifted is None else check_lifted(lifted, "lifted")
+        if G.shape != plant.shape:
+            raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
+        return G, plant._apply2d  # type: ignore[attr-defined]
+    if not callable(plant):
+        raise TypeError(f"plant must be a lifted map (LiftedSystem, LTVSystem, LiftedMatrix) or "
+                        f"a callable, got "
+                        f"{type(plant).__name__}")
+    if lifted is None:
+        try:
+            lifted = check_trial(plant, "plant")
+        except TypeError:
+            raise TypeError(
+                "lifted must be given when plant is a callable without the attributes "
+                f"{', '.join(TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
+                "tells the law the trial's length, sample time and window"
+            ) from None
+    return check_trial(lifted, "lifted"), plant
+
+
 def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, reference: ArrayLike,
              trials: int, *, disturbance: ArrayLike | None = None,
              noise: ArrayLike | None = None, seed: Seed = None,
@@ -224,27 +460,7 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
     >>> res.error_norms.round(12)
     array([4.47213595, 0.        , 0.        ])
     """
-    if isinstance(plant, LiftedBase):
-        G = plant if lifted is None else check_lifted(lifted, "lifted")
-        if G.shape != plant.shape:
-            raise ValueError(f"lifted has shape {G.shape}, the plant {plant.shape}")
-        run = plant._apply2d  # type: ignore[attr-defined]
-    elif callable(plant):
-        if lifted is None:
-            try:
-                lifted = check_trial(plant, "plant")
-            except TypeError:
-                raise TypeError(
-                    "lifted must be given when plant is a callable without the attributes "
-                    f"{', '.join(TRIAL_ATTRIBUTES)}: the LiftedSystem or LiftedMatrix that "
-                    "tells the law the trial's length, sample time and window"
-                ) from None
-        G = check_trial(lifted, "lifted")
-        run = plant
-    else:
-        raise TypeError(f"plant must be a lifted map (LiftedSystem, LTVSystem, LiftedMatrix) or "
-                        f"a callable, got "
-                        f"{type(plant).__name__}")
+    G, run = _plant_and_trial(plant, lifted)
     check_law(law)
     trials = count(trials, "trials")
     nu, ny, N = G.n_inputs, G.n_outputs, G.N
@@ -274,64 +490,38 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         y = y_true if std is None else y_true + std * rng.standard_normal((ny, N))
         return y_true, y
 
+    def measure(v):
+        y_true, y = experiment(v)
+        e = r - y
+        return _Measured(y_true, y, e, float(np.linalg.norm(e)))
+
     ws = law.start(G, reference=r if law.needs_reference else None)
-    measures = law.needs_experiments
     extra = 0
-    inputs, outputs, errors, true_errors = [], [], [], []
-    limit = None
-    diverged = False
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(trials + 1):
-            try:
-                y_true, y = experiment(u)
-            except DivergenceError as exc:  # the plant itself reports the overflow
-                cause = str(exc)
-                diverged = True
-                break
-            e = r - y
-            norm = float(np.linalg.norm(e))
-            if limit is None:
-                limit = divergence_threshold * max(norm, float(np.linalg.norm(r - d)), 1e-300)
-            if not np.isfinite(norm) or not np.all(np.isfinite(y)) or norm > limit:
-                cause = ("the plant's output is not finite" if not np.all(np.isfinite(y_true))
-                         else "the error norm is not finite" if not np.isfinite(norm)
-                         else f"the error norm {norm:.3g} passed {divergence_threshold:g} times "
-                              "its scale")
-                diverged = True
-                break
-            inputs.append(u)
-            outputs.append(y)
-            errors.append(e)
-            true_errors.append(r - y_true)
-            if k < trials:
-                try:
-                    if measures:
-                        u, n_extra = ws.compute_input_measured(u, e, y,
-                                                               lambda v: experiment(v)[1])
-                        extra += n_extra
-                    else:
-                        u = ws.compute_input(u, e)
-                except DivergenceError as exc:
-                    cause, diverged = str(exc), True
-                    break
-                if not np.all(np.isfinite(u)):
-                    cause = "the law's next input is not finite"
-                    diverged = True
-                    break
-    if diverged:
-        warnings.warn(
-            f"the learning error diverged: the run was stopped after {len(errors)} finite "
-            f"trial(s): {cause}",
-            DivergenceWarning,
-            stacklevel=user_stacklevel(),
-        )
+
+    def step(_k, v, m):
+        nonlocal extra
+        if not law.needs_experiments:
+            return ws.compute_input(v, m.error)
+        v, n_extra = ws.compute_input_measured(v, m.error, m.output,
+                                               lambda w: experiment(w)[1])
+        extra += n_extra
+        return v
+
+    scale = max(float(np.linalg.norm(r - d)), 1e-300)
+    rule = DivergenceRule(divergence_threshold, error=lambda m: m.norm,
+                          scale=lambda first: max(first, scale),
+                          output=lambda m: m.true_output, command="the law's next input")
+    rec = run_trials(step, measure, trials + 1, first=u, divergence=rule)
 
     def stack(rows, n):
         return np.array(rows, dtype=float).reshape(len(rows), n, N)
 
+    outputs = [m.output for m in rec.measurements]
+    errors = [m.error for m in rec.measurements]
+    true_errors = [r - m.true_output for m in rec.measurements]
     errs = stack(errors, ny)
     return ILCResult(
-        inputs=stack(inputs, nu),
+        inputs=stack(rec.commands, nu),
         outputs=stack(outputs, ny),
         errors=errs,
         true_errors=stack(true_errors, ny),
@@ -339,7 +529,7 @@ def simulate(plant: Trial | Callable[[np.ndarray], ArrayLike], law: Law, referen
         reference=r,
         dt=G.dt,
         delay=G.delay,
-        diverged=diverged,
+        diverged=rec.diverged,
         extra_experiments=extra,
         log=ws.log,
     )
