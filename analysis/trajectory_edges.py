@@ -14,7 +14,7 @@ treatment, at the default sensor noise and at 30 times it, the RMS velocity erro
   10–25 % inertial errors);
 * **refined**: the same with the model refined during practice (``refine_model=True``);
 * **p**, **d**, **pd**: the Arimoto-type operators with their gains chosen by
-  :func:`ilc.tasks.trajectory.arimoto_gains` for that edge treatment and noise.
+  :func:`ilc.tasks.arimoto.arimoto_gains` for that edge treatment and noise.
 
 The table's last column is the RMS error of movement 40 over its first 100 samples
 (the start of the motion), where the growth with odd padding sits.
@@ -40,7 +40,8 @@ from pathlib import Path
 import numpy as np
 
 import ilc
-from ilc.tasks.trajectory import DEFAULT_NOISE, TRUE_ARM_ERRORS, trajectory_learning
+from ilc.tasks.setting import DEFAULT_NOISE, TRUE_ARM_ERRORS, ArmExperiment
+from ilc.tasks.trajectory import trajectory_learning
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import generated_blocks
@@ -53,14 +54,14 @@ SOURCE = "trajectory_edges.py"
 MOVEMENTS = 40
 SHOWN = (0, 1, 3, 10, 20, 30, 39)
 
-#: The sensor-noise factors on :data:`ilc.tasks.trajectory.DEFAULT_NOISE`.
+#: The sensor-noise factors on :data:`ilc.tasks.setting.DEFAULT_NOISE`.
 NOISE_FACTORS = (1.0, 30.0)
 
 OPERATORS = ("exact arm", "model", "refined", "p", "d", "pd")
 
 
 def true_arm():
-    """The default true arm, rebuilt from :data:`~ilc.tasks.trajectory.TRUE_ARM_ERRORS`."""
+    """The default true arm, rebuilt from :data:`~ilc.tasks.setting.TRUE_ARM_ERRORS`."""
     p, e = ilc.arm.model.DIRECT_DRIVE_PARAMETERS, TRUE_ARM_ERRORS
     return ilc.direct_drive_arm(**{k: np.multiply(p[k], e[k]) for k in ("masses", "com",
                                                                         "inertias")},
@@ -70,15 +71,14 @@ def true_arm():
 def run(operator: str, edges: str, factor: float):
     """One 40-movement run of ``operator`` (a row name) with ``edges`` and ``factor`` noise."""
     setting = {"filter_edges": edges, "noise": tuple(factor * np.asarray(DEFAULT_NOISE))}
+    refine = operator == "refined"
     if operator == "exact arm":
         setting |= {"model_arm": true_arm(), "true_arm": true_arm()}
-        operator = "model"
-    elif operator == "refined":
-        setting["refine_model"] = True
-        operator = "model"
+    operator = "model" if operator in ("exact arm", "refined") else operator
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ilc.DivergenceWarning)
-        return trajectory_learning(operator, MOVEMENTS, **setting)
+        return trajectory_learning(operator, MOVEMENTS, experiment=ArmExperiment(**setting),
+                                   refine_model=refine)
 
 
 def start_error(res) -> float:

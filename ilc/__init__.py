@@ -9,8 +9,9 @@ subpackage: the algebra of learning (``ilc.core``: lifted systems, operators and
 Q filters, laws, simulation), what can be proven (``ilc.certificates``:
 convergence, gains, robustness, noise), nonlinear learning (``ilc.nonlinear``),
 the planar arm (``ilc.arm``), the paper's experiments (``ilc.tasks``, a
-namespace), practice on a machine (``ilc.practice``) and comparisons
-(``ilc.reporting``); then the package's exceptions and warnings (``ilc.errors``).
+namespace, and their setting ``ArmExperiment``), practice on a machine
+(``ilc.practice``) and comparisons (``ilc.reporting``); then the package's
+exceptions and warnings (``ilc.errors``).
 Every result object follows one protocol: ``first_below``, ``plot``, a short
 repr, ``to_dict`` / ``to_frame``.
 
@@ -100,6 +101,7 @@ from ilc.practice import (
     read_record,
 )
 from ilc.reporting import Comparison, DesignResult, ParameterBox, compare, design
+from ilc.tasks import ArmExperiment
 
 __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "__version__",
@@ -163,6 +165,7 @@ __all__ = [  # noqa: RUF022 -- grouped as the README presents them
     "quintic",
     "serial_link_arm",
     # the paper's experiments
+    "ArmExperiment",
     "tasks",
     # practice on a machine
     "ClosedLoop",

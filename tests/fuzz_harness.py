@@ -714,7 +714,8 @@ def _boundary_scenarios() -> list[Case]:
         Case("flexible_servo", "dt = nan", lambda: _servo(dt=NAN), Error((V,), "dt")),
         Case("plot_error_norms", "None", _plot_none, Error((T,), "result")),
         Case("tasks.trajectory_learning", "dt = 0.1, cutoff 3 Hz: diverges in movement 1",
-             lambda: ilc.tasks.trajectory_learning(movements=2, dt=0.1, cutoff_hz=3.0),
+             lambda: ilc.tasks.trajectory_learning(
+                 movements=2, experiment=ilc.ArmExperiment(dt=0.1, cutoff_hz=3.0)),
              Correct(lambda r: r.diverged and r.movements == 0
                      and "diverged in the first movement" in repr(r)
                      and r.to_dict()["first RMS error (rad/s)"] is None)),
@@ -815,11 +816,12 @@ def _task_scenarios() -> list[Case]:
         Case("tasks.trajectory_learning", "movements 2.5",
              lambda: tasks.trajectory_learning(movements=2.5), Error((T,), "movements")),
         Case("tasks.trajectory_learning", "seed -1",
-             lambda: tasks.trajectory_learning(movements=2, seed=-1), Error((V,), "seed")),
+             lambda: tasks.ArmExperiment(seed=-1), Error((V,), "seed")),
         Case("tasks.trajectory_learning", "dt = 0.1 (8 Hz above Nyquist)",
-             lambda: tasks.trajectory_learning(movements=2, dt=0.1), Error((V,), "cutoff_hz")),
+             lambda: tasks.ArmExperiment(dt=0.1), Error((V,), "cutoff_hz")),
         Case("tasks.trajectory_learning", "dt = 0.15 blows up",
-             lambda: tasks.trajectory_learning(movements=2, dt=0.15, cutoff_hz=3.0),
+             lambda: tasks.trajectory_learning(
+                 movements=2, experiment=tasks.ArmExperiment(dt=0.15, cutoff_hz=3.0)),
              Correct(lambda r: r.diverged and r.error_norms.shape == (0,))),
     ]
 

@@ -355,7 +355,7 @@ def test_trajectory_plots(movements):
     ax = movements.plot()
     assert check_axes(ax, xlabel="movement", units=("(rad/s)",), integer="x") == [
         "measured", "noise-free"]
-    from ilc.tasks.trajectory import ArimotoGains
+    from ilc.tasks.arimoto import ArimotoGains
 
     gains = ArimotoGains(family="p", kp=np.ones((2, 4)), kd=np.zeros((2, 4)), scale=0.5,
                          kp_direction=np.ones((2, 4)), kd_direction=np.zeros((2, 4)),
@@ -461,7 +461,8 @@ def test_report_task_sections(throws, movements):
     eig, err = fig.axes
     check_axes(eig, xlabel="Re λ", references=("unit circle",))
     check_axes(err, xlabel="attempt", units=("(m)",), integer="x")
-    runs = {op: ilc.tasks.trajectory_learning("model", movements=4, seed=k)
+    runs = {op: ilc.tasks.trajectory_learning("model", movements=4,
+                                                experiment=ilc.ArmExperiment(seed=k))
             for k, op in enumerate(("model", "p", "d", "pd"))}
     traj = report.trajectory_section(study.TrajectoryStudy(runs, {"p": 5, "d": None, "pd": 7},
                                                            0.01, 12, 0))

@@ -359,6 +359,6 @@ def test_arm_is_learned_by_each_law(arm_setting):
 def test_paper_inverse_dynamics_law_on_the_same_arm():
     from ilc.tasks.trajectory import trajectory_learning
 
-    res = trajectory_learning("model", movements=3, true_arm=ilc.direct_drive_arm(
-        inertias=(0.36, 0.096)), noise=None, dt=5e-3)
+    res = trajectory_learning("model", movements=3, experiment=ilc.ArmExperiment(
+        true_arm=ilc.direct_drive_arm(inertias=(0.36, 0.096)), noise=None, dt=5e-3))
     assert res.error_norms[-1] < 0.5 * res.error_norms[0]

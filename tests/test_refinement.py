@@ -16,12 +16,12 @@ from ilc.arm.model import COULOMB_SMOOTHING
 from ilc.arm.regressor import InertialRegressor, RecursiveLeastSquares
 from ilc.errors import DimensionError
 from ilc.tasks.refinement import MAX_CONDITION, InertialRefinement, SecantCorrection
-from ilc.tasks.trajectory import _perturbed, _Task
+from ilc.tasks.setting import ArmExperiment, ArmSetup, true_arm_of
 
 
 @pytest.fixture(scope="module")
 def true_arm():
-    return _perturbed(ilc.direct_drive_arm())
+    return true_arm_of(ilc.direct_drive_arm())
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def _states(rng, n, N):
 
 @pytest.mark.parametrize("arm", [
     ilc.direct_drive_arm(),
-    _perturbed(ilc.direct_drive_arm()),
+    true_arm_of(ilc.direct_drive_arm()),
     ilc.PlanarArm([0.5, 0.4, 0.3], [3.0, 2.0, 1.0], [0.2, -0.1, 0.15], [0.1, 0.05, 0.02],
                   viscous=[0.1, 0.2, 0.3], coulomb=0.4),
     ilc.PlanarArm([0.7], [2.0], [0.3], [0.05], gravity=3.7, viscous=0.2),
@@ -208,7 +208,7 @@ def test_bad_blocks_of_recursive_least_squares():
 def test_exact_states_give_exact_parameters(true_arm, regressor):
     """With the true states, no filter, the regression at the hold midpoints is unbiased:
     what remains in the task's estimates is the learning filter's distortion."""
-    task = _Task(noise=None)
+    task = ArmSetup(ArmExperiment(noise=None))
     run = task.trial().run(task.u0)
     q, qd = (run.q[:, :-1] + run.q[:, 1:]) / 2, (run.qd[:, :-1] + run.qd[:, 1:]) / 2
     qdd = np.diff(run.qd, axis=1) / task.dt
@@ -297,7 +297,7 @@ def test_conditioning_and_short_secants():
 
 @pytest.fixture(scope="module")
 def first_movement():
-    task = _Task()
+    task = ArmSetup()
     refiner = InertialRefinement(task)
     trial = task.trial()
     run = trial.run(task.u0)

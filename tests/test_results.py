@@ -11,6 +11,7 @@ import pytest
 import ilc
 from ilc._plotting import data_lines
 from ilc._results import BOUND_TRIALS, Result, first_below
+from ilc.tasks.arimoto import ArimotoGains
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
 from ilc.tasks.target_positioning import (
     PositioningRate,
@@ -18,7 +19,7 @@ from ilc.tasks.target_positioning import (
     positioning,
     positioning_rate,
 )
-from ilc.tasks.trajectory import ArimotoGains, TrajectoryResult, trajectory_learning
+from ilc.tasks.trajectory import TrajectoryResult, trajectory_learning
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt

@@ -1,5 +1,6 @@
 """Trajectory learning (Atkeson et al. 1988, third experiment): ilc.tasks.trajectory."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -9,16 +10,9 @@ import ilc
 from ilc.arm.model import COULOMB_SMOOTHING, DEFAULT_KD, DEFAULT_KP, DIRECT_DRIVE_PARAMETERS
 from ilc.arm.regressor import InertialRegressor
 from ilc.errors import DimensionError, DivergenceWarning
-from ilc.tasks.trajectory import (
-    DEFAULT_NOISE,
-    TRUE_ARM_ERRORS,
-    ArimotoGains,
-    TrajectoryResult,
-    arimoto_condition,
-    arimoto_gains,
-    movements_to_reach,
-    trajectory_learning,
-)
+from ilc.tasks.arimoto import ArimotoGains, arimoto_condition, arimoto_gains
+from ilc.tasks.setting import DEFAULT_NOISE, TRUE_ARM_ERRORS, ArmExperiment, ArmSetup
+from ilc.tasks.trajectory import TrajectoryResult, movements_to_reach, trajectory_learning
 
 FAMILIES = ("p", "d", "pd")
 BUDGET = 20  # practice movements the P-, D- and PD-type operators get in these tests
@@ -40,6 +34,15 @@ def _documented_true_arm():
 
 def _rms(x):
     return float(np.sqrt(np.mean(np.square(x))))
+
+
+EXPERIMENT_FIELDS = {f.name for f in dataclasses.fields(ArmExperiment)}
+
+
+def _learn(*args, **kwargs):
+    """trajectory_learning with the experiment's keywords given as its ArmExperiment."""
+    setting = {k: kwargs.pop(k) for k in list(kwargs) if k in EXPERIMENT_FIELDS}
+    return trajectory_learning(*args, experiment=ArmExperiment(**setting), **kwargs)
 
 
 @pytest.fixture(scope="module")
@@ -131,15 +134,16 @@ def test_learned_feedforward_approaches_the_true_inverse_dynamics(model_run, des
 
 
 def test_default_true_arm_is_the_documented_one(model_run):
-    explicit = trajectory_learning("model", movements=4, true_arm=_documented_true_arm())
+    explicit = trajectory_learning("model", movements=4,
+                                   experiment=ArmExperiment(true_arm=_documented_true_arm()))
     np.testing.assert_array_equal(explicit.error_norms, model_run.error_norms)
 
 
 def test_same_seed_same_result_and_a_shared_first_movement(model_run, arimoto_runs):
-    again = trajectory_learning("model", movements=4, seed=0)
+    again = trajectory_learning("model", movements=4, experiment=ArmExperiment(seed=0))
     for name in ("positions", "velocities", "feedforward", "feedback", "error_norms"):
         np.testing.assert_array_equal(getattr(again, name), getattr(model_run, name))
-    other = trajectory_learning("model", movements=1, seed=1)
+    other = trajectory_learning("model", movements=1, experiment=ArmExperiment(seed=1))
     assert not np.array_equal(other.velocities[0], model_run.velocities[0])
     np.testing.assert_array_equal(other.feedforward[0], model_run.feedforward[0])
     for family in FAMILIES:
@@ -154,7 +158,8 @@ def test_same_seed_same_result_and_a_shared_first_movement(model_run, arimoto_ru
 
 def test_exact_model_leaves_only_the_sample_and_hold_residual(model_run, desired):
     exact = ilc.direct_drive_arm()
-    res = trajectory_learning("model", movements=4, true_arm=exact, noise=None)
+    res = trajectory_learning("model", movements=4,
+                              experiment=ArmExperiment(true_arm=exact, noise=None))
     assert res.error_norms[0] < 0.02 * model_run.error_norms[0]
     # the residual is the zero-order hold: the model's torque at the middle of each
     # sample interval removes almost all of it
@@ -171,9 +176,8 @@ def test_exact_model_leaves_only_the_sample_and_hold_residual(model_run, desired
 
 def test_filtering_the_whole_command_leaves_a_growing_bias_with_an_exact_model():
     exact = ilc.direct_drive_arm()
-    common = {"movements": 6, "true_arm": exact, "noise": None}
-    command = trajectory_learning("model", filter_on="command", **common)
-    increment = trajectory_learning("model", filter_on="increment", **common)
+    command, increment = (trajectory_learning("model", 6, experiment=ArmExperiment(
+        true_arm=exact, noise=None, filter_on=where)) for where in ("command", "increment"))
     assert command.filter_on == "command"
     assert command.error_norms[5] > command.error_norms[1]
     assert command.error_norms[5] > 10 * increment.error_norms[5]
@@ -261,7 +265,8 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
     ({"movements": 2.5}, TypeError, "movements must be an integer, got float 2.5"),
     ({"dt": 0.0}, ValueError, "dt must be positive"),
     ({"dt": -1e-3}, ValueError, "dt must be positive"),
-    ({"dt": 0.5}, ValueError, "dt = 0.5 s is too coarse"),
+    ({"dt": 0.5, "cutoff_hz": 0.5}, ValueError, "dt = 0.5 s is too coarse"),
+    ({"dt": 0.5}, ValueError, "cutoff_hz = 8 Hz must be below the Nyquist frequency 1 Hz"),
     ({"cutoff_hz": 0.0}, ValueError, "cutoff_hz must be positive"),
     ({"cutoff_hz": 600.0}, ValueError, "cutoff_hz = 600 Hz must be below the Nyquist"),
     ({"filter_on": "both"}, ValueError, "filter_on must be one of"),
@@ -290,7 +295,26 @@ def test_gains_beyond_the_limit_diverge_with_a_warning():
 ])
 def test_bad_arguments_of_trajectory_learning(kwargs, error, match):
     with pytest.raises(error, match=match):
-        trajectory_learning(**kwargs)
+        _learn(**kwargs)
+
+
+def test_the_experiment_is_a_checked_value_the_result_keeps(model_run):
+    experiment = ArmExperiment(noise=[1e-4, 1e-4, 2e-3, 2e-3], kp=(100.0, 25.0))
+    assert experiment.noise == (1e-4, 1e-4, 2e-3, 2e-3) and experiment.kp == (100.0, 25.0)
+    assert experiment == ArmExperiment(noise=(1e-4, 1e-4, 2e-3, 2e-3), kp=[100.0, 25.0])
+    assert hash(experiment) == hash(dataclasses.replace(experiment))
+    assert dataclasses.replace(experiment, noise=None).noise is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        experiment.dt = 2e-3
+    # the defaults resolve to the documented arms, and the run keeps its experiment
+    true, model = ArmExperiment().arms()
+    np.testing.assert_array_equal(true.masses, _documented_true_arm().masses)
+    np.testing.assert_array_equal(model.inertias, ilc.direct_drive_arm().inertias)
+    assert model_run.experiment == ArmExperiment() and ilc.ArmExperiment is ArmExperiment
+    with pytest.raises(TypeError, match="experiment must be an ArmExperiment, got dict"):
+        trajectory_learning("model", 1, experiment={"dt": 1e-3})
+    with pytest.raises(TypeError, match="unexpected keyword argument 'dt'"):
+        trajectory_learning("model", 1, dt=1e-3)
 
 
 def test_gains_of_another_family_are_refused():
@@ -303,10 +327,12 @@ def test_gains_of_another_family_are_refused():
     (lambda: arimoto_gains("p", fractions=[0.0, 0.5]), ValueError, r"fractions must be"),
     (lambda: arimoto_gains("p", fractions=[]), ValueError, r"fractions must be"),
     (lambda: arimoto_gains("p", scan_movements=0), ValueError, "scan_movements must be"),
-    (lambda: arimoto_gains("p", cutoff_hz=-8.0), ValueError, "cutoff_hz must be positive"),
+    (lambda: arimoto_gains("p", experiment="lab"), TypeError,
+     "experiment must be an ArmExperiment, got str"),
     (lambda: movements_to_reach(0.0, "p"), ValueError, "target_rms must be positive"),
     (lambda: movements_to_reach(1e-3, "p", budget=-1), ValueError, "budget must be"),
-    (lambda: movements_to_reach(1e-3, "p", movements=3), TypeError, "do not pass movements"),
+    (lambda: movements_to_reach(1e-3, "p", movements=3), TypeError,
+     "unexpected keyword argument 'movements'"),
     (lambda: movements_to_reach(1e-3, "q"), ValueError, "operator must be one of"),
 ])
 def test_bad_arguments_of_the_helpers(call, error, match):
@@ -339,8 +365,9 @@ def refined_run():
 
 @pytest.fixture(scope="module")
 def noise_free_runs():
-    return (trajectory_learning("model", movements=8, noise=None),
-            trajectory_learning("model", movements=8, noise=None, refine_model=True))
+    quiet = ArmExperiment(noise=None)
+    return (trajectory_learning("model", movements=8, experiment=quiet),
+            trajectory_learning("model", movements=8, experiment=quiet, refine_model=True))
 
 
 def test_refined_model_needs_fewer_movements(model_run, refined_run):
@@ -394,7 +421,8 @@ def test_the_safeguards_prediction_matches_the_next_movement(noise_free_runs):
 
 def test_refinement_rescues_a_model_with_twice_the_masses():
     heavy = ilc.direct_drive_arm(masses=(18.0, 8.0), inertias=(0.6, 0.16))
-    common = {"movements": 12, "model_arm": heavy, "true_arm": _documented_true_arm()}
+    common = {"movements": 12,
+              "experiment": ArmExperiment(model_arm=heavy, true_arm=_documented_true_arm())}
     fixed = trajectory_learning("model", **common)
     refined = trajectory_learning("model", refine_model=True, **common)
     # the fixed heavy model over-corrects: after a few movements its error grows again
@@ -418,8 +446,8 @@ RESULTS = Path(__file__).parents[1] / "analysis" / "results" / "trajectory_edges
 def exact_operator_runs():
     """40 movements with the true arm itself, Coulomb friction included, as the model."""
     arm = _documented_true_arm()
-    return {edges: trajectory_learning("model", movements=40, model_arm=arm, true_arm=arm,
-                                       filter_edges=edges) for edges in EDGES}
+    return {edges: trajectory_learning("model", movements=40, experiment=ArmExperiment(
+        model_arm=arm, true_arm=arm, filter_edges=edges)) for edges in EDGES}
 
 
 def test_odd_padding_makes_the_exact_operator_grow_again_at_the_start(exact_operator_runs):
@@ -442,15 +470,14 @@ def _start_error(res, movement):
 
 
 def test_the_edges_are_part_of_the_setting():
-    from ilc.tasks.trajectory import _Task
-
-    odd, default = _Task(filter_edges="ODD"), _Task()
+    odd, default = ArmSetup(ArmExperiment(filter_edges="ODD")), ArmSetup()
     assert (odd.lowpass.edges, default.lowpass.edges) == ("odd", "reflect")
     assert odd.key() != default.key()  # the Arimoto gains are cached per edge treatment
 
 
 def test_odd_padding_corrects_the_start_faster_with_a_model_without_friction(model_run):
-    odd = trajectory_learning("model", movements=4, filter_edges="odd")
+    odd = trajectory_learning("model", movements=4,
+                              experiment=ArmExperiment(filter_edges="odd"))
     assert model_run.filter_edges == "reflect"
     np.testing.assert_array_equal(odd.error_norms[0], model_run.error_norms[0])
     assert odd.error_norms[3] < model_run.error_norms[3]
@@ -507,12 +534,11 @@ def _linearized_model_iteration(edges):
     ``δu_{k+1} = (I - L G) δu_k``.  L is built from the filters' lifted matrices and the
     arm's inverse-dynamics derivatives (finite differences), not from the task's step;
     the test checks it against a finite difference of that step."""
-    from ilc.tasks.trajectory import _Task
-
     arm = _documented_true_arm()
     _, q, qd, qdd = ilc.TABLE1.sample(1e-3)
     start = (q[:, :PREFIX + 1], qd[:, :PREFIX + 1], qdd[:, :PREFIX + 1])
-    task = _Task(true_arm=arm, model_arm=arm, noise=None, reference=start, filter_edges=edges)
+    task = ArmSetup(ArmExperiment(true_arm=arm, model_arm=arm, noise=None, filter_edges=edges),
+                    start)
     u = task.learn(task.model_step, 16)["ff"][-1]  # at the fixed point (noise-free)
     trial = task.trial()
     run = trial.run(u, noise=False)
@@ -625,8 +651,9 @@ def test_the_physical_check_rejects_estimates_the_motion_does_not_excite():
     _, q, _, _ = ilc.TABLE1.sample(1e-3)
     np.testing.assert_allclose(q[0] + q[1], q[0, 0] + q[1, 0], atol=1e-12)
     exact = _documented_true_arm()
-    fixed = trajectory_learning("model", movements=10, model_arm=exact, true_arm=exact)
-    refined = trajectory_learning("model", movements=10, model_arm=exact, true_arm=exact,
+    both = ArmExperiment(model_arm=exact, true_arm=exact)
+    fixed = trajectory_learning("model", movements=10, experiment=both)
+    refined = trajectory_learning("model", movements=10, experiment=both,
                                   refine_model=True)
     rejected = [s for s in refined.refinement_status if s != "adopted"]
     assert len(rejected) >= 3
@@ -665,18 +692,19 @@ def test_three_link_arm_learns_a_user_trajectory():
     """A 3-joint arm on a user quintic, and the same motion given as samples."""
     motion = ilc.PointToPoint((0.3, 0.8, -0.5), (1.5, -0.4, 0.6), 0.6)
     arm = ilc.serial_link_arm()
-    res = trajectory_learning("model", 3, model_arm=arm, reference=motion, dt=2e-3)
+    three = ArmExperiment(model_arm=arm, dt=2e-3)
+    res = trajectory_learning("model", 3, reference=motion, experiment=three)
     assert res.velocity_errors.shape == (3, 3, 300)
     assert np.all(np.diff(res.error_norms) < 0)
     _, q, qd, qdd = motion.sample(2e-3)
     np.testing.assert_allclose(res.desired_velocities, qd[:, 1:])
     np.testing.assert_allclose(res.model_feedforward,
                                arm.inverse_dynamics(q[:, :-1], qd[:, :-1], qdd[:, :-1]))
-    sampled = trajectory_learning("model", 2, model_arm=arm, reference=(q, qd, qdd), dt=2e-3)
+    sampled = trajectory_learning("model", 2, reference=(q, qd, qdd), experiment=three)
     np.testing.assert_allclose(sampled.error_norms, res.error_norms[:2])
     # with the exact arm as its model, only the sample-and-hold residual is left
-    exact = trajectory_learning("model", 1, model_arm=arm, true_arm=arm, reference=motion,
-                                dt=2e-3, noise=None)
+    exact = trajectory_learning("model", 1, reference=motion, experiment=ArmExperiment(
+        model_arm=arm, true_arm=arm, dt=2e-3, noise=None))
     assert exact.error_norms[0] < 0.05 * res.error_norms[0]
 
 
@@ -692,16 +720,14 @@ def test_default_gains_of_other_arms_have_the_documented_character():
 def test_velocity_sensor_scale_and_the_reference_adjustment():
     """A 5 % tachometer scale: learning without the adjustment drives the measured velocity
     to the reference and the true one away from it; the adjustment restores learning."""
-    common = {"movements": 4, "dt": 2e-3}
-    consistent = trajectory_learning("model", **common)
-    biased = trajectory_learning("model", velocity_scale=1.05, **common)
-    adjusted = trajectory_learning("model", velocity_scale=1.05, adjust_reference=True,
-                                   **common)
+    consistent, biased, adjusted = (
+        trajectory_learning("model", 4, experiment=ArmExperiment(dt=2e-3, **sensor))
+        for sensor in ({}, {"velocity_scale": 1.05},
+                       {"velocity_scale": 1.05, "adjust_reference": True}))
     assert biased.true_error_norms[-1] > 5 * adjusted.true_error_norms[-1]
     assert adjusted.true_error_norms[-1] < 1.5 * consistent.true_error_norms[-1]
     # the estimate of the scale, against the differentiated position sensor
-    from ilc.tasks.trajectory import _Task
-    task = _Task(dt=2e-3, velocity_scale=(1.05, 0.97), noise=None)
+    task = ArmSetup(ArmExperiment(dt=2e-3, velocity_scale=(1.05, 0.97), noise=None))
     run = task.trial().run(task.u0)
     np.testing.assert_allclose(task.estimate_scale(run), (1.05, 0.97), rtol=5e-3)
 
@@ -713,12 +739,12 @@ def test_velocity_sensor_scale_and_the_reference_adjustment():
 ])
 def test_bad_sensor_arguments(kwargs, error, match):
     with pytest.raises(error, match=match):
-        trajectory_learning("model", 1, **kwargs)
+        _learn("model", 1, **kwargs)
 
 
 def test_a_run_that_diverges_in_its_first_movement_prints_and_tabulates():
     with pytest.warns(DivergenceWarning):
-        res = trajectory_learning(movements=2, dt=0.1, cutoff_hz=3.0)
+        res = trajectory_learning(movements=2, experiment=ArmExperiment(dt=0.1, cutoff_hz=3.0))
     assert res.diverged and res.movements == 0
     assert "diverged in the first movement" in repr(res)
     assert res.to_dict()["first RMS error (rad/s)"] is None

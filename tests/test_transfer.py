@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 import ilc
+from ilc.tasks.setting import ArmExperiment, ArmSetup
 from ilc.tasks.task_transfer import UNSEEN_TRAJECTORIES, CommandErrorModel, transfer
-from ilc.tasks.trajectory import _Task
 
 
 @pytest.fixture(scope="module")
 def result():
-    return transfer(UNSEEN_TRAJECTORIES[:2], movements=3, dt=2e-3)
+    return transfer(UNSEEN_TRAJECTORIES[:2], movements=3, experiment=ArmExperiment(dt=2e-3))
 
 
 def test_practice_transfers_by_the_refined_and_the_error_model(result):
@@ -26,12 +26,13 @@ def test_practice_transfers_by_the_refined_and_the_error_model(result):
 def test_fixed_column_is_the_first_movement_of_trajectory_learning(result):
     """An independent route to the fixed model's first attempt."""
     for traj, fixed in zip(result.trajectories, result.fixed, strict=True):
-        run = ilc.tasks.trajectory_learning("model", 1, reference=traj, dt=2e-3)
+        run = ilc.tasks.trajectory_learning("model", 1, reference=traj,
+                                            experiment=ArmExperiment(dt=2e-3))
         assert run.true_error_norms[0] == pytest.approx(fixed, rel=1e-9)
 
 
 def test_command_error_model_recovers_a_command_error_in_its_span():
-    task = _Task(dt=5e-3)
+    task = ArmSetup(ArmExperiment(dt=5e-3))
     q, qd, qdd = task.q_d, task.qd_d, task.qdd_d
     phi = np.cumsum(q, axis=0)
     error = np.vstack([0.3 * qdd[0] + 1.5 * np.cos(phi[1]), 0.2 * np.tanh(qd[1] / 0.05)])

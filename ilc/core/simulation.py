@@ -91,6 +91,8 @@ class DivergenceRule:
         The error measure's name in the cause.
     command : str, default "the next command"
         The command's name in the cause.
+    scale_name : str, default "its scale"
+        The run's scale in the cause (``"the first movement's"``, ...).
 
     Raises
     ------
@@ -113,6 +115,7 @@ class DivergenceRule:
     unit: str = "finite trial"
     measure: str = "the error norm"
     command: str = "the next command"
+    scale_name: str = "its scale"
 
     def __post_init__(self):
         object.__setattr__(self, "threshold", positive(self.threshold, "threshold"))
@@ -128,7 +131,8 @@ class DivergenceRule:
         if not np.isfinite(error):
             return f"{self.measure} is not finite"
         if error > limit:
-            return f"{self.measure} {error:.3g} passed {self.threshold:g} times its scale"
+            return (f"{self.measure} {error:.3g} passed {self.threshold:g} times "
+                    f"{self.scale_name}")
         return None
 
     def command_cause(self, command: Any) -> str | None:

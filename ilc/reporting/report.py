@@ -115,7 +115,7 @@ def arm_section(data: ArmStudy) -> Section:
         f"measured joint angles and velocities) linearised by CasADi along the first "
         f"{horizon} samples of Table 1, at the model's feedforward (eq. 19): a lifted, "
         f"time-varying {data.shape[0]} × {data.shape[1]} system.  Arimoto gains as chosen by "
-        "`ilc.tasks.trajectory.arimoto_gains` (their stability condition, then a scan); "
+        "`ilc.tasks.arimoto_gains` (their stability condition, then a scan); "
         "transient growth searched over 30 trials.\n\n" + to_markdown(table) + "\n\n"
         f"- The inverse of the *model* arm's linearisation has spectral radius "
         f"{format_value(model_row['spectral_radius'])} on the true arm; the inverse of the "

@@ -428,13 +428,16 @@ def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
     from ilc.certificates.bounds import convergence
     from ilc.core.laws.update import UpdateLaw
     from ilc.core.operators.model import ModelInverse
-    from ilc.tasks.trajectory import arimoto_gains, linearized_trials
+    from ilc.tasks.arimoto import arimoto_gains
+    from ilc.tasks.setting import ArmExperiment
+    from ilc.tasks.trajectory import linearized_trials
 
     horizon = 60 if quick else 150
-    true, model = linearized_trials(horizon, seed=seed)
+    experiment = ArmExperiment(seed=seed)
+    true, model = linearized_trials(horizon, experiment=experiment)
     laws = {}
     for family in ("p", "d", "pd"):
-        g = arimoto_gains(family, seed=seed)
+        g = arimoto_gains(family, experiment=experiment)
         laws[f"{family.upper()}-type (g = {g.scale:.3g})"] = UpdateLaw(g.operator())
     laws["model inverse (model arm)"] = UpdateLaw(ModelInverse(model))
     laws["model inverse (true arm)"] = UpdateLaw(ModelInverse(true))
@@ -452,17 +455,19 @@ def arm_study(quick: bool, seed: int, progress: Progress = _silent) -> ArmStudy:
 
 def trajectory_study(quick: bool, seed: int, progress: Progress = _silent) -> TrajectoryStudy:
     """Trajectory learning with every operator, and the practice each needs."""
+    from ilc.tasks.setting import ArmExperiment
     from ilc.tasks.trajectory import movements_to_reach, trajectory_learning
 
+    experiment = ArmExperiment(seed=seed)
     runs = {}
     for op in ("model", "p", "d", "pd"):
-        runs[op] = trajectory_learning(op, movements=4, seed=seed)
+        runs[op] = trajectory_learning(op, movements=4, experiment=experiment)
         progress(f"trajectory learning: {op}")
     target = float(runs["model"].error_norms[3])
     budget = 12 if quick else 30
     needed = {}
     for op in ("p", "d", "pd"):
-        needed[op] = movements_to_reach(target, op, budget=budget, seed=seed)
+        needed[op] = movements_to_reach(target, op, budget=budget, experiment=experiment)
         progress(f"movements to reach: {op}")
     return TrajectoryStudy(runs, needed, target, budget, seed)
 
@@ -581,6 +586,7 @@ def robustness_study(quick: bool, seed: int, progress: Progress = _silent) -> Ro
 def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> RefinementStudy:
     """Every task with a fixed model and with the model refined during practice."""
     from ilc.tasks.ball_throwing import throwing
+    from ilc.tasks.setting import ArmExperiment
     from ilc.tasks.target_positioning import positioning, positioning_rate
     from ilc.tasks.task_transfer import transfer
     from ilc.tasks.trajectory import trajectory_learning
@@ -601,7 +607,8 @@ def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> Re
                  "attempts"))
     progress("refinement: positioning")
     movements = 4 if quick else 6
-    fixed, refined = (trajectory_learning("model", movements=movements, seed=seed,
+    experiment = ArmExperiment(seed=seed)
+    fixed, refined = (trajectory_learning("model", movements=movements, experiment=experiment,
                                           refine_model=r) for r in (False, True))
     for tol in (0.01, 0.005):
         rows.append(("trajectory learning", "inertial errors, friction", f"{tol:g} rad/s",
@@ -611,7 +618,8 @@ def refinement_study(quick: bool, seed: int, progress: Progress = _silent) -> Re
     t_fixed, t_refined = throwing(8), throwing(8, refine_model=True)
     rows.append(("throwing", "gravity only", "ball radius", t_fixed.first_hit,
                  t_refined.first_hit, "throw"))
-    moved = transfer(movements=movements, seed=seed, dt=2e-3 if quick else 1e-3)
+    moved = transfer(movements=movements,
+                     experiment=ArmExperiment(seed=seed, dt=2e-3 if quick else 1e-3))
     progress("refinement: transfer")
     return RefinementStudy(rows, refined, movements, moved)
 

@@ -6,23 +6,28 @@
   eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
-  (eqs. 16–17, Figure 4), the ball leaving its hole by physics;
+  (eqs. 16–17, Figure 4), the ball leaving its hole by physics
+  (:mod:`~ilc.tasks.ballistics`: the seated ball's release, the drag flight);
   :func:`modular_throwing` (:mod:`~ilc.tasks.modular`) learns separate
   motion and flight models from the measured release;
 * :func:`trajectory_learning` (:mod:`~ilc.tasks.trajectory`) — learning the
   Table 1 quintic trajectory on a direct-drive arm with an inverse-dynamics
   model (eqs. 18–22, Figures 6 and 7), beside Arimoto-style P-, D- and PD-type
-  learning, for any reference trajectory and any number of links;
+  learning (:mod:`~ilc.tasks.arimoto`), for any reference trajectory and any
+  number of links, in the setting of an :class:`ArmExperiment`
+  (:mod:`~ilc.tasks.setting`: the arms, sensors, PD loop and learning filter);
 * :func:`transfer` (:mod:`~ilc.tasks.task_transfer`) — the first attempt at
   unseen trajectories after practice, with the fixed, the refined and a learned
   command-error model.
 
+Every run is :func:`ilc.core.simulation.run_trials`, the package's one trial loop.
 Each returns a frozen result with ``error_norms`` (the task's performance
 measure per attempt, attempt 0 first) and the signals of its figures, following
 the package's result protocol (:mod:`ilc._results`): ``first_below``, ``plot``,
 a short repr, ``to_dict`` and ``to_frame``.
 """
 
+from ilc.tasks.arimoto import ArimotoGains, arimoto_gains
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
 from ilc.tasks.modular import (
     ModularThrowingResult,
@@ -30,6 +35,7 @@ from ilc.tasks.modular import (
     modular_throwing,
     throwing_robustness,
 )
+from ilc.tasks.setting import ArmExperiment
 from ilc.tasks.target_positioning import (
     PositioningRate,
     PositioningResult,
@@ -37,16 +43,11 @@ from ilc.tasks.target_positioning import (
     positioning_rate,
 )
 from ilc.tasks.task_transfer import CommandErrorModel, TransferResult, transfer
-from ilc.tasks.trajectory import (
-    ArimotoGains,
-    TrajectoryResult,
-    arimoto_gains,
-    movements_to_reach,
-    trajectory_learning,
-)
+from ilc.tasks.trajectory import TrajectoryResult, movements_to_reach, trajectory_learning
 
 __all__ = [
     "ArimotoGains",
+    "ArmExperiment",
     "CommandErrorModel",
     "ModularThrowingResult",
     "PositioningRate",

@@ -313,8 +313,8 @@ class InertialRefinement:
 
     Parameters
     ----------
-    task : ilc.tasks.trajectory._Task
-        The experiment: arms, trajectory, filter, PD gains.
+    task : ilc.tasks.setting.ArmSetup
+        The experiment set up for its trajectory: arms, filter, PD gains.
 
     Attributes
     ----------
@@ -362,7 +362,7 @@ class InertialRefinement:
         task = self.task
         self.adopted = np.array(pi, dtype=float)
         self._model = self._dynamics(self.adopted)
-        self._desired = task._model_torque(task.q_d, task.qd_d, self._model)
+        self._desired = task.model_torque(task.q_d, task.qd_d, self._model)
 
     def data(self, run):
         """The regression rows of a movement: ``Y`` (rows, p) and the filtered torques (rows,)."""
@@ -392,7 +392,7 @@ class InertialRefinement:
         """RMS velocity error of the next movement predicted by ``arm``, ``pi`` correcting."""
         task = self.task
         dynamics = self._dynamics(pi)
-        desired = task._model_torque(task.q_d, task.qd_d, dynamics)
+        desired = task.model_torque(task.q_d, task.qd_d, dynamics)
         u_next = task.model_step(None, u, run, dynamics, desired)
         trial = ArmTrial(arm, task.q_d[:, :-1], task.qd_d[:, :-1], kp=task.kp, kd=task.kd,
                          dt=task.dt)

@@ -4,7 +4,7 @@ Atkeson et al. (1988) name learning for non-repetitive tasks as open: "an estima
 of the command error on one task will be useful for improving the command for
 other tasks that share features".  :func:`transfer`
 measures it: after practice on the Table 1 trajectory
-(:func:`ilc.tasks.trajectory.trajectory_learning`, model-based operator), the
+(:func:`ilc.tasks.trajectory_learning`, model-based operator), the
 *first* attempt at each of a set of unseen trajectories is run with
 
 * the **fixed model** — the feedforward ``F̂(q_d, qd_d, qdd_d)`` of the model arm
@@ -37,7 +37,7 @@ from ilc._typing import ArrayLike, Axes
 from ilc._validate import as_array, count, freeze_fields, frozen, instance, non_negative
 from ilc.arm.trajectories import PointToPoint
 from ilc.tasks.refinement import InertialRefinement
-from ilc.tasks.trajectory import _Task
+from ilc.tasks.setting import ArmExperiment, ArmSetup
 
 __all__ = [
     "UNSEEN_TRAJECTORIES",
@@ -188,7 +188,7 @@ class TransferResult(Result):
 
 
 def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movements: int = 4,
-             **setting: Any) -> TransferResult:
+             *, experiment: ArmExperiment | None = None, reference=None) -> TransferResult:
     """First-attempt RMS error on unseen trajectories, before and after practice on Table 1.
 
     Parameters
@@ -197,11 +197,13 @@ def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movemen
         The unseen trajectories (as many joints as the arms have links).
     movements : int, default 4
         Practice movements on the practised trajectory (at least 2).
-    **setting
-        The experiment as in :func:`ilc.tasks.trajectory.trajectory_learning`
-        (``true_arm``, ``model_arm``, ``dt``, ``noise``, ``seed``, ``cutoff_hz``,
-        ``kp``, ``kd``, ``filter_order``, ``filter_on``, ``filter_edges``, and
-        ``reference``: the practised trajectory, default Table 1).
+    experiment : ArmExperiment, optional
+        The setting of the practice and of the first attempts (arms, sensors, PD loop,
+        learning filter), as in :func:`ilc.tasks.trajectory_learning`; default
+        ``ArmExperiment()``.
+    reference : PointToPoint or tuple of array_like, optional
+        The practised trajectory, as in :func:`ilc.tasks.trajectory_learning`; default
+        Table 1.
 
     Returns
     -------
@@ -210,13 +212,14 @@ def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movemen
     Raises
     ------
     TypeError
-        If a trajectory is not a PointToPoint.
+        If a trajectory is not a PointToPoint, or ``experiment`` not an ArmExperiment.
     ValueError
-        If ``movements < 2`` or the setting is invalid.
+        If ``movements < 2`` or a trajectory does not suit the experiment.
 
     Examples
     --------
-    >>> res = transfer(UNSEEN_TRAJECTORIES[:1], movements=3, dt=2e-3)
+    >>> import ilc
+    >>> res = transfer(UNSEEN_TRAJECTORIES[:1], movements=3, experiment=ilc.ArmExperiment(dt=2e-3))
     >>> bool(res.refined[0] < res.fixed[0]), bool(res.error_model[0] < res.fixed[0])
     (True, True)
     """
@@ -224,19 +227,18 @@ def transfer(trajectories: Iterable[PointToPoint] = UNSEEN_TRAJECTORIES, movemen
     trajectories = tuple(trajectories)
     for k, traj in enumerate(trajectories):
         instance(traj, f"trajectories[{k}]", PointToPoint)
-    task = _Task(**setting)
-    refiner = InertialRefinement(task)
-    rec = task.learn(refiner.step, movements, refiner.observe)
-    practice = np.sqrt(np.mean((task.qd_d[None, :, 1:] - rec["qd"]) ** 2, axis=(1, 2)))
+    setup = ArmSetup(experiment, reference)
+    refiner = InertialRefinement(setup)
+    rec = setup.learn(refiner.step, movements, refiner.observe,
+                      subject="the practice before the transfer")
+    practice = np.sqrt(np.mean((setup.qd_d[None, :, 1:] - rec["qd"]) ** 2, axis=(1, 2)))
     learned = rec["ff"][-1]
-    error_model = CommandErrorModel.fit(task.q_d[:, :-1], task.qd_d[:, :-1],
-                                        task.qdd_d[:, :-1], learned - task.u0)
+    error_model = CommandErrorModel.fit(setup.q_d[:, :-1], setup.qd_d[:, :-1],
+                                        setup.qdd_d[:, :-1], learned - setup.u0)
     pi, reg = refiner.adopted, refiner.regressor
     rows: dict[str, list[float]] = {"fixed": [], "refined": [], "error_model": []}
-    other = {k: v for k, v in setting.items() if k != "reference"}
     for traj in trajectories:
-        new = _Task(**{**other, "true_arm": task.true_arm, "model_arm": task.model_arm,
-                       "reference": traj})
+        new = ArmSetup(setup.experiment, traj)
         q, qd, qdd = new.q_d[:, :-1], new.qd_d[:, :-1], new.qdd_d[:, :-1]
         commands = {"fixed": new.u0, "refined": reg.inverse_dynamics(q, qd, qdd, pi),
                     "error_model": new.u0 + error_model.predict(q, qd, qdd)}
