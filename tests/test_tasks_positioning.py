@@ -16,10 +16,14 @@ from ilc.errors import DimensionError
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.target_positioning import (
     DEFAULT_TARGET,
+    DISTURBANCE_FORMS,
     RATE_FLOOR,
+    InputDisturbance,
+    OutputDisturbance,
     PositioningResult,
     PositioningTask,
     default_model,
+    disturbance_form,
     observed_rate,
     positioning,
     positioning_rate,
@@ -186,6 +190,24 @@ def test_the_forms_differ_only_in_where_the_model_jacobian_is_evaluated(task):
                                out.command_matrix, atol=1e-12)
     np.testing.assert_allclose(out.fixed_state,
                                task.model_output(out.fixed_point) - task.target_camera)
+
+
+def test_the_forms_are_two_strategies_chosen_once_by_name(task, runs):
+    assert disturbance_form("input") is DISTURBANCE_FORMS["input"] == InputDisturbance()
+    assert isinstance(disturbance_form("output"), OutputDisturbance)
+    assert disturbance_form(OutputDisturbance()) == DISTURBANCE_FORMS["output"]
+    res = positioning(OutputDisturbance(), attempts=10)  # a strategy is its name's run
+    assert res.form == "output"
+    np.testing.assert_array_equal(res.error_norms, runs["output"].error_norms)
+    # the estimates: the command error through the model inverse, and the output error
+    x, xd = task.true_system(task.first_command()), task.target_camera
+    command_error = task.model_inverse(x, "up") - task.model_inverse(xd, "up")
+    np.testing.assert_allclose(InputDisturbance().estimate(task, x, "up"),
+                               np.angle(np.exp(1j * command_error)), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(OutputDisturbance().estimate(task, x, "up"), x - xd)
+    with pytest.raises(TypeError, match="form must be 'input', 'output' or a DisturbanceForm, "
+                                        "got int"):
+        positioning(1)
 
 
 def test_positioning_rate_helper_matches_the_run(runs):

@@ -2,7 +2,8 @@
 
 * :func:`positioning` (:mod:`~ilc.tasks.target_positioning`) — positioning the
   arm's tip at a visual target seen by a miscalibrated camera: input- and
-  output-disturbance learning, with the convergence rate predicted by the
+  output-disturbance learning (two strategies, :class:`InputDisturbance` and
+  :class:`OutputDisturbance`), with the convergence rate predicted by the
   eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
@@ -37,6 +38,8 @@ from ilc.tasks.modular import (
 )
 from ilc.tasks.setting import ArmExperiment
 from ilc.tasks.target_positioning import (
+    InputDisturbance,
+    OutputDisturbance,
     PositioningRate,
     PositioningResult,
     positioning,
@@ -49,7 +52,9 @@ __all__ = [
     "ArimotoGains",
     "ArmExperiment",
     "CommandErrorModel",
+    "InputDisturbance",
     "ModularThrowingResult",
+    "OutputDisturbance",
     "PositioningRate",
     "PositioningResult",
     "ThrowingResult",

@@ -261,14 +261,17 @@ class SecantCorrection:
         return SecantUpdate("adopted" if ok else "rejected", cert, cond)
 
 
-def secant_fields(task, form, matrix, commands, measurements, updates, matrices, refine,
-                  elbow_of) -> dict:
+def secant_fields(task, form, matrix, commands, measurements, updates, matrices,
+                  refine) -> dict:
     """The secant-correction fields of a positioning result (``H = I`` for a fixed model).
 
     Parameters
     ----------
     task : PositioningTask
-    form : str
+    form : DisturbanceForm
+        The positioning form (:class:`~ilc.tasks.target_positioning.InputDisturbance` or
+        :class:`~ilc.tasks.target_positioning.OutputDisturbance`): where its refined
+        model's Jacobian is taken.
     matrix : numpy.ndarray, shape (2, 2)
         The fixed model's eq.-15 iteration matrix in the learning state, ``I - g'(s*)``.
     commands, measurements : numpy.ndarray, shape (attempts+1, 2)
@@ -277,8 +280,6 @@ def secant_fields(task, form, matrix, commands, measurements, updates, matrices,
     matrices : list of numpy.ndarray
         ``H`` after each attempt; empty for a fixed model.
     refine : bool
-    elbow_of : callable
-        The elbow branch of a command.
     """
     count = len(commands)
     if refine:
@@ -291,11 +292,9 @@ def secant_fields(task, form, matrix, commands, measurements, updates, matrices,
     jacobians = np.full((count, 2, 2), np.nan)
     for i, (theta, x) in enumerate(zip(commands, measurements, strict=True)):
         try:
-            point = task.model_inverse(x, elbow_of(theta)) if form == "input" else theta
+            jacobians[i] = form.refined_jacobian(task, theta, x, H[i])
         except ValueError:
             continue
-        Jm = task.model_jacobian(point)
-        jacobians[i] = Jm @ H[i] if form == "input" else H[i] @ Jm
     slope, eye = np.eye(2) - matrix, np.eye(2)  # g'(s*) in the learning state's coordinates
     rates = np.array([np.max(np.abs(np.linalg.eigvals(eye - np.linalg.solve(h, slope))))
                       for h in H])

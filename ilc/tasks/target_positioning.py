@@ -92,9 +92,10 @@ is the paper's step; at the fixed point ``δs_{i+1} = (I - H_i⁻¹ g') δs_i`` 
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
@@ -112,16 +113,22 @@ from ilc._validate import (
 )
 from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
+from ilc.core.simulation import run_trials
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
 from ilc.tasks.refinement import SECANT_NOISE_FACTOR, SecantCorrection, SecantUpdate, secant_fields
 
 __all__ = [
     "DEFAULT_TARGET",
+    "DISTURBANCE_FORMS",
     "RATE_FLOOR",
+    "DisturbanceForm",
+    "InputDisturbance",
+    "OutputDisturbance",
     "PositioningRate",
     "PositioningResult",
     "PositioningTask",
     "default_model",
+    "disturbance_form",
     "observed_rate",
     "positioning",
     "positioning_rate",
@@ -130,9 +137,6 @@ __all__ = [
 #: Default tip target (world coordinates, m), 0.64 m from the shoulder: well inside the
 #: reachable annulus of both the true and the model arm, elbow away from the stretched arm.
 DEFAULT_TARGET = (0.45, 0.45)
-
-
-_FORMS = ("input", "output")
 
 
 def _wrap(angle):
@@ -157,6 +161,180 @@ def _typed(value, name: str, kind: type):
 
 def _elbow(theta) -> str:
     return "up" if math.sin(theta[1]) < 0 else "down"
+
+
+class DisturbanceForm(abc.ABC):
+    """How a positioning learner turns its model into a learning step (module docstring).
+
+    A form keeps a learning *state* ``s`` (the command, or an output offset), makes
+    the attempt's command from it, estimates the disturbance from the measurement and
+    updates the state by removing it: ``s_{i+1} = s_i − estimate(x_i)``.  Its
+    linearization at the fixed point is eq. 15's ``I − Ĵ⁻¹ J``
+    (:meth:`iteration`).  The forms hold no data: they act on a
+    :class:`PositioningTask`.
+    """
+
+    #: The form's name, the user-facing selector (``positioning("input")``).
+    name: ClassVar[str]
+
+    @abc.abstractmethod
+    def initial_state(self, task: PositioningTask, command) -> np.ndarray:
+        """The learning state of the first command ``θ_0``."""
+
+    @abc.abstractmethod
+    def next_command(self, task: PositioningTask, state, branch: str) -> np.ndarray:
+        """The command of a learning state (``branch``: the first command's elbow)."""
+
+    @abc.abstractmethod
+    def model_elbow(self, command, branch: str) -> str:
+        """The elbow branch of the model inverse that estimates from ``command``'s attempt."""
+
+    @abc.abstractmethod
+    def estimate(self, task: PositioningTask, measured, elbow: str) -> np.ndarray:
+        """The disturbance the model estimates from the measurement ``x_i``."""
+
+    def update(self, task: PositioningTask, state, measured, elbow: str) -> np.ndarray:
+        """The next learning state: ``state − estimate(x_i)``."""
+        return state - self.estimate(task, measured, elbow)
+
+    @abc.abstractmethod
+    def iteration(self, task: PositioningTask, first, theta_star):
+        """Eq. 15 at the fixed point ``θ*``, from the first command ``first``.
+
+        Returns
+        -------
+        matrix, command_matrix : numpy.ndarray, shape (2, 2)
+            The step's Jacobian in the learning state and in command-error coordinates.
+        state : numpy.ndarray, shape (2,)
+            The learning state at the fixed point.
+        model_jacobian : numpy.ndarray, shape (2, 2)
+            ``Ĵ`` where the form evaluates it.
+        """
+
+    @abc.abstractmethod
+    def refined_jacobian(self, task: PositioningTask, command, measured, H) -> np.ndarray:
+        """The Jacobian of the model refined by the secant correction ``H`` (camera units).
+
+        Raises
+        ------
+        ValueError
+            If the model cannot invert ``measured`` (the input form's evaluation point).
+        """
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+@dataclass(frozen=True, repr=False)
+class InputDisturbance(DisturbanceForm):
+    """Input-disturbance learning (eqs. 7–10): estimate the command error and remove it.
+
+    The state is the command ``θ``; the estimate ``δθ_i = F̂⁻¹(x_i) − F̂⁻¹(x_d)``
+    (angle differences wrapped to (−π, π]), on the elbow branch of the attempt's
+    command; eq. 15's ``Ĵ`` is taken at ``θ̂_d = F̂⁻¹(x_d)``.
+
+    Examples
+    --------
+    >>> task = PositioningTask()
+    >>> form = InputDisturbance()
+    >>> theta = task.first_command()
+    >>> bool(np.allclose(form.estimate(task, task.target_camera, "up"), 0.0))
+    True
+    """
+
+    name: ClassVar[str] = "input"
+
+    def initial_state(self, task, command):
+        return command
+
+    def next_command(self, task, state, branch):
+        return np.asarray(state, dtype=float)
+
+    def model_elbow(self, command, branch):
+        return _elbow(command)
+
+    def estimate(self, task, measured, elbow):
+        delta = (task.model_inverse(measured, elbow)
+                 - task.model_inverse(task.target_camera, elbow))
+        return _wrap(delta)
+
+    def iteration(self, task, first, theta_star):
+        theta_hat = task.model_inverse(task.target_camera, _elbow(first))
+        Jm = task.model_jacobian(theta_hat)
+        matrix = np.eye(2) - np.linalg.solve(Jm, task.true_jacobian(theta_star))
+        return matrix, matrix, theta_star, Jm
+
+    def refined_jacobian(self, task, command, measured, H):
+        return task.model_jacobian(task.model_inverse(measured, _elbow(command))) @ H
+
+
+@dataclass(frozen=True, repr=False)
+class OutputDisturbance(DisturbanceForm):
+    """Output-disturbance learning (eqs. 16–17): estimate an output offset and aim beside it.
+
+    The state is the offset ``Δ``; the command ``F̂⁻¹(x_d + Δ)`` on the first
+    command's elbow branch; the estimate ``x_i − x_d``; eq. 15's ``Ĵ`` is taken at
+    ``θ*``.
+
+    Examples
+    --------
+    >>> task = PositioningTask()
+    >>> form = OutputDisturbance()
+    >>> theta = task.first_command()
+    >>> bool(np.allclose(form.initial_state(task, theta), 0.0))   # θ_0 = F̂⁻¹(x_d): Δ_0 = 0
+    True
+    """
+
+    name: ClassVar[str] = "output"
+
+    def initial_state(self, task, command):
+        return task.model_output(command) - task.target_camera
+
+    def next_command(self, task, state, branch):
+        return task.model_inverse(task.target_camera + state, branch)
+
+    def model_elbow(self, command, branch):
+        return branch
+
+    def estimate(self, task, measured, elbow):
+        return measured - task.target_camera
+
+    def iteration(self, task, first, theta_star):
+        J, Jm = task.true_jacobian(theta_star), task.model_jacobian(theta_star)
+        eye = np.eye(2)
+        matrix = eye - J @ np.linalg.inv(Jm)
+        command_matrix = eye - np.linalg.solve(Jm, J)
+        return matrix, command_matrix, task.model_output(theta_star) - task.target_camera, Jm
+
+    def refined_jacobian(self, task, command, measured, H):
+        return H @ task.model_jacobian(command)
+
+
+#: The positioning forms by name: the user-facing selector of :func:`positioning`.
+DISTURBANCE_FORMS = {form.name: form for form in (InputDisturbance(), OutputDisturbance())}
+
+
+def disturbance_form(form) -> DisturbanceForm:
+    """The form ``"input"`` / ``"output"`` (or a :class:`DisturbanceForm`) as its strategy.
+
+    Raises
+    ------
+    ValueError
+        If ``form`` is another string.
+    TypeError
+        If it is neither a string nor a DisturbanceForm.
+
+    Examples
+    --------
+    >>> disturbance_form("output")
+    OutputDisturbance()
+    """
+    if isinstance(form, DisturbanceForm):
+        return form
+    if not isinstance(form, str):
+        raise TypeError(f"form must be 'input', 'output' or a DisturbanceForm, got "
+                        f"{type(form).__name__}")
+    return DISTURBANCE_FORMS[choice(form, "form", tuple(DISTURBANCE_FORMS))]
 
 
 class PositioningTask:
@@ -296,63 +474,29 @@ class PositioningTask:
                                f"branch from {guess.tolist()}")
         return _wrap(theta)
 
-    def initial_state(self, form: str, command) -> np.ndarray:
-        """Learning state of the first command: ``θ_0`` or ``Δ_0 = F̂(θ_0) - x_d``."""
-        command = as_array(command, "command", shape=(2,))
-        if choice(form, "form", _FORMS) == "input":
-            return command
-        return self.model_output(command) - self.target_camera
+    def step(self, form, state, elbow: str | None = None) -> np.ndarray:
+        """One noise-free learning step of ``form``, state ``θ_i`` or ``Δ_i`` (2,) -> the next.
 
-    def command(self, form: str, state, elbow: str) -> np.ndarray:
-        """The command of a learning state: ``θ`` itself or ``F̂⁻¹(x_d + Δ)``."""
-        if choice(form, "form", _FORMS) == "input":
-            return np.asarray(state, dtype=float)
-        return self.model_inverse(self.target_camera + state, elbow)
-
-    def update(self, form: str, state, measured, elbow: str) -> np.ndarray:
-        """The learning update from the measurement ``x_i`` of the current command.
-
-        Input form: ``θ - (F̂⁻¹(x_i) - F̂⁻¹(x_d))`` (angle differences wrapped to
-        (−π, π]); output form: ``Δ - (x_i - x_d)``.
+        ``elbow`` is the model's branch: default the form's (:meth:`DisturbanceForm.model_elbow`
+        of ``θ`` for the input form, :attr:`elbow` for the output form).
         """
-        if choice(form, "form", _FORMS) == "input":
-            delta = (self.model_inverse(measured, elbow)
-                     - self.model_inverse(self.target_camera, elbow))
-            return state - _wrap(delta)
-        return state - (measured - self.target_camera)
-
-    def step(self, form: str, state, elbow: str | None = None) -> np.ndarray:
-        """One noise-free learning step, state ``θ_i`` or ``Δ_i`` (2,) -> the next state.
-
-        ``elbow`` is the model's branch: default that of ``θ`` (input form) or
-        :attr:`elbow` (output form).
-        """
+        form = disturbance_form(form)
         state = as_array(state, "state", shape=(2,))
         if elbow is None:
-            elbow = _elbow(state) if choice(form, "form", _FORMS) == "input" else self.elbow
-        theta = self.command(form, state, elbow)
-        return self.update(form, state, self.true_system(theta), elbow)
+            elbow = form.model_elbow(state, self.elbow)
+        theta = form.next_command(self, state, elbow)
+        return form.update(self, state, self.true_system(theta), elbow)
 
-    def rate(self, form: str, q_start=None) -> PositioningRate:
-        """The linearized iteration (eq. 15) at the fixed point; see the module docstring."""
-        form = choice(form, "form", _FORMS)
+    def rate(self, form, q_start=None) -> PositioningRate:
+        """The linearized iteration (eq. 15) of ``form`` at the fixed point (module docstring)."""
+        form = disturbance_form(form)
         first = self.first_command(q_start)
         theta_star = self.fixed_point(first)
-        J = self.true_jacobian(theta_star)
-        eye = np.eye(2)
-        if form == "input":
-            theta_hat = self.model_inverse(self.target_camera, _elbow(first))
-            Jm = self.model_jacobian(theta_hat)
-            matrix = command_matrix = eye - np.linalg.solve(Jm, J)
-            state = theta_star
-        else:
-            Jm = self.model_jacobian(theta_star)
-            matrix = eye - J @ np.linalg.inv(Jm)
-            command_matrix = eye - np.linalg.solve(Jm, J)
-            state = self.model_output(theta_star) - self.target_camera
+        matrix, command_matrix, state, Jm = form.iteration(self, first, theta_star)
         eig = np.linalg.eigvals(matrix).astype(complex)
-        return PositioningRate(form, matrix, command_matrix, eig, float(np.max(np.abs(eig))),
-                               theta_star, state, J, Jm)
+        return PositioningRate(form.name, matrix, command_matrix, eig,
+                               float(np.max(np.abs(eig))), theta_star, state,
+                               self.true_jacobian(theta_star), Jm)
 
 
 def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
@@ -363,8 +507,9 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
 
     Parameters
     ----------
-    form : {"input", "output"}, default "input"
-        Input-disturbance (eqs. 7–10) or output-disturbance (eqs. 16–17) learning.
+    form : {"input", "output"} or DisturbanceForm, default "input"
+        Input-disturbance (eqs. 7–10, :class:`InputDisturbance`) or
+        output-disturbance (eqs. 16–17, :class:`OutputDisturbance`) learning.
     attempts : int, default 10
         Number of learning updates; the run has ``attempts + 1`` attempts.
     arm, model : PlanarArm, optional
@@ -423,7 +568,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     >>> res.first_below(1e-6, relative=False), refined.first_below(1e-6, relative=False)
     (5, 4)
     """
-    form = choice(form, "form", _FORMS)
+    form = disturbance_form(form)
     attempts = count(attempts, "attempts")
     noise = non_negative(noise, "noise")
     refine, safeguard = boolean(refine_model, "refine_model"), boolean(safeguard, "safeguard")
@@ -434,49 +579,61 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     rng = np.random.default_rng(check_seed(seed))
     task = PositioningTask(arm, model, camera, model_camera, target, elbow)
     secant = SecantCorrection(2, floor, safeguard) if refine else None
-    updates, matrices = [], []
+    updates: list = []
+    matrices: list = []
     theta = task.first_command(q_start)
     branch = _elbow(theta)
-    state = task.initial_state(form, theta)
-    commands, measurements = [], []  # type: ignore[var-annotated]
-    for i in range(attempts + 1):
-        if i:
-            try:
-                model_elbow = _elbow(theta) if form == "input" else branch
-                if secant is None:
-                    state = task.update(form, state, measurements[-1], model_elbow)
-                else:
-                    signal = state - task.update(form, state, measurements[-1], model_elbow)
-                    updates.append(secant.observe(state, signal, measurements[-1]))
-                    matrices.append(secant.matrix)
-                    state = secant.step(state, signal)
-                theta = task.command(form, state, branch)
-            except ValueError as exc:
-                raise ValueError(f"attempt {i}: the model cannot invert the learning "
-                                 f"signal: {exc}") from None
-        commands.append(theta)
-        measurements.append(task.true_system(theta) + noise * rng.standard_normal(2))
+    learner = {"state": form.initial_state(task, theta)}
+
+    def measure(theta):
+        return task.true_system(theta) + noise * rng.standard_normal(2)
+
+    def signal(theta, measured):
+        """The attempt's learning signal ``g``, taken in by the secant correction."""
+        state = learner["state"]
+        g = state - form.update(task, state, measured, form.model_elbow(theta, branch))
+        updates.append(secant.observe(state, g, measured))
+        matrices.append(secant.matrix)
+        return g
+
+    def step(k, theta, measured):
+        try:
+            state = learner["state"]
+            if secant is None:
+                state = form.update(task, state, measured, form.model_elbow(theta, branch))
+            else:
+                state = secant.step(state, signal(theta, measured))
+            learner["state"] = state
+            return form.next_command(task, state, branch)
+        except ValueError as exc:
+            raise ValueError(f"attempt {k + 1}: the model cannot invert the learning "
+                             f"signal: {exc}") from None
+
+    rec = run_trials(step, measure, attempts + 1, first=theta)
+    commands, measurements = np.array(rec.commands), np.array(rec.measurements)
     if secant is not None:  # the last attempt's secant: the final refined model
         try:
-            signal = state - task.update(form, state, measurements[-1],
-                                         _elbow(theta) if form == "input" else branch)
-            updates.append(secant.observe(state, signal, measurements[-1]))
+            signal(commands[-1], measurements[-1])
         except ValueError:
             updates.append(SecantUpdate("uninvertible", float("nan"), float("nan")))
-        matrices.append(secant.matrix)
-    commands, measurements = np.array(commands), np.array(measurements)
+            matrices.append(secant.matrix)
+    return _result(task, form, commands, measurements, updates, matrices, refine)
+
+
+def _result(task, form, commands, measurements, updates, matrices, refine):
+    """The :class:`PositioningResult` of a run's commands and measurements."""
     tips = task.arm.forward_kinematics(commands.T).T
     rate = task.rate(form, commands[0])
     errors = np.linalg.norm(tips - task.target, axis=1)
     return PositioningResult(
-        form=form, target=task.target, target_camera=task.target_camera, commands=commands,
-        tips=tips, measurements=measurements, error_norms=errors,
+        form=form.name, target=task.target, target_camera=task.target_camera,
+        commands=commands, tips=tips, measurements=measurements, error_norms=errors,
         camera_errors=np.linalg.norm(measurements - task.target_camera, axis=1),
         fixed_point=rate.fixed_point, iteration_matrix=rate.command_matrix,
         eigenvalues=rate.eigenvalues, predicted_rate=rate.spectral_radius,
         observed_rate=observed_rate(errors),
         **secant_fields(task, form, rate.matrix, commands, measurements, updates, matrices,
-                        refine, _elbow))
+                        refine))
 
 
 def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_camera=None,
@@ -485,7 +642,7 @@ def positioning_rate(form="input", *, arm=None, model=None, camera=None, model_c
 
     Parameters
     ----------
-    form : {"input", "output"}, default "input"
+    form : {"input", "output"} or DisturbanceForm, default "input"
     arm, model, camera, model_camera, target, q_start, elbow
         As for :func:`positioning`.
 
