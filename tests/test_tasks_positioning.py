@@ -14,16 +14,18 @@ import pytest
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.errors import DimensionError
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
-from ilc.tasks.target_positioning import (
-    DEFAULT_TARGET,
+from ilc.tasks.disturbance import (
     DISTURBANCE_FORMS,
-    RATE_FLOOR,
     InputDisturbance,
     OutputDisturbance,
+    disturbance_form,
+)
+from ilc.tasks.target_positioning import (
+    DEFAULT_TARGET,
+    RATE_FLOOR,
     PositioningResult,
     PositioningTask,
     default_model,
-    disturbance_form,
     observed_rate,
     positioning,
     positioning_rate,

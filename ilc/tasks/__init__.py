@@ -3,8 +3,8 @@
 * :func:`positioning` (:mod:`~ilc.tasks.target_positioning`) — positioning the
   arm's tip at a visual target seen by a miscalibrated camera: input- and
   output-disturbance learning (two strategies, :class:`InputDisturbance` and
-  :class:`OutputDisturbance`), with the convergence rate predicted by the
-  eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
+  :class:`OutputDisturbance` of :mod:`~ilc.tasks.disturbance`), with the
+  convergence rate predicted by the eigenvalues of ``I − Ĵ⁻¹J`` (eq. 15);
 * :func:`throwing` (:mod:`~ilc.tasks.ball_throwing`) — throwing a ball at a
   plate, learning an output offset with a gravity-only ballistic model
   (eqs. 16–17, Figure 4), the ball leaving its hole by physics
@@ -30,6 +30,7 @@ a short repr, ``to_dict`` and ``to_frame``.
 
 from ilc.tasks.arimoto import ArimotoGains, arimoto_gains
 from ilc.tasks.ball_throwing import ThrowingResult, throwing
+from ilc.tasks.disturbance import InputDisturbance, OutputDisturbance
 from ilc.tasks.modular import (
     ModularThrowingResult,
     ThrowingRobustness,
@@ -38,8 +39,6 @@ from ilc.tasks.modular import (
 )
 from ilc.tasks.setting import ArmExperiment
 from ilc.tasks.target_positioning import (
-    InputDisturbance,
-    OutputDisturbance,
     PositioningRate,
     PositioningResult,
     positioning,

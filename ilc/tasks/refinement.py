@@ -269,9 +269,9 @@ def secant_fields(task, form, matrix, commands, measurements, updates, matrices,
     ----------
     task : PositioningTask
     form : DisturbanceForm
-        The positioning form (:class:`~ilc.tasks.target_positioning.InputDisturbance` or
-        :class:`~ilc.tasks.target_positioning.OutputDisturbance`): where its refined
-        model's Jacobian is taken.
+        The positioning form (:class:`~ilc.tasks.disturbance.InputDisturbance` or
+        :class:`~ilc.tasks.disturbance.OutputDisturbance`): where its refined model's
+        Jacobian is taken.
     matrix : numpy.ndarray, shape (2, 2)
         The fixed model's eq.-15 iteration matrix in the learning state, ``I - g'(s*)``.
     commands, measurements : numpy.ndarray, shape (attempts+1, 2)

@@ -15,20 +15,13 @@ arm's analytic inverse kinematics (:meth:`ilc.arm.model.PlanarArm.inverse_kinema
 on the elbow branch of the current command.  The task is to put the tip on a
 target ``p_d`` (world coordinates, m), i.e. to make ``x = x_d = camera(p_d)``.
 
-Two ways of turning the model into a learning operator (paper sec. 2):
-
-*Input disturbance* (eqs. 7–10) — the model is wrong about the command, so
-estimate the command error and remove it::
-
-    δθ_i = F̂⁻¹(x_i) - F̂⁻¹(x_d),        θ_{i+1} = θ_i - δθ_i
-
-*Output disturbance* (eqs. 16–17) — the model is wrong about the outcome, so
-estimate an output offset and aim beside the target::
-
-    Δ_i = Δ_{i-1} - (x_{i-1} - x_d),   θ_i = F̂⁻¹(x_d + Δ_i)
-
-with ``Δ_0 = F̂(θ_0) - x_d`` (zero for the default first command
-``θ_0 = F̂⁻¹(x_d)``; a given ``q_start`` is the command of that offset).
+Two ways of turning the model into a learning operator (paper sec. 2), each a
+strategy of :mod:`ilc.tasks.disturbance`: *input disturbance*
+(:class:`~ilc.tasks.disturbance.InputDisturbance`, eqs. 7–10), which estimates the
+command error and removes it, and *output disturbance*
+(:class:`~ilc.tasks.disturbance.OutputDisturbance`, eqs. 16–17), which estimates an
+output offset and aims beside the target.  :func:`positioning` takes either, or its
+name ``"input"`` / ``"output"``.
 
 Convergence (eq. 15)
 --------------------
@@ -92,10 +85,8 @@ is the paper's step; at the fixed point ``δs_{i+1} = (I - H_i⁻¹ g') δs_i`` 
 
 from __future__ import annotations
 
-import abc
-import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -115,20 +106,16 @@ from ilc._validate import seed as check_seed
 from ilc.arm.model import PlanarArm, direct_drive_arm
 from ilc.core.simulation import run_trials
 from ilc.tasks.camera import Camera, default_camera, default_model_camera
+from ilc.tasks.disturbance import disturbance_form, elbow_branch, wrap_angle
 from ilc.tasks.refinement import SECANT_NOISE_FACTOR, SecantCorrection, SecantUpdate, secant_fields
 
 __all__ = [
     "DEFAULT_TARGET",
-    "DISTURBANCE_FORMS",
     "RATE_FLOOR",
-    "DisturbanceForm",
-    "InputDisturbance",
-    "OutputDisturbance",
     "PositioningRate",
     "PositioningResult",
     "PositioningTask",
     "default_model",
-    "disturbance_form",
     "observed_rate",
     "positioning",
     "positioning_rate",
@@ -137,10 +124,6 @@ __all__ = [
 #: Default tip target (world coordinates, m), 0.64 m from the shoulder: well inside the
 #: reachable annulus of both the true and the model arm, elbow away from the stretched arm.
 DEFAULT_TARGET = (0.45, 0.45)
-
-
-def _wrap(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def default_model(arm: PlanarArm | None = None) -> PlanarArm:
@@ -157,184 +140,6 @@ def _typed(value, name: str, kind: type):
         raise ValueError(f"{name} must have two links for the analytic inverse kinematics, "
                          f"got {value.n}")
     return value
-
-
-def _elbow(theta) -> str:
-    return "up" if math.sin(theta[1]) < 0 else "down"
-
-
-class DisturbanceForm(abc.ABC):
-    """How a positioning learner turns its model into a learning step (module docstring).
-
-    A form keeps a learning *state* ``s`` (the command, or an output offset), makes
-    the attempt's command from it, estimates the disturbance from the measurement and
-    updates the state by removing it: ``s_{i+1} = s_i − estimate(x_i)``.  Its
-    linearization at the fixed point is eq. 15's ``I − Ĵ⁻¹ J``
-    (:meth:`iteration`).  The forms hold no data: they act on a
-    :class:`PositioningTask`.
-    """
-
-    #: The form's name, the user-facing selector (``positioning("input")``).
-    name: ClassVar[str]
-
-    @abc.abstractmethod
-    def initial_state(self, task: PositioningTask, command) -> np.ndarray:
-        """The learning state of the first command ``θ_0``."""
-
-    @abc.abstractmethod
-    def next_command(self, task: PositioningTask, state, branch: str) -> np.ndarray:
-        """The command of a learning state (``branch``: the first command's elbow)."""
-
-    @abc.abstractmethod
-    def model_elbow(self, command, branch: str) -> str:
-        """The elbow branch of the model inverse that estimates from ``command``'s attempt."""
-
-    @abc.abstractmethod
-    def estimate(self, task: PositioningTask, measured, elbow: str) -> np.ndarray:
-        """The disturbance the model estimates from the measurement ``x_i``."""
-
-    def update(self, task: PositioningTask, state, measured, elbow: str) -> np.ndarray:
-        """The next learning state: ``state − estimate(x_i)``."""
-        return state - self.estimate(task, measured, elbow)
-
-    @abc.abstractmethod
-    def iteration(self, task: PositioningTask, first, theta_star):
-        """Eq. 15 at the fixed point ``θ*``, from the first command ``first``.
-
-        Returns
-        -------
-        matrix, command_matrix : numpy.ndarray, shape (2, 2)
-            The step's Jacobian in the learning state and in command-error coordinates.
-        state : numpy.ndarray, shape (2,)
-            The learning state at the fixed point.
-        model_jacobian : numpy.ndarray, shape (2, 2)
-            ``Ĵ`` where the form evaluates it.
-        """
-
-    @abc.abstractmethod
-    def refined_jacobian(self, task: PositioningTask, command, measured, H) -> np.ndarray:
-        """The Jacobian of the model refined by the secant correction ``H`` (camera units).
-
-        Raises
-        ------
-        ValueError
-            If the model cannot invert ``measured`` (the input form's evaluation point).
-        """
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}()"
-
-
-@dataclass(frozen=True, repr=False)
-class InputDisturbance(DisturbanceForm):
-    """Input-disturbance learning (eqs. 7–10): estimate the command error and remove it.
-
-    The state is the command ``θ``; the estimate ``δθ_i = F̂⁻¹(x_i) − F̂⁻¹(x_d)``
-    (angle differences wrapped to (−π, π]), on the elbow branch of the attempt's
-    command; eq. 15's ``Ĵ`` is taken at ``θ̂_d = F̂⁻¹(x_d)``.
-
-    Examples
-    --------
-    >>> task = PositioningTask()
-    >>> form = InputDisturbance()
-    >>> theta = task.first_command()
-    >>> bool(np.allclose(form.estimate(task, task.target_camera, "up"), 0.0))
-    True
-    """
-
-    name: ClassVar[str] = "input"
-
-    def initial_state(self, task, command):
-        return command
-
-    def next_command(self, task, state, branch):
-        return np.asarray(state, dtype=float)
-
-    def model_elbow(self, command, branch):
-        return _elbow(command)
-
-    def estimate(self, task, measured, elbow):
-        delta = (task.model_inverse(measured, elbow)
-                 - task.model_inverse(task.target_camera, elbow))
-        return _wrap(delta)
-
-    def iteration(self, task, first, theta_star):
-        theta_hat = task.model_inverse(task.target_camera, _elbow(first))
-        Jm = task.model_jacobian(theta_hat)
-        matrix = np.eye(2) - np.linalg.solve(Jm, task.true_jacobian(theta_star))
-        return matrix, matrix, theta_star, Jm
-
-    def refined_jacobian(self, task, command, measured, H):
-        return task.model_jacobian(task.model_inverse(measured, _elbow(command))) @ H
-
-
-@dataclass(frozen=True, repr=False)
-class OutputDisturbance(DisturbanceForm):
-    """Output-disturbance learning (eqs. 16–17): estimate an output offset and aim beside it.
-
-    The state is the offset ``Δ``; the command ``F̂⁻¹(x_d + Δ)`` on the first
-    command's elbow branch; the estimate ``x_i − x_d``; eq. 15's ``Ĵ`` is taken at
-    ``θ*``.
-
-    Examples
-    --------
-    >>> task = PositioningTask()
-    >>> form = OutputDisturbance()
-    >>> theta = task.first_command()
-    >>> bool(np.allclose(form.initial_state(task, theta), 0.0))   # θ_0 = F̂⁻¹(x_d): Δ_0 = 0
-    True
-    """
-
-    name: ClassVar[str] = "output"
-
-    def initial_state(self, task, command):
-        return task.model_output(command) - task.target_camera
-
-    def next_command(self, task, state, branch):
-        return task.model_inverse(task.target_camera + state, branch)
-
-    def model_elbow(self, command, branch):
-        return branch
-
-    def estimate(self, task, measured, elbow):
-        return measured - task.target_camera
-
-    def iteration(self, task, first, theta_star):
-        J, Jm = task.true_jacobian(theta_star), task.model_jacobian(theta_star)
-        eye = np.eye(2)
-        matrix = eye - J @ np.linalg.inv(Jm)
-        command_matrix = eye - np.linalg.solve(Jm, J)
-        return matrix, command_matrix, task.model_output(theta_star) - task.target_camera, Jm
-
-    def refined_jacobian(self, task, command, measured, H):
-        return H @ task.model_jacobian(command)
-
-
-#: The positioning forms by name: the user-facing selector of :func:`positioning`.
-DISTURBANCE_FORMS = {form.name: form for form in (InputDisturbance(), OutputDisturbance())}
-
-
-def disturbance_form(form) -> DisturbanceForm:
-    """The form ``"input"`` / ``"output"`` (or a :class:`DisturbanceForm`) as its strategy.
-
-    Raises
-    ------
-    ValueError
-        If ``form`` is another string.
-    TypeError
-        If it is neither a string nor a DisturbanceForm.
-
-    Examples
-    --------
-    >>> disturbance_form("output")
-    OutputDisturbance()
-    """
-    if isinstance(form, DisturbanceForm):
-        return form
-    if not isinstance(form, str):
-        raise TypeError(f"form must be 'input', 'output' or a DisturbanceForm, got "
-                        f"{type(form).__name__}")
-    return DISTURBANCE_FORMS[choice(form, "form", tuple(DISTURBANCE_FORMS))]
 
 
 class PositioningTask:
@@ -469,10 +274,11 @@ class PositioningTask:
                          dtype=float)[:, 0]
         if (not np.all(np.isfinite(theta))
                 or np.linalg.norm(self.true_system(theta) - self.target_camera) > 1e-10
-                or _elbow(theta) != _elbow(guess)):
-            raise RuntimeError(f"no fixed point F(theta) = x_d found on the {_elbow(guess)} "
+                or elbow_branch(theta) != elbow_branch(guess)):
+            raise RuntimeError("no fixed point F(theta) = x_d found on the "
+                               f"{elbow_branch(guess)} "
                                f"branch from {guess.tolist()}")
-        return _wrap(theta)
+        return wrap_angle(theta)
 
     def step(self, form, state, elbow: str | None = None) -> np.ndarray:
         """One noise-free learning step of ``form``, state ``θ_i`` or ``Δ_i`` (2,) -> the next.
@@ -582,7 +388,7 @@ def positioning(form="input", attempts=10, *, arm=None, model=None, camera=None,
     updates: list = []
     matrices: list = []
     theta = task.first_command(q_start)
-    branch = _elbow(theta)
+    branch = elbow_branch(theta)
     learner = {"state": form.initial_state(task, theta)}
 
     def measure(theta):
