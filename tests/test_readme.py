@@ -70,7 +70,7 @@ def test_readme_and_notebook_throwing_numbers_are_what_the_task_gives():
     import math
 
     import ilc
-    from ilc.tasks.ball_throwing import THROWING_CALIBRATION
+    from ilc.tasks.ballistics import THROWING_CALIBRATION
 
     agrees = _stored_numbers().agrees
     res = ilc.tasks.throwing(8)

@@ -14,16 +14,13 @@ from scipy.optimize import brentq
 from ilc.arm.model import direct_drive_arm
 from ilc.errors import DimensionError
 from ilc.tasks.ball_throwing import (
-    THROWING_CALIBRATION,
-    Ball,
-    Catapult,
-    Hole,
     ThrowingResult,
     ThrowingTask,
     _refined_duration,
     calibrate_hole_tilt,
     throwing,
 )
+from ilc.tasks.ballistics import THROWING_CALIBRATION, Ball, Catapult, Hole
 from ilc.tasks.modular import modular_throwing, throwing_robustness
 
 

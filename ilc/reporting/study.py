@@ -498,7 +498,8 @@ def positioning_study(quick: bool, seed: int, progress: Progress = _silent) -> P
 
 def throwing_study(quick: bool, seed: int, progress: Progress = _silent) -> ThrowingStudy:
     """Eight throws with the fixed and with the refined model; single against modular."""
-    from ilc.tasks.ball_throwing import THROWING_CALIBRATION, throwing
+    from ilc.tasks.ball_throwing import throwing
+    from ilc.tasks.ballistics import THROWING_CALIBRATION
     from ilc.tasks.modular import throwing_robustness
 
     fixed = throwing(8)

@@ -26,32 +26,15 @@ may be given errors of its own (``model_length``, ``model_gravity``).
 
 The true system (physics, no fitted delay or offset)
 ----------------------------------------------------
-* **The ball's seat.**  A ball of radius ``R`` = 2 cm rests on the rim (radius
-  ``a`` = 1.75 cm) of the hole: its centre stands ``sqrt(R² − a²)`` = 0.97 cm out
-  of the hole along the hole's axis, and the rim can push it only along the
-  contact normals, which pass through its centre and make the angle
-  ``α = asin(a/R)`` = 61.0° with the axis.  The hole's axis leans from the link's
-  leading normal towards its joint by the *hole tilt* ``β`` (:class:`Hole`).  The
-  ball centre is a point fixed to the link, whose acceleration ``a_b`` comes from
-  the arm's own kinematics along the throw
-  (:meth:`~ilc.arm.model.PlanarArm.point_motion`: ``J q̈ + J̇ q̇``, its normal and
-  tangential parts); Newton's law at the hole asks the rim for the force
-  ``F = m (a_b + g ŷ)``.  The ball stays seated while ``F`` lies inside the rim's
-  cone (angle between ``F`` and the axis at most ``α``) and leaves the first time
-  it does not: as the link's push fades towards the quintic's midpoint (where it
-  stops accelerating and starts to decelerate), the rim can no longer supply the
-  centripetal pull.  At that moment the near side of the rim lifts off and the ball
-  rolls out about the far rim point; touching the rim at that single point, the
-  ball's moment balance about its centre leaves the contact's friction only its own
-  small ``(2/5) m R φ̈``, so the force there is along the contact normal and the
-  frictionless cone is the criterion (friction, which rolling needs, is taken as
-  sufficient).  From then on the ball flies with the velocity its centre had at
-  that moment; the roll over the rim, during which the rim still pushes it, is
-  neglected.
-* **Air drag** on the 4 cm rubber ball: ``a = -g ŷ - k |v| v``,
-  ``k = ρ c_d A / (2 m)``, ``c_d = 0.47`` (a sphere at Re ≈ 2·10⁴, subcritical),
-  ``ρ = 1.2 kg/m³``, ``m = 45 g`` (solid rubber, 1.3 g/cm³), integrated with
-  ``scipy.integrate.solve_ivp`` up to an event at the plate's distance.
+* **The ball's seat and its release** (:class:`~ilc.tasks.ballistics.SeatedBall`): the
+  4 cm ball rests on the rim of the 3.5 cm hole, fixed to the link, and leaves the
+  first time the rim can no longer supply the force Newton's law asks of it (the
+  force leaves the rim's cone), as the link's push fades towards the quintic's
+  midpoint; it then flies with the velocity its centre had.
+* **Air drag** on the rubber ball, ``a = -g ŷ - k |v| v``, integrated to the plate's
+  distance (:func:`~ilc.tasks.ballistics.fly`).
+
+The physics, with its numbers and its assumptions, is :mod:`ilc.tasks.ballistics`.
 * **The arm's dynamics** (``tracking=True``, off by default): the link then does
   not follow the commanded quintic exactly but is driven by the arm's PD loop with
   the feedforward of the arm's own inverse dynamics, carrying the ball it does not
@@ -93,11 +76,10 @@ true slope and learning is Newton-like.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
@@ -106,19 +88,14 @@ from ilc._typing import Axes
 from ilc._validate import as_array, boolean, count, freeze_fields, non_negative, positive
 from ilc._validate import seed as check_seed
 from ilc.arm.model import DEFAULT_KD, DEFAULT_KP, PlanarArm, direct_drive_arm
-from ilc.arm.trajectories import quintic
 from ilc.arm.trial import ArmTrial
+from ilc.core.simulation import run_trials
+from ilc.tasks.ballistics import Ball, Catapult, Hole, Release, SeatedBall, ballistic_height, fly
 
 __all__ = [
     "PAPER_FIRST_THROW_ERROR",
     "PAPER_THROWS_TO_HIT",
-    "THROWING_CALIBRATION",
-    "Ball",
-    "Catapult",
-    "Hole",
-    "Release",
     "ThrowSeries",
-    "ThrowingCalibration",
     "ThrowingResult",
     "ThrowingTask",
     "calibrate_hole_tilt",
@@ -133,240 +110,6 @@ PAPER_FIRST_THROW_ERROR = 0.28
 #: The paper's throw that first hits the target (a reference figure, not a parameter).
 PAPER_THROWS_TO_HIT = 8
 
-
-@dataclass(frozen=True)
-class ThrowingCalibration:
-    """The throwing task's calibrated quantities, kept apart from its physics.
-
-    There is one: the tilt of the hole's axis, which the paper does not give.
-
-    Attributes
-    ----------
-    hole_tilt : float
-        Angle (rad) of the hole's axis from the link's leading normal towards its
-        joint (:class:`Hole`).  Fixed by the condition that the ball leaves the hole
-        as the link passes the model's release angle (135°) on the first throw,
-        ``T_1 = ĥ⁻¹(h_target)`` (:func:`calibrate_hole_tilt`, default task).
-
-    Examples
-    --------
-    >>> round(math.degrees(THROWING_CALIBRATION.hole_tilt), 2)
-    26.55
-    """
-
-    hole_tilt: float
-
-    def __post_init__(self):
-        object.__setattr__(self, "hole_tilt",
-                           float(as_array(self.hole_tilt, "hole_tilt", shape=())))
-
-
-#: The calibrated quantity of the throwing task (see :class:`ThrowingCalibration`).
-THROWING_CALIBRATION = ThrowingCalibration(hole_tilt=0.463373)
-
-
-@dataclass(frozen=True)
-class Ball:
-    """A ball for the throwing task (SI units).
-
-    Parameters
-    ----------
-    diameter : float, default 0.04
-    mass : float, default 0.045
-    drag_coefficient : float, default 0.47
-    air_density : float, default 1.2
-
-    Raises
-    ------
-    ValueError
-        If a parameter is not positive (``drag_coefficient`` and ``air_density``
-        may be zero: no drag) or not finite.
-
-    Examples
-    --------
-    >>> round(Ball().drag_constant, 6)
-    0.007875
-    """
-
-    diameter: float = 0.04
-    mass: float = 0.045
-    drag_coefficient: float = 0.47
-    air_density: float = 1.2
-
-    def __post_init__(self):
-        for name in ("diameter", "mass"):
-            object.__setattr__(self, name, positive(getattr(self, name), name))
-        for name in ("drag_coefficient", "air_density"):
-            object.__setattr__(self, name, non_negative(getattr(self, name), name))
-
-    @property
-    def radius(self) -> float:
-        """Ball radius (m)."""
-        return self.diameter / 2
-
-    @property
-    def drag_constant(self) -> float:
-        """``k = ρ c_d A / (2 m)`` (1/m): the drag deceleration is ``k |v| v``."""
-        return self.air_density * self.drag_coefficient * math.pi * self.radius**2 / (
-            2 * self.mass)
-
-
-@dataclass(frozen=True)
-class Release:
-    """The ball's state when it leaves the catapult.
-
-    Attributes
-    ----------
-    time, angle, rate : float
-        Release time (s from the start of the throw), link angle (rad) and link
-        angular velocity (rad/s).
-    position, velocity : numpy.ndarray, shape (2,)
-        The ball's centre and velocity (m, m/s).
-    """
-
-    time: float
-    angle: float
-    rate: float
-    position: np.ndarray
-    velocity: np.ndarray
-
-    def __post_init__(self):
-        freeze_fields(self)
-
-
-@dataclass(frozen=True)
-class Hole:
-    """The hole at the link's end in which the ball sits (SI units).
-
-    Parameters
-    ----------
-    diameter : float, default 0.035
-        The hole's diameter (m), smaller than the ball's.
-    tilt : float, default ``THROWING_CALIBRATION.hole_tilt``
-        Angle (rad) of the hole's axis from the link's leading normal (the direction
-        the link's end moves) towards the link's joint.
-
-    Raises
-    ------
-    ValueError
-        If ``diameter`` is not positive or ``tilt`` not within ``(-π/2, π/2)``.
-
-    Examples
-    --------
-    >>> hole = Hole()
-    >>> round(100 * hole.seat_height(Ball()), 4), round(math.degrees(hole.cone_angle(Ball())), 2)
-    (0.9682, 61.04)
-    """
-
-    diameter: float = 0.035
-    tilt: float = THROWING_CALIBRATION.hole_tilt
-
-    def __post_init__(self):
-        object.__setattr__(self, "diameter", positive(self.diameter, "diameter"))
-        tilt = float(as_array(self.tilt, "tilt", shape=()))
-        if not abs(tilt) < math.pi / 2:
-            raise ValueError(f"tilt must lie within (-pi/2, pi/2) rad, got {tilt}")
-        object.__setattr__(self, "tilt", tilt)
-
-    def _check(self, ball: Ball) -> None:
-        if not self.diameter < ball.diameter:
-            raise ValueError(f"the ball ({ball.diameter} m) must be wider than the hole "
-                             f"({self.diameter} m) to sit on its rim")
-
-    def seat_height(self, ball: Ball) -> float:
-        """Height ``sqrt(R² − a²)`` (m) of the ball's centre above the hole's rim."""
-        self._check(ball)
-        return math.sqrt(ball.radius**2 - (self.diameter / 2) ** 2)
-
-    def cone_angle(self, ball: Ball) -> float:
-        """``α = asin(a / R)`` (rad): the rim's contact normals make this angle with the axis."""
-        self._check(ball)
-        return math.asin(self.diameter / ball.diameter)
-
-
-@dataclass(frozen=True)
-class Catapult:
-    """A link swung on a quintic from ``start_angle`` to ``end_angle``, letting a ball go.
-
-    This is the *model's* catapult: the ball leaves at ``radius`` from the joint as
-    the link passes ``release_angle``.
-
-    Parameters
-    ----------
-    pivot : tuple of float
-        The link's joint (m), shoulder at the origin.
-    radius : float
-        Distance of the ball's centre from the joint (m).
-    start_angle, end_angle, release_angle : float
-        Link angles from +x (rad): 225°, 45° and 135° by default.
-
-    Raises
-    ------
-    ValueError
-        If ``radius`` is not positive or ``release_angle`` is not strictly between
-        the start and end angles.
-
-    Examples
-    --------
-    >>> cat = Catapult(pivot=(0.0, 0.46), radius=0.44)
-    >>> rel = cat.release(0.5)
-    >>> round(rel.time, 12), round(math.degrees(rel.angle), 9)
-    (0.25, 135.0)
-    >>> round(rel.rate, 6) == round(-15 / 8 * math.pi / 0.5, 6)
-    True
-    """
-
-    pivot: tuple[float, float]
-    radius: float
-    start_angle: float = math.radians(225.0)
-    end_angle: float = math.radians(45.0)
-    release_angle: float = math.radians(135.0)
-    _phase: float = field(init=False, repr=False, compare=False, default=0.5)
-
-    def __post_init__(self):
-        pivot = as_array(self.pivot, "pivot", shape=(2,))
-        object.__setattr__(self, "pivot", (float(pivot[0]), float(pivot[1])))
-        object.__setattr__(self, "radius", positive(self.radius, "radius"))
-        for name in ("start_angle", "end_angle", "release_angle"):
-            object.__setattr__(self, name, float(as_array(getattr(self, name), name, shape=())))
-        lo, hi = sorted((self.start_angle, self.end_angle))
-        if not lo < self.release_angle < hi:
-            raise ValueError(f"release_angle {self.release_angle} must lie strictly between "
-                             f"start_angle {self.start_angle} and end_angle {self.end_angle}")
-        # phase s = t/T at which the quintic passes the release angle (independent of T)
-        phase = brentq(lambda s: quintic(self.start_angle, self.end_angle, 1.0, [s])[0][0]
-                       - self.release_angle, 0.0, 1.0, xtol=1e-15)
-        object.__setattr__(self, "_phase", phase)
-
-    def link_motion(self, duration, t):
-        """Link angle, rate and acceleration ``(φ, φ̇, φ̈)`` at times ``t`` of a throw.
-
-        Raises
-        ------
-        ValueError
-            If ``duration`` is not positive and finite.
-        """
-        return quintic(self.start_angle, self.end_angle, positive(duration, "duration"), t)
-
-    def release(self, duration) -> Release:
-        """The model's :class:`Release` for a throw of ``duration`` seconds (the command ``T``).
-
-        Raises
-        ------
-        ValueError
-            If ``duration`` is not positive and finite.
-        """
-        T = positive(duration, "duration")
-        t = self._phase * T
-        angle, rate, _ = self.link_motion(T, [t])
-        phi, w = float(angle[0]), float(rate[0])
-        e = np.array([math.cos(phi), math.sin(phi)])
-        n = np.array([-math.sin(phi), math.cos(phi)])
-        return Release(t, phi, w, np.array(self.pivot) + self.radius * e, self.radius * w * n)
-
-
-#: Samples of the throw on which the first loss of the ball's seat is bracketed.
-_RELEASE_GRID = 801
 
 
 class ThrowingTask:
@@ -459,10 +202,9 @@ class ThrowingTask:
         cat = self.model_catapult
         # the ball's centre, fixed to the link: out of the hole along its axis, which
         # leans from the leading normal (sign of the motion) towards the joint
-        self._lead = math.copysign(1.0, cat.end_angle - cat.start_angle)
-        h, beta = hole.seat_height(ball), hole.tilt
-        self.seat = (length - h * math.sin(beta), self._lead * h * math.cos(beta))
-        self._cos_cone = math.cos(hole.cone_angle(ball))
+        self.seated = SeatedBall(ball, hole, length,
+                                 math.copysign(1.0, cat.end_angle - cat.start_angle))
+        self.seat = (self.seated.along, self.seated.across)
         p, v = (lambda r: (r.position, r.velocity))(cat.release(1.0))
         if not (v[0] > 0 and self.plate_distance > p[0]):
             raise ValueError(f"the plate at {self.plate_distance} m must lie beyond the release "
@@ -486,11 +228,9 @@ class ThrowingTask:
 
     def ballistic_height(self, position, velocity) -> float:
         """The model's flight: drag-free crossing height (m) of a ball released at ``position``
-        with ``velocity``, under the model's gravity."""
-        p = as_array(position, "position", shape=(2,))
-        vx, vy = as_array(velocity, "velocity", shape=(2,))
-        d = self.plate_distance - p[0]
-        return float(p[1] + d * vy / vx - self.model_gravity * d**2 / (2 * vx**2))
+        with ``velocity``, under the model's gravity
+        (:func:`~ilc.tasks.ballistics.ballistic_height`)."""
+        return ballistic_height(position, velocity, self.plate_distance, self.model_gravity)
 
     def model_slope(self, duration) -> float:
         """``dĥ/dT = -2 b T`` (m/s)."""
@@ -595,20 +335,13 @@ class ThrowingTask:
         q, qd, qdd, phi = self._joints(duration, t)
         along, across = self.seat
         p, v, a = self.arm.point_motion(q, qd, qdd, along=along, across=across)
-        force = self.ball.mass * (a + np.array([[0.0], [self.gravity]]))
-        e = np.vstack([np.cos(phi), np.sin(phi)])
-        n = np.vstack([-np.sin(phi), np.cos(phi)])
-        axis = self._lead * math.cos(self.hole.tilt) * n - math.sin(self.hole.tilt) * e
+        force, axis = self.seated.contact(a, phi, self.gravity)
         return force, axis, p, v
 
     def seat_margin(self, duration, t) -> np.ndarray:
         """``cos∠(F, axis) − cos α`` at times ``t``: positive while the rim holds the ball."""
         force, axis, _, _ = self.contact(duration, t)
-        size = np.linalg.norm(force, axis=0)
-        # no force asked of the rim (weightless, at rest): the ball is held
-        cos = np.divide(np.sum(force * axis, axis=0), size, out=np.ones_like(size),
-                        where=size > 0)
-        return cos - self._cos_cone
+        return self.seated.margin(force, axis)
 
     def true_release(self, duration) -> Release:
         """The ball's :class:`Release` from the hole: the first loss of its seat.
@@ -620,18 +353,7 @@ class ThrowingTask:
             the start or never leaves during the motion.
         """
         T = positive(duration, "duration")
-        ts = np.linspace(0.0, T, _RELEASE_GRID)
-        margin = self.seat_margin(T, ts)
-        if margin[0] <= 0:
-            raise ValueError(f"the ball is not held in the hole at the start of the throw "
-                             f"(hole tilt {math.degrees(self.hole.tilt):.4g}°)")
-        lost = np.flatnonzero(margin <= 0)
-        if not lost.size:
-            raise ValueError(f"the ball never leaves the hole during a throw of {T:.4g} s "
-                             f"(hole tilt {math.degrees(self.hole.tilt):.4g}°)")
-        k = lost[0]
-        t = brentq(lambda x: float(self.seat_margin(T, [x])[0]), ts[k - 1], ts[k],
-                   xtol=1e-13)
+        t = self.seated.release_time(lambda ts: self.seat_margin(T, ts), T)
         _, _, p, v = self.contact(T, [t])
         _, qd, _, phi = self._joints(T, [t])
         return Release(float(t), float(phi[0]), float(qd.sum(axis=0)[0]), p[:, 0], v[:, 0])
@@ -672,6 +394,8 @@ class ThrowingTask:
     def fly(self, position, velocity, *, drag=True, gravity=None, duration=None):
         """The ball's flight from a release state to the plate's distance.
 
+        :func:`~ilc.tasks.ballistics.fly` with the task's plate, ball and gravity.
+
         Returns
         -------
         height : float
@@ -683,24 +407,9 @@ class ThrowingTask:
         ValueError
             If the ball does not reach the plate's distance.
         """
-        k = self.ball.drag_constant if drag else 0.0
-        g = self.gravity if gravity is None else gravity
-        D = self.plate_distance
-
-        def rhs(_t, s):
-            speed = math.hypot(s[2], s[3])
-            return [s[2], s[3], -k * speed * s[2], -g - k * speed * s[3]]
-
-        def plate(_t, s):
-            return s[0] - D
-
-        plate.terminal, plate.direction = True, 1
-        sol = solve_ivp(rhs, (0.0, 30.0), [*position, *velocity], events=plate,
-                        rtol=1e-11, atol=1e-12, dense_output=True)
-        if not sol.t_events[0].size:
-            what = "" if duration is None else f" thrown with duration {float(duration):.4g} s"
-            raise ValueError(f"the ball{what} does not reach the plate's distance {D} m")
-        return float(sol.y_events[0][0][1]), sol
+        return fly(position, velocity, self.plate_distance,
+                   gravity=self.gravity if gravity is None else gravity,
+                   drag_constant=self.ball.drag_constant if drag else 0.0, duration=duration)
 
     def true_height(self, duration) -> float:
         """Crossing height of the true throw (m); see :meth:`flight`."""
@@ -730,6 +439,7 @@ def calibrate_hole_tilt(**task_options) -> float:
 
     Examples
     --------
+    >>> from ilc.tasks.ballistics import THROWING_CALIBRATION
     >>> bool(abs(calibrate_hole_tilt() - THROWING_CALIBRATION.hole_tilt) < 1e-4)
     True
     """
@@ -921,28 +631,35 @@ def throwing(throws=12, refine_model=False, *, seed=None, gain=1.0, variability=
     refine_model = boolean(refine_model, "refine_model")
     rng = np.random.default_rng(check_seed(seed))
     task = ThrowingTask(**task_options)
-    offset = 0.0
-    commands, heights, angles, offsets = [], [], [], []  # type: ignore[var-annotated]
-    for i in range(throws):
-        if i and refine_model:
-            T = _refined_duration(task, commands, heights)
-            offset = task.model_height(T) - task.target_height
-        else:
-            if i:
-                offset -= gain * (heights[-1] - task.target_height)
-            T = task.model_duration(task.target_height + offset)
+    durations: list = []  # the throws so far, which the refined model is fitted to
+    heights: list = []
+
+    def measure(command):
         jitter = variability * rng.standard_normal() if variability else 0.0
-        h, rel, _ = task.flight(T + jitter)
-        commands.append(T)
-        heights.append(h)
-        angles.append(rel.angle)
-        offsets.append(offset)
-    commands, heights = np.array(commands), np.array(heights)
+        h, rel, _ = task.flight(command[0] + jitter)
+        return h, rel
+
+    def accept(_k, command, measured):
+        durations.append(command[0])
+        heights.append(measured[0])
+
+    def step(_k, command, measured):
+        """The next throw ``(T, Δ)`` from the last: eqs. 16–17, or the refined model."""
+        if refine_model:
+            T = _refined_duration(task, durations, heights)
+            return T, task.model_height(T) - task.target_height
+        offset = command[1] - gain * (measured[0] - task.target_height)
+        return task.model_duration(task.target_height + offset), offset
+
+    first = (task.model_duration(task.target_height), 0.0) if throws else None
+    rec = run_trials(step, measure, throws, first=first, accept=accept)
+    commands, heights = np.array([c[0] for c in rec.commands]), np.array(heights)
     errors = heights - task.target_height
     return ThrowingResult(
         commands=commands, heights=heights,
         predicted_heights=np.array([task.model_height(T) for T in commands]),
-        errors=errors, error_norms=np.abs(errors), release_angles=np.array(angles),
-        offsets=np.array(offsets), target_height=task.target_height,
+        errors=errors, error_norms=np.abs(errors),
+        release_angles=np.array([rel.angle for _, rel in rec.measurements]),
+        offsets=np.array([c[1] for c in rec.commands]), target_height=task.target_height,
         plate_distance=task.plate_distance, hit_radius=task.ball.radius,
         refine_model=bool(refine_model))

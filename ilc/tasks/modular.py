@@ -45,6 +45,7 @@ import numpy as np
 
 from ilc._typing import ArrayLike
 from ilc._validate import as_array, count, frozen
+from ilc.core.simulation import run_trials
 from ilc.tasks.ball_throwing import ThrowingTask, ThrowSeries, throwing
 
 __all__ = [
@@ -169,27 +170,28 @@ def modular_throwing(throws: int = 8, *, motion_error: float = 0.0, flight_error
     motion_error = _relative_error(motion_error, "motion_error")
     flight_error = _relative_error(flight_error, "flight_error")
     task = ThrowingTask(**_model_options(task_options, motion_error, flight_error))
-    record: dict[str, list] = {k: [] for k in ("T", "h", "t", "p", "v", "r")}
-    T = task.model_duration(task.target_height)
-    for i in range(throws):
-        if i:
-            p, v = record["p"][-1], record["v"][-1]
-            T = _next_duration(task, p, v * record["T"][-1], record["r"][-1])
+
+    def measure(T):
+        """The throw, and the flight learner's offset on its measured release."""
         h, rel, _ = task.flight(T)
-        r = h - task.ballistic_height(rel.position, rel.velocity)
-        for key, val in zip("Thtpvr", (T, h, rel.time, rel.position, rel.velocity, r),
-                            strict=True):
-            record[key].append(val)
-    heights = np.array(record["h"])
+        return h, rel, h - task.ballistic_height(rel.position, rel.velocity)
+
+    def step(_k, T, measured):
+        _, rel, offset = measured
+        return _next_duration(task, rel.position, rel.velocity * T, offset)
+
+    rec = run_trials(step, measure, throws, first=task.model_duration(task.target_height))
+    heights = np.array([h for h, _, _ in rec.measurements])
+    releases = [rel for _, rel, _ in rec.measurements]
     errors = heights - task.target_height
     return ModularThrowingResult(
-        commands=frozen(np.array(record["T"])), heights=frozen(heights),
+        commands=frozen(np.array(rec.commands)), heights=frozen(heights),
         errors=frozen(errors), error_norms=frozen(np.abs(errors)),
-        release_times=frozen(np.array(record["t"])),
-        release_positions=frozen(np.reshape(record["p"], (-1, 2))),
-        release_velocities=frozen(np.reshape(record["v"], (-1, 2))),
-        flight_offsets=frozen(np.array(record["r"])), target_height=task.target_height,
-        hit_radius=task.ball.radius,
+        release_times=frozen(np.array([rel.time for rel in releases])),
+        release_positions=frozen(np.reshape([rel.position for rel in releases], (-1, 2))),
+        release_velocities=frozen(np.reshape([rel.velocity for rel in releases], (-1, 2))),
+        flight_offsets=frozen(np.array([r for _, _, r in rec.measurements])),
+        target_height=task.target_height, hit_radius=task.ball.radius,
         motion_error=motion_error, flight_error=flight_error)
 
 

@@ -104,8 +104,8 @@ def true_arm_of(model: PlanarArm) -> PlanarArm:
     Examples
     --------
     >>> import ilc
-    >>> true = true_arm_of(ilc.direct_drive_arm())
-    >>> true.masses.tolist(), true.coulomb.tolist()
+    >>> true = true_arm_of(ilc.direct_drive_arm())   # masses 9 and 4 kg: ×1.2 and ×0.8
+    >>> true.masses.round(9).tolist(), true.coulomb.tolist()
     ([10.8, 3.2], [1.5, 0.5])
     """
     instance(model, "model", PlanarArm)
@@ -201,7 +201,7 @@ class ArmExperiment:
     >>> experiment.dt, experiment.cutoff_hz, experiment.filter_edges
     (0.001, 8.0, 'reflect')
     >>> true, model = experiment.arms()
-    >>> model.masses.tolist(), true.masses.tolist()
+    >>> model.masses.tolist(), true.masses.round(9).tolist()
     ([9.0, 4.0], [10.8, 3.2])
     """
 

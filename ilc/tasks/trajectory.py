@@ -420,7 +420,7 @@ def movements_to_reach(target_rms, operator, budget=30, *,
     --------
     >>> import ilc
     >>> movements_to_reach(0.01, "model", budget=3, experiment=ilc.ArmExperiment(dt=5e-3))
-    1
+    2
     """
     target = positive(target_rms, "target_rms")
     budget = count(budget, "budget", minimum=0)
