@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilc._validate import DimensionError, as_array
+from ilc._validate import DimensionError, as_array, choice
 
 __all__ = [
     "CURVES_PER_AXIS",
@@ -17,6 +17,7 @@ __all__ = [
     "MARKERS",
     "PALETTE",
     "REFERENCE",
+    "SIGNALS",
     "axes_or_new",
     "clip_log_floor",
     "curve_style",
@@ -31,6 +32,7 @@ __all__ = [
     "plot_error_norms",
     "plot_norm_curves",
     "plot_sequence",
+    "plot_trial_signals",
     "reference_line",
 ]
 
@@ -357,3 +359,105 @@ def plot_error_norms(result, ax=None, *, label=None, relative=False, **kwargs):
         norms = norms / norms[0]
     return plot_sequence(norms, ax, label=label,
                          ylabel="relative error norm" if relative else "error norm", **kwargs)
+
+
+#: The signals of a run :func:`plot_trial_signals` draws, in the order of its panels.
+SIGNALS = ("reference", "output", "input", "error")
+
+
+def _trial_indices(trials, count: int) -> list[int]:
+    """``trials`` (an index or a sequence of them, negative from the end) as distinct indices."""
+    given = [trials] if isinstance(trials, int | np.integer) else list(trials)
+    out: list[int] = []
+    for t in given:
+        if isinstance(t, bool) or not isinstance(t, int | np.integer):
+            raise TypeError(f"trials must be trial indices (integers), got {type(t).__name__}")
+        if not -count <= t < count:
+            raise ValueError(f"trial {t} is not in the run's {count} recorded trial(s)")
+        if int(t) % count not in out:
+            out.append(int(t) % count)
+    if not out:
+        raise ValueError("trials must name at least one trial")
+    if len(out) > CURVES_PER_AXIS - 1:
+        raise ValueError(f"at most {CURVES_PER_AXIS - 1} trials share a panel ({CURVES_PER_AXIS} "
+                         f"curves per axes with the reference), got {len(out)}")
+    return out
+
+
+def plot_trial_signals(result, signals=SIGNALS, trials=(0, -1), axes=None):
+    """The reference, outputs, inputs and errors of chosen trials of a run, against time.
+
+    One panel per channel of each kind, top to bottom: the outputs with the reference,
+    the inputs, the errors.  A trial keeps its colour and line style in every panel
+    (the reference has its own), and one legend beside the top panel names them.
+    Outputs, errors and the reference are drawn at the output window's times
+    ``(delay + k) dt``, inputs at ``k dt`` (s).
+
+    Parameters
+    ----------
+    result : ILCResult
+        A run (``inputs``, ``outputs``, ``errors``, ``reference``, ``dt``, ``delay``).
+    signals : str or sequence of str, default :data:`SIGNALS`
+        Which of ``"reference"``, ``"output"``, ``"input"``, ``"error"`` to draw.
+    trials : int or sequence of int, default (0, -1)
+        Trial indices (0: the first, before learning; negative from the end), at most
+        ``CURVES_PER_AXIS − 1``.
+    axes : sequence of matplotlib.axes.Axes, optional
+        One per panel; a new figure by default.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes
+        The panels, top to bottom.
+
+    Raises
+    ------
+    ValueError
+        On an unknown or no signal, a trial outside the run, too many trials, a run
+        with no recorded trial, or ``axes`` of another number than the panels.
+    TypeError
+        If a trial is not an integer.
+    """
+    wanted = [signals] if isinstance(signals, str) else list(signals)
+    wanted = [choice(name, "signals", SIGNALS) for name in wanted]
+    if not wanted:
+        raise ValueError(f"signals must name at least one of {', '.join(SIGNALS)}")
+    count = len(result.error_norms)
+    if count == 0:
+        raise ValueError("the run recorded no trial: there is no signal to draw")
+    shown = _trial_indices(trials, count)
+    ny, nu = result.outputs.shape[1], result.inputs.shape[1]
+    N = result.reference.shape[-1]
+    t_out = (result.delay + np.arange(N)) * result.dt
+    t_in = np.arange(N) * result.dt
+    panels = []  # (kind, channel, label)
+    if "reference" in wanted or "output" in wanted:
+        panels += [("output", j) for j in range(ny)]
+    if "input" in wanted:
+        panels += [("input", j) for j in range(nu)]
+    if "error" in wanted:
+        panels += [("error", j) for j in range(ny)]
+    if axes is None:
+        import matplotlib.pyplot as plt
+
+        _, grid = plt.subplots(len(panels), 1, figsize=(7.0, 1.9 * len(panels) + 0.4),
+                               sharex=True, squeeze=False, layout="constrained")
+        axes = grid[:, 0]
+    axes = np.asarray(list(axes), dtype=object)
+    if len(axes) != len(panels):
+        raise ValueError(f"axes must be {len(panels)} Axes, one per panel, got {len(axes)}")
+    for i, ((kind, j), ax) in enumerate(zip(panels, axes, strict=True)):
+        hide = "" if i == 0 else "_"
+        name = kind if (ny if kind != "input" else nu) == 1 else f"{kind} {j + 1}"
+        if kind == "output" and "reference" in wanted:
+            ax.plot(t_out, result.reference[j], label=f"{hide}reference", **curve_style(0))
+        if kind != "output" or "output" in wanted:
+            rows = {"output": result.outputs, "input": result.inputs, "error": result.errors}
+            for n, k in enumerate(shown):
+                ax.plot(t_in if kind == "input" else t_out, rows[kind][k][j],
+                        label=f"{hide}trial {k}", **curve_style(n + 1))
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    legend_if_labelled(axes[0])
+    return axes

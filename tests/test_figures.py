@@ -267,6 +267,61 @@ def test_ilc_result_plot(lifted):
     assert check_axes(ax, integer="x") == ["inverse"]
 
 
+def test_ilc_result_plot_draws_the_signals_of_chosen_trials(lifted):
+    res = ilc.simulate(lifted, ilc.UpdateLaw(ilc.ModelInverse(lifted, gain=0.5)), np.ones(N), 4)
+    axes = res.plot(signals=("reference", "output", "input", "error"), trials=(0, -1))
+    assert len(axes) == 3  # one channel: the outputs with the reference, the inputs, the errors
+    assert check_axes(axes[0], ylabel="output") == ["reference", "trial 0", "trial 4"]
+    for ax, name in zip(axes[1:], ("input", "error"), strict=True):
+        check_axes(ax, ylabel=name, legend=False)  # one legend, beside the top panel
+    assert axes[-1].get_xlabel() == "time (s)"
+    # the curves are the run's signals, outputs on the output window, inputs from t = 0
+    ref, y0, y4 = data_lines(axes[0])
+    (u0, u4), (e0, e4) = data_lines(axes[1]), data_lines(axes[2])
+    t = np.arange(N) * lifted.dt
+    np.testing.assert_allclose(ref.get_xdata(), t + lifted.delay * lifted.dt)
+    np.testing.assert_allclose(u4.get_xdata(), t)
+    for line, signal in ((ref, res.reference[0]), (y0, res.outputs[0, 0]),
+                         (y4, res.outputs[4, 0]), (u0, res.inputs[0, 0]), (u4, res.inputs[4, 0]),
+                         (e0, res.errors[0, 0]), (e4, res.errors[4, 0])):
+        np.testing.assert_array_equal(line.get_ydata(), signal)
+    # a trial keeps its look in every panel
+    assert _look(y4) == _look(u4) == _look(e4) and y4.get_color() == e4.get_color()
+    # several channels: a panel each, with only the signals asked for
+    plant = ct.ss(np.diag([0.5, 0.3]), np.eye(2), np.eye(2), np.zeros((2, 2)), 0.1)
+    G2 = ilc.LiftedSystem(plant, N=N)
+    two = ilc.simulate(G2, ilc.UpdateLaw(ilc.ModelInverse(G2, gain=0.5)), np.ones((2, N)), 3)
+    axes = two.plot(signals="error", trials=[1, 2, -1])
+    assert [ax.get_ylabel() for ax in axes] == ["error 1", "error 2"]
+    assert check_axes(axes[0]) == ["trial 1", "trial 2", "trial 3"]
+    check_axes(axes[1], legend=False)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"signals": ("output", "torque")}, ValueError, "signals must be one of"),
+    ({"signals": ()}, ValueError, "signals must name at least one"),
+    ({"signals": "input", "trials": (0, 9)}, ValueError, r"trial 9 is not in the run's 5"),
+    ({"signals": "input", "trials": (0, 1.0)}, TypeError, "trials must be trial indices"),
+    ({"signals": "input", "trials": range(5), "ax": None, "label": "x"}, TypeError,
+     "label: keyword arguments apply to the error norms' plot"),
+])
+def test_ilc_result_signal_plot_rejects_bad_arguments(lifted, kwargs, error, match):
+    res = ilc.simulate(lifted, ilc.UpdateLaw(ilc.ModelInverse(lifted, gain=0.5)), np.ones(N), 4)
+    with pytest.raises(error, match=match):
+        res.plot(**kwargs)
+
+
+def test_ilc_result_signal_plot_keeps_six_curves_per_axes(lifted):
+    res = ilc.simulate(lifted, ilc.UpdateLaw(ilc.ModelInverse(lifted, gain=0.5)), np.ones(N), 6)
+    panel = res.plot(signals=("reference", "output"), trials=range(-5, 0))[0]
+    assert check_axes(panel)[1:] == [f"trial {k}" for k in range(2, 7)]  # six curves
+    with pytest.raises(ValueError, match=r"at most 5 trials share a panel \(6 curves per axes"):
+        res.plot(signals="output", trials=range(6))
+    _fig, axes = plt.subplots(2, 1)
+    with pytest.raises(ValueError, match="axes must be 1 Axes, one per panel, got 2"):
+        res.plot(axes, signals="input")
+
+
 def test_convergence_report_plot(lifted):
     rep = ilc.convergence(lifted, ilc.UpdateLaw(ilc.PType(0.5)), np.ones(N))
     ax = rep.plot()

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -351,16 +351,59 @@ class ILCResult(Result):
             "diverged": bool(self.diverged),
         }
 
-    def plot(self, ax: Axes | None = None, **kwargs: Any) -> Axes:
-        """Error norm against trial (log scale); see :func:`ilc._plotting.plot_error_norms`.
+    def plot(self, ax: Axes | Sequence[Axes] | None = None, *,
+             signals: str | Sequence[str] | None = None,
+             trials: int | Sequence[int] = (0, -1), **kwargs: Any) -> Axes | np.ndarray:
+        """Error norm against trial (log scale), or the signals of chosen trials.
+
+        Without ``signals``: the error norm per trial
+        (:func:`ilc._plotting.plot_error_norms`; ``kwargs`` go there).  With
+        ``signals`` (any of ``"reference"``, ``"output"``, ``"input"``, ``"error"``): those
+        signals of ``trials`` against time, one panel per channel of each kind, the
+        outputs with the reference first (:func:`ilc._plotting.plot_trial_signals`);
+        ``ax`` is then a sequence of Axes, one per panel.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes or sequence of Axes, optional
+            Where to draw; new ones by default.
+        signals : str or sequence of str, optional
+            The signals to draw instead of the error norms.
+        trials : int or sequence of int, default (0, -1)
+            With ``signals``: the trials shown (0: the first, before learning; -1 the
+            last), at most five.
+        **kwargs
+            Passed to the error norms' plot (not with ``signals``).
 
         Returns
         -------
-        matplotlib.axes.Axes
-        """
-        from ilc._plotting import plot_error_norms
+        matplotlib.axes.Axes, or numpy.ndarray of Axes (with ``signals``)
 
-        return plot_error_norms(self, ax=ax, **kwargs)
+        Raises
+        ------
+        TypeError
+            If keyword arguments are given with ``signals``.
+        ValueError
+            As :func:`ilc._plotting.plot_trial_signals` (an unknown signal, a trial
+            outside the run, more than five trials).
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, ilc
+        >>> G = ilc.LiftedSystem(ct.ss(0.5, 1.0, 1.0, 0.0, 0.1), N=20)
+        >>> res = ilc.simulate(G, ilc.UpdateLaw(ilc.ModelInverse(G, gain=0.5)), np.ones(20), 3)
+        >>> axes = res.plot(signals=("reference", "output", "input", "error"), trials=(0, -1))
+        >>> [ax.get_ylabel() for ax in axes], axes[0].get_legend_handles_labels()[1]
+        (['output', 'input', 'error'], ['reference', 'trial 0', 'trial 3'])
+        """
+        from ilc._plotting import plot_error_norms, plot_trial_signals
+
+        if signals is None:
+            return plot_error_norms(self, ax=ax, **kwargs)
+        if kwargs:
+            raise TypeError(f"{', '.join(kwargs)}: keyword arguments apply to the error norms' "
+                            "plot, not to the signals")
+        return plot_trial_signals(self, signals, trials, ax)
 
 
 def _noise_std(noise, ny, name):
