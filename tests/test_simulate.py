@@ -161,3 +161,83 @@ def test_a_run_that_diverges_before_its_first_trial_prints_and_tabulates():
     assert "diverged in the first trial (no trial recorded)" in repr(res)
     numbers = res.to_dict()
     assert numbers["first error norm"] is None and numbers["final error norm"] is None
+
+
+# -- the one trial loop --------------------------------------------------------------------
+
+
+def test_run_trials_measures_keeps_and_steps_in_order():
+    from ilc.core.simulation import run_trials
+
+    calls = []
+
+    def measure(u):
+        calls.append(("measure", u))
+        return 2.0 * u
+
+    def accept(k, u, y):
+        calls.append(("accept", k, u, y))
+
+    def step(k, u, y):
+        calls.append(("step", k, u, y))
+        return u + 1.0
+
+    rec = run_trials(step, measure, 3, first=0.0, accept=accept)
+    assert rec.commands == (0.0, 1.0, 2.0) and rec.measurements == (0.0, 2.0, 4.0)
+    assert not rec.diverged and rec.cause is None
+    # the step follows each kept trial but the last; accept sees every kept trial first
+    assert calls == [("measure", 0.0), ("accept", 0, 0.0, 0.0), ("step", 0, 0.0, 0.0),
+                     ("measure", 1.0), ("accept", 1, 1.0, 2.0), ("step", 1, 1.0, 2.0),
+                     ("measure", 2.0), ("accept", 2, 2.0, 4.0)]
+    assert run_trials(step, measure, 0, first=None).commands == ()
+
+
+def test_the_divergence_rule_stops_a_run_says_why_and_warns_once():
+    from ilc.core.simulation import DivergenceRule, run_trials
+
+    rule = DivergenceRule(10.0, error=abs, subject="the test's error", unit="attempt",
+                          measure="|y|", scale_name="the first's")
+    with pytest.warns(DivergenceWarning) as caught:  # y = 3^k: 27 > 10 * 1 at k = 3
+        rec = run_trials(lambda k, u, y: 3.0 * u, lambda u: u, 6, first=1.0, divergence=rule)
+    assert len(caught) == 1
+    assert str(caught[0].message) == ("the test's error diverged: the run was stopped after 3 "
+                                      "attempt(s): |y| 27 passed 10 times the first's")
+    assert rec.diverged and rec.commands == (1.0, 3.0, 9.0)
+    # a scale, a non-finite output, a non-finite command, and the DivergenceError of the
+    # plant or of the step: each a cause, and only with a rule is an error caught
+    scaled = DivergenceRule(10.0, error=abs, scale=lambda first: max(first, 5.0),
+                            output=lambda y: y)
+    assert scaled.limit(1.0) == 50.0 and scaled.cause(30.0, 30.0, 50.0) is None
+    assert scaled.cause(np.inf, np.inf, 50.0) == "the plant's output is not finite"
+    assert DivergenceRule(10.0, error=abs).cause(1.0, np.nan, 5.0) == "the error norm is not finite"
+    assert scaled.command_cause([1.0, np.nan]) == "the next command is not finite"
+
+    def blows_up(u):
+        raise ilc.DivergenceError("the plant overflowed")
+
+    with pytest.warns(DivergenceWarning, match="after 0 finite trial.s.: the plant overflowed"):
+        assert run_trials(None, blows_up, 2, first=0.0, divergence=scaled).measurements == ()
+    with pytest.raises(ilc.DivergenceError, match="the plant overflowed"):
+        run_trials(None, blows_up, 2, first=0.0)
+    with pytest.warns(DivergenceWarning, match="after 1 finite trial.s.: the plant overflowed"):
+        rec = run_trials(lambda k, u, y: blows_up(u), abs, 3, first=1.0, divergence=scaled)
+    assert rec.commands == (1.0,)
+    with pytest.raises(ValueError, match="threshold must be positive"):
+        DivergenceRule(0.0, error=abs)
+
+
+def test_every_learning_run_of_the_package_is_the_one_trial_loop():
+    """simulate and the arm experiments call run_trials; none of them keeps a loop of its own."""
+    import ast
+    from pathlib import Path
+
+    root = Path(ilc.__file__).parent
+    callers = {"core/simulation.py": "simulate", "tasks/setting.py": "learn",
+               "tasks/target_positioning.py": "positioning", "tasks/ball_throwing.py": "throwing",
+               "tasks/modular.py": "modular_throwing"}
+    for path, name in callers.items():
+        tree = ast.parse((root / path).read_text())
+        fn = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == name)
+        called = {getattr(c.func, "id", None) for c in ast.walk(fn) if isinstance(c, ast.Call)}
+        loops = [n for n in ast.walk(fn) if isinstance(n, ast.For | ast.While)]
+        assert "run_trials" in called and not loops, path
